@@ -1,0 +1,61 @@
+"""The registry of allocation mechanisms, by name."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms.base import Mechanism
+from colony_abm.mechanisms.negative_feedback import NegativeFeedback
+
+_REGISTRY: dict[str, type] = {}
+
+
+def register(cls: type) -> type:
+    """Register a mechanism class under its ``name`` (usable as a decorator)."""
+    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
+        raise ValueError(f"a mechanism named {cls.name!r} is already registered")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def names() -> list[str]:
+    """The registered mechanism names, sorted."""
+    return sorted(_REGISTRY)
+
+
+def build(name: str, params: Mapping[str, Any], **switches: Any) -> Mechanism:
+    """An instance of mechanism ``name`` from its scenario parameters.
+
+    ``switches`` are framework-level settings (such as the published
+    simulation's slips) passed to mechanisms that declare them as fields.
+    """
+    from colony_abm.scenario import build_section
+
+    cls = _lookup(name)
+    aliases: Mapping[str, str] = getattr(cls, "aliases", {})
+    reverse = {v: k for k, v in aliases.items()}
+    data = {aliases.get(k, k): v for k, v in params.items()}
+    fields = getattr(cls, "__dataclass_fields__", {})
+    for key in data:
+        if key in switches or key not in fields:
+            shown = reverse.get(key, key)
+            known = ", ".join(reverse.get(f, f) for f in fields if f not in switches)
+            raise ScenarioError(f"mechanism.params.{shown}: unknown parameter of {name} (known: {known})")
+    data.update({k: v for k, v in switches.items() if k in fields})
+    return build_section(cls, data, "mechanism.params.")
+
+
+def validate(name: str, params: Mapping[str, Any]) -> None:
+    """Raise ScenarioError if ``name`` with ``params`` cannot be built."""
+    build(name, params)
+
+
+def _lookup(name: str) -> Callable[..., Mechanism]:
+    if name not in _REGISTRY:
+        raise ScenarioError(f"mechanism.name: unknown mechanism {name!r} (known: {', '.join(names())})")
+    return _REGISTRY[name]
+
+
+register(NegativeFeedback)

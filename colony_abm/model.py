@@ -1,0 +1,255 @@
+"""The colony as a Mesa model: robots, arena, energy store and one random generator.
+
+:class:`ColonyModel` composes the pieces that each live in their own module
+(energy rule, sources, foraging behaviour, safety step, mechanism, human) and
+exposes the phases of a step that :mod:`colony_abm.processes` schedules.
+Time belongs to ``self.env`` (SimPy); Mesa's step counter is never used.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mesa
+import numpy as np
+import simpy
+
+from colony_abm import foraging, human, kinematics, processes
+from colony_abm.energy import Colony
+from colony_abm.mechanisms import checked_probability, registry
+from colony_abm.recording import EventLog, Recorder, Snapshot
+from colony_abm.robots import Robot, Swarm
+from colony_abm.scenario import Recruitment, Scenario, recruitments
+from colony_abm.separation import roles
+from colony_abm.sources import SourceField
+from colony_abm.switching import State
+
+IDLE, FORAGE, RETURN, REMOVED = (int(s) for s in State)
+
+
+class ColonyModel(mesa.Model):
+    """One run of the colony maintenance problem.
+
+    All randomness comes from ``self.rng``, a ``numpy.random.Generator``
+    built from ``SeedSequence(seed)``; nothing is seeded globally.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | np.random.SeedSequence = 0) -> None:
+        sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        super().__init__(rng=np.random.default_rng(sequence))
+        self.scenario = scenario
+        self.seed = sequence.entropy
+        self.env = simpy.Environment()
+        self.n_steps = scenario.time.steps
+        self.dt = scenario.time.dt
+        self._setup_world()
+        self.log = EventLog()
+        self.recorder = Recorder(self.n_steps)
+        self.snapshots: list[Snapshot] = []
+        self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
+        self.recruitments = recruitments(scenario)
+        self.failed = self.env.event()
+        self.failure_time: float | None = None
+        self.last_p = math.nan
+        self.unresolved_steps = 0
+        self._deliveries: dict[int, simpy.Process] = {}
+        self._arrival: dict[int, simpy.Event] = {}
+        processes.start(self)
+
+    # ------------------------------------------------------------ set-up
+
+    def _setup_world(self) -> None:
+        s = self.scenario
+        n = s.robots.count
+        self.swarm = Swarm(n)
+        ring = s.arena.nest_radius - 2.0 * s.robots.radius
+        self.swarm.z[:] = ring * np.exp(2j * np.pi * np.arange(1, n + 1) / n)
+        self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
+        self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
+        self.robot_list = [Robot(self, i) for i in range(n)]
+        self.colony = Colony(s.energy.capacity, s.energy.initial, s.energy.trickle_loss)
+        self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
+        self.mechanism = registry.build(s.mechanism.name, s.mechanism.params,
+                                        log_of_negative=s.slips.log_of_negative)
+        self.edge = s.arena.radius - s.robots.radius
+        self.role = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
+        self._constants = kinematics.constants(s, self.dt)
+        self._scratch = np.zeros((2, n), dtype=np.complex128)
+        self._event = np.zeros(n, dtype=np.int8)
+        self._event_source = np.zeros(n, dtype=np.int64)
+
+    def time_of(self, k: int) -> float:
+        """t_k = k * dt."""
+        return k * self.dt
+
+    def step_at(self, t: float) -> int:
+        """The first step at or after time ``t``."""
+        return max(0, math.ceil(t / self.dt - 1e-9))
+
+    # ------------------------------------------------------------ running
+
+    def run(self) -> None:
+        """Run to the horizon, or to the colony's failure."""
+        end = self.env.timeout(self.time_of(self.n_steps - 1) - self.env.now + 1e-9 * self.dt)
+        self.env.run(until=self.env.any_of([end, self.failed]))
+        if self.recorder.last_time < self.env.now:
+            self.sample(self.step_at(self.env.now))
+
+    @property
+    def n_present(self) -> int:
+        """Robots still in the system."""
+        c = self.counts
+        return c[IDLE] + c[FORAGE] + c[RETURN]
+
+    @property
+    def n_active(self) -> int:
+        """Robots in Forage or Return."""
+        return self.counts[FORAGE] + self.counts[RETURN]
+
+    def theta(self) -> float:
+        """The urgency signal theta = 1 - s, as every robot observes it."""
+        return self.colony.theta(self.deficit_total)
+
+    # ------------------------------------------------------------ phases
+
+    def tick(self) -> None:
+        """Decisions of the idle robots, then one kinematic step and its events."""
+        swarm = self.swarm
+        u = self.rng.random((2, swarm.z.size))
+        self._decide(u[0])
+        sweeps, self.deficit_total, raised = kinematics.step(
+            swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
+            self._event, self._event_source, swarm.deficit, swarm.distance, self.sources.z, u[1],
+            self._constants)
+        if sweeps >= self.scenario.safety.max_iterations:
+            self.unresolved_steps += 1
+        if raised:
+            self._handle_events()
+        self.check_failure()
+
+    def _handle_events(self) -> None:
+        for i in np.flatnonzero(self._event):
+            if self._event[i] == foraging.PICKUP:
+                self._pick_up(int(i), int(self._event_source[i]))
+            else:
+                processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
+
+    def _decide(self, u: np.ndarray) -> None:
+        p = checked_probability(self.mechanism, self.n_active, self.theta(), self.n_present)
+        self.last_p = p
+        if p > 0.0 and self.counts[IDLE]:
+            for i in np.flatnonzero((self.swarm.state == IDLE) & (u < p)):
+                self.switch(int(i), State.FORAGE, "draft")
+
+    def _pick_up(self, i: int, j: int) -> None:
+        s = self.scenario
+        src = self.sources.z[j]
+        self.switch(i, State.RETURN, "pickup")
+        noise = self.rng.standard_normal(2) * (s.sources.memory_noise * abs(src))
+        remembered = src + complex(noise[0], noise[1])
+        if abs(remembered) > self.edge:
+            remembered *= self.edge / abs(remembered)
+        self.swarm.memory[i] = remembered
+        self.swarm.has_memory[i] = True
+        self._replace_source(j)
+        arrival = self.env.event()
+        self._arrival[i] = arrival
+        self._deliveries[i] = self.env.process(processes.delivery(self, self.robot_list[i], arrival))
+
+    def _replace_source(self, j: int) -> None:
+        s = self.scenario.sources
+        if s.replacement == "same_place" and s.replacement_delay == 0.0:
+            return
+        self.sources.take(j)
+        if s.replacement_delay == 0.0:
+            self.restore_source(j)
+        else:
+            self.env.process(processes.restore_source(self, j, self.env.now + s.replacement_delay))
+
+    def restore_source(self, j: int) -> None:
+        """Source j reappears, at its place or a new one in its slice."""
+        new_place = self.scenario.sources.replacement == "new_place"
+        self.sources.restore(j, self.rng if new_place else None)
+
+    def deliver(self, robot: Robot) -> None:
+        """Robot delivers its source: J gains energy - deficit; then it re-decides or idles."""
+        i = robot.index
+        swarm = self.swarm
+        brought = self.scenario.sources.energy - swarm.deficit[i]
+        self.colony.deliver(brought)
+        self.deficit_total -= swarm.deficit[i]
+        swarm.deficit[i] = 0.0
+        self._deliveries.pop(i, None)
+        self.log.event(self.env.now, i, "delivery", amount=brought)
+        if self._keeps_foraging():
+            self.switch(i, State.FORAGE, "deliver_forage")
+        else:
+            self.switch(i, State.IDLE, "deliver_idle")
+            swarm.has_memory[i] = False
+        self.check_failure()
+
+    def _keeps_foraging(self) -> bool:
+        if self.scenario.robots.after_delivery == "idle":
+            return False
+        others = self.n_active - 1 + (1 if self.scenario.slips.double_count else 0)
+        p = checked_probability(self.mechanism, others, self.theta(), self.n_present)
+        return bool(self.rng.random() < p)
+
+    def trickle(self) -> None:
+        """The trickle loss of one step."""
+        self.colony.trickle(self.dt)
+        self.check_failure()
+
+    def recruit(self, event: Recruitment) -> None:
+        """The human takes robots away; they leave with what they carry."""
+        chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids)
+        for i in chosen:
+            i = int(i)
+            carried = float(self.swarm.deficit[i])
+            pending = self._deliveries.pop(i, None)
+            if pending is not None:
+                pending.interrupt("recruited")
+            self.switch(i, State.REMOVED, "recruit", amount=carried)
+            self.deficit_total -= carried
+            self.swarm.deficit[i] = 0.0
+            self.swarm.has_memory[i] = False
+            self.robot_list[i].remove()
+        self.role = roles(self.swarm.state, REMOVED, self.scenario.slips.removed_as_obstacles)
+        self.check_failure()
+
+    def switch(self, i: int, to: State, cause: str, amount: float = math.nan) -> None:
+        """Robot i changes state through the switching graph; the counts follow."""
+        src = self.swarm.state[i]
+        self.robot_list[i].switch(to, cause, amount)
+        self.counts[src] -= 1
+        self.counts[to] += 1
+
+    def check_failure(self) -> None:
+        """Fire the failure event the moment the system energy is <= 0."""
+        energy = self.colony.level - self.deficit_total
+        if energy <= 0.0 and self.failure_time is None:
+            self.failure_time = self.env.now
+            self.log.event(self.env.now, -1, "failure", amount=energy)
+            processes.fire(self.env, self.failed, processes.FAILURE)
+
+    def sample(self, k: int) -> None:
+        """Write timeseries row k (and a snapshot if one is due)."""
+        deficits = self.deficit_total
+        level = self.colony.level
+        theta = self.colony.theta(deficits)
+        c = self.counts
+        n_present = c[IDLE] + c[FORAGE] + c[RETURN]
+        self.recorder.write(k, (
+            self.env.now, level, deficits, level - deficits, theta, n_present,
+            c[FORAGE] + c[RETURN], c[IDLE], c[FORAGE], c[RETURN],
+            self.mechanism.equilibrium(theta, n_present), self.last_p,
+        ))
+        if k in self._snapshot_steps:
+            self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
+
+    def snapshot(self, requested: float | None = None) -> Snapshot:
+        """A copy of the arena now (``requested``: the time a scenario asked for)."""
+        sw = self.swarm
+        now = self.env.now
+        return Snapshot(now if requested is None else requested, now, sw.xy.copy(), sw.state.copy(),
+                        sw.memory.copy(), sw.has_memory.copy(), self.sources.z.copy())

@@ -1,0 +1,121 @@
+"""SimPy owns time: the processes of a run, and the order of same-instant events.
+
+The clock is the SimPy environment's ``now``, in seconds. Step k happens at
+t_k = k * dt. Several things happen at one instant; their order is fixed by
+the event priority (smaller first), never by creation order:
+
+    FAILURE < RECRUIT < TICK < DELIVERY < RESTORE < TRICKLE < SAMPLE
+
+so a recruitment due at a step happens before that step's decisions, the
+deliveries of robots that reached the nest come right after the tick that
+moved them, and the sample row sees the whole step. The failure event fires
+before anything else still pending, so the run ends at the exact step (and
+phase) where the system energy reached zero.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import simpy
+from simpy.events import Event
+
+if TYPE_CHECKING:
+    from collections.abc import Generator
+
+    from colony_abm.model import ColonyModel
+    from colony_abm.robots import Robot
+    from colony_abm.scenario import Recruitment
+
+FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE = range(7)
+
+
+class At(Event):
+    """An event that fires at the absolute time ``t`` with ``priority``.
+
+    Like ``simpy.Timeout``, but the delay is chosen so that ``env.now``
+    becomes exactly ``t`` (float subtraction can be off by one ulp), so that
+    events of one step share one instant and are ordered by priority alone.
+    """
+
+    def __init__(self, env: simpy.Environment, t: float, priority: int) -> None:
+        # Event.__init__ inlined, as simpy.Timeout does: this runs several times a step.
+        self.env = env
+        self.callbacks = []
+        self._ok = True
+        self._value = None
+        now = env.now
+        delay = t - now
+        if now + delay != t:
+            delay = _exact_delay(now, t)
+        env.schedule(self, priority, delay)
+
+
+def _exact_delay(now: float, t: float) -> float:
+    """The delay d >= 0 with now + d == t exactly (or as close as floats allow)."""
+    delay = max(t - now, 0.0)
+    while now + delay < t:
+        delay = math.nextafter(delay, math.inf)
+    while delay > 0.0 and now + delay > t:
+        delay = math.nextafter(delay, -math.inf)
+    return delay
+
+
+def fire(env: simpy.Environment, event: Event, priority: int) -> None:
+    """Trigger ``event`` now, processed after pending events of smaller priority."""
+    event._ok = True
+    event._value = None
+    env.schedule(event, priority)
+
+
+def start(model: ColonyModel) -> None:
+    """Register every process of a run with the model's environment."""
+    env = model.env
+    env.process(clock(model))
+    env.process(trickle(model))
+    env.process(sampler(model))
+    for recruitment in model.recruitments:
+        env.process(recruit(model, recruitment))
+
+
+def clock(model: ColonyModel) -> Generator[Event, None, None]:
+    """The kinematic tick of every step after t = 0."""
+    for k in range(1, model.n_steps):
+        yield At(model.env, model.time_of(k), TICK)
+        model.tick()
+
+
+def trickle(model: ColonyModel) -> Generator[Event, None, None]:
+    """The colony's trickle loss, every step, always."""
+    for k in range(1, model.n_steps):
+        yield At(model.env, model.time_of(k), TRICKLE)
+        model.trickle()
+
+
+def sampler(model: ColonyModel) -> Generator[Event, None, None]:
+    """One timeseries row per step, t = 0 included, after the step's events."""
+    for k in range(model.n_steps):
+        yield At(model.env, model.time_of(k), SAMPLE)
+        model.sample(k)
+
+
+def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, None]:
+    """The human takes robots away at the first step at or after ``event.time``."""
+    yield At(model.env, model.time_of(model.step_at(event.time)), RECRUIT)
+    model.recruit(event)
+
+
+def delivery(model: ColonyModel, robot: Robot, arrival: Event) -> Generator[Event, None, None]:
+    """A loaded robot delivers when it reaches the nest (unless the human takes it first)."""
+    try:
+        yield arrival
+    except simpy.Interrupt:
+        return
+    model.deliver(robot)
+
+
+def restore_source(model: ColonyModel, j: int, t: float) -> Generator[Event, None, None]:
+    """A picked-up source reappears at the first step at or after ``t``."""
+    yield At(model.env, model.time_of(model.step_at(t)), RESTORE)
+    model.restore_source(j)

@@ -1,0 +1,101 @@
+"""Typed records of a run: one timeseries row per step, one event row per event.
+
+The timeseries is preallocated column arrays (its cost does not grow with
+the run beyond the rows kept); events are appended as tuples of a fixed
+shape and become a tidy DataFrame at the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from colony_abm.switching import State
+
+TIMESERIES_COLUMNS = (
+    "t", "colony_energy", "robot_deficit", "system_energy", "theta", "n_present",
+    "n_active", "n_idle", "n_forage", "n_return", "n_star", "p",
+)
+_INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
+
+EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
+               "recruit", "failure")
+STATE_NAMES = [s.label for s in State] + ["-"]
+
+
+class Event(NamedTuple):
+    """One row of ``events.parquet``."""
+
+    t: float
+    robot: int
+    kind: str
+    from_state: int
+    to_state: int
+    amount: float
+
+
+class EventLog:
+    """Events in the order they happened."""
+
+    def __init__(self) -> None:
+        self.rows: list[Event] = []
+
+    def event(self, t: float, robot: int, kind: str, src: int = -1, dst: int = -1,
+              amount: float = float("nan")) -> None:
+        """Append one event; ``src``/``dst`` are states (-1 when not a transition)."""
+        self.rows.append(Event(float(t), int(robot), kind, int(src), int(dst), float(amount)))
+
+    def frame(self) -> pd.DataFrame:
+        """The events as a tidy DataFrame with categorical kinds and state names."""
+        df = pd.DataFrame(self.rows, columns=Event._fields)
+        df["kind"] = pd.Categorical(df["kind"], categories=EVENT_KINDS)
+        for col in ("from_state", "to_state"):
+            names = [STATE_NAMES[v] for v in df[col]]
+            df[col] = pd.Categorical(names, categories=STATE_NAMES)
+        return df
+
+
+class Recorder:
+    """The timeseries, one preallocated array per column."""
+
+    def __init__(self, steps: int) -> None:
+        self.data = np.zeros((steps, len(TIMESERIES_COLUMNS)))
+        self.rows = 0
+
+    def write(self, k: int, values: tuple) -> None:
+        """Store row ``k`` (values in TIMESERIES_COLUMNS order)."""
+        self.data[k] = values
+        self.rows = max(self.rows, k + 1)
+
+    @property
+    def last_time(self) -> float:
+        """The time of the last row written (-inf before any)."""
+        return float(self.data[self.rows - 1, 0]) if self.rows else -np.inf
+
+    def frame(self) -> pd.DataFrame:
+        """The rows written so far as a DataFrame (counts as integers)."""
+        rows = self.data[: self.rows]
+        return pd.DataFrame({
+            name: rows[:, j].astype(np.int32) if name in _INT_COLUMNS else rows[:, j]
+            for j, name in enumerate(TIMESERIES_COLUMNS)
+        })
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The arena at one instant, for the snapshot figures.
+
+    ``requested`` is the time the scenario asked for; ``t`` is the time of
+    the first step at or after it.
+    """
+
+    requested: float
+    t: float
+    xy: np.ndarray
+    state: np.ndarray
+    memory: np.ndarray
+    has_memory: np.ndarray
+    sources: np.ndarray

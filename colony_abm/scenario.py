@@ -1,0 +1,412 @@
+"""Scenarios: every quantity of the model, validated, loadable from TOML.
+
+A scenario is a tree of frozen dataclasses. It is built from a plain mapping
+(a parsed TOML file, a preset, or a dict in Python) by :func:`from_mapping`,
+which rejects unknown keys, wrong types and out-of-range values with a
+:class:`~colony_abm.errors.ScenarioError` whose one-line message names the
+field. Command-line overrides are ``section.key=value`` strings whose values
+are read as TOML literals (``arena.radius=40``, ``robots.after_delivery="idle"``
+or simply ``robots.after_delivery=idle``).
+
+The published simulation's slips are switches under ``[slips]``; all are off
+in the ``paper`` preset.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from colony_abm.errors import ScenarioError
+
+RECRUIT_CHOICES = ("random", "foragers_first", "idle_first", "ids")
+
+
+def _spec(default: Any, *, gt: float | None = None, ge: float | None = None,
+          le: float | None = None, choices: tuple[str, ...] | None = None,
+          doc: str = "") -> Any:
+    """A dataclass field carrying its own range rule and a one-line description."""
+    meta = {"gt": gt, "ge": ge, "le": le, "choices": choices, "doc": doc}
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Arena:
+    """The disc world, centred on the colony (the nest)."""
+
+    radius: float = _spec(30.0, gt=0, doc="arena radius, m")
+    nest_radius: float = _spec(5.0, gt=0, doc="colony (nest) radius, m; the paper's text says 3")
+
+
+@dataclass(frozen=True)
+class Robots:
+    """The robots: body, speed, sensing, energy use and post-delivery rule."""
+
+    count: int = _spec(12, ge=1, doc="number of robots N")
+    radius: float = _spec(0.25, gt=0, doc="body radius, m")
+    max_speed: float = _spec(1.0, gt=0, doc="maximum speed, m/s")
+    sensing_horizon: float = _spec(5.0, gt=0, doc="sensing horizon h, m (also the random-walk step)")
+    cost_per_metre: float = _spec(0.01, ge=0, doc="energy deficit per metre moved")
+    after_delivery: str = _spec("redecide", choices=("redecide", "idle"),
+                                doc="redecide: the mechanism decides at once; idle: always Idle")
+
+
+@dataclass(frozen=True)
+class Sources:
+    """Energy sources, one per equal angular slice of the source annulus."""
+
+    count: int = _spec(6, ge=1, doc="number of sources F")
+    inner_radius: float = _spec(-1.0, doc="inner radius of the source annulus, m; < 0 means 2 h")
+    energy: float = _spec(5.0, ge=0, doc="energy one source brings")
+    memory_noise: float = _spec(0.35, ge=0, doc="std of the remembered location / distance from centre")
+    replacement: str = _spec("same_place", choices=("same_place", "new_place"),
+                             doc="where a picked-up source reappears")
+    replacement_delay: float = _spec(0.0, ge=0, doc="seconds before a picked-up source reappears")
+
+
+@dataclass(frozen=True)
+class Energy:
+    """The colony's energy store."""
+
+    capacity: float = _spec(100.0, gt=0, doc="J_max")
+    initial: float = _spec(50.0, ge=0, doc="J(0)")
+    trickle_loss: float = _spec(0.1, ge=0, doc="trickle loss, units/s")
+
+
+@dataclass(frozen=True)
+class Time:
+    """The sampled time grid: ``steps`` instants from 0 to ``horizon`` inclusive."""
+
+    horizon: float = _spec(1800.0, gt=0, doc="simulated seconds")
+    steps: int = _spec(1800, ge=2, doc="number of time samples, including t = 0")
+
+    @property
+    def dt(self) -> float:
+        """The step length: horizon / (steps - 1) (linspace, as in the simulation)."""
+        return self.horizon / (self.steps - 1)
+
+
+@dataclass(frozen=True)
+class Mechanism:
+    """Which allocation mechanism the idle robots use, and its parameters."""
+
+    name: str = _spec("negative_feedback", doc="a registered mechanism name")
+    params: dict = _spec({"cost": 1.0, "kappa": 0.25, "lambda": 5.5},
+                         doc="the mechanism's own parameters")
+
+
+@dataclass(frozen=True)
+class Safety:
+    """The pairwise-separation projection that stands in for the paper's CBF."""
+
+    max_iterations: int = _spec(50, ge=1, doc="bound on projection sweeps per step")
+    tolerance: float = _spec(1e-3, gt=0, doc="largest overlap left after projection, m")
+
+
+@dataclass(frozen=True)
+class Recruitment:
+    """The human takes ``count`` robots away at ``time``, chosen by ``choice``."""
+
+    time: float = _spec(900.0, ge=0, doc="when, s")
+    count: int = _spec(6, ge=0, doc="how many robots")
+    choice: str = _spec("random", choices=RECRUIT_CHOICES, doc="which robots")
+    ids: list = _spec([], doc="robot indices (0-based) for choice = 'ids'")
+
+
+@dataclass(frozen=True)
+class Human:
+    """The human colonist's recruitment events."""
+
+    recruitments: list = _spec([], doc="list of [[human.recruitments]] tables")
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What a run keeps besides its summary."""
+
+    timeseries: bool = _spec(True, doc="keep one row per step")
+    snapshots: list = _spec([800.0, 901.0], doc="times of arena snapshots, s")
+
+
+@dataclass(frozen=True)
+class Slips:
+    """Switches that reproduce the published simulation's slips (all off in ``paper``)."""
+
+    polar_heading: bool = _spec(False, doc="head for a fresh walk point along its polar angle")
+    double_count: bool = _spec(False, doc="post-delivery decision counts the robot itself")
+    removed_as_obstacles: bool = _spec(False, doc="recruited robots stay as static obstacles")
+    log_of_negative: bool = _spec(False, doc="real part of log of a negative number past c_a - kappa")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Every quantity of the colony maintenance model."""
+
+    name: str = "custom"
+    arena: Arena = field(default_factory=Arena)
+    robots: Robots = field(default_factory=Robots)
+    sources: Sources = field(default_factory=Sources)
+    energy: Energy = field(default_factory=Energy)
+    time: Time = field(default_factory=Time)
+    mechanism: Mechanism = field(default_factory=Mechanism)
+    safety: Safety = field(default_factory=Safety)
+    human: Human = field(default_factory=Human)
+    recording: Recording = field(default_factory=Recording)
+    slips: Slips = field(default_factory=Slips)
+
+    @property
+    def source_inner_radius(self) -> float:
+        """The resolved inner radius of the source annulus (2 h when not given)."""
+        r = self.sources.inner_radius
+        return 2.0 * self.robots.sensing_horizon if r < 0 else r
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario as plain data (TOML- and JSON-ready)."""
+        return dataclasses.asdict(self)
+
+    def replace(self, overrides: Mapping[str, Any]) -> Scenario:
+        """A new scenario with dotted-key overrides applied and validated."""
+        data = self.to_dict()
+        for key, value in overrides.items():
+            _set_dotted(data, key, value)
+        return from_mapping(data)
+
+
+# ---------------------------------------------------------------- building
+
+
+def from_mapping(data: Mapping[str, Any]) -> Scenario:
+    """Build and validate a scenario from plain data; raise ScenarioError on bad input."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"scenario: must be a table, got {type(data).__name__}")
+    scenario = build_section(Scenario, data, "")
+    _check_whole(scenario)
+    return scenario
+
+
+def build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
+    """Build dataclass ``cls`` from ``data``, naming bad fields as ``prefix + key``."""
+    hints = typing.get_type_hints(cls)
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in known:
+            where = f"{prefix}{key}"
+            raise ScenarioError(f"{where}: unknown key (known here: {', '.join(known)})")
+    values = {}
+    for name, f in known.items():
+        if name not in data:
+            continue
+        where = f"{prefix}{name}"
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            sub = data[name]
+            if not isinstance(sub, Mapping):
+                raise ScenarioError(f"{where}: must be a table, got {_kind(sub)}")
+            values[name] = build_section(hint, sub, where + ".")
+        else:
+            values[name] = _check_value(where, data[name], hint, f.metadata)
+    return cls(**values)
+
+
+def _kind(value: Any) -> str:
+    return type(value).__name__
+
+
+def _check_value(where: str, value: Any, hint: Any, meta: Mapping[str, Any]) -> Any:
+    value = _check_type(where, value, hint)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f"{where}: must be finite, got {value}")
+    if meta.get("gt") is not None and not value > meta["gt"]:
+        raise ScenarioError(f"{where}: must be > {meta['gt']}, got {value}")
+    if meta.get("ge") is not None and not value >= meta["ge"]:
+        raise ScenarioError(f"{where}: must be >= {meta['ge']}, got {value}")
+    if meta.get("le") is not None and not value <= meta["le"]:
+        raise ScenarioError(f"{where}: must be <= {meta['le']}, got {value}")
+    if meta.get("choices") and value not in meta["choices"]:
+        raise ScenarioError(f"{where}: must be one of {', '.join(meta['choices'])}, got {value!r}")
+    return value
+
+
+def _check_type(where: str, value: Any, hint: Any) -> Any:
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: must be true or false, got {_kind(value)} {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{where}: must be an integer, got {_kind(value)} {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"{where}: must be a number, got {_kind(value)} {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: must be a string, got {_kind(value)} {value!r}")
+        return value
+    if hint is list or typing.get_origin(hint) is list:
+        if not isinstance(value, list | tuple):
+            raise ScenarioError(f"{where}: must be a list, got {_kind(value)} {value!r}")
+        return list(value)
+    if hint is dict:
+        if not isinstance(value, Mapping):
+            raise ScenarioError(f"{where}: must be a table, got {_kind(value)} {value!r}")
+        return dict(value)
+    if isinstance(hint, types.UnionType):  # pragma: no cover - not used by the fields above
+        return value
+    return value
+
+
+def _check_whole(s: Scenario) -> None:
+    """Rules that tie several fields together."""
+    if s.arena.nest_radius >= s.arena.radius:
+        raise ScenarioError(
+            f"arena.nest_radius: must be < arena.radius ({s.arena.radius}), got {s.arena.nest_radius}")
+    if s.robots.radius * 2 >= s.arena.radius:
+        raise ScenarioError(f"robots.radius: too large for the arena, got {s.robots.radius}")
+    inner = s.source_inner_radius
+    if inner >= s.arena.radius:
+        raise ScenarioError(
+            f"sources.inner_radius: must be < arena.radius ({s.arena.radius}), got {inner}")
+    if s.energy.initial > s.energy.capacity:
+        raise ScenarioError(
+            f"energy.initial: must be <= energy.capacity ({s.energy.capacity}), got {s.energy.initial}")
+    _check_recruitments(s)
+    for i, t in enumerate(s.recording.snapshots):
+        where = f"recording.snapshots[{i}]"
+        t = _check_type(where, t, float)
+        if not 0 <= t <= s.time.horizon:
+            raise ScenarioError(f"{where}: must lie in [0, time.horizon = {s.time.horizon}], got {t}")
+    _check_mechanism(s)
+
+
+def _check_recruitments(s: Scenario) -> None:
+    events = []
+    for i, raw in enumerate(s.human.recruitments):
+        where = f"human.recruitments[{i}]."
+        if isinstance(raw, Recruitment):
+            raw = dataclasses.asdict(raw)
+        if not isinstance(raw, Mapping):
+            raise ScenarioError(f"human.recruitments[{i}]: must be a table, got {_kind(raw)}")
+        events.append(build_section(Recruitment, raw, where))
+    remaining = s.robots.count
+    for index, ev in sorted(enumerate(events), key=lambda item: item[1].time):
+        where = f"human.recruitments[{index}]"
+        if ev.choice == "ids":
+            ids = [_check_type(f"{where}.ids", x, int) for x in ev.ids]
+            bad = [x for x in ids if not 0 <= x < s.robots.count]
+            if bad:
+                raise ScenarioError(
+                    f"{where}.ids: robot ids must lie in 0..{s.robots.count - 1}, got {bad[0]}")
+            if len(set(ids)) != len(ids):
+                raise ScenarioError(f"{where}.ids: robot ids must be distinct")
+            if ev.count != len(ids):
+                raise ScenarioError(
+                    f"{where}.count: must equal the number of ids ({len(ids)}), got {ev.count}")
+        elif ev.ids:
+            raise ScenarioError(f"{where}.ids: only allowed with choice = 'ids'")
+        if ev.count > remaining:
+            raise ScenarioError(
+                f"{where}.count: recruits {ev.count} robots but only {remaining} of "
+                f"robots.count = {s.robots.count} remain")
+        remaining -= ev.count
+        if ev.time > s.time.horizon:
+            raise ScenarioError(f"{where}.time: must be <= time.horizon ({s.time.horizon}), got {ev.time}")
+    object.__setattr__(s.human, "recruitments", [dataclasses.asdict(e) for e in events])
+
+
+def _check_mechanism(s: Scenario) -> None:
+    # Imported here: the mechanism registry imports this module for its types.
+    from colony_abm.mechanisms import registry
+
+    registry.validate(s.mechanism.name, s.mechanism.params)
+
+
+def recruitments(s: Scenario) -> list[Recruitment]:
+    """The scenario's recruitment events as typed records, in time order."""
+    return sorted((Recruitment(**r) for r in s.human.recruitments), key=lambda e: e.time)
+
+
+# ---------------------------------------------------------------- loading
+
+
+def presets() -> list[str]:
+    """Names of the scenario presets shipped with colony_abm."""
+    folder = resources.files("colony_abm") / "presets"
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load(source: str | Path | Mapping[str, Any] | Scenario,
+         overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """A scenario from a preset name, a TOML path, a mapping or a Scenario, plus overrides."""
+    if isinstance(source, Scenario):
+        scenario = source
+    elif isinstance(source, Mapping):
+        scenario = from_mapping(source)
+    else:
+        scenario = from_mapping(_read(source))
+    return scenario.replace(overrides) if overrides else scenario
+
+
+def _read(source: str | Path) -> dict[str, Any]:
+    text = str(source)
+    if text in presets():
+        raw = (resources.files("colony_abm") / "presets" / f"{text}.toml").read_text()
+        where = f"preset {text}"
+    elif text.endswith(".toml") or Path(text).exists():
+        path = Path(text)
+        if not path.is_file():
+            raise ScenarioError(f"scenario: no such file {text}")
+        raw = path.read_text()
+        where = text
+    else:
+        raise ScenarioError(
+            f"scenario: unknown preset {text!r} (presets: {', '.join(presets())}; or give a .toml path)")
+    try:
+        data = tomllib.loads(raw)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario: {where} is not valid TOML: {exc}") from None
+    data.setdefault("name", Path(text).stem if where == text else text)
+    return data
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``key=value``; the value is a TOML literal, or a bare string."""
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. arena.radius=40")
+    try:
+        value = tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text.strip()
+    return key, value
+
+
+def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node: Any = data
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part) if isinstance(node, dict) else None
+        if not isinstance(child, dict):
+            raise ScenarioError(f"{'.'.join(parts[:depth + 1])}: unknown section in --set {key}")
+        node = child
+    if parts[-1] not in node and not _is_open_table(parts):
+        raise ScenarioError(f"{key}: unknown key")
+    node[parts[-1]] = value
+
+
+def _is_open_table(parts: list[str]) -> bool:
+    """Tables whose keys are not fixed by colony_abm (a mechanism's parameters)."""
+    return parts[:2] == ["mechanism", "params"]
