@@ -92,8 +92,13 @@ class ColonyModel(mesa.Model):
         """Run to the horizon, or to the colony's failure."""
         end = self.env.timeout(self.time_of(self.n_steps - 1) - self.env.now + 1e-9 * self.dt)
         self.env.run(until=self.env.any_of([end, self.failed]))
-        if self.recorder.last_time < self.env.now:
-            self.sample(self.step_at(self.env.now))
+        if self.failure_time is not None and self.recorder.last_time < self.failure_time:
+            self.sample(self.step_at(self.failure_time))  # the failing step's row
+
+    @property
+    def t_end(self) -> float:
+        """When the run ended: the failure time, or the horizon."""
+        return self.failure_time if self.failure_time is not None else self.time_of(self.n_steps - 1)
 
     @property
     def n_present(self) -> int:

@@ -24,6 +24,7 @@ _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
                "recruit", "failure")
 STATE_NAMES = [s.label for s in State] + ["-"]
+_KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
 
 
 class Event(NamedTuple):
@@ -50,12 +51,23 @@ class EventLog:
 
     def frame(self) -> pd.DataFrame:
         """The events as a tidy DataFrame with categorical kinds and state names."""
-        df = pd.DataFrame(self.rows, columns=Event._fields)
-        df["kind"] = pd.Categorical(df["kind"], categories=EVENT_KINDS)
-        for col in ("from_state", "to_state"):
-            names = [STATE_NAMES[v] for v in df[col]]
-            df[col] = pd.Categorical(names, categories=STATE_NAMES)
-        return df
+        cols = list(zip(*self.rows, strict=True)) or [()] * len(Event._fields)
+        kinds = np.array([_KIND_CODE[k] for k in cols[2]], dtype=np.int8)
+        return pd.DataFrame({
+            "t": np.array(cols[0], dtype=np.float64),
+            "robot": np.array(cols[1], dtype=np.int32),
+            "kind": pd.Categorical.from_codes(kinds, categories=EVENT_KINDS),
+            "from_state": _state_names(cols[3]),
+            "to_state": _state_names(cols[4]),
+            "amount": np.array(cols[5], dtype=np.float64),
+        })
+
+
+def _state_names(codes: tuple[int, ...]) -> pd.Categorical:
+    """States as categorical names; -1 (not a transition) becomes '-'."""
+    values = np.array(codes, dtype=np.int8)
+    values[values < 0] = len(STATE_NAMES) - 1
+    return pd.Categorical.from_codes(values, categories=STATE_NAMES)
 
 
 class Recorder:

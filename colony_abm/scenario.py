@@ -128,7 +128,7 @@ class Recruitment:
 class Human:
     """The human colonist's recruitment events."""
 
-    recruitments: list = _spec([], doc="list of [[human.recruitments]] tables")
+    recruitments: list = _spec([], doc="list of [[human.recruitments]] tables (after the horizon: never)")
 
 
 @dataclass(frozen=True)
@@ -136,7 +136,7 @@ class Recording:
     """What a run keeps besides its summary."""
 
     timeseries: bool = _spec(True, doc="keep one row per step")
-    snapshots: list = _spec([800.0, 901.0], doc="times of arena snapshots, s")
+    snapshots: list = _spec([800.0, 901.0], doc="times of arena snapshots, s (after the end: not taken)")
 
 
 @dataclass(frozen=True)
@@ -285,9 +285,8 @@ def _check_whole(s: Scenario) -> None:
     _check_recruitments(s)
     for i, t in enumerate(s.recording.snapshots):
         where = f"recording.snapshots[{i}]"
-        t = _check_type(where, t, float)
-        if not 0 <= t <= s.time.horizon:
-            raise ScenarioError(f"{where}: must lie in [0, time.horizon = {s.time.horizon}], got {t}")
+        if _check_type(where, t, float) < 0:
+            raise ScenarioError(f"{where}: must be >= 0, got {t}")
     _check_mechanism(s)
 
 
@@ -321,8 +320,6 @@ def _check_recruitments(s: Scenario) -> None:
                 f"{where}.count: recruits {ev.count} robots but only {remaining} of "
                 f"robots.count = {s.robots.count} remain")
         remaining -= ev.count
-        if ev.time > s.time.horizon:
-            raise ScenarioError(f"{where}.time: must be <= time.horizon ({s.time.horizon}), got {ev.time}")
     object.__setattr__(s.human, "recruitments", [dataclasses.asdict(e) for e in events])
 
 

@@ -88,7 +88,7 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     deliveries = events[kinds == "delivery"]
     out: dict[str, Any] = {
         "survived": model.failure_time is None,
-        "t_end": float(model.env.now),
+        "t_end": float(model.t_end),
         "failure_time": model.failure_time,
         "deliveries": len(deliveries),
         "energy_delivered": float(deliveries["amount"].sum()),

@@ -1,0 +1,36 @@
+"""The Python API gives what the command gives."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+import colony_abm
+from colony_abm.figures import write_run_figures
+
+
+def test_run_returns_the_two_tables_and_the_summary(short):
+    result = colony_abm.run(short, seed=1)
+    assert isinstance(result.timeseries, pd.DataFrame) and isinstance(result.events, pd.DataFrame)
+    assert len(result.timeseries) == short.time.steps
+    s = result.summary
+    assert s["survived"] == result.survived and s["t_end"] == 300.0
+    assert s["deliveries"] == (result.events["kind"] == "delivery").sum()
+    assert {"recruitment0_before_mean_system_energy", "recruitment0_after_mean_n_active"} <= set(s)
+
+
+def test_a_preset_name_and_overrides_are_accepted():
+    result = colony_abm.run("paper", seed=0, overrides={"time.horizon": 50.0, "time.steps": 51})
+    assert result.scenario.time.horizon == 50.0
+
+
+def test_figures_are_written_as_png(short, tmp_path):
+    paths = write_run_figures(colony_abm.run(short, seed=2), tmp_path)
+    assert {p.name for p in paths} == {"snapshot_t100.png", "snapshot_t151.png", "energy.png",
+                                      "robots.png", "switching_system.png"}
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_the_timeseries_can_be_switched_off(short):
+    result = colony_abm.run(short, seed=2, overrides={"recording.timeseries": False})
+    assert result.timeseries.empty and result.summary["mean_n_active"] > 0

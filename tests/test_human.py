@@ -1,0 +1,82 @@
+"""The human: which robots a recruitment takes, and what happens to them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from colony_abm import run
+from colony_abm.human import choose
+from colony_abm.switching import State
+
+I, F, R, X = State.IDLE, State.FORAGE, State.RETURN, State.REMOVED
+STATE = np.array([I, F, R, I, X, F, I, R], dtype=np.int8)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(0)
+
+
+def test_foragers_first_takes_every_active_robot_before_any_idle_one(rng):
+    taken = choose("foragers_first", 5, STATE, rng)
+    assert set(taken[:4]) == {1, 2, 5, 7}
+    assert STATE[taken[4]] == I
+
+
+def test_idle_first_takes_every_idle_robot_before_any_active_one(rng):
+    taken = choose("idle_first", 4, STATE, rng)
+    assert set(taken[:3]) == {0, 3, 6}
+    assert STATE[taken[3]] in (F, R)
+
+
+def test_random_takes_distinct_robots_that_are_present(rng):
+    taken = choose("random", 7, STATE, rng)
+    assert len(set(taken)) == 7 and 4 not in taken
+
+
+def test_given_ids_are_taken_and_those_already_gone_are_skipped(rng):
+    assert list(choose("ids", 3, STATE, rng, [0, 4, 7])) == [0, 7]
+
+
+def test_never_more_than_the_robots_present(rng):
+    assert len(choose("random", 99, STATE, rng)) == 7
+
+
+@pytest.mark.parametrize("choice", ["foragers_first", "idle_first"])
+def test_a_recruitment_in_a_run_follows_its_policy(paper, choice):
+    result = run(paper, seed=4, overrides={"human.recruitments": [{"time": 900.0, "count": 3, "choice": choice}]})
+    ev = result.events
+    taken = ev[ev["kind"] == "recruit"]
+    assert len(taken) == 3 and taken["t"].nunique() == 1
+    t = taken["t"].iloc[0]
+    assert t == pytest.approx(result.scenario.time.dt * 900)  # the first step at or after 900 s
+    want = {"foragers_first": {"Forage", "Return"}, "idle_first": {"Idle"}}[choice]
+    row = result.timeseries[result.timeseries["t"] < t].iloc[-1]
+    available = row["n_active"] if choice == "foragers_first" else row["n_idle"]
+    expected = min(3, int(available))
+    assert (taken["from_state"].isin(want)).sum() == expected
+
+
+def test_recruited_robots_leave_with_their_deficits_and_never_deliver(paper):
+    ids = [0, 1, 2, 3, 4, 5]
+    result = run(paper, seed=8, overrides={"human.recruitments": [{"time": 600.0, "count": 6, "choice": "ids", "ids": ids}]})
+    ev, ts = result.events, result.timeseries
+    t = ev.loc[ev["kind"] == "recruit", "t"].iloc[0]
+    assert sorted(ev.loc[ev["kind"] == "recruit", "robot"]) == ids
+    later = ev[(ev["t"] > t) & ev["robot"].isin(ids)]
+    assert later.empty
+    assert (ts.loc[ts["t"] >= t, "n_present"] == 6).all()
+    carried = ev.loc[ev["kind"] == "recruit", "amount"].sum()
+    before = ts[ts["t"] < t].iloc[-1]
+    at = ts[ts["t"] == t].iloc[0]
+    # the deficit carried away stops counting: the system energy jumps up by about it
+    assert at["robot_deficit"] <= before["robot_deficit"] - carried + 0.2
+
+
+def test_several_events_and_the_paper_default(paper):
+    assert [(r["time"], r["count"], r["choice"]) for r in paper.human.recruitments] == [(900.0, 6, "random")]
+    two = [{"time": 300.0, "count": 2, "choice": "random"}, {"time": 600.0, "count": 3, "choice": "idle_first"}]
+    ts = run(paper, seed=1, overrides={"human.recruitments": two}).timeseries
+    assert ts["n_present"].iloc[0] == 12 and ts["n_present"].iloc[-1] == 7
+    assert sorted(ts["n_present"].unique()) == [7, 10, 12]

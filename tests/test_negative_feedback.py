@@ -1,0 +1,97 @@
+"""The paper's mechanism: marginal utility, its equilibrium and its branches."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from colony_abm.mechanisms import MechanismError, NegativeFeedback, checked_probability
+
+PAPER = NegativeFeedback(cost=1.0, kappa=0.25, lam=5.5)
+
+
+def test_marginal_utility_is_the_papers_formula():
+    assert PAPER.marginal_utility(2, 0.3) == pytest.approx(-1 + 0.25 + 5.5 * math.exp(-3) + 0.3)
+
+
+def test_expected_foragers_solve_pi_equal_zero():
+    theta = 0.4
+    n_star = PAPER.expected_foragers(theta)
+    assert n_star == pytest.approx(-math.log((0.75 - theta) / 5.5) - 1)
+    assert PAPER.marginal_utility(n_star, theta) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_no_robot_starts_when_pi_is_not_positive():
+    theta = 0.2
+    n = math.ceil(PAPER.expected_foragers(theta))
+    assert PAPER.marginal_utility(n, theta) <= 0
+    assert PAPER.probability(n, theta, 12) == 0.0
+
+
+def test_every_idle_robot_starts_when_foraging_is_strictly_dominant():
+    assert PAPER.probability(11, 0.75, 12) == 1.0
+    assert PAPER.probability(0, 3.0, 12) == 1.0
+
+
+def test_mixed_region_probability_is_the_closed_form():
+    n, theta, N = 1, 0.3, 12
+    n_star = -math.log((0.75 - theta) / 5.5) - 1
+    assert PAPER.probability(n, theta, N) == pytest.approx((n_star - n) / (N - n))
+
+
+def test_probability_is_clipped_to_one_when_n_star_exceeds_the_robots():
+    assert PAPER.probability(0, 0.749, 3) == 1.0
+
+
+@given(n=st.integers(0, 11), theta=st.floats(-2, 0.7499))
+def test_expected_number_after_one_decision_is_n_star(n, theta):
+    N = 12
+    n_star = PAPER.expected_foragers(theta)
+    p = PAPER.probability(n, theta, N)
+    if n < n_star < N:
+        assert n + (N - n) * p == pytest.approx(n_star)
+
+
+@given(n=st.integers(0, 12), theta=st.floats(-5, 5), N=st.integers(1, 50))
+def test_probability_is_finite_and_in_the_unit_interval(n, theta, N):
+    p = PAPER.probability(min(n, N), theta, N)
+    assert 0.0 <= p <= 1.0
+
+
+def test_equilibrium_is_capped_by_the_robots_present():
+    assert PAPER.equilibrium(0.8, 6) == 6.0
+    assert PAPER.equilibrium(-3.0, 6) == 0.0
+
+
+def test_lemma_1_bounds():
+    assert PAPER.theta_high == pytest.approx(0.75)
+    assert PAPER.theta_low == pytest.approx(0.75 - 5.5 / math.e)
+
+
+def test_the_paper_values_break_assumption_2_and_the_user_is_told():
+    (note,) = PAPER.notes()
+    assert "Assumption 2 fails" in note and "never strictly dominant" in note
+    assert NegativeFeedback(cost=1.0, kappa=0.25, lam=2.0).notes() == []
+
+
+def test_the_published_slip_takes_the_real_part_of_a_negative_logarithm():
+    slip = NegativeFeedback(log_of_negative=True)
+    theta = 0.9  # past c_a - kappa = 0.75
+    n_star = -math.log(abs(0.75 - theta) / 5.5) - 1
+    assert slip.probability(2, theta, 12) == pytest.approx(min(1.0, (n_star - 2) / 10))
+    assert PAPER.probability(2, theta, 12) == 1.0
+
+
+class Broken:
+    name = "broken"
+
+    def probability(self, n, theta, n_present):
+        return math.nan
+
+
+def test_the_framework_rejects_a_probability_that_is_not_one_naming_the_mechanism():
+    with pytest.raises(MechanismError, match="'broken' returned p = nan"):
+        checked_probability(Broken(), 0, 0.5, 12)

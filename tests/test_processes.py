@@ -1,0 +1,60 @@
+"""SimPy owns time: the step grid, the order of same-instant events, the failure event."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import simpy
+
+from colony_abm import run
+from colony_abm.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, At
+
+
+def test_at_lands_exactly_on_the_requested_instant():
+    env = simpy.Environment()
+    dt = 1800 / 1799
+    seen = []
+
+    def proc():
+        for k in range(1, 1800):
+            yield At(env, k * dt, TICK)
+            seen.append(env.now == k * dt)
+
+    env.process(proc())
+    env.run()
+    assert all(seen)
+
+
+def test_same_instant_events_run_in_priority_order_not_creation_order():
+    env = simpy.Environment()
+    log = []
+
+    def proc(name, priority):
+        yield At(env, 5.0, priority)
+        log.append(name)
+
+    for name, priority in [("sample", SAMPLE), ("trickle", TRICKLE), ("delivery", DELIVERY),
+                           ("tick", TICK), ("recruit", RECRUIT)]:
+        env.process(proc(name, priority))
+    env.run()
+    assert log == ["recruit", "tick", "delivery", "trickle", "sample"]
+
+
+def test_the_time_grid_is_linspace_and_the_clock_is_simpy(paper):
+    ts = run(paper, seed=0).timeseries
+    np.testing.assert_array_equal(ts["t"], np.arange(1800) * (1800 / 1799))
+    assert ts["t"].iloc[-1] == pytest.approx(1800.0)
+
+
+def test_the_run_ends_at_the_exact_step_the_colony_fails(paper):
+    # No robot ever forages (the cost makes pi <= 0), so J(t_k) = 1.05 - 0.1 k: fails at k = 11.
+    doomed = paper.replace({"energy.initial": 1.05, "time.horizon": 100.0, "time.steps": 101,
+                            "mechanism.params.cost": 50.0, "human.recruitments": []})
+    result = run(doomed, seed=0)
+    assert not result.survived
+    assert result.summary["failure_time"] == pytest.approx(11.0)
+    assert result.timeseries["t"].iloc[-1] == pytest.approx(11.0)
+    assert result.timeseries["system_energy"].iloc[-1] <= 0.0
+    assert result.timeseries["system_energy"].iloc[-2] > 0.0
+    last = result.events.iloc[-1]
+    assert last["kind"] == "failure" and last["t"] == pytest.approx(11.0)
