@@ -25,12 +25,16 @@ def short(paper):
     })
 
 
-def watch(model: ColonyModel, every_step) -> None:
-    """Call ``every_step(model, k)`` after each step's events (alongside the sampler)."""
+@pytest.fixture
+def watch():
+    """``watch(model, f)`` calls ``f(model, k)`` after each step's events (beside the sampler)."""
 
-    def process():
-        for k in range(model.n_steps):
-            yield At(model.env, model.time_of(k), SAMPLE)
-            every_step(model, k)
+    def attach(model: ColonyModel, every_step) -> None:
+        def process():
+            for k in range(model.n_steps):
+                yield At(model.env, model.time_of(k), SAMPLE)
+                every_step(model, k)
 
-    model.env.process(process())
+        model.env.process(process())
+
+    return attach

@@ -9,8 +9,6 @@ from colony_abm import run
 from colony_abm.energy import Colony
 from colony_abm.model import ColonyModel
 
-from conftest import watch
-
 
 def test_trickle_takes_rate_times_dt():
     colony = Colony(capacity=100.0, level=50.0, trickle_rate=0.1)
@@ -63,7 +61,7 @@ def test_system_energy_is_colony_energy_minus_deficits(paper):
     np.testing.assert_allclose(ts["theta"], 1 - ts["system_energy"] / 100.0, rtol=0, atol=1e-12)
 
 
-def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit(short):
+def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit(short, watch):
     model = ColonyModel(short, seed=5)
     positions, deficits = [], []
 
@@ -94,7 +92,7 @@ def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit
     assert np.all(d[-1][model.swarm.state == 3] == 0.0)
 
 
-def test_idle_robots_pushed_aside_pay_for_the_motion(paper):
+def test_idle_robots_pushed_aside_pay_for_the_motion(paper, watch):
     # An idle robot holds a deficit only if it was moved while idle: it starts at 0,
     # and a delivery (the only way into Idle) resets it.
     model = ColonyModel(paper, seed=0)

@@ -9,8 +9,8 @@ from colony_abm import run
 from colony_abm.human import choose
 from colony_abm.switching import State
 
-I, F, R, X = State.IDLE, State.FORAGE, State.RETURN, State.REMOVED
-STATE = np.array([I, F, R, I, X, F, I, R], dtype=np.int8)
+IDLE, F, R, X = State.IDLE, State.FORAGE, State.RETURN, State.REMOVED
+STATE = np.array([IDLE, F, R, IDLE, X, F, IDLE, R], dtype=np.int8)
 
 
 @pytest.fixture
@@ -21,7 +21,7 @@ def rng():
 def test_foragers_first_takes_every_active_robot_before_any_idle_one(rng):
     taken = choose("foragers_first", 5, STATE, rng)
     assert set(taken[:4]) == {1, 2, 5, 7}
-    assert STATE[taken[4]] == I
+    assert STATE[taken[4]] == IDLE
 
 
 def test_idle_first_takes_every_idle_robot_before_any_active_one(rng):
@@ -45,7 +45,8 @@ def test_never_more_than_the_robots_present(rng):
 
 @pytest.mark.parametrize("choice", ["foragers_first", "idle_first"])
 def test_a_recruitment_in_a_run_follows_its_policy(paper, choice):
-    result = run(paper, seed=4, overrides={"human.recruitments": [{"time": 900.0, "count": 3, "choice": choice}]})
+    event = {"time": 900.0, "count": 3, "choice": choice}
+    result = run(paper, seed=4, overrides={"human.recruitments": [event]})
     ev = result.events
     taken = ev[ev["kind"] == "recruit"]
     assert len(taken) == 3 and taken["t"].nunique() == 1
@@ -60,7 +61,8 @@ def test_a_recruitment_in_a_run_follows_its_policy(paper, choice):
 
 def test_recruited_robots_leave_with_their_deficits_and_never_deliver(paper):
     ids = [0, 1, 2, 3, 4, 5]
-    result = run(paper, seed=8, overrides={"human.recruitments": [{"time": 600.0, "count": 6, "choice": "ids", "ids": ids}]})
+    event = {"time": 600.0, "count": 6, "choice": "ids", "ids": ids}
+    result = run(paper, seed=8, overrides={"human.recruitments": [event]})
     ev, ts = result.events, result.timeseries
     t = ev.loc[ev["kind"] == "recruit", "t"].iloc[0]
     assert sorted(ev.loc[ev["kind"] == "recruit", "robot"]) == ids
@@ -76,7 +78,8 @@ def test_recruited_robots_leave_with_their_deficits_and_never_deliver(paper):
 
 def test_several_events_and_the_paper_default(paper):
     assert [(r["time"], r["count"], r["choice"]) for r in paper.human.recruitments] == [(900.0, 6, "random")]
-    two = [{"time": 300.0, "count": 2, "choice": "random"}, {"time": 600.0, "count": 3, "choice": "idle_first"}]
+    two = [{"time": 300.0, "count": 2, "choice": "random"},
+           {"time": 600.0, "count": 3, "choice": "idle_first"}]
     ts = run(paper, seed=1, overrides={"human.recruitments": two}).timeseries
     assert ts["n_present"].iloc[0] == 12 and ts["n_present"].iloc[-1] == 7
     assert sorted(ts["n_present"].unique()) == [7, 10, 12]

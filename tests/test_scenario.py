@@ -63,7 +63,7 @@ def test_bad_values_raise_one_line_naming_the_field(paper, overrides, message):
 
 
 def test_an_unknown_preset_names_the_presets():
-    with pytest.raises(ScenarioError, match="unknown preset 'papr' \\(presets: .*paper"):
+    with pytest.raises(ScenarioError, match=r"unknown preset 'papr' \(presets: .*paper"):
         load("papr")
 
 

@@ -9,8 +9,6 @@ from hypothesis import strategies as st
 from colony_abm.model import ColonyModel
 from colony_abm.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, project
 
-from conftest import watch
-
 RADIUS, LIMIT, TOL = 0.25, 29.75, 1e-3
 
 
@@ -49,7 +47,7 @@ def test_obstacles_block_but_never_move_and_absent_robots_take_no_part():
     assert abs(z[1]) >= 2 * RADIUS
 
 
-def test_in_whole_runs_no_step_leaves_an_overlap_or_a_robot_outside(paper):
+def test_in_whole_runs_no_step_leaves_an_overlap_or_a_robot_outside(paper, watch):
     crowded = paper.replace({"robots.count": 40, "time.horizon": 400.0, "time.steps": 401,
                              "energy.initial": 10.0})
     worst, farthest = [], []
