@@ -31,6 +31,14 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario value, e.g. --set arena.radius=40 (repeatable)")
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
     sub.add_parser("presets", help="list the scenario presets")
+    sub.add_parser("mechanisms", help="list the allocation mechanisms")
+    game = sub.add_parser("game", help="analyse a mechanism's game: bounds, n*, p tables, figure")
+    game.add_argument("mechanism", help="a registered mechanism name (see colony-abm mechanisms)")
+    game.add_argument("--robots", type=int, default=12, help="robots present N (default 12)")
+    game.add_argument("--set", dest="overrides", action="append", default=[], metavar="PARAM=VALUE",
+                      help="a mechanism parameter, e.g. --set lambda=2 (repeatable)")
+    game.add_argument("--out", type=Path, default=None,
+                      help="folder for the figure (default results/game-MECHANISM)")
     return parser
 
 
@@ -45,6 +53,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             print("\n".join(presets()))
             return 0
+        if args.command == "mechanisms":
+            return _mechanisms()
+        if args.command == "game":
+            return _game(args)
     except ColonyError as exc:
         print(f"colony-abm: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -75,6 +87,44 @@ def _run(args: argparse.Namespace) -> int:
           f"mean system energy {s['mean_system_energy']:.2f}, mean active robots "
           f"{s['mean_n_active']:.2f} (n* {s['mean_n_star']:.2f})")
     print(f"wrote {out}/")
+    return 0
+
+
+def _mechanisms() -> int:
+    from colony_abm.mechanisms import registry
+
+    rows = registry.describe()
+    width = max(len(name) for name, _, _ in rows)
+    for name, feedback, doc in rows:
+        print(f"{name:<{width}}  {feedback:<10}  {doc}")
+    return 0
+
+
+def _game(args: argparse.Namespace) -> int:
+    from colony_abm.mechanisms import registry
+    from colony_abm.scenario import parse_override
+
+    if args.robots < 1:
+        raise ScenarioError(f"--robots: must be a positive integer, got {args.robots}")
+    params = {}
+    for item in args.overrides:
+        key, value = parse_override(item)
+        params[key.removeprefix("mechanism.params.")] = value
+    mechanism = registry.build(args.mechanism, params)
+    from colony_abm import game
+
+    analysis = game.analyse(mechanism, args.robots)
+    out = args.out or Path("results") / f"game-{args.mechanism}"
+    import matplotlib.pyplot as plt
+
+    from colony_abm import figures
+
+    print(analysis.text())
+    out.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    game.draw_marginal_utility(ax, mechanism, args.robots)
+    figures.save(fig, out / "marginal_utility.png")
+    print(f"wrote {out}/marginal_utility.png")
     return 0
 
 

@@ -161,19 +161,20 @@ def write_run_figures(result: RunResult, folder: Path) -> list[Path]:
     for snap in result.snapshots:
         fig, ax = plt.subplots(figsize=(6.4, 6.4))
         draw_arena(ax, snap, scenario)
-        paths.append(_save(fig, folder / f"snapshot_t{snap.requested:g}.png"))
+        paths.append(save(fig, folder / f"snapshot_t{snap.requested:g}.png"))
     if len(result.timeseries):
         for name, draw in (("energy", draw_energy), ("robots", draw_robots)):
             fig, ax = plt.subplots(figsize=(7.5, 3.8))
             draw(ax, result.timeseries, recruit_times)
-            paths.append(_save(fig, folder / f"{name}.png"))
+            paths.append(save(fig, folder / f"{name}.png"))
     fig, ax = plt.subplots(figsize=(7, 4.6))
     draw_switching(ax)
-    paths.append(_save(fig, folder / "switching_system.png"))
+    paths.append(save(fig, folder / "switching_system.png"))
     return paths
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def save(fig: plt.Figure, path: Path) -> Path:
+    """Save ``fig`` as PNG at ``path`` and close it."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -16,7 +16,14 @@ import simpy
 
 from colony_abm import foraging, human, kinematics, processes
 from colony_abm.energy import Colony
-from colony_abm.mechanisms import checked_probability, registry
+from colony_abm.mechanisms import (
+    Decision,
+    checked_assignment,
+    checked_probabilities,
+    checked_probability,
+    registry,
+)
+from colony_abm.mechanisms.centralised import ColonyView
 from colony_abm.recording import EventLog, Recorder, Snapshot
 from colony_abm.robots import Robot, Swarm
 from colony_abm.scenario import Recruitment, Scenario, recruitments
@@ -71,12 +78,33 @@ class ColonyModel(mesa.Model):
         self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
         self.mechanism = registry.build(s.mechanism.name, s.mechanism.params,
                                         log_of_negative=s.slips.log_of_negative)
+        self._setup_robot_attributes()
         self.edge = s.arena.radius - s.robots.radius
         self.role = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
         self._constants = kinematics.constants(s, self.dt)
         self._scratch = np.zeros((2, n), dtype=np.complex128)
         self._event = np.zeros(n, dtype=np.int8)
         self._event_source = np.zeros(n, dtype=np.int64)
+
+    def _setup_robot_attributes(self) -> None:
+        """Per-robot cost (and the mechanism's own attributes); fixes the decision path."""
+        s, mech, n = self.scenario, self.mechanism, self.scenario.robots.count
+        base = float(getattr(mech, "cost", 1.0))
+        if s.robots.costs:
+            self.swarm.cost[:] = s.robots.costs
+        elif s.robots.cost_spread > 0:
+            self.swarm.cost[:] = self.rng.uniform(base - s.robots.cost_spread, base + s.robots.cost_spread, n)
+        else:
+            self.swarm.cost[:] = base
+        self.attributes = mech.robot_values(n, self.rng)
+        obs = s.observation
+        self.noisy = obs.theta_noise > 0 or obs.n_noise > 0
+        self.centralised = mech.kind == "centralised"
+        homogeneous = bool(np.all(self.swarm.cost == base))
+        # One probability per step serves every idle robot when they all know the same.
+        self.uniform = mech.uniform and not self.noisy and homogeneous and not self.centralised
+        self._next_epoch = 0.0
+        self.solve_seconds: list[float] = []
 
     def time_of(self, k: int) -> float:
         """t_k = k * dt."""
@@ -140,11 +168,57 @@ class ColonyModel(mesa.Model):
                 processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
 
     def _decide(self, u: np.ndarray) -> None:
-        p = checked_probability(self.mechanism, self.n_active, self.theta(), self.n_present)
-        self.last_p = p
-        if p > 0.0 and self.counts[IDLE]:
-            for i in np.flatnonzero((self.swarm.state == IDLE) & (u < p)):
+        """Every idle robot decides whether to start foraging (or the authority sends some)."""
+        if self.centralised:
+            self._assign()
+        elif self.uniform:
+            p = checked_probability(self.mechanism, self.n_active, self.theta(), self.n_present)
+            self.last_p = p
+            if p > 0.0 and self.counts[IDLE]:
+                for i in np.flatnonzero((self.swarm.state == IDLE) & (u < p)):
+                    self.switch(int(i), State.FORAGE, "draft")
+        else:
+            idle = np.flatnonzero(self.swarm.state == IDLE)
+            if idle.size == 0:
+                self.last_p = math.nan
+                return
+            p = checked_probabilities(self.mechanism, self.decision(idle, self.n_active))
+            self.last_p = float(p.mean())
+            for i in idle[u[idle] < p]:
                 self.switch(int(i), State.FORAGE, "draft")
+
+    def decision(self, robots: np.ndarray, n_others: int) -> Decision:
+        """What ``robots`` know now: n and theta as each observes them, their own attributes."""
+        k = robots.size
+        n = np.full(k, float(n_others))
+        theta = np.full(k, self.theta())
+        obs = self.scenario.observation
+        if self.noisy:
+            eps = self.rng.standard_normal((2, k))
+            theta += obs.theta_noise * eps[0]
+            n = np.maximum(n + obs.n_noise * eps[1], 0.0)
+        attrs = {name: values[robots] for name, values in self.attributes.items()}
+        return Decision(robots, n, theta, self.n_present, self.swarm.cost[robots], attrs)
+
+    def _assign(self) -> None:
+        """A centralised mechanism's decision epoch: send the robots it chooses to their sources."""
+        self.last_p = math.nan
+        if self.env.now + 1e-9 < self._next_epoch:
+            return
+        self._next_epoch = self.env.now + self.mechanism.epoch
+        idle = np.flatnonzero(self.swarm.state == IDLE)
+        present = np.isfinite(self.sources.z)
+        view = ColonyView(idle, self.swarm.z[idle], self.swarm.cost[idle], self.sources.z[present],
+                          self.n_active, self.n_present, self.theta())
+        plan = self.mechanism.assign(view)
+        chosen = checked_assignment(self.mechanism, plan.robots, idle)
+        self.solve_seconds.append(plan.solve_seconds)
+        self.last_p = chosen.size / idle.size if idle.size else math.nan
+        for i, target in zip(plan.robots, plan.targets, strict=True):
+            i = int(i)
+            self.switch(i, State.FORAGE, "draft")
+            self.swarm.memory[i] = target
+            self.swarm.has_memory[i] = True
 
     def _pick_up(self, i: int, j: int) -> None:
         s = self.scenario
@@ -186,18 +260,22 @@ class ColonyModel(mesa.Model):
         swarm.deficit[i] = 0.0
         self._deliveries.pop(i, None)
         self.log.event(self.env.now, i, "delivery", amount=brought)
-        if self._keeps_foraging():
+        if self._keeps_foraging(i):
             self.switch(i, State.FORAGE, "deliver_forage")
         else:
             self.switch(i, State.IDLE, "deliver_idle")
             swarm.has_memory[i] = False
         self.check_failure()
 
-    def _keeps_foraging(self) -> bool:
-        if self.scenario.robots.after_delivery == "idle":
+    def _keeps_foraging(self, i: int) -> bool:
+        """The post-delivery decision: the robot decides alone, not counting itself."""
+        if self.scenario.robots.after_delivery == "idle" or self.centralised:
             return False
         others = self.n_active - 1 + (1 if self.scenario.slips.double_count else 0)
-        p = checked_probability(self.mechanism, others, self.theta(), self.n_present)
+        if self.uniform:
+            p = checked_probability(self.mechanism, others, self.theta(), self.n_present)
+        else:
+            p = float(checked_probabilities(self.mechanism, self.decision(np.array([i]), others))[0])
         return bool(self.rng.random() < p)
 
     def trickle(self) -> None:

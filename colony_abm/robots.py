@@ -36,6 +36,7 @@ class Swarm:
         self.has_memory = np.zeros(n, dtype=bool)
         self.deficit = np.zeros(n, dtype=np.float64)
         self.distance = np.zeros(n, dtype=np.float64)  # odometer: metres moved in total
+        self.cost = np.ones(n, dtype=np.float64)  # each robot's own cost c_a
 
     @property
     def xy(self) -> np.ndarray:
@@ -99,6 +100,11 @@ class Robot(mesa.Agent):
     def deficit(self) -> float:
         """Energy spent moving since the last delivery."""
         return float(self.model.swarm.deficit[self.index])
+
+    @property
+    def cost(self) -> float:
+        """The robot's own cost of foraging c_a."""
+        return float(self.model.swarm.cost[self.index])
 
     @property
     def memory(self) -> np.ndarray | None:

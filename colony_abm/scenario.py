@@ -60,6 +60,10 @@ class Robots:
     cost_per_metre: float = _spec(0.01, ge=0, doc="energy deficit per metre moved")
     after_delivery: str = _spec("redecide", choices=("redecide", "idle"),
                                 doc="redecide: the mechanism decides at once; idle: always Idle")
+    costs: list = _spec([], doc="per-robot cost c_a (heterogeneous robots, Remark 4); empty: the mechanism's")
+    cost_spread: float = _spec(0.0, ge=0, doc="per-robot c_a drawn uniformly in c_a +- spread")
+    speeds: list = _spec([], doc="per-robot maximum speed, m/s; empty: max_speed for all")
+    speed_spread: float = _spec(0.0, ge=0, doc="per-robot speed drawn uniformly in max_speed +- spread")
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,14 @@ class Mechanism:
     name: str = _spec("negative_feedback", doc="a registered mechanism name")
     params: dict = _spec({"cost": 1.0, "kappa": 0.25, "lambda": 5.5},
                          doc="the mechanism's own parameters")
+
+
+@dataclass(frozen=True)
+class Observation:
+    """How robots observe the broadcast signals: exactly, or with Gaussian noise per robot and step."""
+
+    theta_noise: float = _spec(0.0, ge=0, doc="std of the noise on theta each robot sees")
+    n_noise: float = _spec(0.0, ge=0, doc="std of the noise on n each robot sees")
 
 
 @dataclass(frozen=True)
@@ -160,6 +172,7 @@ class Scenario:
     energy: Energy = field(default_factory=Energy)
     time: Time = field(default_factory=Time)
     mechanism: Mechanism = field(default_factory=Mechanism)
+    observation: Observation = field(default_factory=Observation)
     safety: Safety = field(default_factory=Safety)
     human: Human = field(default_factory=Human)
     recording: Recording = field(default_factory=Recording)
@@ -178,6 +191,9 @@ class Scenario:
     def replace(self, overrides: Mapping[str, Any]) -> Scenario:
         """A new scenario with dotted-key overrides applied and validated."""
         data = self.to_dict()
+        name = overrides.get("mechanism.name", data["mechanism"]["name"])
+        if name != data["mechanism"]["name"]:
+            data["mechanism"]["params"] = {}  # another mechanism: start from its own defaults
         for key, value in overrides.items():
             _set_dotted(data, key, value)
         return from_mapping(data)
@@ -255,6 +271,10 @@ def _check_type(where: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: must be a string, got {_kind(value)} {value!r}")
         return value
+    if hint is tuple:
+        if not isinstance(value, list | tuple):
+            raise ScenarioError(f"{where}: must be a list, got {_kind(value)} {value!r}")
+        return tuple(value)
     if hint is list or typing.get_origin(hint) is list:
         if not isinstance(value, list | tuple):
             raise ScenarioError(f"{where}: must be a list, got {_kind(value)} {value!r}")
@@ -283,6 +303,7 @@ def _check_whole(s: Scenario) -> None:
         raise ScenarioError(
             f"energy.initial: must be <= energy.capacity ({s.energy.capacity}), got {s.energy.initial}")
     _check_recruitments(s)
+    _check_per_robot(s)
     for i, t in enumerate(s.recording.snapshots):
         where = f"recording.snapshots[{i}]"
         if _check_type(where, t, float) < 0:
@@ -321,6 +342,23 @@ def _check_recruitments(s: Scenario) -> None:
                 f"robots.count = {s.robots.count} remain")
         remaining -= ev.count
     object.__setattr__(s.human, "recruitments", [dataclasses.asdict(e) for e in events])
+
+
+def _check_per_robot(s: Scenario) -> None:
+    n = s.robots.count
+    for key in ("costs", "speeds"):
+        values = getattr(s.robots, key)
+        if not values:
+            continue
+        if len(values) != n:
+            raise ScenarioError(f"robots.{key}: needs one value per robot ({n}), got {len(values)}")
+        for i, v in enumerate(values):
+            v = _check_type(f"robots.{key}[{i}]", v, float)
+            if key == "speeds" and not v > 0:
+                raise ScenarioError(f"robots.speeds[{i}]: must be > 0, got {v}")
+    if s.robots.speed_spread >= s.robots.max_speed:
+        raise ScenarioError(f"robots.speed_spread: must be < robots.max_speed ({s.robots.max_speed}), "
+                            f"got {s.robots.speed_spread}")
 
 
 def _check_mechanism(s: Scenario) -> None:

@@ -88,7 +88,7 @@ def test_the_published_slip_takes_the_real_part_of_a_negative_logarithm():
 class Broken:
     name = "broken"
 
-    def probability(self, n, theta, n_present):
+    def probability(self, n, theta, n_present, cost=None):
         return math.nan
 
 

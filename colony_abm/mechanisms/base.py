@@ -1,53 +1,168 @@
-"""The mechanism contract, and the framework's check of what a mechanism returns."""
+"""The mechanism contract, and the framework's checks of what a mechanism returns.
+
+Two kinds of mechanism decide which idle robots start foraging:
+
+- a **decentralised** mechanism gives each deciding robot a probability from
+  what that robot knows: ``n`` (the other robots in Forage or Return, as it
+  observes the broadcast), ``theta`` (the urgency, as it observes it),
+  ``n_present`` (robots in the system) and its own attributes (its cost
+  ``c_a``, and any attribute the mechanism asks for). The framework draws
+  the random numbers;
+- a **centralised** mechanism returns the set of idle robots to send.
+
+Both are checked at once: a NaN or a probability outside [0, 1], or a robot
+that is not idle, raises :class:`MechanismError` naming the mechanism.
+"""
 
 from __future__ import annotations
 
 import math
-from typing import Protocol, runtime_checkable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
 
 from colony_abm.errors import ColonyError
 
 
 class MechanismError(ColonyError, ValueError):
-    """A mechanism returned something that is not a probability."""
+    """A mechanism returned something the framework cannot use."""
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the deciding robots know at one decision, one entry per robot.
+
+    ``robots`` are their indices; ``n`` and ``theta`` what each observes;
+    ``cost`` each one's own c_a; ``attributes`` per-robot arrays a mechanism
+    asked for (see :attr:`Decentralised.robot_attributes`).
+    """
+
+    robots: np.ndarray
+    n: np.ndarray
+    theta: np.ndarray
+    n_present: int
+    cost: np.ndarray
+    attributes: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @runtime_checkable
 class Mechanism(Protocol):
-    """What an allocation mechanism must provide.
+    """What every mechanism provides."""
 
-    ``probability`` is called once per step with what every idle robot knows:
-    ``n``, the number of *other* robots in Forage or Return; ``theta``, the
-    urgency 1 - s; and ``n_present``, the robots still in the system. It
-    returns the probability that an idle robot starts foraging. The framework
-    draws the randomness; a mechanism never does.
+    name: ClassVar[str]
+    kind: ClassVar[str]  # "decentralised" or "centralised"
 
-    ``equilibrium`` is the expected number of foragers the mechanism aims for
-    at ``theta`` (n* for the paper's game), capped at ``n_present``.
+    def equilibrium(self, theta: float, n_present: int) -> float:
+        """The number of foragers it aims for at ``theta`` (capped at ``n_present``)."""
+        ...
 
-    ``notes`` lists facts a user should be told about the parameters (for
-    example, an assumption of the paper that they break), one line each.
+    def notes(self) -> list[str]:
+        """Facts about the parameters a user must be told (a broken assumption...)."""
+        ...
+
+
+class Decentralised:
+    """Base of mechanisms where every robot decides for itself.
+
+    A subclass gives ``probability(n, theta, n_present, cost)``: the chance
+    that one idle robot with cost ``cost`` starts foraging. It may override
+    :meth:`probabilities` with a vectorised version; the default asks
+    ``probability`` robot by robot.
+
+    ``uniform`` says that the probability depends on nothing but (n, theta,
+    n_present, cost): then, when every robot observes the same and costs
+    are equal, the framework asks once per step instead of once per robot.
+    ``robot_attributes`` names per-robot arrays the mechanism needs; it fills
+    them in :meth:`robot_values` at the start of a run.
     """
 
-    name: str
+    kind: ClassVar[str] = "decentralised"
+    uniform: ClassVar[bool] = True
+    feedback: ClassVar[str] = "negative"
+    robot_attributes: ClassVar[tuple[str, ...]] = ()
 
-    def probability(self, n: int, theta: float, n_present: int) -> float: ...
+    def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
+        raise NotImplementedError
 
-    def equilibrium(self, theta: float, n_present: int) -> float: ...
+    def probabilities(self, decision: Decision) -> np.ndarray:
+        """One probability per deciding robot (default: ``probability`` robot by robot)."""
+        return np.array([
+            self.probability(float(n), float(t), decision.n_present, float(c))
+            for n, t, c in zip(decision.n, decision.theta, decision.cost, strict=True)
+        ], dtype=np.float64)
 
-    def notes(self) -> list[str]: ...
+    def robot_values(self, robots: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Per-robot arrays named in ``robot_attributes``, drawn once per run."""
+        return {}
+
+    def equilibrium(self, theta: float, n_present: int) -> float:
+        return math.nan
+
+    def notes(self) -> list[str]:
+        return []
 
 
-def checked_probability(mechanism: Mechanism, n: int, theta: float, n_present: int) -> float:
-    """Call the mechanism and reject a NaN or a value outside [0, 1] at once, naming it."""
-    p = mechanism.probability(n, theta, n_present)
+class Centralised:
+    """Base of mechanisms where one authority picks the robots to send."""
+
+    kind: ClassVar[str] = "centralised"
+    uniform: ClassVar[bool] = False
+    feedback: ClassVar[str] = "central"
+    robot_attributes: ClassVar[tuple[str, ...]] = ()
+
+    def assign(self, view: Any) -> np.ndarray:
+        raise NotImplementedError
+
+    def robot_values(self, robots: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        return {}
+
+    def equilibrium(self, theta: float, n_present: int) -> float:
+        return math.nan
+
+    def notes(self) -> list[str]:
+        return []
+
+
+def _describe(p: Any) -> str:
+    return f"p = {p!r}"
+
+
+def checked_probability(mechanism: Any, n: float, theta: float, n_present: int,
+                        cost: float | None = None) -> float:
+    """Ask a decentralised mechanism for one probability; reject NaN or values outside [0, 1]."""
+    p = mechanism.probability(n, theta, n_present, cost)
     if not 0.0 <= p <= 1.0:  # also false for NaN
         raise MechanismError(
-            f"mechanism {mechanism.name!r} returned p = {p!r} for n = {n}, theta = {theta!r}, "
+            f"mechanism {mechanism.name!r} returned {_describe(p)} for n = {n}, theta = {theta!r}, "
             f"n_present = {n_present}; a probability must lie in [0, 1]")
     return float(p)
 
 
-def finite_or_inf(value: float) -> float:
-    """``value`` unless it is NaN, which becomes +inf (an unbounded equilibrium)."""
-    return math.inf if math.isnan(value) else value
+def checked_probabilities(mechanism: Any, decision: Decision) -> np.ndarray:
+    """Ask for one probability per deciding robot; reject a wrong shape, NaN or out-of-range value."""
+    p = np.asarray(mechanism.probabilities(decision), dtype=np.float64)
+    if p.shape != decision.robots.shape:
+        raise MechanismError(
+            f"mechanism {mechanism.name!r} returned {p.shape[0] if p.ndim else 'a scalar'} "
+            f"probabilities for {decision.robots.size} deciding robots")
+    bad = ~((p >= 0.0) & (p <= 1.0))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise MechanismError(
+            f"mechanism {mechanism.name!r} returned p = {float(p[i])!r} for robot {int(decision.robots[i])} "
+            f"(n = {float(decision.n[i])}, theta = {float(decision.theta[i])!r}); "
+            "a probability must lie in [0, 1]")
+    return p
+
+
+def checked_assignment(mechanism: Any, chosen: Any, idle: np.ndarray) -> np.ndarray:
+    """Validate a centralised assignment: distinct indices of idle robots."""
+    out = np.asarray(chosen, dtype=np.int64).ravel()
+    if np.unique(out).size != out.size:
+        raise MechanismError(f"mechanism {mechanism.name!r} sent the same robot twice: {out.tolist()}")
+    wrong = np.setdiff1d(out, idle)
+    if wrong.size:
+        raise MechanismError(
+            f"mechanism {mechanism.name!r} sent robot {int(wrong[0])}, which is not idle")
+    return np.sort(out)

@@ -9,6 +9,9 @@ Each step every idle robot starts foraging with probability
 - otherwise (n* - n) / (N - n), clipped to [0, 1], where
   n* = -ln((c_a - kappa - theta) / lambda) - 1 is the expected number of
   foragers at the mixed Nash equilibrium (Beaver 2025, eq. for E[n]).
+
+A robot's own cost c_a may differ from the mechanism's (heterogeneous robots,
+Remark 4): every formula takes it as ``cost``.
 """
 
 from __future__ import annotations
@@ -17,10 +20,12 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+from colony_abm.mechanisms.base import Decentralised
+
 
 @dataclass(frozen=True)
-class NegativeFeedback:
-    """Negative feedback with the paper's exponential utility.
+class NegativeFeedback(Decentralised):
+    """Negative feedback with the paper's exponential utility (closed form).
 
     ``log_of_negative`` reproduces the published simulation's slip: past
     theta = c_a - kappa it takes the real part of the logarithm of a negative
@@ -34,14 +39,26 @@ class NegativeFeedback:
 
     name: ClassVar[str] = "negative_feedback"
     aliases: ClassVar[dict[str, str]] = {"lambda": "lam"}
+    feedback: ClassVar[str] = "negative"
 
-    def marginal_utility(self, n: float, theta: float) -> float:
+    def marginal_utility(self, n: float, theta: float, cost: float | None = None) -> float:
         """pi(n, theta): the gain of foraging over idling with n others foraging."""
-        return -self.cost + self.kappa + self.lam * math.exp(-(n + 1.0)) + theta
+        c = self.cost if cost is None else cost
+        return -c + self.kappa + self.lam * math.exp(-(n + 1.0)) + theta
+
+    def bounds(self, n_present: float = math.inf, cost: float | None = None) -> tuple[float, float]:
+        """Lemma 1: idling strictly dominant at and below the first, foraging at and above the second.
+
+        With finitely many robots n <= N - 1, so the upper bound is
+        c_a - kappa - lambda exp(-N): it falls as robots are removed (Lemma 2).
+        """
+        c = self.cost if cost is None else cost
+        tail = 0.0 if math.isinf(n_present) else self.lam * math.exp(-n_present)
+        return c - self.kappa - self.lam * math.exp(-1.0), c - self.kappa - tail
 
     @property
     def theta_high(self) -> float:
-        """Upper Lemma 1 bound: at and above it, foraging is strictly dominant."""
+        """Upper Lemma 1 bound (n unbounded): at and above it, foraging is strictly dominant."""
         return self.cost - self.kappa
 
     @property
@@ -49,25 +66,27 @@ class NegativeFeedback:
         """Lower Lemma 1 bound: at and below it, idling is strictly dominant."""
         return self.cost - self.kappa - self.lam * math.exp(-1.0)
 
-    def expected_foragers(self, theta: float) -> float:
+    def expected_foragers(self, theta: float, cost: float | None = None) -> float:
         """n*(theta) = -ln((c_a - kappa - theta) / lambda) - 1, +inf where foraging dominates."""
-        gap = self.theta_high - theta
+        c = self.cost if cost is None else cost
+        gap = c - self.kappa - theta
         if self.log_of_negative:
             gap = abs(gap)
         if gap <= 0.0 or self.lam <= 0.0:
             return math.inf
         return -math.log(gap / self.lam) - 1.0
 
-    def probability(self, n: int, theta: float, n_present: int) -> float:
+    def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         """The mixed-equilibrium probability for an idle robot (see the module docstring)."""
-        if self.marginal_utility(n, theta) <= 0.0:
+        c = self.cost if cost is None else cost
+        if self.marginal_utility(n, theta, c) <= 0.0:
             return 0.0
-        if theta >= self.theta_high and not self.log_of_negative:
+        if theta >= c - self.kappa and not self.log_of_negative:
             return 1.0
         idle = n_present - n
         if idle <= 0:
             return 1.0
-        p = (self.expected_foragers(theta) - n) / idle
+        p = (self.expected_foragers(theta, c) - n) / idle
         return min(1.0, max(0.0, p))
 
     def equilibrium(self, theta: float, n_present: int) -> float:

@@ -7,7 +7,12 @@ from typing import Any
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms.base import Mechanism
+from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
+from colony_abm.mechanisms.no_feedback import NoFeedback
+from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
+from colony_abm.mechanisms.response_threshold import ResponseThreshold
+from colony_abm.mechanisms.utilities import MonotoneUtility
 
 _REGISTRY: dict[str, type] = {}
 
@@ -37,7 +42,8 @@ def build(name: str, params: Mapping[str, Any], **switches: Any) -> Mechanism:
     aliases: Mapping[str, str] = getattr(cls, "aliases", {})
     reverse = {v: k for k, v in aliases.items()}
     data = {aliases.get(k, k): v for k, v in params.items()}
-    fields = getattr(cls, "__dataclass_fields__", {})
+    hidden = set(getattr(cls, "hidden", ())) | {"solve_log", "function"}
+    fields = {k: f for k, f in getattr(cls, "__dataclass_fields__", {}).items() if k not in hidden}
     for key in data:
         if key in switches or key not in fields:
             shown = reverse.get(key, key)
@@ -58,4 +64,21 @@ def _lookup(name: str) -> Callable[..., Mechanism]:
     return _REGISTRY[name]
 
 
-register(NegativeFeedback)
+def get(name: str) -> type:
+    """The mechanism class registered as ``name``."""
+    return _lookup(name)
+
+
+def describe() -> list[tuple[str, str, str]]:
+    """(name, kind of feedback, one-line description) for every registered mechanism."""
+    out = []
+    for name in names():
+        cls = _REGISTRY[name]
+        doc = (cls.__doc__ or "").strip().splitlines()[0]
+        out.append((name, cls.feedback, doc))
+    return out
+
+
+for _cls in (NegativeFeedback, MonotoneUtility, PositiveFeedback, PositiveFeedbackBestResponse,
+             NoFeedback, ResponseThreshold, CentralisedMILP):
+    register(_cls)

@@ -1,0 +1,45 @@
+"""No feedback (the paper's Remark 3): lambda = 0, one threshold on theta.
+
+    pi(theta) = -c_a + kappa + theta
+
+does not depend on n, so the game has a single switching point
+theta* = c_a - kappa: below it every robot idles, above it every idle robot
+starts foraging at once. A robot with its own cost has its own threshold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+from colony_abm.mechanisms.base import Decentralised
+
+
+@dataclass(frozen=True)
+class NoFeedback(Decentralised):
+    """No feedback: forage if and only if theta > c_a - kappa."""
+
+    cost: float = 1.0
+    kappa: float = 0.5
+
+    name: ClassVar[str] = "no_feedback"
+    feedback: ClassVar[str] = "none"
+
+    def marginal_utility(self, n: float, theta: float, cost: float | None = None) -> float:
+        """pi(theta) = -c_a + kappa + theta, the same for every n."""
+        c = self.cost if cost is None else cost
+        return -c + self.kappa + theta
+
+    def bounds(self, n_present: float = math.inf, cost: float | None = None) -> tuple[float, float]:
+        """Both Lemma 1 bounds meet at theta* = c_a - kappa (Remark 3)."""
+        c = self.cost if cost is None else cost
+        return c - self.kappa, c - self.kappa
+
+    def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
+        """1 above the threshold theta*, 0 at or below it."""
+        return 1.0 if self.marginal_utility(n, theta, cost) > 0.0 else 0.0
+
+    def equilibrium(self, theta: float, n_present: int) -> float:
+        """All robots above the threshold, none below."""
+        return float(n_present) * self.probability(0, theta, n_present)

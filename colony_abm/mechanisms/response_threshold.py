@@ -1,0 +1,62 @@
+"""Fixed individual response thresholds (Krieger and Billeter 2000).
+
+Robot i has its own threshold T_i on the colony's energy signal s = 1 - theta
+(a fraction of capacity) and starts foraging when s falls below it. The
+thresholds are fixed for the run: given as a list, or drawn once, uniformly
+in [low, high], from the run's generator. There is no game and no feedback
+from n: the spread of the thresholds alone staggers the response.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms.base import Decentralised, Decision
+
+
+@dataclass(frozen=True)
+class ResponseThreshold(Decentralised):
+    """Forage when the energy signal is below the robot's own fixed threshold."""
+
+    low: float = 0.3
+    high: float = 0.7
+    thresholds: tuple = ()
+
+    name: ClassVar[str] = "response_threshold"
+    feedback: ClassVar[str] = "thresholds"
+    uniform: ClassVar[bool] = False
+    robot_attributes: ClassVar[tuple[str, ...]] = ("threshold",)
+
+    def __post_init__(self) -> None:
+        if not self.low <= self.high:
+            raise ScenarioError(f"mechanism.params.low: must be <= high ({self.high}), got {self.low}")
+
+    def robot_values(self, robots: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Each robot's threshold: the given list, or uniform draws in [low, high]."""
+        if self.thresholds:
+            if len(self.thresholds) != robots:
+                raise ScenarioError(f"mechanism.params.thresholds: needs one per robot ({robots}), "
+                                    f"got {len(self.thresholds)}")
+            return {"threshold": np.asarray(self.thresholds, dtype=np.float64)}
+        return {"threshold": rng.uniform(self.low, self.high, size=robots)}
+
+    def probabilities(self, decision: Decision) -> np.ndarray:
+        """1 where the observed signal 1 - theta is below the robot's threshold, else 0."""
+        signal = 1.0 - np.asarray(decision.theta)
+        return (signal < decision.attributes["threshold"]).astype(np.float64)
+
+    def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
+        """The fraction of a uniform threshold population that responds at theta."""
+        span = self.high - self.low
+        s = 1.0 - theta
+        if span <= 0:
+            return 1.0 if s < self.low else 0.0
+        return float(np.clip((self.high - s) / span, 0.0, 1.0))
+
+    def equilibrium(self, theta: float, n_present: int) -> float:
+        """Expected responders among ``n_present`` robots with uniform thresholds."""
+        return n_present * self.probability(0, theta, n_present)
