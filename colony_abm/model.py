@@ -154,7 +154,7 @@ class ColonyModel(mesa.Model):
             swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
             self._event, self._event_source, swarm.deficit, swarm.distance, self.sources.z, u[1],
             self._constants)
-        if sweeps >= self.scenario.safety.max_iterations:
+        if sweeps > self.scenario.safety.max_iterations:
             self.unresolved_steps += 1
         if raised:
             self._handle_events()

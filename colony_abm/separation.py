@@ -5,7 +5,8 @@ kinematic step, every pair of robots closer than 2 r is pushed apart along
 the line between their centres (each by half the overlap, or the movable
 one by all of it when the other is a static obstacle), then every robot
 outside the disc of radius R - r is put back on its edge. Sweeps repeat
-until the largest overlap is at most ``tolerance`` or ``max_iterations``
+until a sweep finds no overlap above half the ``tolerance`` (it then moves
+nobody, so the state it measured is the final one) or ``max_iterations``
 sweeps have run. Pairs are pushed to 2 r plus half the tolerance, so a
 sweep that resolves a pair leaves a little slack and the iteration settles.
 
@@ -36,7 +37,10 @@ def _unit(i: int, j: int, delta: complex, d: float) -> complex:
 
 @njit(cache=True)
 def _sweep_pairs(z, role, radius, slack):
-    """One Gauss-Seidel sweep over all pairs; return the largest overlap met."""
+    """One Gauss-Seidel sweep: push apart every pair overlapping by more than ``slack``.
+
+    Returns the largest overlap met (before pushing).
+    """
     worst = 0.0
     contact = 2.0 * radius
     n = z.size
@@ -49,7 +53,8 @@ def _sweep_pairs(z, role, radius, slack):
             delta = z[i] - z[j]
             d = abs(delta)
             overlap = contact - d
-            if overlap <= 0.0:
+            if overlap <= slack:
+                worst = max(worst, overlap)
                 continue
             worst = max(worst, overlap)
             u = _unit(i, j, delta, d)
@@ -76,14 +81,19 @@ def into_arena(z, role, limit):
 
 @njit(cache=True)
 def project(z, role, radius, limit, tolerance, max_iterations):
-    """Separate overlapping robots and keep them in the arena; return the sweeps used."""
+    """Separate overlapping robots and keep them in the arena.
+
+    Returns the sweeps used, or ``max_iterations + 1`` if overlaps above the
+    tolerance remain after the last one.
+    """
     into_arena(z, role, limit)
+    slack = 0.5 * tolerance
     for sweep in range(max_iterations):
-        worst = _sweep_pairs(z, role, radius, 0.5 * tolerance)
+        worst = _sweep_pairs(z, role, radius, slack)
+        if worst <= slack:
+            return sweep + 1  # nobody moved in this sweep: every overlap is <= tolerance / 2
         into_arena(z, role, limit)
-        if worst <= tolerance:
-            return sweep + 1
-    return max_iterations
+    return max_iterations + 1
 
 
 @njit(cache=True)

@@ -1,0 +1,115 @@
+"""Survival: Kaplan-Meier curves of time to colony failure, and log-rank tests."""
+
+from __future__ import annotations
+
+import itertools
+from typing import ClassVar
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import seaborn as sns
+
+from colony_abm.report.base import Context, Figure, Section
+from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
+from colony_abm.stats.proportions import holm
+from colony_abm.stats.survival import kaplan_meier, log_rank
+
+
+def durations(summary: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(time to failure or to the end, failed?) per run."""
+    failed = ~summary["survived"].to_numpy(dtype=bool)
+    t = np.where(failed, summary["failure_time"].to_numpy(dtype=float), summary["t_end"].to_numpy(dtype=float))
+    return t, failed
+
+
+class Survival:
+    """Kaplan-Meier curves per mechanism (and per number recruited); log-rank tests."""
+
+    name: ClassVar[str] = "survival"
+    title: ClassVar[str] = "Survival: time to colony failure"
+
+    def applies(self, data: ResultSet) -> bool:
+        return {"survived", "failure_time", "t_end"} <= set(data.summary)
+
+    def run(self, data: ResultSet, context: Context) -> Section:
+        s = data.summary
+        section = Section(self.title)
+        t, failed = durations(s)
+        fig, ax = plt.subplots(figsize=(7.5, 4.2))
+        rows = []
+        for mech in data.mechanisms:
+            mask = (s[MECHANISM] == mech).to_numpy()
+            curve = kaplan_meier(t[mask], failed[mask], context.level)
+            _draw_curve(ax, curve, s["t_end"].max(), context.palette.get(mech), mech)
+            rows.append({"mechanism": mech, "runs": int(mask.sum()), "failures": int(failed[mask].sum()),
+                         "survival at end": float(curve["survival"].iloc[-1]),
+                         "band": f"[{curve['lower'].iloc[-1]:.3f}, {curve['upper'].iloc[-1]:.3f}]"})
+        ax.set(xlabel="time (s)", ylabel="fraction of colonies alive", ylim=(-0.02, 1.02),
+               title="Kaplan-Meier survival per mechanism (all recruitments pooled)")
+        ax.legend(fontsize=8, loc="lower left")
+        section.figures.append(Figure("survival_by_mechanism", fig,
+                                      f"Kaplan-Meier estimates with {context.level:.0%} log(-log) bands."))
+        section.tables.append(("Survival at the end of the runs", pd.DataFrame(rows)))
+        if data.varies(RECRUITED):
+            section.figures.append(self._by_recruited(data, t, failed, context))
+        tests = self._log_rank(data, t, failed)
+        if tests is not None:
+            section.tables.append(("Log-rank tests between mechanisms (Holm-adjusted)", tests))
+            section.results["log_rank"] = tests
+        failures = int(failed.sum())
+        section.text = (f"{failures} of {len(s)} colonies failed. A run that survived to its horizon is "
+                        "censored there. Pairwise log-rank p-values are adjusted for multiple comparisons "
+                        "by Holm's method.")
+        return section
+
+    def _by_recruited(self, data: ResultSet, t: np.ndarray, failed: np.ndarray, context: Context) -> Figure:
+        s = data.summary
+        mechs = data.mechanisms
+        cols = min(3, len(mechs))
+        rows = int(np.ceil(len(mechs) / cols))
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharey=True)
+        counts = sorted(s[RECRUITED].unique())
+        colours = sns.color_palette("viridis", len(counts))
+        for ax, mech in zip(axes.flat, mechs, strict=False):
+            for colour, k in zip(colours, counts, strict=True):
+                mask = ((s[MECHANISM] == mech) & (s[RECRUITED] == k)).to_numpy()
+                if mask.any():
+                    curve = kaplan_meier(t[mask], failed[mask], context.level)
+                    ax.step(curve["time"], curve["survival"], where="post", color=colour, lw=1.2,
+                            label=f"{k}")
+            ax.set(title=mech, xlabel="time (s)", ylim=(-0.02, 1.02))
+        for ax in axes.flat[len(mechs):]:
+            ax.axis("off")
+        axes[0, 0].set_ylabel("fraction alive")
+        axes[0, 0].legend(title="recruited", fontsize=7, ncol=2)
+        fig.tight_layout()
+        return Figure("survival_by_recruited", fig, "Kaplan-Meier curves per number of robots recruited.")
+
+    def _log_rank(self, data: ResultSet, t: np.ndarray, failed: np.ndarray) -> pd.DataFrame | None:
+        mechs = data.mechanisms
+        if len(mechs) < 2 or not failed.any():
+            return None
+        group = data.summary[MECHANISM].to_numpy()
+        rows = []
+        for a, b in itertools.combinations(mechs, 2):
+            mask = (group == a) | (group == b)
+            if not failed[mask].any():
+                rows.append({"a": a, "b": b, "chi2": 0.0, "p": 1.0})
+                continue
+            res = log_rank(t[mask], failed[mask], group[mask])
+            rows.append({"a": a, "b": b, "chi2": res.statistic, "p": res.p_value})
+        table = pd.DataFrame(rows)
+        table["p (Holm)"] = holm(table["p"].tolist())
+        overall = log_rank(t, failed, group)
+        table.attrs["overall"] = (overall.statistic, overall.df, overall.p_value)
+        return table
+
+
+def _draw_curve(ax, curve: pd.DataFrame, t_end: float, colour, label: str) -> None:
+    times = np.r_[curve["time"], t_end]
+    surv = np.r_[curve["survival"], curve["survival"].iloc[-1]]
+    lower = np.r_[curve["lower"], curve["lower"].iloc[-1]]
+    upper = np.r_[curve["upper"], curve["upper"].iloc[-1]]
+    ax.step(times, surv, where="post", color=colour, lw=1.6, label=label)
+    ax.fill_between(times, lower, upper, step="post", color=colour, alpha=0.15)

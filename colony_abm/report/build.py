@@ -1,0 +1,51 @@
+"""Building a report: run the recipe's analyses that apply, then render."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import seaborn as sns
+
+from colony_abm.report.base import Context, Section
+from colony_abm.report.data import ResultSet
+from colony_abm.report.recipe import Recipe, load_recipe
+from colony_abm.report.render import render_all
+
+ALL_MECHANISMS = ("negative_feedback", "monotone_utility", "positive_feedback",
+                  "positive_feedback_best_response", "no_feedback", "response_threshold", "centralised")
+
+
+def palette(mechanisms: list[str]) -> dict[str, tuple]:
+    """One colour per mechanism, the same in every report (colour-blind safe)."""
+    colours = sns.color_palette("colorblind", len(ALL_MECHANISMS) + 3)
+    extra = iter(colours[len(ALL_MECHANISMS):])
+    known = dict(zip(ALL_MECHANISMS, colours, strict=False))
+    return {m: known.get(m) or next(extra, (0.4, 0.4, 0.4)) for m in mechanisms}
+
+
+def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
+    """The sections of the recipe whose analyses apply to ``data``."""
+    from colony_abm.report.analyses import REGISTRY
+
+    context = Context(options=recipe.options, palette=palette(data.mechanisms), seed=recipe.seed)
+    sns.set_theme(style="whitegrid", context="notebook")
+    out = []
+    for name in recipe.analyses:
+        analysis = REGISTRY[name]()
+        if analysis.applies(data):
+            section = analysis.run(data, context)
+            context.earlier[name] = section
+            out.append(section)
+    return out
+
+
+def build_report(data: ResultSet, out: str | Path, recipe: Recipe | str | Path | None = None) -> Path:
+    """Write ``report.html`` and ``report.md`` for ``data`` into ``out``; return the HTML path."""
+    if not isinstance(recipe, Recipe):
+        recipe = load_recipe(recipe)
+    page, _ = render_all(recipe.title, sections(data, recipe), Path(out))
+    return page

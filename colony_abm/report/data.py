@@ -1,0 +1,95 @@
+"""A batch result set as the analyses see it: tidy tables with named roles.
+
+Whatever the experiment's factors were called, the analyses read three
+roles from the summary table: ``mechanism`` (the allocation mechanism of a
+run), ``recruited`` (robots the human took) and ``choice`` (which robots).
+They come from the factors when the experiment varied them, else from the
+base scenario (one value for every run).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+MECHANISM, RECRUITED, CHOICE = "mechanism", "recruited", "choice"
+
+
+@dataclass
+class ResultSet:
+    """The tables of one batch experiment."""
+
+    summary: pd.DataFrame
+    timeseries: pd.DataFrame | None = None
+    errors: pd.DataFrame = field(default_factory=pd.DataFrame)
+    manifest: dict[str, Any] = field(default_factory=dict)
+    folder: Path | None = None
+
+    def __post_init__(self) -> None:
+        self.summary = with_roles(self.summary, self.manifest)
+
+    @property
+    def mechanisms(self) -> list[str]:
+        """The mechanisms run, in a stable order (negative feedback first)."""
+        names = sorted(self.summary[MECHANISM].astype(str).unique())
+        return sorted(names, key=lambda n: (n != "negative_feedback", n))
+
+    @property
+    def has_timeseries(self) -> bool:
+        return self.timeseries is not None and len(self.timeseries) > 0
+
+    def varies(self, role: str) -> bool:
+        """Whether the runs differ in ``role``."""
+        return role in self.summary and self.summary[role].nunique() > 1
+
+
+def with_roles(summary: pd.DataFrame, manifest: dict[str, Any]) -> pd.DataFrame:
+    """The summary with the ``mechanism``, ``recruited`` and ``choice`` columns resolved."""
+    df = summary.copy()
+    base = manifest.get("base_scenario", {}) or {}
+    if MECHANISM not in df or (df[MECHANISM].dtype == object and df[MECHANISM].map(type).eq(dict).any()):
+        source = next((c for c in ("mechanism.name", MECHANISM) if c in df), None)
+        if source is not None:
+            df[MECHANISM] = df[source].map(_mechanism_name)
+        else:
+            df[MECHANISM] = (base.get("mechanism") or {}).get("name", "negative_feedback")
+    df[MECHANISM] = df[MECHANISM].map(_mechanism_name).astype(str)
+    if RECRUITED not in df:
+        df[RECRUITED] = df.get("recruit.count", 0)
+    if CHOICE not in df:
+        if "recruit.choice" in df:
+            df[CHOICE] = df["recruit.choice"]
+        else:
+            events = (base.get("human") or {}).get("recruitments") or [{}]
+            df[CHOICE] = events[0].get("choice", "random")
+    df[RECRUITED] = df[RECRUITED].astype(np.int64)
+    df[CHOICE] = df[CHOICE].astype(str)
+    df["survived"] = df["survived"].astype(bool)
+    return df
+
+
+def _mechanism_name(value: Any) -> str:
+    if isinstance(value, dict):
+        return str(value.get("name", "?"))
+    if isinstance(value, str) and value.startswith("{"):
+        import json
+
+        try:
+            return str(json.loads(value).get("name", value))
+        except ValueError:
+            return value
+    return str(value)
+
+
+def load_results(folder: str | Path) -> ResultSet:
+    """The result set of a batch output folder (its committed parts only)."""
+    from colony_abm.batch.store import open_store
+
+    store = open_store(folder)
+    timeseries = store.timeseries()
+    return ResultSet(store.summary(), timeseries if len(timeseries) else None, store.errors(),
+                     dict(store.manifest), Path(folder))

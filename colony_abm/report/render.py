@@ -1,0 +1,120 @@
+"""Rendering a report: Markdown with PNG files beside it, and one self-contained HTML file.
+
+The HTML embeds every figure as a base64 PNG and its own stylesheet, so it
+opens offline in any browser.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from colony_abm.report.base import Figure, Section
+
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
+padding:0 1em;color:#222;line-height:1.45}
+h1{border-bottom:2px solid #2e86c1;padding-bottom:.2em}h2{margin-top:1.8em;color:#1f4e79}
+table{border-collapse:collapse;margin:.8em 0;font-size:.85em}th,td{border:1px solid #ccc;padding:3px 7px}
+th{background:#eef4fa}figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}
+figcaption{font-size:.85em;color:#555}.supported{background:#d5f5e3}.not-supported{background:#fadbd8}
+.inconclusive{background:#fcf3cf}code{background:#f4f4f4;padding:0 3px}
+"""
+
+
+def _png(fig: Figure) -> bytes:
+    buffer = io.BytesIO()
+    fig.figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    return buffer.getvalue()
+
+
+def markdown(title: str, sections: list[Section], folder: Path, images: dict[str, bytes]) -> str:
+    """The report as Markdown; figures are written as PNG files into ``folder``."""
+    out = [f"# {title}", ""]
+    for section in sections:
+        out += [f"## {section.title}", "", section.text, ""]
+        for caption, table in section.tables:
+            out += [f"**{caption}**", "", _md_table(table), ""]
+        for fig in section.figures:
+            (folder / f"{fig.name}.png").write_bytes(images[fig.name])
+            out += [f"![{fig.caption}]({fig.name}.png)", "", f"*{fig.caption}*", ""]
+    return "\n".join(out)
+
+
+def _md_table(table: pd.DataFrame) -> str:
+    cols = [str(c) for c in table.columns]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for row in table.itertuples(index=False):
+        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value).replace("|", "\\|")
+
+
+def to_html(title: str, sections: list[Section], images: dict[str, bytes]) -> str:
+    """The report as one self-contained HTML page."""
+    body = [f"<h1>{html.escape(title)}</h1>"]
+    for section in sections:
+        body.append(f"<h2>{html.escape(section.title)}</h2>")
+        body.append(_paragraphs(section.text))
+        for caption, table in section.tables:
+            body.append(f"<h4>{html.escape(caption)}</h4>")
+            body.append(_html_table(table))
+        for fig in section.figures:
+            data = base64.b64encode(images[fig.name]).decode("ascii")
+            body.append(f'<figure id="{fig.name}"><img alt="{html.escape(fig.caption)}" '
+                        f'src="data:image/png;base64,{data}"><figcaption>{html.escape(fig.caption)}'
+                        "</figcaption></figure>")
+    return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}"
+            f"</title><style>{CSS}</style></head><body>{''.join(body)}</body></html>\n")
+
+
+def _paragraphs(text: str) -> str:
+    items = [line[2:] for line in text.splitlines() if line.startswith("- ")]
+    if items and len(items) == len([x for x in text.splitlines() if x.strip()]):
+        return "<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>"
+    return "".join(f"<p>{_inline(p)}</p>" for p in text.split("\n\n") if p.strip())
+
+
+def _inline(text: str) -> str:
+    import re
+
+    out = html.escape(text)
+    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
+    out = re.sub(r"`(.+?)`", r"<code>\1</code>", out)
+    return re.sub(r"\*(.+?)\*", r"<i>\1</i>", out)
+
+
+def _html_table(table: pd.DataFrame) -> str:
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in table.columns)
+    rows = []
+    for row in table.itertuples(index=False):
+        cells = []
+        for col, value in zip(table.columns, row, strict=True):
+            css = f' class="{str(value).replace(" ", "-")}"' if col == "verdict" else ""
+            cells.append(f"<td{css}>{html.escape(_cell(value))}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+
+
+def render_all(title: str, sections: list[Section], folder: Path) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.md`` (with PNGs) into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    images = {fig.name: _png(fig) for s in sections for fig in s.figures}
+    for s in sections:
+        for fig in s.figures:
+            plt.close(fig.figure)
+    md = folder / "report.md"
+    md.write_text(markdown(title, sections, folder, images))
+    page = folder / "report.html"
+    page.write_text(to_html(title, sections, images))
+    return page, md

@@ -1,0 +1,1 @@
+"""Statistics for batch results: survival curves, proportions, regression, bootstrap."""

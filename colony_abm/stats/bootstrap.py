@@ -1,0 +1,29 @@
+"""Percentile bootstrap intervals, reproducible by seed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+
+def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable[..., float], seed: int = 0,
+                 resamples: int = 2000, level: float = 0.95) -> tuple[float, float, float]:
+    """(estimate, lower, upper) of ``statistic(*samples)``, each sample resampled independently.
+
+    The generator is ``default_rng(SeedSequence(seed))``: the same seed gives the same interval.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    arrays = [np.asarray(s, dtype=np.float64) for s in samples]
+    estimate = float(statistic(*arrays))
+    draws = np.empty(resamples)
+    for b in range(resamples):
+        draws[b] = statistic(*(a[rng.integers(0, a.size, a.size)] for a in arrays))
+    alpha = (1 - level) / 2
+    lower, upper = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(lower), float(upper)
+
+
+def mean_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """mean(a) - mean(b)."""
+    return float(np.mean(a) - np.mean(b))
