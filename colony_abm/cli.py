@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from colony_abm import report_command
 from colony_abm.errors import ColonyError, ScenarioError
 
 EXIT_BAD_INPUT = 2
@@ -32,6 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
     sub.add_parser("presets", help="list the scenario presets")
     sub.add_parser("mechanisms", help="list the allocation mechanisms")
+    report_command.add_parser(sub)
     game = sub.add_parser("game", help="analyse a mechanism's game: bounds, n*, p tables, figure")
     game.add_argument("mechanism", help="a registered mechanism name (see colony-abm mechanisms)")
     game.add_argument("--robots", type=int, default=12, help="robots present N (default 12)")
@@ -57,6 +59,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _mechanisms()
         if args.command == "game":
             return _game(args)
+        if args.command == "report":
+            return report_command.run(args)
     except ColonyError as exc:
         print(f"colony-abm: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -61,6 +61,9 @@ class Survival:
         section.text = (f"{failures} of {len(s)} colonies failed. A run that survived to its horizon is "
                         "censored there. Pairwise log-rank p-values are adjusted for multiple comparisons "
                         "by Holm's method.")
+        if tests is not None:
+            chi2, df, p = tests.attrs["overall"]
+            section.text += f" Log-rank test across all mechanisms: chi2 = {chi2:.2f} on {df} df, p = {p:.3g}."
         return section
 
     def _by_recruited(self, data: ResultSet, t: np.ndarray, failed: np.ndarray, context: Context) -> Figure:

@@ -1,0 +1,28 @@
+"""The HTML report in a real headless browser: every figure loads, the claims table is there."""
+
+from __future__ import annotations
+
+from browser import ARTIFACTS, page
+from synthetic import result_set
+from test_report import TRUE
+
+from colony_abm.report import build_report
+
+
+def test_the_report_opens_offline_with_every_figure_and_the_claims_table(tmp_path):
+    report = build_report(result_set(runs=30, with_timeseries=True, **TRUE), tmp_path / "report")
+    with page(tmp_path) as p:
+        p.route("**/*", lambda route: route.abort() if not route.request.url.startswith(("file:", "data:"))
+                else route.continue_())  # offline: anything from the network would fail
+        p.goto(report.as_uri())
+        images = p.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
+        assert len(images) >= 5
+        assert all(complete and width > 100 for complete, width in images)
+        headers = p.eval_on_selector_all("h2", "els => els.map(e => e.textContent)")
+        assert "The paper's claims, tested" in headers
+        verdicts = p.eval_on_selector_all("td.supported, td.not-supported, td.inconclusive",
+                                          "els => els.map(e => e.textContent)")
+        assert len(verdicts) == 5
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        p.screenshot(path=str(ARTIFACTS / "report.png"), full_page=False)
+    assert (ARTIFACTS / "report.png").stat().st_size > 10_000
