@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from colony_abm import batch_command
 from colony_abm.errors import ColonyError, ScenarioError
 
 EXIT_BAD_INPUT = 2
@@ -31,6 +32,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario value, e.g. --set arena.radius=40 (repeatable)")
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
     sub.add_parser("presets", help="list the scenario presets")
+    batch_command.add_parser(sub)
     return parser
 
 
@@ -38,6 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
+        if hasattr(args, "handler"):
+            return args.handler(args)
         if args.command == "run":
             return _run(args)
         if args.command == "presets":

@@ -16,6 +16,9 @@ import pandas as pd
 from colony_abm.model import ColonyModel
 from colony_abm.recording import Snapshot
 from colony_abm.scenario import Scenario, load
+from colony_abm.switching import ACTIVE
+
+ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
 
 TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
 VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
@@ -83,9 +86,17 @@ def collect(model: ColonyModel) -> RunResult:
 
 
 def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dict[str, Any]:
-    """The outcome of a run: survival, energy and allocation figures."""
+    """The outcome of a run: survival, energy and allocation figures.
+
+    ``failure_time`` is None for a colony that survived; ``recruited`` counts
+    the robots the human took and ``recruited_active`` those of them that were
+    foraging or returning. For recruitment i, ``recruitment{i}_time`` is the
+    step at which it happened, and the ``before``/``after`` figures split the
+    run there (after includes that step).
+    """
     kinds = events["kind"]
     deliveries = events[kinds == "delivery"]
+    recruited = events[kinds == "recruit"]
     out: dict[str, Any] = {
         "survived": model.failure_time is None,
         "t_end": float(model.t_end),
@@ -99,10 +110,13 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "mean_n_active": float(ts["n_active"].mean()),
         "mean_n_star": float(ts["n_star"].mean()),
         "separation_unresolved_steps": int(model.unresolved_steps),
+        "recruited": int(len(recruited)),
+        "recruited_active": int(recruited["from_state"].isin(ACTIVE_NAMES).sum()),
     }
     for i, rec in enumerate(model.recruitments):
         cut = model.time_of(model.step_at(rec.time))
         before, after = ts[ts["t"] < cut], ts[ts["t"] >= cut]
+        out[f"recruitment{i}_time"] = float(cut)
         for label, part in (("before", before), ("after", after)):
             out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(part["system_energy"])
             out[f"recruitment{i}_{label}_min_system_energy"] = _min(part["system_energy"])

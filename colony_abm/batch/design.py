@@ -1,0 +1,167 @@
+"""Designs: which factor values an experiment runs.
+
+- ``grid``: every combination of the factors' levels (a full factorial). A
+  factor is a list of levels, or an inclusive range ``{from = 0, to = 11}``
+  (optional ``step``, default 1).
+- ``lhs`` / ``sobol``: ``count`` points of a Latin hypercube or a scrambled
+  Sobol sequence (``scipy.stats.qmc``) over the unit cube, one dimension per
+  factor, mapped to ``{low = 20.0, high = 40.0}`` (uniform), ``{low = 1,
+  high = 24, integer = true}`` (integers, both ends included) or a list of
+  levels (each level an equal share of the axis). The scrambling comes from
+  the experiment's root seed. Sobol points are a prefix sequence: raising
+  ``count`` keeps the earlier points (and so their keys and seeds).
+
+Every factor's values have one kind (strings, numbers, booleans, or tables
+and lists, which the summary stores as JSON text); numbers become floats if
+any level is a float.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from colony_abm.batch import seeds
+from colony_abm.errors import ScenarioError
+
+KINDS = ("grid", "lhs", "sobol")
+Point = dict[str, Any]
+
+
+def points(kind: str, factors: Mapping[str, Any], count: Any, root_seed: int) -> list[Point]:
+    """The design's points, in a fixed order; raise ScenarioError on a bad design."""
+    if kind not in KINDS:
+        raise ScenarioError(f"design.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "grid":
+        if count is not None:
+            raise ScenarioError("design.count: only for a sampled design (lhs or sobol), not a grid")
+        return _grid(factors)
+    return _sample(kind, factors, _count(count), root_seed)
+
+
+def _count(count: Any) -> int:
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ScenarioError(f"design.count: must be a positive integer, got {count!r}")
+    return count
+
+
+# ---------------------------------------------------------------- grid
+
+
+def _grid(factors: Mapping[str, Any]) -> list[Point]:
+    names = list(factors)
+    axes = [_levels(name, factors[name]) for name in names]
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*axes)]
+
+
+def _levels(name: str, spec: Any) -> list[Any]:
+    where = f"factors.{name}"
+    if isinstance(spec, Mapping):
+        levels = _range(where, spec)
+    elif isinstance(spec, list):
+        levels = list(spec)
+    else:
+        raise ScenarioError(f"{where}: must be a list of levels or a range {{from, to}}, got {spec!r}")
+    if not levels:
+        raise ScenarioError(f"{where}: has no levels, so the grid is empty")
+    return _one_kind(where, levels)
+
+
+def _range(where: str, spec: Mapping[str, Any]) -> list[Any]:
+    if set(spec) - {"from", "to", "step"} or not {"from", "to"} <= set(spec):
+        raise ScenarioError(f"{where}: a range is {{from = A, to = B}} with an optional step, got {dict(spec)}")
+    start, stop, step = spec["from"], spec["to"], spec.get("step", 1)
+    for label, value in (("from", start), ("to", stop), ("step", step)):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"{where}.{label}: must be a number, got {value!r}")
+    if step <= 0:
+        raise ScenarioError(f"{where}.step: must be > 0, got {step}")
+    n = math.floor((stop - start) / step + 1e-9) + 1
+    values = [start + i * step for i in range(max(n, 0))]
+    return [int(v) for v in values] if all(isinstance(v, int) for v in (start, step)) else values
+
+
+def _one_kind(where: str, levels: list[Any]) -> list[Any]:
+    kinds = {_kind(v) for v in levels}
+    if len(kinds) > 1:
+        raise ScenarioError(f"{where}: levels must be of one kind, got {', '.join(sorted(kinds))}")
+    if kinds == {"number"} and any(isinstance(v, float) for v in levels):
+        levels = [float(v) for v in levels]
+    return levels
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "boolean"
+    if isinstance(value, int | float):
+        return "number"
+    if isinstance(value, str):
+        return "string"
+    return "table or list"
+
+
+# ---------------------------------------------------------------- samples
+
+
+def _sample(kind: str, factors: Mapping[str, Any], count: int, root_seed: int) -> list[Point]:
+    if not factors:
+        raise ScenarioError(f"factors: a {kind} design needs at least one factor")
+    names = list(factors)
+    maps = [_axis(name, factors[name]) for name in names]
+    unit = _unit_cube(kind, len(names), count, root_seed)
+    return [{name: f(u) for name, f, u in zip(names, maps, row, strict=True)} for row in unit]
+
+
+def _unit_cube(kind: str, d: int, count: int, root_seed: int) -> np.ndarray:
+    from scipy.stats import qmc
+
+    rng = seeds.stream(root_seed, f"design:{kind}")
+    if kind == "lhs":
+        return qmc.LatinHypercube(d, rng=rng).random(count)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*balance properties.*")  # counts need not be 2^m
+        return qmc.Sobol(d, scramble=True, rng=rng).random(count)
+
+
+def _axis(name: str, spec: Any):
+    where = f"factors.{name}"
+    if isinstance(spec, list):
+        levels = _one_kind(where, list(spec))
+        if not levels:
+            raise ScenarioError(f"{where}: has no levels")
+        return lambda u: levels[min(int(u * len(levels)), len(levels) - 1)]
+    if not isinstance(spec, Mapping) or set(spec) - {"low", "high", "integer"} or not {"low", "high"} <= set(spec):
+        raise ScenarioError(
+            f"{where}: a sampled factor is {{low = A, high = B}} (optional integer = true) or a list, got {spec!r}")
+    low, high = spec["low"], spec["high"]
+    for label, value in (("low", low), ("high", high)):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"{where}.{label}: must be a number, got {value!r}")
+    if not high > low:
+        raise ScenarioError(f"{where}: high must be > low, got low = {low}, high = {high}")
+    integer = spec.get("integer", False)
+    if not isinstance(integer, bool):
+        raise ScenarioError(f"{where}.integer: must be true or false, got {integer!r}")
+    if integer:
+        if not (isinstance(low, int) and isinstance(high, int)):
+            raise ScenarioError(f"{where}: an integer factor needs integer low and high")
+        span = high - low + 1
+        return lambda u: int(low + min(int(u * span), span - 1))
+    return lambda u: float(low + u * (high - low))
+
+
+def column_value(value: Any) -> Any:
+    """A factor value as a flat summary cell: tables and lists become JSON text."""
+    import json
+
+    return value if isinstance(value, str | int | float | bool) else json.dumps(value, sort_keys=True)
+
+
+def count_runs(design: Sequence[Point], replicates: int) -> int:
+    """The number of runs of a design."""
+    return len(design) * replicates

@@ -1,0 +1,117 @@
+"""Where runs execute, behind one ``concurrent.futures.Executor`` interface.
+
+- ``serial``: in this process, one run after another (a future is done when
+  ``submit`` returns);
+- ``pool`` (the default): a ``ProcessPoolExecutor`` with one worker per core;
+- ``dask``: a Dask distributed cluster, either an existing scheduler
+  (``scheduler="tcp://host:8786"``, e.g. one started by dask-jobqueue on
+  SLURM) or a ``LocalCluster`` of ``dask_local`` single-threaded worker
+  processes started for the batch.
+
+Start method: importing Mesa sets the *global* start method to ``spawn``, and
+forking a parent that runs threads (Dask's, tqdm's) is unsafe. The pool
+therefore takes its own context, never the global one: ``forkserver`` where
+the platform has it (a clean single-threaded server process that has already
+imported colony_abm forks each worker: cheap starts, nothing inherited from
+the parent's threads), else ``spawn``. The server preloads only colony_abm's
+worker module, never the caller's ``__main__``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+from colony_abm.errors import ColonyError
+
+KINDS = ("serial", "pool", "dask")
+WORKER_MODULE = "colony_abm.batch.worker"
+
+
+class SchedulerError(ColonyError, ConnectionError):
+    """The Dask scheduler could not be reached (one line, before any run starts)."""
+
+
+class SerialExecutor(Executor):
+    """Runs each submitted call at once, in this process."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # handed to the caller through the future, as a pool would
+            future.set_exception(exc)
+        return future
+
+
+@dataclass
+class Backend:
+    """An executor, how many runs it does at once, and what to call it in messages."""
+
+    executor: Executor
+    workers: int
+    name: str
+
+
+def cores() -> int:
+    """The cores this process may use."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def local_context() -> multiprocessing.context.BaseContext:
+    """The pool's start method: forkserver (preloading the worker module) where available, else spawn."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload([WORKER_MODULE])
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+@contextmanager
+def backend(kind: str = "pool", workers: int | None = None, scheduler: str | None = None,
+            dask_local: int | None = None, connect_timeout: float = 5.0) -> Iterator[Backend]:
+    """An executor of ``kind``, shut down on leaving; Dask connects (or fails) on entering."""
+    if kind not in KINDS:
+        raise ColonyError(f"executor: must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "serial":
+        yield Backend(SerialExecutor(), 1, "serial")
+    elif kind == "pool":
+        n = workers or cores()
+        with ProcessPoolExecutor(max_workers=n, mp_context=local_context()) as pool:
+            yield Backend(pool, n, f"local pool of {n}")
+    else:
+        with _dask(scheduler, dask_local, connect_timeout) as found:
+            yield found
+
+
+@contextmanager
+def _dask(scheduler: str | None, dask_local: int | None, timeout: float) -> Iterator[Backend]:
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=dask_local or cores(), threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        scheduler = cluster.scheduler_address
+    try:
+        client = Client(scheduler, timeout=f"{timeout}s")
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise SchedulerError(f"--scheduler: cannot reach the Dask scheduler at {scheduler} "
+                             f"within {timeout:g} s ({type(exc).__name__})") from None
+    try:
+        threads = sum(client.nthreads().values()) or 1
+        where = "Dask LocalCluster" if cluster is not None else f"Dask scheduler {scheduler}"
+        yield Backend(client.get_executor(pure=False), threads, f"{where} ({threads} worker threads)")
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

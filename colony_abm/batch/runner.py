@@ -1,0 +1,132 @@
+"""Running an experiment: chunks of runs out to an executor, rows streamed into the store.
+
+The parent validates the experiment, connects to the executor, opens the
+store, skips the keys it already holds, and submits the remaining runs in
+chunks, with a bounded number of chunks in flight (so 100,000 runs never
+become 100,000 futures). Each finished chunk's rows go to the store, which
+writes them as Parquet parts. Results do not depend on the executor, the
+chunking or the completion order: each run's seed comes from its key.
+"""
+
+from __future__ import annotations
+
+import itertools
+import tempfile
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from colony_abm.batch import executors, progress
+from colony_abm.batch.experiment import Experiment, Run, load_experiment
+from colony_abm.batch.store import Store
+from colony_abm.batch.worker import Chunk, ChunkResult, run_chunk
+
+IN_FLIGHT_PER_WORKER = 3
+MAX_CHUNK = 64
+
+
+class BatchWarning(UserWarning):
+    """Some runs of a batch raised; they are in the store's errors table."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a batch ended: the store, the run count, the runs done now and the failures."""
+
+    store: Store
+    total: int
+    ran: int
+    failed: int
+
+
+def run_experiment(experiment: str | Path | Mapping[str, Any] | Experiment,
+                   out: str | Path | None = None, *, executor: str | Executor = "pool",
+                   workers: int | None = None, scheduler: str | None = None,
+                   dask_local: int | None = None, resume: bool = False,
+                   show_progress: bool | None = None, part_size: int = 500) -> pd.DataFrame:
+    """Run (or, with ``resume``, complete) an experiment; return its summary table.
+
+    ``executor`` is ``"serial"``, ``"pool"`` (default: all cores, or ``workers``),
+    ``"dask"`` (with ``scheduler`` or ``dask_local``) or any
+    ``concurrent.futures.Executor``. ``out`` is the store folder; without one, a
+    temporary folder is used and removed. Runs that raise are left out of the
+    table, recorded in the store's errors table and reported by a BatchWarning.
+    """
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="colony-batch-") as tmp:
+            return run_experiment(experiment, Path(tmp) / "store", executor=executor, workers=workers,
+                                  scheduler=scheduler, dask_local=dask_local,
+                                  show_progress=show_progress, part_size=part_size)
+    outcome = execute(experiment, out, executor=executor, workers=workers, scheduler=scheduler,
+                      dask_local=dask_local, resume=resume, show_progress=show_progress,
+                      part_size=part_size)
+    if outcome.failed:
+        warnings.warn(f"{outcome.failed} of {outcome.total} runs failed; see the errors table in {out}",
+                      BatchWarning, stacklevel=2)
+    return outcome.store.summary()
+
+
+def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | Path, *,
+            executor: str | Executor = "pool", workers: int | None = None,
+            scheduler: str | None = None, dask_local: int | None = None, resume: bool = False,
+            show_progress: bool | None = None, part_size: int = 500,
+            chunk_size: int | None = None) -> Outcome:
+    """Validate, connect, then run every run the store does not hold yet."""
+    exp = load_experiment(experiment)
+    with _backend(executor, workers, scheduler, dask_local) as found:
+        store = Store.prepare(out, exp, resume)
+        store.part_size = part_size
+        skip = store.finished_keys()
+        todo = len(exp) - len(skip)
+        size = chunk_size or _chunk_size(todo, found.workers)
+        chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), size))
+        ran = 0
+        with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
+            try:
+                for result in _stream(found.executor, chunks, found.workers * IN_FLIGHT_PER_WORKER):
+                    store.add(result)
+                    ran += len(result)
+                    bar.update(len(result))
+            finally:
+                store.flush()
+    return Outcome(store, len(exp), ran, store.failed)
+
+
+def _backend(executor: str | Executor, workers: int | None, scheduler: str | None,
+             dask_local: int | None):
+    if isinstance(executor, Executor):
+        from contextlib import nullcontext
+
+        return nullcontext(executors.Backend(executor, workers or executors.cores(), "given executor"))
+    if executor == "pool" and (scheduler or dask_local):
+        executor = "dask"
+    return executors.backend(executor, workers, scheduler, dask_local)
+
+
+def _chunk_size(todo: int, workers: int) -> int:
+    """About eight chunks per worker, at most MAX_CHUNK runs each (progress and balance)."""
+    return max(1, min(MAX_CHUNK, todo // (workers * 8)))
+
+
+def _batched(runs: Iterable[Run], size: int) -> Iterator[list[Run]]:
+    iterator = iter(runs)
+    while chunk := list(itertools.islice(iterator, size)):
+        yield chunk
+
+
+def _stream(executor: Executor, chunks: Iterable[Chunk], limit: int) -> Iterator[ChunkResult]:
+    """Results of the chunks as they finish, with at most ``limit`` chunks in flight."""
+    pending: set[Future] = set()
+    for chunk in chunks:
+        pending.add(executor.submit(run_chunk, chunk))
+        if len(pending) >= limit:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            yield from (f.result() for f in done)
+    while pending:
+        done, pending = wait(pending, return_when=FIRST_COMPLETED)
+        yield from (f.result() for f in done)

@@ -1,0 +1,229 @@
+"""The result store: Parquet parts streamed to disk as runs finish, and a manifest.
+
+Layout of an output folder::
+
+    manifest.json              the experiment's fingerprint, run count and committed parts
+    summary/part-000001.parquet      one row per finished run
+    errors/part-000001.parquet       one row per run that raised (key, error, traceback)
+    timeseries/part-000001.parquet   the runs' timeseries, if the experiment keeps them
+
+The rule that loses nothing: every file is written to a temporary name and
+moved into place with ``os.replace`` (atomic), so a file is whole or absent.
+Part N's timeseries and errors are written first and its summary last: the
+summary part is the commit. On opening, temporary files and the companions of
+an uncommitted part are deleted, and the finished keys are read back from the
+committed parts (summary and errors), which are the truth; the manifest is
+rewritten from them. So a parent killed at any instant leaves a store that
+``--resume`` completes with no run lost and none duplicated.
+
+Memory is bounded: the parent holds the keys already finished and at most
+``part_size`` rows (or ``max_timeseries_rows`` timeseries rows) before they
+are written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from colony_abm.batch.experiment import Experiment
+from colony_abm.batch.worker import IDENTITY, ChunkResult
+from colony_abm.errors import ScenarioError
+
+FORMAT = 1
+MANIFEST = "manifest.json"
+TABLES = ("summary", "errors", "timeseries")
+TMP = ".tmp"
+
+
+class Store:
+    """An experiment's output folder, open for reading or for adding results."""
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        self.manifest: dict[str, Any] = {}
+        self._buffer = ChunkResult()
+        self._buffer_ts_rows = 0
+        self._last_flush = time.monotonic()
+        self.part_size = 500
+        self.max_timeseries_rows = 200_000
+        self.flush_seconds = 10.0
+
+    # ------------------------------------------------------------ opening
+
+    @classmethod
+    def open(cls, folder: str | Path, tidy: bool = False) -> Store:
+        """An existing store; with ``tidy``, uncommitted files are removed and the manifest rebuilt.
+
+        Only the writer tidies: a reader sees the committed parts and touches nothing.
+        """
+        store = cls(folder)
+        path = store.folder / MANIFEST
+        if not path.is_file():
+            raise ScenarioError(f"--out: {store.folder} holds no experiment (no {MANIFEST})")
+        store.manifest = json.loads(path.read_text())
+        if tidy:
+            store._tidy()
+        return store
+
+    @classmethod
+    def prepare(cls, folder: str | Path, experiment: Experiment, resume: bool) -> Store:
+        """The store to write ``experiment`` into; refuse to mix two experiments or runs."""
+        folder = Path(folder)
+        if folder.exists() and not folder.is_dir():
+            raise ScenarioError(f"--out: {folder} exists and is not a folder")
+        if (folder / MANIFEST).is_file():
+            if not resume:
+                raise ScenarioError(
+                    f"--out: {folder} already holds an experiment; add --resume to complete it")
+            store = cls.open(folder, tidy=True)
+            if store.manifest.get("fingerprint") != experiment.fingerprint():
+                raise ScenarioError(f"--resume: {folder} holds a different experiment "
+                                    f"({store.manifest.get('experiment')!r}, other settings)")
+            return store
+        if folder.is_dir() and any(folder.iterdir()):
+            raise ScenarioError(f"--out: {folder} is not empty and holds no experiment")
+        store = cls(folder)
+        for table in TABLES:
+            (folder / table).mkdir(parents=True, exist_ok=True)
+        store.manifest = {"format": FORMAT, "experiment": experiment.name,
+                          "fingerprint": experiment.fingerprint(), "runs": len(experiment),
+                          "factors": experiment.factor_names, "design": experiment.design_kind,
+                          "replicates": experiment.replicates, "seed": experiment.seed, "parts": []}
+        store._write_manifest()
+        return store
+
+    def _tidy(self) -> None:
+        committed = {p.name for p in (self.folder / "summary").glob("part-*.parquet")}
+        for table in TABLES:
+            folder = self.folder / table
+            folder.mkdir(exist_ok=True)
+            for path in folder.iterdir():
+                if path.name.endswith(TMP) or (table != "summary" and path.name not in committed):
+                    path.unlink()
+        self.manifest["parts"] = [self._describe(name) for name in sorted(committed)]
+        self._write_manifest()
+
+    def _describe(self, name: str) -> dict[str, Any]:
+        counts = {t: _rows(self.folder / t / name) for t in TABLES}
+        return {"part": name, "runs": counts["summary"], "failed": counts["errors"],
+                "timeseries_rows": counts["timeseries"]}
+
+    # ------------------------------------------------------------ reading
+
+    def _parts(self, table: str) -> list[Path]:
+        """The committed parts of ``table``: those whose summary part exists."""
+        committed = {p.name for p in (self.folder / "summary").glob("part-*.parquet")}
+        folder = self.folder / table
+        return sorted(p for p in folder.glob("part-*.parquet") if p.name in committed)
+
+    def finished_keys(self) -> set[str]:
+        """Keys of every run already recorded, finished or failed."""
+        keys: set[str] = set()
+        for table in ("summary", "errors"):
+            for path in self._parts(table):
+                keys.update(pd.read_parquet(path, columns=["key"])["key"].tolist())
+        return keys
+
+    def table(self, name: str) -> pd.DataFrame:
+        """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
+        frames = [pd.read_parquet(p) for p in self._parts(name)]
+        frames = [f for f in frames if len(f)]
+        if not frames:
+            return pd.DataFrame(columns=list(IDENTITY))
+        sort = ["run", "t"] if name == "timeseries" else ["run"]
+        return pd.concat(frames, ignore_index=True).sort_values(sort, kind="stable").reset_index(drop=True)
+
+    def summary(self) -> pd.DataFrame:
+        """One row per finished run, sorted by its position in the design."""
+        return self.table("summary")
+
+    def errors(self) -> pd.DataFrame:
+        """One row per run that raised: key, seed, factors, error and traceback."""
+        return self.table("errors")
+
+    def timeseries(self) -> pd.DataFrame:
+        """The kept timeseries of every run (``run``, ``key``, then the run's columns)."""
+        return self.table("timeseries")
+
+    @property
+    def done(self) -> int:
+        """Runs recorded so far (finished or failed)."""
+        return sum(p["runs"] + p["failed"] for p in self.manifest["parts"]) + len(self._buffer)
+
+    @property
+    def failed(self) -> int:
+        """Runs that raised so far."""
+        return sum(p["failed"] for p in self.manifest["parts"]) + len(self._buffer.errors)
+
+    # ------------------------------------------------------------ writing
+
+    def add(self, result: ChunkResult) -> None:
+        """Buffer a chunk's rows; write a part when the buffer is full or old enough."""
+        self._buffer.rows += result.rows
+        self._buffer.errors += result.errors
+        self._buffer.timeseries += result.timeseries
+        self._buffer_ts_rows += sum(len(ts) for ts in result.timeseries)
+        if (len(self._buffer) >= self.part_size or self._buffer_ts_rows >= self.max_timeseries_rows
+                or time.monotonic() - self._last_flush >= self.flush_seconds):
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered rows as the next part (companions first, the summary last)."""
+        self._last_flush = time.monotonic()
+        buffer, self._buffer, self._buffer_ts_rows = self._buffer, ChunkResult(), 0
+        if not len(buffer):
+            return
+        name = f"part-{self._next_part():06d}.parquet"
+        if buffer.timeseries:
+            _write(pd.concat(buffer.timeseries, ignore_index=True), self.folder / "timeseries" / name)
+        if buffer.errors:
+            _write(pd.DataFrame(buffer.errors), self.folder / "errors" / name)
+        summary = pd.DataFrame(buffer.rows) if buffer.rows else pd.DataFrame(
+            {c: pd.Series(dtype="int64" if c != "key" else "str") for c in IDENTITY})
+        _write(summary, self.folder / "summary" / name)
+        self.manifest["parts"].append({"part": name, "runs": len(buffer.rows),
+                                       "failed": len(buffer.errors),
+                                       "timeseries_rows": sum(len(t) for t in buffer.timeseries)})
+        self._write_manifest()
+
+    def _next_part(self) -> int:
+        numbers = [int(p["part"][5:11]) for p in self.manifest["parts"]]
+        return max(numbers, default=0) + 1
+
+    def _write_manifest(self) -> None:
+        self.manifest["done"] = sum(p["runs"] + p["failed"] for p in self.manifest["parts"])
+        self.manifest["failed"] = sum(p["failed"] for p in self.manifest["parts"])
+        text = json.dumps(self.manifest, indent=1) + "\n"
+        _atomic(self.folder / MANIFEST, lambda tmp: tmp.write_text(text))
+
+
+def open_store(folder: str | Path) -> Store:
+    """An experiment's output folder, to read its tables."""
+    return Store.open(folder)
+
+
+def _rows(path: Path) -> int:
+    if not path.is_file():
+        return 0
+    import pyarrow.parquet as pq
+
+    return pq.ParquetFile(path).metadata.num_rows
+
+
+def _write(frame: pd.DataFrame, path: Path) -> None:
+    _atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
+
+
+def _atomic(path: Path, write) -> None:
+    """Write through a temporary file, flushed to disk, then move it into place."""
+    tmp = path.with_name(path.name + TMP)
+    write(tmp)
+    with open(tmp, "rb") as handle:
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)

@@ -1,0 +1,70 @@
+"""The ``colony-abm batch`` subcommand: run, or resume, an experiment file into a store.
+
+Exit status: 0 when every run finished, 1 when some runs raised (the line
+says how many; their tracebacks are in OUT/errors/), 2 for bad input (an
+unknown factor, an empty grid, a bad sample count, an unreachable scheduler,
+an output folder holding another experiment), always before any run starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from colony_abm.errors import ScenarioError
+
+EXIT_RUNS_FAILED = 1
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``batch`` to the command's subparsers."""
+    batch = sub.add_parser("batch", help="run an experiment (factors x replicates) into a resumable store")
+    batch.add_argument("experiment", type=Path, help="an experiment TOML file (see experiments/)")
+    batch.add_argument("--out", type=Path, required=True, help="the store folder")
+    batch.add_argument("--workers", type=int, default=None,
+                       help="local worker processes (default: all cores; 1 runs in this process)")
+    where = batch.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDR", default=None,
+                       help="run on an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    where.add_argument("--dask-local", metavar="N", type=int, default=None,
+                       help="start a Dask LocalCluster of N worker processes for this batch")
+    batch.add_argument("--resume", action="store_true", help="complete an interrupted batch in --out")
+    batch.add_argument("--part-size", type=int, default=500, metavar="ROWS",
+                       help="runs per Parquet part (default 500; a part is also written every 10 s)")
+    batch.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                       help="seconds to wait for the Dask scheduler (default 5)")
+    batch.set_defaults(handler=execute)
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Run the batch the arguments describe; return the exit status."""
+    from colony_abm.batch import executors, load_experiment, runner
+
+    _check(args)
+    experiment = load_experiment(args.experiment)
+    kind = "dask" if args.scheduler or args.dask_local else ("serial" if args.workers == 1 else "pool")
+    with executors.backend(kind, args.workers, args.scheduler, args.dask_local,
+                           args.connect_timeout) as found:
+        outcome = runner.execute(experiment, args.out, executor=found.executor, workers=found.workers,
+                                 resume=args.resume, part_size=args.part_size)
+        name = found.name
+    done = outcome.store.done
+    print(f"{outcome.store.manifest['experiment']}: {done} of {outcome.total} runs recorded "
+          f"({outcome.ran} now, on {name}); wrote {args.out}/")
+    if outcome.failed:
+        print(f"colony-abm: {outcome.failed} of {outcome.total} runs failed; their keys and tracebacks "
+              f"are in {args.out}/errors/", file=sys.stderr)
+        return EXIT_RUNS_FAILED
+    return 0
+
+
+def _check(args: argparse.Namespace) -> None:
+    for flag, value in (("--workers", args.workers), ("--dask-local", args.dask_local),
+                        ("--part-size", args.part_size)):
+        if value is not None and value < 1:
+            raise ScenarioError(f"{flag}: must be a positive integer, got {value}")
+    if args.workers is not None and (args.scheduler or args.dask_local):
+        raise ScenarioError("--workers: not with --scheduler or --dask-local (Dask decides its workers)")
+    if args.connect_timeout <= 0:
+        raise ScenarioError(f"--connect-timeout: must be > 0, got {args.connect_timeout}")
