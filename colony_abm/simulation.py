@@ -94,43 +94,50 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     step at which it happened, and the ``before``/``after`` figures split the
     run there (after includes that step).
     """
-    kinds = events["kind"]
-    deliveries = events[kinds == "delivery"]
-    recruited = events[kinds == "recruit"]
+    # NumPy on the columns, not pandas row selections: a batch calls this for every run.
+    kinds = events["kind"].to_numpy()
+    amount = events["amount"].to_numpy()
+    is_delivery = kinds == "delivery"
+    is_recruit = kinds == "recruit"
+    t = ts["t"].to_numpy()
+    columns = {name: ts[name].to_numpy(dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
     out: dict[str, Any] = {
         "survived": model.failure_time is None,
         "t_end": float(model.t_end),
         "failure_time": model.failure_time,
-        "deliveries": len(deliveries),
-        "energy_delivered": float(deliveries["amount"].sum()),
+        "deliveries": int(is_delivery.sum()),
+        "energy_delivered": float(amount[is_delivery].sum()),
         "robot_energy_spent": float(model.scenario.robots.cost_per_metre * model.swarm.distance.sum()),
-        "switches": int(kinds.isin(TRANSITION_KINDS).sum()),
-        "min_system_energy": float(ts["system_energy"].min()),
-        "mean_system_energy": float(ts["system_energy"].mean()),
-        "mean_n_active": float(ts["n_active"].mean()),
-        "mean_n_star": float(ts["n_star"].mean()),
+        "switches": int(np.isin(kinds, TRANSITION_KINDS).sum()),
+        "min_system_energy": _min(columns["system_energy"]),
+        "mean_system_energy": _mean(columns["system_energy"]),
+        "mean_n_active": _mean(columns["n_active"]),
+        "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
-        "recruited": int(len(recruited)),
-        "recruited_active": int(recruited["from_state"].isin(ACTIVE_NAMES).sum()),
+        "recruited": int(is_recruit.sum()),
+        "recruited_active": int(np.isin(events["from_state"].to_numpy()[is_recruit], ACTIVE_NAMES).sum()),
     }
     for i, rec in enumerate(model.recruitments):
         cut = model.time_of(model.step_at(rec.time))
-        before, after = ts[ts["t"] < cut], ts[ts["t"] >= cut]
         out[f"recruitment{i}_time"] = float(cut)
-        for label, part in (("before", before), ("after", after)):
-            out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(part["system_energy"])
-            out[f"recruitment{i}_{label}_min_system_energy"] = _min(part["system_energy"])
-            out[f"recruitment{i}_{label}_mean_n_active"] = _mean(part["n_active"])
-            out[f"recruitment{i}_{label}_mean_n_star"] = _mean(part["n_star"])
+        for label, rows in (("before", t < cut), ("after", t >= cut)):
+            energy = columns["system_energy"][rows]
+            out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(energy)
+            out[f"recruitment{i}_{label}_min_system_energy"] = _min(energy)
+            out[f"recruitment{i}_{label}_mean_n_active"] = _mean(columns["n_active"][rows])
+            out[f"recruitment{i}_{label}_mean_n_star"] = _mean(columns["n_star"][rows])
     return out
 
 
-def _mean(values: pd.Series) -> float:
-    return float(values.mean()) if len(values) else math.nan
+def _mean(values: np.ndarray) -> float:
+    """The mean of the non-NaN values (NaN if none), as pandas' mean."""
+    values = values[~np.isnan(values)]
+    return float(values.mean()) if values.size else math.nan
 
 
-def _min(values: pd.Series) -> float:
-    return float(values.min()) if len(values) else math.nan
+def _min(values: np.ndarray) -> float:
+    values = values[~np.isnan(values)]
+    return float(values.min()) if values.size else math.nan
 
 
 def versions() -> dict[str, str]:

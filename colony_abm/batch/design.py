@@ -11,9 +11,9 @@
   the experiment's root seed. Sobol points are a prefix sequence: raising
   ``count`` keeps the earlier points (and so their keys and seeds).
 
-Every factor's values have one kind (strings, numbers, booleans, or tables
-and lists, which the summary stores as JSON text); numbers become floats if
-any level is a float.
+Every factor's values have one kind: numbers (floats if any level is a
+float), booleans, or text (strings, and tables and lists, which the summary
+stores as JSON text).
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ def _range(where: str, spec: Mapping[str, Any]) -> list[Any]:
 
 def _one_kind(where: str, levels: list[Any]) -> list[Any]:
     kinds = {_kind(v) for v in levels}
-    if len(kinds) > 1:
+    if len(kinds) > 1 and kinds != {"string", "table or list"}:  # both are stored as text
         raise ScenarioError(f"{where}: levels must be of one kind, got {', '.join(sorted(kinds))}")
     if kinds == {"number"} and any(isinstance(v, float) for v in levels):
         levels = [float(v) for v in levels]

@@ -1,0 +1,146 @@
+"""Experiment files: designs, run keys and the seed rule, the factor shorthands, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from colony_abm import run
+from colony_abm.batch import load_experiment
+from colony_abm.batch.seeds import run_key, run_seed
+from colony_abm.errors import ScenarioError
+
+SHORT = {"time.horizon": 60.0, "time.steps": 61, "recruit.time": 30.0}
+
+
+def spec(**parts):
+    """A small experiment over the paper scenario (60 s runs)."""
+    base = {"scenario": "paper", "seed": 11, "replicates": 2, "set": dict(SHORT),
+            "factors": {"recruit.count": [0, 3], "robots.count": [6, 12]}}
+    base.update(parts)
+    return base
+
+
+def test_a_grid_crosses_every_level_with_every_replicate():
+    exp = load_experiment(spec(replicates=3))
+    runs = list(exp.runs())
+    assert len(exp) == len(runs) == 2 * 2 * 3
+    assert [r.index for r in runs] == list(range(12))
+    combos = {(r.factors["recruit.count"], r.factors["robots.count"], r.replicate) for r in runs}
+    assert len(combos) == 12
+    assert len({r.key for r in runs}) == len({r.seed for r in runs}) == 12
+
+
+def test_a_key_is_sorted_json_of_factor_values_and_replicate():
+    key = run_key({"robots.count": 12, "recruit.count": 3}, 7)
+    assert key == '{"recruit.count":3,"robots.count":12,"replicate":7}'
+    assert json.loads(key) == {"recruit.count": 3, "robots.count": 12, "replicate": 7}
+
+
+def test_a_runs_seed_follows_its_key_not_its_position():
+    small = {r.key: r.seed for r in load_experiment(spec()).runs()}
+    wider = load_experiment(spec(replicates=5, factors={"robots.count": [12, 6, 9],
+                                                        "recruit.count": [3, 1, 0]}))
+    big = {r.key: r.seed for r in wider.runs()}
+    assert small.items() <= big.items()  # more replicates, more levels, another order
+    other_root = {r.key: r.seed for r in load_experiment(spec(seed=12)).runs()}
+    assert not set(small.values()) & set(other_root.values())
+
+
+def test_the_seed_column_replays_the_run_on_its_own():
+    exp = load_experiment(spec())
+    first = next(exp.runs())
+    assert first.seed == run_seed(11, first.key)
+    again = run(exp.scenario(first.factors), seed=first.seed)
+    assert again.seed == first.seed
+
+
+def test_recruit_shorthands_build_the_single_recruitment_and_count_zero_takes_no_one():
+    exp = load_experiment(spec(factors={"recruit.count": {"from": 0, "to": 5},
+                                        "recruit.choice": ["foragers_first"]}))
+    counts = [p["recruit.count"] for p in exp.points]
+    assert counts == [0, 1, 2, 3, 4, 5]
+    events = exp.scenario(exp.points[0]).human.recruitments
+    assert events == [{"time": 30.0, "count": 0, "choice": "foragers_first", "ids": []}]
+    result = run(exp.scenario(exp.points[0]), seed=1)
+    assert result.summary["recruited"] == 0 and result.summary["recruitment0_time"] == 30.0
+
+
+def test_the_mechanism_shorthand_takes_a_name_or_a_table():
+    exp = load_experiment(spec(factors={"mechanism": [
+        "negative_feedback", {"name": "negative_feedback", "params": {"lambda": 2.0}}]}))
+    first, second = (exp.scenario(p).mechanism for p in exp.points)
+    assert first.params == {} and second.params == {"lambda": 2.0}
+
+
+@pytest.mark.parametrize("kind", ["lhs", "sobol"])
+def test_a_sampled_design_has_count_points_inside_the_ranges(kind):
+    exp = load_experiment(spec(replicates=1, design={"kind": kind, "count": 16}, factors={
+        "arena.radius": {"low": 20.0, "high": 40.0},
+        "robots.count": {"low": 6, "high": 24, "integer": True},
+        "recruit.choice": ["random", "idle_first"]}))
+    assert len(exp.points) == 16 and len(exp) == 16
+    radius = np.array([p["arena.radius"] for p in exp.points])
+    assert ((radius >= 20) & (radius < 40)).all()
+    assert all(isinstance(p["robots.count"], int) and 6 <= p["robots.count"] <= 24 for p in exp.points)
+    assert {p["recruit.choice"] for p in exp.points} == {"random", "idle_first"}
+    if kind == "lhs":  # one point in each of the 16 equal strata of every axis
+        assert sorted(np.floor((radius - 20) / 20 * 16).astype(int)) == list(range(16))
+    again = load_experiment(spec(replicates=1, design={"kind": kind, "count": 16}, factors={
+        "arena.radius": {"low": 20.0, "high": 40.0},
+        "robots.count": {"low": 6, "high": 24, "integer": True},
+        "recruit.choice": ["random", "idle_first"]}))
+    assert again.points == exp.points  # the design comes from the root seed
+
+
+def test_more_sobol_points_keep_the_earlier_ones():
+    factors = {"arena.radius": {"low": 20.0, "high": 40.0}}
+    eight = load_experiment(spec(design={"kind": "sobol", "count": 8}, factors=factors))
+    sixteen = load_experiment(spec(design={"kind": "sobol", "count": 16}, factors=factors))
+    assert sixteen.points[:8] == eight.points
+
+
+def test_nested_factor_tables_are_dotted_names(tmp_path):
+    path = tmp_path / "nested.toml"
+    path.write_text('replicates = 1\n[set]\n"time.horizon" = 60.0\n"time.steps" = 61\n'
+                    '[factors.arena]\nradius = [20.0, 40.0]\n')
+    exp = load_experiment(path)
+    assert exp.name == "nested" and exp.factor_names == ["arena.radius"]
+
+
+def test_the_fingerprint_changes_with_what_decides_the_results():
+    assert load_experiment(spec()).fingerprint() == load_experiment(spec()).fingerprint()
+    assert load_experiment(spec()).fingerprint() != load_experiment(spec(seed=12)).fingerprint()
+
+
+@pytest.mark.parametrize(("parts", "message"), [
+    ({"factors": {"arena.radus": [1.0]}}, "arena.radus: unknown key"),
+    ({"factors": {"recruit.cuont": [1]}}, "recruit.cuont: unknown key"),
+    ({"factors": {"robots.count": []}}, "factors.robots.count: has no levels, so the grid is empty"),
+    ({"factors": {"robots.count": {"from": 5, "to": 2}}}, "grid is empty"),
+    ({"factors": {"arena.radius": [-1.0]}}, "arena.radius: must be > 0"),
+    ({"factors": {"mechanism.name": ["no_such"]}}, "unknown mechanism 'no_such'"),
+    ({"factors": {"robots.count": [6, "many"]}}, "levels must be of one kind"),
+    ({"design": {"kind": "sobol", "count": 0}}, "design.count: must be a positive integer, got 0"),
+    ({"design": {"kind": "lhs", "count": 2.5}}, "design.count: must be a positive integer, got 2.5"),
+    ({"design": {"kind": "lhs", "count": "ten"}}, "design.count: must be a positive integer"),
+    ({"design": {"kind": "lhs"}}, "design.count: must be a positive integer, got None"),
+    ({"design": {"kind": "grid", "count": 4}}, "design.count: only for a sampled design"),
+    ({"design": {"kind": "random"}}, "design.kind: must be one of grid, lhs, sobol"),
+    ({"replicates": 0}, "replicates: must be a positive integer"),
+    ({"seed": -1}, "seed: must be a non-negative integer"),
+    ({"output": {"timeseries": "some"}}, "output.timeseries: must be one of"),
+    ({"extra": 1}, "extra: unknown key"),
+])
+def test_bad_experiments_are_one_line_naming_the_problem(parts, message):
+    with pytest.raises(ScenarioError) as info:
+        load_experiment(spec(**parts))
+    text = str(info.value)
+    assert message in text and "\n" not in text
+
+
+def test_a_combination_that_breaks_the_scenario_is_named():
+    with pytest.raises(ScenarioError, match=r"recruits 9 robots .* \(at recruit.count = 9, robots.count = 6\)"):
+        load_experiment(spec(factors={"recruit.count": [9], "robots.count": [6]}))
