@@ -142,5 +142,6 @@ def test_bad_experiments_are_one_line_naming_the_problem(parts, message):
 
 
 def test_a_combination_that_breaks_the_scenario_is_named():
-    with pytest.raises(ScenarioError, match=r"recruits 9 robots .* \(at recruit.count = 9, robots.count = 6\)"):
+    where = r"\(at recruit.count = 9, robots.count = 6\)"
+    with pytest.raises(ScenarioError, match=r"recruits 9 robots .* " + where):
         load_experiment(spec(factors={"recruit.count": [9], "robots.count": [6]}))

@@ -74,7 +74,8 @@ def _levels(name: str, spec: Any) -> list[Any]:
 
 def _range(where: str, spec: Mapping[str, Any]) -> list[Any]:
     if set(spec) - {"from", "to", "step"} or not {"from", "to"} <= set(spec):
-        raise ScenarioError(f"{where}: a range is {{from = A, to = B}} with an optional step, got {dict(spec)}")
+        raise ScenarioError(
+            f"{where}: a range is {{from = A, to = B}} with an optional step, got {dict(spec)}")
     start, stop, step = spec["from"], spec["to"], spec.get("step", 1)
     for label, value in (("from", start), ("to", stop), ("step", step)):
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -135,9 +136,10 @@ def _axis(name: str, spec: Any):
         if not levels:
             raise ScenarioError(f"{where}: has no levels")
         return lambda u: levels[min(int(u * len(levels)), len(levels) - 1)]
-    if not isinstance(spec, Mapping) or set(spec) - {"low", "high", "integer"} or not {"low", "high"} <= set(spec):
-        raise ScenarioError(
-            f"{where}: a sampled factor is {{low = A, high = B}} (optional integer = true) or a list, got {spec!r}")
+    keys = set(spec) if isinstance(spec, Mapping) else set()
+    if not isinstance(spec, Mapping) or keys - {"low", "high", "integer"} or not {"low", "high"} <= keys:
+        raise ScenarioError(f"{where}: a sampled factor is {{low = A, high = B}} "
+                            f"(optional integer = true) or a list, got {spec!r}")
     low, high = spec["low"], spec["high"]
     for label, value in (("low", low), ("high", high)):
         if isinstance(value, bool) or not isinstance(value, int | float):

@@ -93,12 +93,16 @@ def backend(kind: str = "pool", workers: int | None = None, scheduler: str | Non
 
 @contextmanager
 def _dask(scheduler: str | None, dask_local: int | None, timeout: float) -> Iterator[Backend]:
+    import dask
     from distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=dask_local or cores(), threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+        # No dashboard, so no use for the worker's statistical profiler: it samples the stack of
+        # the running task every 10 ms, which costs a pure-Python simulation a real share of its time.
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=dask_local or cores(), threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None)
         scheduler = cluster.scheduler_address
     try:
         client = Client(scheduler, timeout=f"{timeout}s")

@@ -50,7 +50,8 @@ def overrides(base: Scenario, values: Mapping[str, Any]) -> dict[str, Any]:
 def _recruit_field(name: str) -> str:
     field = name.removeprefix(RECRUIT_PREFIX)
     if field not in RECRUIT_FIELDS:
-        raise ScenarioError(f"{name}: unknown key (known: {', '.join(RECRUIT_PREFIX + f for f in RECRUIT_FIELDS)})")
+        known = ", ".join(RECRUIT_PREFIX + f for f in RECRUIT_FIELDS)
+        raise ScenarioError(f"{name}: unknown key (known: {known})")
     return field
 
 

@@ -1,0 +1,115 @@
+"""Benchmark: batch throughput of `paper` replicates, serial against the local pool and Dask.
+
+Three executors run the same experiment (``--runs`` replicates of the
+``paper`` scenario, summaries only, written to a fresh store each time):
+in-process serial, a local process pool of 2 workers, and a Dask
+LocalCluster of 2 single-threaded worker processes on loopback. Each
+executor is started once and warmed up (its workers load the compiled
+kernels); then ``--repeats`` rounds time one batch on each executor in
+turn. Prints the median runs/s of each, the pool's speed-up over serial
+(target >= 1.8) and Dask's throughput relative to the pool (target >= 0.85),
+both as medians of the per-round ratios,
+and the machine's load average, since other work on the machine moves these
+numbers; ``--json PATH`` also writes them.
+
+    python experiments/bench_batch.py --runs 120 --repeats 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+WORKERS = 2
+POOL_TARGET = 1.8
+DASK_TARGET = 0.85
+
+
+def experiment(runs: int, seed: int) -> dict:
+    """``runs`` replicates of ``paper``, summaries only."""
+    return {"name": "bench", "scenario": "paper", "seed": seed, "replicates": runs}
+
+
+def measure(runs: int, repeats: int) -> dict:
+    """Start the three executors, warm each up, then time them in turn, ``repeats`` rounds.
+
+    Interleaving the executors within each round spreads any change in the
+    machine's other load over all three instead of biasing one; the ratios
+    are also taken round by round (paired) and their median reported.
+    """
+    from colony_abm.batch import execute, executors
+
+    options = {"serial": {}, "pool": {"workers": WORKERS}, "dask": {"dask_local": WORKERS}}
+    rates: dict[str, list[float]] = {kind: [] for kind in options}
+    out: dict[str, dict] = {}
+    with contextlib.ExitStack() as stack:
+        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        found = {}
+        for kind, extra in options.items():
+            t0 = time.perf_counter()
+            found[kind] = stack.enter_context(executors.backend(kind, **extra))
+            execute(experiment(4 * found[kind].workers, 999), tmp / f"warm-{kind}",
+                    executor=found[kind].executor, workers=found[kind].workers, show_progress=False)
+            started = round(time.perf_counter() - t0, 2)
+            out[kind] = {"executor": found[kind].name, "startup_and_warmup_s": started}
+        for i in range(repeats):
+            for kind, backend in found.items():
+                t = time.perf_counter()
+                outcome = execute(experiment(runs, i), tmp / f"{kind}-{i}", executor=backend.executor,
+                                  workers=backend.workers, show_progress=False)
+                elapsed = time.perf_counter() - t
+                assert outcome.ran == runs and outcome.failed == 0
+                rates[kind].append(runs / elapsed)
+    for kind in options:
+        out[kind]["runs_per_s"] = [round(r, 2) for r in rates[kind]]
+        out[kind]["median_runs_per_s"] = round(statistics.median(rates[kind]), 2)
+    paired = {"pool_over_serial": [p / s for p, s in zip(rates["pool"], rates["serial"], strict=True)],
+              "dask_over_pool": [d / p for d, p in zip(rates["dask"], rates["pool"], strict=True)]}
+    for name, values in paired.items():
+        out[name] = round(statistics.median(values), 2)
+        out[name + "_rounds"] = [round(v, 2) for v in values]
+    return out
+
+
+def executors_cores() -> int:
+    from colony_abm.batch.executors import cores
+
+    return cores()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=120, help="paper replicates per batch")
+    parser.add_argument("--repeats", type=int, default=3, help="timed batches per executor")
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    if args.runs < 1 or args.repeats < 1:
+        parser.error("--runs and --repeats must be positive integers")
+    load_before = os.getloadavg()
+    results = measure(args.runs, args.repeats)
+    report = {
+        "benchmark": f"{args.runs} paper replicates, summaries only, median of {args.repeats} rounds",
+        **results,
+        "pool_target": POOL_TARGET,
+        "dask_target": DASK_TARGET,
+        "cores_available": executors_cores(),
+        "load_average_before": [round(x, 2) for x in load_before],
+        "load_average_after": [round(x, 2) for x in os.getloadavg()],
+        "python": sys.version.split()[0],
+    }
+    for key, value in report.items():
+        print(f"{key:>20}: {value}")
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
