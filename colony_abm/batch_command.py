@@ -3,7 +3,9 @@
 Exit status: 0 when every run finished, 1 when some runs raised (the line
 says how many; their tracebacks are in OUT/errors/), 2 for bad input (an
 unknown factor, an empty grid, a bad sample count, an unreachable scheduler,
-an output folder holding another experiment), always before any run starts.
+an output folder holding another experiment), always before any run starts,
+and 3 when the batch was stopped (interrupted, or a worker process died):
+what finished is stored and ``--resume`` completes it.
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from colony_abm.errors import ScenarioError
+from colony_abm.errors import ColonyError, ScenarioError
 
 EXIT_RUNS_FAILED = 1
+EXIT_STOPPED = 3
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -44,11 +47,19 @@ def execute(args: argparse.Namespace) -> int:
     _check(args)
     experiment = load_experiment(args.experiment)
     kind = "dask" if args.scheduler or args.dask_local else ("serial" if args.workers == 1 else "pool")
-    with executors.backend(kind, args.workers, args.scheduler, args.dask_local,
-                           args.connect_timeout) as found:
-        outcome = runner.execute(experiment, args.out, executor=found.executor, workers=found.workers,
-                                 resume=args.resume, part_size=args.part_size)
-        name = found.name
+    try:
+        with executors.backend(kind, args.workers, args.scheduler, args.dask_local,
+                               args.connect_timeout) as found:
+            outcome = runner.execute(experiment, args.out, executor=found.executor, workers=found.workers,
+                                     resume=args.resume, part_size=args.part_size)
+            name = found.name
+    except ColonyError:
+        raise
+    except (Exception, KeyboardInterrupt) as exc:  # the executor broke (a worker died) or the user stopped it
+        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+        print(f"colony-abm: batch stopped ({reason}); the runs finished so far are in {args.out}/, "
+              f"--resume completes it", file=sys.stderr)
+        return EXIT_STOPPED
     done = outcome.store.done
     print(f"{outcome.store.manifest['experiment']}: {done} of {outcome.total} runs recorded "
           f"({outcome.ran} now, on {name}); wrote {args.out}/")

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from colony_abm import run
-from colony_abm.batch import BatchWarning, execute, load_experiment, open_store, run_experiment
+from colony_abm.batch import BatchWarning, execute, executors, load_experiment, open_store, run_experiment
 from colony_abm.cli import main
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
@@ -32,11 +32,11 @@ def serial_table(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def dask_cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
-        yield cluster
+def dask_local():
+    """A real Dask LocalCluster of 2 single-threaded worker processes on loopback, as --dask-local 2."""
+    with executors.backend("dask", dask_local=2) as found:
+        assert found.address.startswith("tcp://127.0.0.1:") and found.workers == 2
+        yield found
 
 
 def test_the_summary_has_one_flat_typed_row_per_run(serial_table):
@@ -70,18 +70,18 @@ def test_the_local_pool_gives_the_serial_table(serial_table, tmp_path):
     pd.testing.assert_frame_equal(pooled, serial_table)
 
 
-def test_a_dask_local_cluster_gives_the_serial_table(serial_table, dask_cluster, tmp_path):
-    table = run_experiment(spec(), tmp_path / "out", scheduler=dask_cluster.scheduler_address)
+def test_a_dask_local_cluster_gives_the_serial_table(serial_table, dask_local, tmp_path):
+    table = run_experiment(spec(), tmp_path / "out", executor=dask_local.executor, workers=2)
     pd.testing.assert_frame_equal(table, serial_table)
 
 
-def test_the_command_runs_on_a_dask_scheduler(serial_table, dask_cluster, tmp_path, capsys):
+def test_the_command_runs_on_a_dask_scheduler(serial_table, dask_local, tmp_path, capsys):
     path = tmp_path / "small.toml"
     path.write_text('name = "small"\nseed = 5\nreplicates = 2\n[set]\n"time.horizon" = 60.0\n'
                     '"time.steps" = 61\n"recruit.time" = 30.0\n[factors]\n"recruit.count" = [0, 3]\n'
                     '"robots.count" = [6, 12]\n')
     out = tmp_path / "out"
-    assert main(["batch", str(path), "--out", str(out), "--scheduler", dask_cluster.scheduler_address]) == 0
+    assert main(["batch", str(path), "--out", str(out), "--scheduler", dask_local.address]) == 0
     assert "8 of 8 runs recorded" in capsys.readouterr().out
     pd.testing.assert_frame_equal(open_store(out).summary(), serial_table)
 
@@ -137,9 +137,12 @@ class Exploding:
     """A test mechanism that raises once the colony is urgent enough."""
 
     at: float = 2.0
+    interrupt: bool = False
     name: ClassVar[str] = "test_exploding"
 
     def probability(self, n: int, theta: float, n_present: int) -> float:
+        if self.interrupt:
+            raise KeyboardInterrupt  # as if the user pressed Ctrl-C during this run
         if theta > self.at:
             raise RuntimeError(f"boom at theta = {theta:.3f}")
         return 0.2
@@ -179,3 +182,15 @@ def test_the_command_exits_1_naming_how_many_runs_failed(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "colony-abm: 2 of 4 runs failed" in captured.err and "errors/" in captured.err
     assert "4 of 4 runs recorded" in captured.out
+
+
+def test_a_stopped_batch_keeps_what_finished_and_says_how_to_resume(tmp_path, capsys):
+    path = tmp_path / "stopped.toml"
+    path.write_text('seed = 5\nreplicates = 3\n[set]\n"time.horizon" = 60.0\n"time.steps" = 61\n'
+                    '[factors]\nmechanism = [{name = "test_exploding", params = {at = 2.0}}, '
+                    '{name = "test_exploding", params = {interrupt = true}}]\n')
+    out = tmp_path / "out"
+    assert main(["batch", str(path), "--out", str(out), "--workers", "1"]) == 3
+    assert "batch stopped (interrupted)" in capsys.readouterr().err
+    done = open_store(out).summary()
+    assert 0 < len(done) < 6 and (done["mechanism"].str.contains('"at": 2.0')).all()

@@ -56,6 +56,7 @@ class Backend:
     executor: Executor
     workers: int
     name: str
+    address: str | None = None  # the Dask scheduler's address, for Dask backends
 
 
 def cores() -> int:
@@ -114,7 +115,8 @@ def _dask(scheduler: str | None, dask_local: int | None, timeout: float) -> Iter
     try:
         threads = sum(client.nthreads().values()) or 1
         where = "Dask LocalCluster" if cluster is not None else f"Dask scheduler {scheduler}"
-        yield Backend(client.get_executor(pure=False), threads, f"{where} ({threads} worker threads)")
+        yield Backend(client.get_executor(pure=False), threads, f"{where} ({threads} worker threads)",
+                      scheduler)
     finally:
         client.close()
         if cluster is not None:

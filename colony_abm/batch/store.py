@@ -34,6 +34,7 @@ import pandas as pd
 from colony_abm.batch.experiment import Experiment
 from colony_abm.batch.worker import IDENTITY, ChunkResult
 from colony_abm.errors import ScenarioError
+from colony_abm.simulation import versions
 
 FORMAT = 1
 MANIFEST = "manifest.json"
@@ -94,7 +95,8 @@ class Store:
         store.manifest = {"format": FORMAT, "experiment": experiment.name,
                           "fingerprint": experiment.fingerprint(), "runs": len(experiment),
                           "factors": experiment.factor_names, "design": experiment.design_kind,
-                          "replicates": experiment.replicates, "seed": experiment.seed, "parts": []}
+                          "replicates": experiment.replicates, "seed": experiment.seed,
+                          "versions": versions(), "parts": []}
         store._write_manifest()
         return store
 
