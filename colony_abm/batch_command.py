@@ -29,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        help="local worker processes (default: all cores; 1 runs in this process)")
     where = batch.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDR", default=None,
-                       help="run on an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
+                       help="run on an existing Dask scheduler, e.g. tcp://head-node:8786")
     where.add_argument("--dask-local", metavar="N", type=int, default=None,
                        help="start a Dask LocalCluster of N worker processes for this batch")
     batch.add_argument("--resume", action="store_true", help="complete an interrupted batch in --out")

@@ -9,8 +9,11 @@ kernels); then ``--repeats`` rounds time one batch on each executor in
 turn. Prints the median runs/s of each, the pool's speed-up over serial
 (target >= 1.8) and Dask's throughput relative to the pool (target >= 0.85),
 both as medians of the per-round ratios,
-and the machine's load average, since other work on the machine moves these
-numbers; ``--json PATH`` also writes them.
+and, since other work on the machine moves these numbers, the machine's load
+average and its effective cores before and after (a pure-Python loop alone
+against two at once: 2.0 on an idle 2-core machine, about 1.0 when something
+else holds a core; the pool's speed-up cannot exceed it). ``--json PATH``
+also writes them.
 
     python experiments/bench_batch.py --runs 120 --repeats 3
 """
@@ -78,6 +81,32 @@ def measure(runs: int, repeats: int) -> dict:
     return out
 
 
+def _spin(n: int) -> float:
+    t = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i
+    return time.perf_counter() - t
+
+
+def effective_cores(n: int = 5_000_000) -> float:
+    """How many cores this process can really use now: a pure-Python loop alone against two at once.
+
+    2.0 on an idle 2-core machine; about 1.0 when other work holds one core.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from colony_abm.batch.executors import local_context
+
+    alone = _spin(n)
+    with ProcessPoolExecutor(2, mp_context=local_context()) as pool:
+        pool.submit(_spin, 1000).result()
+        t = time.perf_counter()
+        list(pool.map(_spin, [n, n]))
+        both = time.perf_counter() - t
+    return round(2 * alone / both, 2)
+
+
 def executors_cores() -> int:
     from colony_abm.batch.executors import cores
 
@@ -93,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 1 or args.repeats < 1:
         parser.error("--runs and --repeats must be positive integers")
     load_before = os.getloadavg()
+    capacity_before = effective_cores()
     results = measure(args.runs, args.repeats)
     report = {
         "benchmark": f"{args.runs} paper replicates, summaries only, median of {args.repeats} rounds",
@@ -100,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         "pool_target": POOL_TARGET,
         "dask_target": DASK_TARGET,
         "cores_available": executors_cores(),
+        "effective_cores_before": capacity_before,
+        "effective_cores_after": effective_cores(),
         "load_average_before": [round(x, 2) for x in load_before],
         "load_average_after": [round(x, 2) for x in os.getloadavg()],
         "python": sys.version.split()[0],

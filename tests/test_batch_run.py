@@ -10,7 +10,15 @@ import pandas as pd
 import pytest
 
 from colony_abm import run
-from colony_abm.batch import BatchWarning, execute, executors, load_experiment, open_store, run_experiment
+from colony_abm.batch import (
+    BatchWarning,
+    Store,
+    execute,
+    executors,
+    load_experiment,
+    open_store,
+    run_experiment,
+)
 from colony_abm.cli import main
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
@@ -109,6 +117,11 @@ def test_a_store_is_never_mixed_with_another_batch(tmp_path):
         execute(spec(), out, executor="serial")
     with pytest.raises(ScenarioError, match="holds a different experiment"):
         execute(spec(seed=6), out, executor="serial", resume=True)
+    writer = Store.prepare(out, load_experiment(spec()), resume=True)  # holds the folder
+    with pytest.raises(ScenarioError, match="another batch is writing to"):
+        execute(spec(), out, executor="serial", resume=True)
+    writer.close()
+    assert execute(spec(), out, executor="serial", resume=True).ran == 0
     (tmp_path / "busy").mkdir()
     (tmp_path / "busy" / "notes.txt").write_text("mine")
     with pytest.raises(ScenarioError, match="is not empty and holds no experiment"):

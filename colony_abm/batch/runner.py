@@ -81,19 +81,18 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
     with _backend(executor, workers, scheduler, dask_local) as found:
         store = Store.prepare(out, exp, resume)
         store.part_size = part_size
-        skip = store.finished_keys()
-        todo = len(exp) - len(skip)
-        size = chunk_size or _chunk_size(todo, found.workers)
-        chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), size))
         ran = 0
-        with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
-            try:
+        try:
+            skip = store.finished_keys()
+            size = chunk_size or _chunk_size(len(exp) - len(skip), found.workers)
+            chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), size))
+            with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
                 for result in _stream(found.executor, chunks, found.workers * IN_FLIGHT_PER_WORKER):
                     store.add(result)
                     ran += len(result)
                     bar.update(len(result))
-            finally:
-                store.flush()
+        finally:
+            store.close()  # whatever happened, what came back is written
     return Outcome(store, len(exp), ran, store.failed)
 
 

@@ -3,6 +3,7 @@
 Layout of an output folder::
 
     manifest.json              the experiment's fingerprint, run count and committed parts
+    .lock                      held (flock) by the one process writing
     summary/part-000001.parquet      one row per finished run
     errors/part-000001.parquet       one row per run that raised (key, error, traceback)
     timeseries/part-000001.parquet   the runs' timeseries, if the experiment keeps them
@@ -23,6 +24,7 @@ are written.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import time
@@ -40,6 +42,7 @@ FORMAT = 1
 MANIFEST = "manifest.json"
 TABLES = ("summary", "errors", "timeseries")
 TMP = ".tmp"
+LOCK = ".lock"
 
 
 class Store:
@@ -54,22 +57,18 @@ class Store:
         self.part_size = 500
         self.max_timeseries_rows = 200_000
         self.flush_seconds = 10.0
+        self._lock_fd: int | None = None
 
     # ------------------------------------------------------------ opening
 
     @classmethod
-    def open(cls, folder: str | Path, tidy: bool = False) -> Store:
-        """An existing store; with ``tidy``, uncommitted files are removed and the manifest rebuilt.
-
-        Only the writer tidies: a reader sees the committed parts and touches nothing.
-        """
+    def open(cls, folder: str | Path) -> Store:
+        """An existing store, to read: it sees the committed parts and touches nothing."""
         store = cls(folder)
         path = store.folder / MANIFEST
         if not path.is_file():
             raise ScenarioError(f"--out: {store.folder} holds no experiment (no {MANIFEST})")
         store.manifest = json.loads(path.read_text())
-        if tidy:
-            store._tidy()
         return store
 
     @classmethod
@@ -82,16 +81,21 @@ class Store:
             if not resume:
                 raise ScenarioError(
                     f"--out: {folder} already holds an experiment; add --resume to complete it")
-            store = cls.open(folder, tidy=True)
+            store = cls(folder)
+            store._lock()
+            store.manifest = json.loads((folder / MANIFEST).read_text())
             if store.manifest.get("fingerprint") != experiment.fingerprint():
+                store._release()
                 raise ScenarioError(f"--resume: {folder} holds a different experiment "
                                     f"({store.manifest.get('experiment')!r}, other settings)")
+            store._tidy()
             return store
         if folder.is_dir() and any(folder.iterdir()):
             raise ScenarioError(f"--out: {folder} is not empty and holds no experiment")
         store = cls(folder)
         for table in TABLES:
             (folder / table).mkdir(parents=True, exist_ok=True)
+        store._lock()
         store.manifest = {"format": FORMAT, "experiment": experiment.name,
                           "fingerprint": experiment.fingerprint(), "runs": len(experiment),
                           "factors": experiment.factor_names, "design": experiment.design_kind,
@@ -99,6 +103,29 @@ class Store:
                           "versions": versions(), "parts": []}
         store._write_manifest()
         return store
+
+    def _lock(self) -> None:
+        """Hold an exclusive lock on the folder while writing: one writer at a time.
+
+        The operating system releases it when the process ends, however it ends.
+        """
+        fd = os.open(self.folder / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise ScenarioError(f"--out: another batch is writing to {self.folder}") from None
+        self._lock_fd = fd
+
+    def close(self) -> None:
+        """Write what is buffered and release the folder."""
+        self.flush()
+        self._release()
+
+    def _release(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     def _tidy(self) -> None:
         committed = {p.name for p in (self.folder / "summary").glob("part-*.parquet")}
