@@ -16,7 +16,8 @@ build, so any row of a summary table can be replayed on its own from its
 ``seed`` column. Because the child comes from the key and not from a
 position (``spawn(n)``), a run keeps its seed when replicates are added,
 when factor levels are added, and when the runs are reordered; it changes
-when its own factor values, its replicate index or the root seed change.
+when its own factor values, its replicate index or the root seed change
+(adding a new factor changes every key, since a key names all the factors).
 """
 
 from __future__ import annotations
