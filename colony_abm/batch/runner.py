@@ -84,8 +84,8 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         ran = 0
         try:
             skip = store.finished_keys()
-            size = chunk_size or _chunk_size(len(exp) - len(skip), found.workers)
-            chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), size))
+            sizes = _chunk_sizes(len(exp) - len(skip), found.workers, chunk_size)
+            chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), sizes))
             with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
                 for result in _stream(found.executor, chunks, found.workers * IN_FLIGHT_PER_WORKER):
                     store.add(result)
@@ -107,14 +107,22 @@ def _backend(executor: str | Executor, workers: int | None, scheduler: str | Non
     return executors.backend(executor, workers, scheduler, dask_local)
 
 
-def _chunk_size(todo: int, workers: int) -> int:
-    """About eight chunks per worker, at most MAX_CHUNK runs each (progress and balance)."""
-    return max(1, min(MAX_CHUNK, todo // (workers * 8)))
+def _chunk_sizes(todo: int, workers: int, fixed: int | None = None) -> Iterator[int]:
+    """Guided chunking: each chunk a quarter of the remaining runs per worker, 1 to MAX_CHUNK.
+
+    Big chunks first keep the per-chunk overhead small; chunks shrink toward
+    the end so that no worker is left with a long last chunk while the others idle.
+    """
+    remaining = todo
+    while True:
+        size = fixed or max(1, min(MAX_CHUNK, remaining // (workers * 4)))
+        remaining -= size
+        yield size
 
 
-def _batched(runs: Iterable[Run], size: int) -> Iterator[list[Run]]:
+def _batched(runs: Iterable[Run], sizes: Iterator[int]) -> Iterator[list[Run]]:
     iterator = iter(runs)
-    while chunk := list(itertools.islice(iterator, size)):
+    while chunk := list(itertools.islice(iterator, next(sizes))):
         yield chunk
 
 
