@@ -27,9 +27,10 @@ replicates = 25
 """
 
 
-def parts(out) -> int:
-    folder = out / "summary"
-    return len(list(folder.glob("part-*.parquet"))) if folder.is_dir() else 0
+def recorded(out) -> int:
+    """Runs the manifest says are committed (0 before it exists)."""
+    path = out / "manifest.json"
+    return json.loads(path.read_text())["done"] if path.is_file() else 0
 
 
 def start(path, out, resume: bool) -> subprocess.Popen:
@@ -70,16 +71,16 @@ def test_sigkill_at_several_points_then_resume_gives_the_uninterrupted_table(tmp
     expected = run_experiment(path, tmp_path / "uninterrupted", executor="serial")
     out = tmp_path / "out"
     points = [lambda: (out / "manifest.json").is_file(),  # the store exists, no part yet
-              lambda: open_store(out).summary().shape[0] >= total // 2 if parts(out) else False,
-              lambda: open_store(out).summary().shape[0] >= total * 8 // 10 if parts(out) else False]
-    recorded = []
+              lambda: recorded(out) >= total // 2,  # mid-way
+              lambda: recorded(out) >= total * 8 // 10]  # near the end
+    at_kill = []
     for i, ready in enumerate(points):
         kill_when(start(path, out, resume=i > 0), ready)
         done = len(open_store(out).summary())
-        recorded.append(done)
+        at_kill.append(done)
         assert done < total, "killed too late to test anything"
-    print("runs recorded at the kills:", recorded, "of", total)
-    assert recorded[0] <= recorded[1] <= recorded[2] and recorded[1] >= total // 2
+    print("runs recorded at the kills:", at_kill, "of", total)
+    assert at_kill[0] <= at_kill[1] <= at_kill[2] and at_kill[1] >= total // 2
     final = start(path, out, resume=True)
     assert final.wait(timeout=300) == 0, final.stderr.read()
     table = open_store(out).summary()
