@@ -15,6 +15,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="report folder (default RESULTS/report)")
     p.add_argument("--recipe", type=Path, default=None,
                    help="a report recipe TOML (see analysis/); default: every analysis that applies")
+    p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
