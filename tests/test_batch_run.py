@@ -21,7 +21,7 @@ from colony_abm.batch import (
 )
 from colony_abm.cli import main
 from colony_abm.errors import ScenarioError
-from colony_abm.mechanisms import registry
+from colony_abm.mechanisms import Decentralised, registry
 
 SHORT = {"time.horizon": 60.0, "time.steps": 61, "recruit.time": 30.0}
 
@@ -146,14 +146,14 @@ def test_timeseries_are_kept_whole_decimated_or_not_at_all(tmp_path, output, row
 
 
 @dataclass(frozen=True)
-class Exploding:
+class Exploding(Decentralised):
     """A test mechanism that raises once the colony is urgent enough."""
 
     at: float = 2.0
     interrupt: bool = False
     name: ClassVar[str] = "test_exploding"
 
-    def probability(self, n: int, theta: float, n_present: int) -> float:
+    def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         if self.interrupt:
             raise KeyboardInterrupt  # as if the user pressed Ctrl-C during this run
         if theta > self.at:
@@ -167,8 +167,12 @@ class Exploding:
         return []
 
 
-if Exploding.name not in registry.names():
+@pytest.fixture(autouse=True, scope="module")
+def exploding_is_registered():
+    """Register the test mechanism for this module's tests only."""
     registry.register(Exploding)
+    yield
+    registry.unregister(Exploding.name)
 
 FAILING = {"mechanism": [{"name": "test_exploding", "params": {"at": 2.0}},
                          {"name": "test_exploding", "params": {"at": -1.0}}]}

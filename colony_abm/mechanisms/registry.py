@@ -25,6 +25,11 @@ def register(cls: type) -> type:
     return cls
 
 
+def unregister(name: str) -> None:
+    """Remove the mechanism registered as ``name`` (for tests that register their own)."""
+    _REGISTRY.pop(name, None)
+
+
 def names() -> list[str]:
     """The registered mechanism names, sorted."""
     return sorted(_REGISTRY)
