@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.stats import spearmanr
 
 from colony_abm.model import ColonyModel
 from colony_abm.recording import Snapshot
@@ -116,6 +117,7 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "separation_unresolved_steps": int(model.unresolved_steps),
         "recruited": int(is_recruit.sum()),
         "recruited_active": int(np.isin(events["from_state"].to_numpy()[is_recruit], ACTIVE_NAMES).sum()),
+        "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     for i, rec in enumerate(model.recruitments):
         cut = model.time_of(model.step_at(rec.time))
@@ -127,6 +129,21 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
             out[f"recruitment{i}_{label}_mean_n_active"] = _mean(columns["n_active"][rows])
             out[f"recruitment{i}_{label}_mean_n_star"] = _mean(columns["n_star"][rows])
     return out
+
+
+def cost_start_correlation(cost: np.ndarray, events: pd.DataFrame) -> float:
+    """Spearman correlation of each robot's cost with when it first started foraging (Remark 4).
+
+    A robot that never foraged ranks last. NaN when all robots cost the same.
+    """
+    if np.ptp(cost) == 0:
+        return math.nan
+    drafts = events[events["kind"] == "draft"]
+    first = drafts.groupby("robot")["t"].min()
+    start = np.full(cost.size, np.inf)
+    start[first.index.to_numpy()] = first.to_numpy()
+    return float(spearmanr(cost, np.where(np.isinf(start), np.nanmax(np.r_[start[np.isfinite(start)], 0]) + 1,
+                                          start))[0])
 
 
 def _mean(values: np.ndarray) -> float:

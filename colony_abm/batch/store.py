@@ -100,7 +100,8 @@ class Store:
                           "fingerprint": experiment.fingerprint(), "runs": len(experiment),
                           "factors": experiment.factor_names, "design": experiment.design_kind,
                           "replicates": experiment.replicates, "seed": experiment.seed,
-                          "versions": versions(), "parts": []}
+                          "versions": versions(), "base_scenario": experiment.base.to_dict(),
+                          "wall_seconds": 0.0, "parts": []}
         store._write_manifest()
         return store
 
@@ -109,6 +110,7 @@ class Store:
 
         The operating system releases it when the process ends, however it ends.
         """
+        self._opened = time.monotonic()
         fd = os.open(self.folder / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -118,8 +120,12 @@ class Store:
         self._lock_fd = fd
 
     def close(self) -> None:
-        """Write what is buffered and release the folder."""
+        """Write what is buffered, add this session's wall time, and release the folder."""
         self.flush()
+        if self._lock_fd is not None:
+            elapsed = time.monotonic() - self._opened
+            self.manifest["wall_seconds"] = round(self.manifest.get("wall_seconds", 0.0) + elapsed, 3)
+            self._write_manifest()
         self._release()
 
     def _release(self) -> None:

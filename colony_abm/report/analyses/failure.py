@@ -81,7 +81,7 @@ class FailureProbability:
                     continue
                 colour = context.palette.get(mech)
                 ax.errorbar(part[RECRUITED], part["p_fail"],
-                            yerr=[part["p_fail"] - part["lower"], part["upper"] - part["p_fail"]],
+                            yerr=np.maximum(0.0, [part["p_fail"] - part["lower"], part["upper"] - part["p_fail"]]),
                             marker="o", ms=4, capsize=2, lw=1.3, color=colour, label=mech)
             ax.set(title=f"choice: {choice}", xlabel="robots recruited", ylim=(-0.03, 1.03))
         axes[0, 0].set_ylabel("P(colony fails)")
