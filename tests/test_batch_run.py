@@ -67,8 +67,8 @@ def test_a_row_is_the_run_replayed_alone_from_its_seed(serial_table):
     point = {"recruit.count": int(row["recruit.count"]), "robots.count": int(row["robots.count"])}
     alone = run(exp.scenario(point), seed=int(row["seed"])).summary
     for name, value in alone.items():
-        if value is None:
-            assert math.isnan(row[name])
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            assert math.isnan(row[name]), name
         else:
             assert row[name] == value, name
 
