@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from colony_abm import batch_command, report_command
+from colony_abm import batch_command, compare, report_command
 from colony_abm.errors import ColonyError, ScenarioError
 
 EXIT_BAD_INPUT = 2
@@ -35,6 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("mechanisms", help="list the allocation mechanisms")
     batch_command.add_parser(sub)
     report_command.add_parser(sub)
+    compare.add_parser(sub)
     game = sub.add_parser("game", help="analyse a mechanism's game: bounds, n*, p tables, figure")
     game.add_argument("mechanism", help="a registered mechanism name (see colony-abm mechanisms)")
     game.add_argument("--robots", type=int, default=12, help="robots present N (default 12)")

@@ -5,7 +5,7 @@ the experiment lacks the data: then the reason is given). The rules, with
 intervals at the report's level (95 percent):
 
 1. *Negative feedback survives the loss of half the robots.* Runs of
-   negative feedback that recruited at least N/2 robots: survival fraction
+   negative feedback that recruited N/2 robots (or the nearest level above): survival fraction
    with its Wilson interval. Supported if the lower bound is >= ``survive``
    (0.8), not supported if the upper bound is below it.
 2. *Positive feedback cascades into failure when foragers are recruited.*
@@ -77,9 +77,12 @@ def survives_half(data: ResultSet, context: Context) -> Claim:
     s = data.summary
     n = s["robots.count"] if "robots.count" in s else (data.manifest.get("base_scenario") or {}).get(
         "robots", {}).get("count", 12)
-    runs = s[(s[MECHANISM] == NEGATIVE) & (s[RECRUITED] >= np.asarray(n) / 2)]
-    if runs.empty:
+    negative = s[s[MECHANISM] == NEGATIVE]
+    half = negative[negative[RECRUITED] >= np.asarray(n)[negative.index] / 2 if np.ndim(n) else
+                    negative[RECRUITED] >= n / 2]
+    if half.empty:
         return _missing(text, "no negative-feedback runs that recruited half the robots")
+    runs = half[half[RECRUITED] == half[RECRUITED].min()]  # exactly half, or the nearest level above
     k, total = int(runs["survived"].sum()), len(runs)
     lo, hi = wilson(k, total, context.level)
     return Claim(text, f"survival fraction (Wilson), threshold {threshold}", k / total, (lo, hi),

@@ -46,11 +46,8 @@ class FailureProbability:
         table = failure_table(data.summary, context.level)
         section = Section(self.title, results={"table": table})
         section.figures.append(self._plot(table, data, context))
-        shown = table.assign(**{"P(fail)": table["p_fail"].round(3),
-                                "Wilson 95%": [f"[{a:.3f}, {b:.3f}]" for a, b in zip(table["lower"], table["upper"],
-                                                                                  strict=True)]})
-        section.tables.append(("Failure probability per design point",
-                               shown[[MECHANISM, CHOICE, RECRUITED, "runs", "failures", "P(fail)", "Wilson 95%"]]))
+        section.tables.append(("Failure probability [Wilson 95%] per design point; columns: robots recruited",
+                               pivot(table)))
         text = ["Each point is the fraction of colonies that failed, with its Wilson score interval."]
         fit = self._regression(data.summary)
         if fit is not None:
@@ -62,8 +59,10 @@ class FailureProbability:
                             "for those terms are unbounded, so rely on the exact tests below.")
         exact = self._exact_tests(table)
         if exact is not None and len(exact):
-            section.tables.append(("Fisher's exact test against negative feedback at each design point "
-                                   f"(Holm-adjusted over {len(exact)} comparisons)", exact))
+            significant = exact[exact["p (Holm)"] < 0.05].sort_values("p (Holm)")
+            section.tables.append((f"Design points where a mechanism differs from negative feedback "
+                                   f"(Fisher's exact test, Holm-adjusted p < 0.05): {len(significant)} of "
+                                   f"{len(exact)}", significant.head(40)))
             section.results["exact"] = exact
             text.append(f"Multiple comparisons: Holm's step-down correction over all {len(exact)} "
                         "mechanism-versus-reference comparisons controls the family-wise error at 5%.")
@@ -125,6 +124,15 @@ class FailureProbability:
         out = pd.DataFrame(rows)
         out["p (Holm)"] = holm(out["p"].tolist())
         return out.round({"P(fail)": 3, "P(fail) reference": 3, "difference": 3})
+
+
+def pivot(table: pd.DataFrame) -> pd.DataFrame:
+    """One row per (mechanism, choice), one column per number recruited: "p [lower, upper]" (runs)."""
+    cells = table.assign(cell=[f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in
+                               zip(table["p_fail"], table["lower"], table["upper"], strict=True)])
+    wide = cells.pivot_table(index=[MECHANISM, CHOICE], columns=RECRUITED, values="cell", aggfunc="first")
+    runs = table.groupby([MECHANISM, CHOICE])["runs"].min().rename("runs per cell")
+    return wide.join(runs).reset_index().rename(columns=str)
 
 
 def monotone_increase(part: pd.DataFrame) -> float:

@@ -1,0 +1,81 @@
+"""The main job: the feedback comparison (the cascade experiment) and its report.
+
+``colony-abm compare`` runs ``experiments/cascade.toml`` (every mechanism,
+0 to N - 1 robots recruited, three choice policies) at a default size that
+finishes in minutes on a 2-core machine, keeps a decimated copy of the time
+series for the energy figure, then writes the report with the recipe
+``analysis/cascade.toml`` and prints where it is. ``--full`` runs the file's
+own replicate count (400 a cell: failure probabilities within about 5
+points). An interrupted job resumes with ``--resume``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from colony_abm.errors import ScenarioError
+
+DEFAULT_REPLICATES = 24
+KEEP_EVERY = 30  # time-series steps kept for the energy figure (every 30 s)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the ``compare`` subcommand."""
+    p = sub.add_parser("compare", help="the main job: run the feedback comparison and write its report")
+    p.add_argument("--experiment", type=Path, default=Path("experiments/cascade.toml"),
+                   help="the experiment file (default experiments/cascade.toml)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--replicates", type=int, default=None,
+                      help=f"replicates per cell (default {DEFAULT_REPLICATES})")
+    size.add_argument("--full", action="store_true", help="the full size: the file's replicates (400 a cell)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="result folder (default results/compare-quick, or results/compare-full)")
+    p.add_argument("--recipe", type=Path, default=Path("analysis/cascade.toml"),
+                   help="report recipe (default analysis/cascade.toml)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    where.add_argument("--dask-local", type=int, default=None, metavar="N",
+                       help="start a local Dask cluster of N workers")
+    p.add_argument("--resume", action="store_true", help="complete an interrupted comparison")
+    p.set_defaults(handler=run)
+
+
+def experiment_spec(path: Path, replicates: int | None) -> dict[str, Any]:
+    """The experiment of ``path``, resized to ``replicates`` (None: as written), keeping a decimated series."""
+    if not path.is_file():
+        raise ScenarioError(f"--experiment: no such file {path}")
+    spec = tomllib.loads(path.read_text())
+    if replicates is not None:
+        if replicates < 1:
+            raise ScenarioError(f"--replicates: must be a positive integer, got {replicates}")
+        spec["replicates"] = replicates
+        spec["name"] = f"{spec.get('name', path.stem)}-{replicates}"
+    spec["output"] = {"timeseries": "decimated", "every": KEEP_EVERY}
+    spec.setdefault("scenario", "paper")
+    scenario = spec["scenario"]
+    if isinstance(scenario, str) and scenario.endswith(".toml") and not Path(scenario).is_absolute():
+        spec["scenario"] = str(path.parent / scenario)
+    return spec
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or resume) the comparison, then write and announce its report."""
+    from colony_abm.batch.runner import execute
+    from colony_abm.report import build_report, load_results
+    from colony_abm.report.recipe import load_recipe
+
+    replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
+    spec = experiment_spec(args.experiment, replicates)
+    out = args.out or Path("results") / ("compare-full" if args.full else "compare-quick")
+    recipe = load_recipe(args.recipe if args.recipe.is_file() else None)
+    outcome = execute(spec, out, workers=args.workers, scheduler=args.scheduler,
+                      dask_local=args.dask_local, resume=args.resume)
+    page = build_report(load_results(out), out / "report", recipe)
+    print(f"{outcome.total - outcome.failed} of {outcome.total} runs recorded in {out}/"
+          + (f" ({outcome.failed} raised: see {out}/errors/)" if outcome.failed else ""))
+    print(f"report: {page}")
+    return 1 if outcome.failed else 0
