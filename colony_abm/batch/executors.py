@@ -100,7 +100,7 @@ def _dask(scheduler: str | None, dask_local: int | None, timeout: float) -> Iter
     cluster = None
     if scheduler is None:
         # No dashboard, so no use for the worker's statistical profiler: it samples the stack of
-        # the running task every 10 ms, which costs a pure-Python simulation a real share of its time.
+        # the running task every 10 ms, taking the GIL from a pure-Python simulation for nothing.
         with dask.config.set({"distributed.worker.profile.enabled": False}):
             cluster = LocalCluster(n_workers=dask_local or cores(), threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address=None)
