@@ -6,11 +6,11 @@ Forage, in order:
 2. else a remembered point: head for it;
 3. else a fresh random-walk point, h away in a uniformly random direction,
    moved radially into the annulus between the nest and the arena edge;
-4. the nearest source within r + v dt: move toward it and pick it up;
-5. the remembered point within v dt: move onto it and clear the memory.
+4. the nearest source within r + v_i dt: move toward it and pick it up;
+5. the remembered point within v_i dt: move onto it and clear the memory.
 
 Return: head straight for the colony centre. Idle robots want to stay put.
-Every wanted displacement is at most v dt long. Randomness comes in as
+Every wanted displacement is at most v_i dt long (v_i: robot i's own maximum speed). Randomness comes in as
 pre-drawn uniforms, one per robot per step, so the kernel is a pure function
 of its arrays.
 """
@@ -22,6 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
+from colony_abm import spatial
 from colony_abm.switching import State
 
 FORAGE = int(State.FORAGE)
@@ -67,22 +68,43 @@ def _nearest(p: complex, sources: np.ndarray) -> tuple[int, float]:
 
 
 @njit(cache=True)
-def plan(z, state, memory, has_memory, sources, walk_u, horizon, reach, pick_reach,
-         nest_radius, edge_radius, polar_heading, want, event, event_source):
+def _source_grid(sources, cell):
+    """The spatial grid of the sources that are in place (a source away is at infinity)."""
+    present = np.empty(sources.size, dtype=np.bool_)
+    for j in range(sources.size):
+        present[j] = math.isfinite(sources[j].real)
+    return spatial.build(sources, present, cell)
+
+
+@njit(cache=True)
+def plan(z, state, memory, has_memory, sources, walk_u, horizon, speed, dt, radius,
+         nest_radius, edge_radius, polar_heading, indexed, want, event, event_source):
     """Fill ``want`` (wanted displacements) and ``event`` (PICKUP with its source).
 
-    ``memory`` and ``has_memory`` are updated in place: rules 1, 3 and 5.
-    ``polar_heading`` reproduces the published slip: a fresh walk point is
-    headed for along its polar angle seen from the origin.
+    Robot i moves at most ``speed[i] * dt`` and picks up within
+    ``radius + speed[i] * dt``. ``memory`` and ``has_memory`` are updated in
+    place: rules 1, 3 and 5. ``indexed`` finds the nearest source through a
+    grid of cell side max(h, largest pick-up reach): only sources that near
+    matter to any rule, and ties go to the lowest index either way, so both
+    paths plan the same step. ``polar_heading`` reproduces the published slip:
+    a fresh walk point is headed for along its polar angle seen from the origin.
     """
+    sensed = horizon
+    for i in range(z.size):
+        sensed = max(sensed, radius + speed[i] * dt)
+    grid = _source_grid(sources, sensed if indexed else 1.0)
     for i in range(z.size):
         want[i] = 0.0
         event[i] = NOTHING
         s = state[i]
+        reach = speed[i] * dt
         if s == RETURN:
             want[i] = _toward(-z[i], reach)
         elif s == FORAGE:
-            j, dist = _nearest(z[i], sources)
+            if indexed:
+                j, dist = spatial.nearest(grid, sources, z[i], sensed)
+            else:
+                j, dist = _nearest(z[i], sources)
             fresh = False
             if dist <= horizon:
                 target = sources[j]
@@ -102,7 +124,7 @@ def plan(z, state, memory, has_memory, sources, walk_u, horizon, reach, pick_rea
                 want[i] = complex(reach * math.cos(phase), reach * math.sin(phase))
             else:
                 want[i] = _toward(delta, reach)
-            if dist <= pick_reach:
+            if dist <= radius + reach:
                 event[i] = PICKUP
                 event_source[i] = j
             elif dist > horizon and abs(delta) <= reach:

@@ -18,30 +18,30 @@ from colony_abm import foraging
 from colony_abm.separation import MOVABLE, project
 
 # indices into the constants array
-HORIZON, REACH, PICK_REACH, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR = range(10)
+HORIZON, DT, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR, INDEXED = range(10)
 
 
 def constants(scenario, dt: float) -> np.ndarray:
     """The step's constants, in the order of the index names above."""
     r = scenario.robots
-    reach = r.max_speed * dt
     return np.array([
-        r.sensing_horizon, reach, r.radius + reach, scenario.arena.nest_radius,
+        r.sensing_horizon, dt, scenario.arena.nest_radius,
         scenario.arena.radius - r.radius, r.cost_per_metre, r.radius,
         scenario.safety.tolerance, scenario.safety.max_iterations,
         1.0 if scenario.slips.polar_heading else 0.0,
+        1.0 if scenario.safety.index == "grid" else 0.0,
     ])
 
 
 @njit(cache=True)
 def advance(z, before, want, role, deficit, odometer, cost_per_metre, radius, limit,
-            tolerance, max_iterations):
+            tolerance, max_iterations, indexed):
     """Apply ``want``, run the safety projection, charge the distance; return sweeps used."""
     for i in range(z.size):
         before[i] = z[i]
         if role[i] == MOVABLE:
             z[i] += want[i]
-    sweeps = project(z, role, radius, limit, tolerance, max_iterations)
+    sweeps = project(z, role, radius, limit, tolerance, max_iterations, indexed)
     for i in range(z.size):
         if role[i] == MOVABLE:
             moved = abs(z[i] - before[i])
@@ -52,18 +52,20 @@ def advance(z, before, want, role, deficit, odometer, cost_per_metre, radius, li
 
 @njit(cache=True)
 def step(z, scratch, memory, has_memory, state, role, event, event_source, deficit, odometer,
-         sources, walk_u, c):
+         speed, sources, walk_u, c):
     """One whole kinematic step; return (sweeps used, total deficit, events raised).
 
+    ``speed`` is every robot's own maximum speed (m/s).
     ``scratch`` is a (2, N) complex work array; ``event`` is filled with
     foraging.PICKUP / foraging.ARRIVE codes (``event_source`` for pick-ups).
     """
     want = scratch[0]
     before = scratch[1]
-    foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], c[REACH],
-                  c[PICK_REACH], c[NEST], c[EDGE], c[POLAR] > 0.0, want, event, event_source)
+    indexed = c[INDEXED] > 0.0
+    foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
+                  c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, indexed, want, event, event_source)
     sweeps = advance(z, before, want, role, deficit, odometer, c[COST], c[RADIUS], c[EDGE],
-                     c[TOLERANCE], int(c[MAX_SWEEPS]))
+                     c[TOLERANCE], int(c[MAX_SWEEPS]), indexed)
     foraging.arrivals(z, state, c[NEST], event)
     total = 0.0
     raised = 0

@@ -14,7 +14,7 @@ import mesa
 import numpy as np
 import simpy
 
-from colony_abm import foraging, human, kinematics, processes
+from colony_abm import foraging, human, kinematics, layout, processes
 from colony_abm.energy import Colony
 from colony_abm.mechanisms import checked_probability, registry
 from colony_abm.recording import EventLog, Recorder, Snapshot
@@ -44,7 +44,7 @@ class ColonyModel(mesa.Model):
         self.dt = scenario.time.dt
         self._setup_world()
         self.log = EventLog()
-        self.recorder = Recorder(self.n_steps)
+        self.recorder = Recorder(self.n_steps, scenario.recording.every)
         self.snapshots: list[Snapshot] = []
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
@@ -62,8 +62,8 @@ class ColonyModel(mesa.Model):
         s = self.scenario
         n = s.robots.count
         self.swarm = Swarm(n)
-        ring = s.arena.nest_radius - 2.0 * s.robots.radius
-        self.swarm.z[:] = ring * np.exp(2j * np.pi * np.arange(1, n + 1) / n)
+        self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
+        self.swarm.max_speed[:] = s.robots.max_speed
         self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
         self.robot_list = [Robot(self, i) for i in range(n)]
@@ -93,7 +93,7 @@ class ColonyModel(mesa.Model):
         end = self.env.timeout(self.time_of(self.n_steps - 1) - self.env.now + 1e-9 * self.dt)
         self.env.run(until=self.env.any_of([end, self.failed]))
         if self.failure_time is not None and self.recorder.last_time < self.failure_time:
-            self.sample(self.step_at(self.failure_time))  # the failing step's row
+            self.sample(self.step_at(self.failure_time), keep=True)  # the failing step's row
 
     @property
     def t_end(self) -> float:
@@ -124,8 +124,8 @@ class ColonyModel(mesa.Model):
         self._decide(u[0])
         sweeps, self.deficit_total, raised = kinematics.step(
             swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
-            self._event, self._event_source, swarm.deficit, swarm.distance, self.sources.z, u[1],
-            self._constants)
+            self._event, self._event_source, swarm.deficit, swarm.distance, swarm.max_speed,
+            self.sources.z, u[1], self._constants)
         if sweeps >= self.scenario.safety.max_iterations:
             self.unresolved_steps += 1
         if raised:
@@ -237,8 +237,12 @@ class ColonyModel(mesa.Model):
             self.log.event(self.env.now, -1, "failure", amount=energy)
             processes.fire(self.env, self.failed, processes.FAILURE)
 
-    def sample(self, k: int) -> None:
-        """Write timeseries row k (and a snapshot if one is due)."""
+    def sample(self, k: int, keep: bool = False) -> None:
+        """Write timeseries row k if the recorder keeps it (or ``keep``); take a snapshot if due."""
+        if k in self._snapshot_steps:
+            self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
+        if not (keep or self.recorder.keeps(k)):
+            return
         deficits = self.deficit_total
         level = self.colony.level
         theta = self.colony.theta(deficits)
@@ -249,8 +253,6 @@ class ColonyModel(mesa.Model):
             c[FORAGE] + c[RETURN], c[IDLE], c[FORAGE], c[RETURN],
             self.mechanism.equilibrium(theta, n_present), self.last_p,
         ))
-        if k in self._snapshot_steps:
-            self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
 
     def snapshot(self, requested: float | None = None) -> Snapshot:
         """A copy of the arena now (``requested``: the time a scenario asked for)."""

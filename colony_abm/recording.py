@@ -71,16 +71,27 @@ def _state_names(codes: tuple[int, ...]) -> pd.Categorical:
 
 
 class Recorder:
-    """The timeseries, one preallocated array per column."""
+    """The timeseries, preallocated for the rows it keeps.
 
-    def __init__(self, steps: int) -> None:
-        self.data = np.zeros((steps, len(TIMESERIES_COLUMNS)))
+    With ``every = k`` it keeps the rows of steps 0, k, 2k, ... and of the last
+    step (and any row written with ``keep``, such as the failing step's), so its
+    memory is (steps / k + 2) rows whatever the number of robots.
+    """
+
+    def __init__(self, steps: int, every: int = 1) -> None:
+        self.steps = steps
+        self.every = every
+        self.data = np.zeros((-(-steps // every) + 2, len(TIMESERIES_COLUMNS)))
         self.rows = 0
 
+    def keeps(self, k: int) -> bool:
+        """Whether row ``k`` is one the recorder keeps."""
+        return k % self.every == 0 or k == self.steps - 1
+
     def write(self, k: int, values: tuple) -> None:
-        """Store row ``k`` (values in TIMESERIES_COLUMNS order)."""
-        self.data[k] = values
-        self.rows = max(self.rows, k + 1)
+        """Store the row of step ``k`` (values in TIMESERIES_COLUMNS order) after those kept so far."""
+        self.data[self.rows] = values
+        self.rows += 1
 
     @property
     def last_time(self) -> float:

@@ -1,7 +1,8 @@
 """The robots: one set of arrays for the swarm, and Mesa agents that are views into it.
 
-State that every robot has (position, state, memory, energy deficit) lives in
-NumPy arrays owned by :class:`Swarm`, so the kinematic step is vectorised.
+State that every robot has (position, state, memory, energy deficit, maximum
+speed) lives in NumPy arrays owned by :class:`Swarm`, so the kinematic step is
+vectorised.
 A :class:`Robot` is a ``mesa.Agent`` whose attributes read and write its own
 row of those arrays. Positions are complex numbers ``x + iy``: one array op
 gives every distance; :attr:`Swarm.xy` is the same memory as an (N, 2) view.
@@ -36,6 +37,7 @@ class Swarm:
         self.has_memory = np.zeros(n, dtype=bool)
         self.deficit = np.zeros(n, dtype=np.float64)
         self.distance = np.zeros(n, dtype=np.float64)  # odometer: metres moved in total
+        self.max_speed = np.zeros(n, dtype=np.float64)  # m/s, each robot its own
 
     @property
     def xy(self) -> np.ndarray:

@@ -26,6 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from colony_abm import layout
 from colony_abm.errors import ScenarioError
 
 RECRUIT_CHOICES = ("random", "foragers_first", "idle_first", "ids")
@@ -112,6 +113,9 @@ class Safety:
 
     max_iterations: int = _spec(50, ge=1, doc="bound on projection sweeps per step")
     tolerance: float = _spec(1e-3, gt=0, doc="largest overlap left after projection, m")
+    index: str = _spec("grid", choices=("grid", "brute"),
+                       doc="how neighbours and sources are found: a spatial grid or a scan of all "
+                           "(identical runs; the scan costs O(N^2))")
 
 
 @dataclass(frozen=True)
@@ -136,6 +140,7 @@ class Recording:
     """What a run keeps besides its summary."""
 
     timeseries: bool = _spec(True, doc="keep one row per step")
+    every: int = _spec(1, ge=1, doc="keep every k-th timeseries row (and the last); events are all kept")
     snapshots: list = _spec([800.0, 901.0], doc="times of arena snapshots, s (after the end: not taken)")
 
 
@@ -275,6 +280,11 @@ def _check_whole(s: Scenario) -> None:
             f"arena.nest_radius: must be < arena.radius ({s.arena.radius}), got {s.arena.nest_radius}")
     if s.robots.radius * 2 >= s.arena.radius:
         raise ScenarioError(f"robots.radius: too large for the arena, got {s.robots.radius}")
+    room = layout.capacity(s.arena.nest_radius, s.robots.radius)
+    if s.robots.count > room:
+        raise ScenarioError(
+            f"robots.count: {s.robots.count} robots do not fit in the nest of radius "
+            f"{s.arena.nest_radius} (at most {room}, 4 r apart)")
     inner = s.source_inner_radius
     if inner >= s.arena.radius:
         raise ScenarioError(
