@@ -356,14 +356,26 @@ def presets() -> list[str]:
 
 def load(source: str | Path | Mapping[str, Any] | Scenario,
          overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """A scenario from a preset name, a TOML path, a mapping or a Scenario, plus overrides."""
+    """A scenario from a preset name, a TOML path (either ``@N`` for N robots), a mapping or a
+    Scenario, plus overrides."""
     if isinstance(source, Scenario):
         scenario = source
     elif isinstance(source, Mapping):
         scenario = from_mapping(source)
     else:
-        scenario = from_mapping(_read(source))
+        scenario = _load_named(str(source))
     return scenario.replace(overrides) if overrides else scenario
+
+
+def _load_named(text: str) -> Scenario:
+    """A preset or TOML file, or ``BASE@N``: BASE scaled to N robots (:mod:`colony_abm.scaling`)."""
+    from colony_abm import scaling  # scaling builds on this module
+
+    if text not in presets() and not Path(text).exists():
+        named = scaling.split_name(text)
+        if named is not None:
+            return scaling.scaled(_load_named(named[0]), named[1])
+    return from_mapping(_read(text))
 
 
 def _read(source: str | Path) -> dict[str, Any]:

@@ -25,6 +25,7 @@ from colony_abm import spatial
 ABSENT = 0
 MOVABLE = 1
 OBSTACLE = 2
+MARGIN = 3.0  # the first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
 
 
 @njit(cache=True)
@@ -38,11 +39,13 @@ def _unit(i: int, j: int, delta: complex, d: float) -> complex:
 
 @njit(cache=True)
 def _resolve(z, role, i, j, contact, slack, moved):
-    """Push pair (i, j) apart if it overlaps; return the overlap (<= 0: untouched).
+    """Push pair (i, j) apart if it overlaps; return the overlap (<= 0: untouched, not always exact).
 
     ``moved`` accumulates how far each robot has been pushed (for the grid's check).
     """
     delta = z[i] - z[j]
+    if delta.real * delta.real + delta.imag * delta.imag > contact * contact * (1.0 + 1e-9):
+        return -1.0  # surely apart: skip the square root
     d = abs(delta)
     overlap = contact - d
     if overlap <= 0.0:
@@ -80,53 +83,6 @@ def _sweep_pairs(z, role, radius, slack, moved):
 
 
 @njit(cache=True)
-def _sweep_grid(z, role, radius, slack, margin, moved, saved, candidates):
-    """The same sweep, visiting only pairs that start within 2 r + 2 ``margin``; -1 if unsafe.
-
-    A pair left out starts farther apart than 2 r + 2 margin; while no robot
-    has been pushed more than ``margin`` in total, it cannot have come within
-    2 r by its turn, so the brute-force sweep would have left it alone too and
-    the two sweeps are the same operations in the same order. If some robot
-    was pushed farther, ``z`` is restored and -1 returned: the caller retries
-    with a wider margin.
-    """
-    n = z.size
-    contact = 2.0 * radius
-    grid = spatial.build(z, role != ABSENT, contact + 2.0 * margin)
-    for i in range(n):
-        saved[i] = z[i]
-        moved[i] = 0.0
-    worst = 0.0
-    for i in range(n):
-        if role[i] == ABSENT:
-            continue
-        count = spatial.neighbours(grid, saved[i], i, candidates)
-        for k in range(count):
-            j = candidates[k]
-            if role[i] == OBSTACLE and role[j] == OBSTACLE:
-                continue
-            worst = max(worst, _resolve(z, role, i, j, contact, slack, moved))
-    for i in range(n):
-        if moved[i] >= margin:
-            z[:] = saved
-            return -1.0
-    return worst
-
-
-@njit(cache=True)
-def _sweep(z, role, radius, slack, limit, indexed, moved, saved, candidates):
-    """One sweep, through the grid when ``indexed`` (widening its margin as needed)."""
-    if indexed:
-        margin = radius
-        while 2.0 * (radius + margin) < 4.0 * limit:  # beyond: every pair is a neighbour
-            worst = _sweep_grid(z, role, radius, slack, margin, moved, saved, candidates)
-            if worst >= 0.0:
-                return worst
-            margin *= 4.0
-    return _sweep_pairs(z, role, radius, slack, moved)
-
-
-@njit(cache=True)
 def into_arena(z, role, limit):
     """Put every movable robot farther than ``limit`` from the centre back on that circle."""
     for i in range(z.size):
@@ -137,23 +93,230 @@ def into_arena(z, role, limit):
 
 
 @njit(cache=True)
+def _into_arena_tracked(z, role, limit, moved, dirty):
+    """:func:`into_arena`, adding each robot's displacement to ``moved`` and marking it dirty."""
+    for i in range(z.size):
+        if role[i] == MOVABLE:
+            r = abs(z[i])
+            if r > limit:
+                before = z[i]
+                z[i] *= limit / r
+                moved[i] += abs(z[i] - before)
+                dirty[i] = True
+
+
+@njit(cache=True)
 def project(z, role, radius, limit, tolerance, max_iterations, indexed=True):
     """Separate overlapping robots and keep them in the arena; return the sweeps used.
 
-    ``indexed`` finds pairs through the spatial grid, else by scanning all
-    pairs: the two give identical positions, bit for bit.
+    ``indexed`` finds pairs through the spatial grid (:func:`_project_indexed`),
+    else by scanning all pairs: the two give identical positions, bit for bit.
     """
-    n = z.size
-    moved = np.zeros(n)
-    saved = np.empty(n, dtype=np.complex128)
-    candidates = np.empty(n, dtype=np.int64)
     into_arena(z, role, limit)
+    if indexed:
+        return _project_indexed(z, role, radius, limit, tolerance, max_iterations)
+    moved = np.zeros(z.size)
     for sweep in range(max_iterations):
-        worst = _sweep(z, role, radius, 0.5 * tolerance, limit, indexed, moved, saved, candidates)
+        worst = _sweep_pairs(z, role, radius, 0.5 * tolerance, moved)
         into_arena(z, role, limit)
         if worst <= tolerance:
             return sweep + 1
     return max_iterations
+
+
+@njit(cache=True)
+def _project_indexed(z, role, radius, limit, tolerance, max_iterations):
+    """The brute-force sweeps, visiting only the pairs that can overlap.
+
+    Two rules leave a pair out, and each leaves out only pairs that the
+    brute-force sweep would find apart (so would not touch):
+
+    - near pairs: the pairs within 2 r + 2 margin of each other are listed
+      (through the spatial grid) from where the robots stand at a sweep's
+      start. A pair not listed started farther apart, so it is still more
+      than 2 r apart while its two robots have moved less than 2 margin
+      between them since the listing; :func:`_listing_holds` checks that
+      after each sweep. If it does not hold, the sweep is undone and redone
+      on a fresh listing from where it started (with a margin twice as wide
+      if the listing was already fresh);
+    - quiet pairs: a pair neither of whose robots moved since its visit in the
+      previous sweep was apart then (or it would have been pushed), so it is
+      apart now. A robot is dirty once it moves; a sweep visits only the
+      listed pairs with a dirty robot, in the brute-force sweep's order.
+    """
+    n = z.size
+    contact = 2.0 * radius
+    present = role != ABSENT
+    moved = np.zeros(n)
+    dirty = present.copy()
+    flags = np.zeros((2, n), dtype=np.bool_)  # touched, moved in this sweep
+    saved = z.copy()
+    saved_dirty = dirty.copy()
+    buffer = np.empty(n, dtype=np.int64)
+    margin = MARGIN * radius
+    origin = z.copy()
+    grid, near = _near_pairs(z, present, contact + 2.0 * margin)
+    fresh = True
+    sweep = 0
+    while sweep < max_iterations:
+        saved[:] = z
+        saved_dirty[:] = dirty
+        worst = _sweep_near(z, role, contact, 0.5 * tolerance, near, moved, dirty, flags)
+        if not _listing_holds(origin, grid, moved, contact, margin, buffer):
+            z[:] = saved
+            moved[:] = 0.0
+            dirty[:] = saved_dirty
+            if fresh:
+                margin *= 2.0
+            origin[:] = z
+            grid, near = _near_pairs(z, present, contact + 2.0 * margin)
+            fresh = True
+            continue
+        fresh = False
+        _into_arena_tracked(z, role, limit, moved, dirty)
+        sweep += 1
+        if worst <= tolerance:
+            return sweep
+    return max_iterations
+
+
+@njit(cache=True)
+def _listing_holds(origin, grid, moved, contact, margin, buffer):
+    """Whether no pair left out of the listing can have come within ``contact``.
+
+    A pair left out started more than contact + 2 margin apart (at ``origin``);
+    it may have closed in by the distance its two robots moved. Only a robot
+    that moved at least ``margin`` can be part of such a pair: each of those is
+    checked against every robot within reach, pair by pair.
+    """
+    reach = contact + 2.0 * margin
+    farthest = moved.max()
+    if farthest < 0.999 * margin:
+        return True
+    inv = grid[4]
+    for x in range(origin.size):
+        if moved[x] < 0.999 * margin:
+            continue
+        k = math.ceil((contact + moved[x] + farthest) * inv)
+        if 2 * k + 1 > 64:  # too far to check locally: take a wider margin
+            return False
+        count = spatial.block(grid, grid[2][x], grid[3][x], k, -1, buffer)
+        for m in range(count):
+            y = buffer[m]
+            d = abs(origin[x] - origin[y])
+            if y != x and d > reach and d <= 1.001 * (contact + moved[x] + moved[y]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _near_pairs(z, present, reach):
+    """The grid of cell ``reach``, and each robot's neighbours within ``reach``, ascending.
+
+    The neighbours are (start, forward, items): robot i's are
+    ``items[start[i]:start[i + 1]]``, and those after it (j > i) begin at
+    ``forward[i]``. Each pair is found once, from the lower of its two cells
+    in a half stencil, and filed under both robots.
+    """
+    n = z.size
+    grid = spatial.build(z, present, reach)
+    table, order, cx, cy, _ = grid
+    listed = reach * reach * (1.0 + 1e-9)  # a pair not listed is surely farther than reach
+    mask = table.size - 2
+    first = np.empty(max(16, 4 * n), dtype=np.int64)
+    second = np.empty(first.size, dtype=np.int64)
+    pairs = 0
+    for i in range(n):
+        if not present[i]:
+            continue
+        for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
+            qx, qy = cx[i] + dx, cy[i] + dy
+            b = spatial.bucket(qx, qy, mask)
+            for m in range(table[b], table[b + 1]):
+                j = order[m]
+                if cx[j] != qx or cy[j] != qy or (dx == 0 and dy == 0 and j <= i):
+                    continue
+                delta = z[i] - z[j]
+                if delta.real * delta.real + delta.imag * delta.imag <= listed:
+                    if pairs == first.size:
+                        first = _grown(first, pairs)
+                        second = _grown(second, pairs)
+                    first[pairs] = i
+                    second[pairs] = j
+                    pairs += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for p in range(pairs):
+        start[first[p] + 1] += 1
+        start[second[p] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:n].copy()
+    items = np.empty(2 * pairs, dtype=np.int64)
+    for p in range(pairs):
+        i, j = first[p], second[p]
+        items[fill[i]] = j
+        fill[i] += 1
+        items[fill[j]] = i
+        fill[j] += 1
+    forward = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        row = items[start[i]:start[i + 1]]
+        spatial.insertion_sort(row, row.size)
+        forward[i] = start[i]
+        while forward[i] < start[i + 1] and items[forward[i]] < i:
+            forward[i] += 1
+    return grid, (start, forward, items)
+
+
+@njit(cache=True)
+def _grown(a, used):
+    out = np.empty(2 * a.size, dtype=a.dtype)
+    out[:used] = a[:used]
+    return out
+
+
+@njit(cache=True)
+def _sweep_near(z, role, contact, slack, near, moved, dirty, flags):
+    """One sweep over the listed pairs (i < j, ascending) that have a dirty robot.
+
+    On return ``dirty`` marks the robots this sweep moved: the next sweep's dirty set.
+    """
+    start, forward, items = near
+    touched, now = flags[0], flags[1]
+    touched[:] = False
+    now[:] = False
+    for x in range(z.size):
+        if dirty[x]:
+            for k in range(start[x], start[x + 1]):
+                touched[items[k]] = True
+    worst = 0.0
+    for i in range(z.size):
+        if not (dirty[i] or touched[i]):
+            continue
+        for k in range(forward[i], start[i + 1]):
+            j = items[k]
+            if not (dirty[i] or dirty[j]) or (role[i] == OBSTACLE and role[j] == OBSTACLE):
+                continue
+            overlap = _resolve(z, role, i, j, contact, slack, moved)
+            if overlap > 0.0:
+                worst = max(worst, overlap)
+                _pushed(i, role, near, dirty, flags)
+                _pushed(j, role, near, dirty, flags)
+    dirty[:] = now
+    return worst
+
+
+@njit(cache=True)
+def _pushed(x, role, near, dirty, flags):
+    """Robot x was pushed (if movable): it is dirty, and its neighbours' pairs with it count."""
+    if role[x] != MOVABLE:
+        return
+    flags[1][x] = True
+    if not dirty[x]:
+        dirty[x] = True
+        start, _, items = near
+        for k in range(start[x], start[x + 1]):
+            flags[0][items[k]] = True
 
 
 @njit(cache=True)

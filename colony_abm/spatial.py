@@ -37,7 +37,8 @@ def _table_size(n: int) -> int:
 
 
 @njit(cache=True)
-def _bucket(cx: int, cy: int, mask: int) -> int:
+def bucket(cx: int, cy: int, mask: int) -> int:
+    """The bucket of cell (cx, cy) in a table of mask + 1 buckets."""
     return ((cx * 73856093) ^ (cy * 19349663)) & mask
 
 
@@ -57,16 +58,16 @@ def build(z, include, cell):
     start = np.zeros(size + 1, dtype=np.int64)
     for i in range(n):
         if include[i]:
-            cx[i] = int(math.floor(z[i].real * inv))
-            cy[i] = int(math.floor(z[i].imag * inv))
-            start[_bucket(cx[i], cy[i], mask) + 1] += 1
+            cx[i] = math.floor(z[i].real * inv)
+            cy[i] = math.floor(z[i].imag * inv)
+            start[bucket(cx[i], cy[i], mask) + 1] += 1
     for b in range(size):
         start[b + 1] += start[b]
     fill = start[:size].copy()
     items = np.empty(included, dtype=np.int64)
     for i in range(n):
         if include[i]:
-            b = _bucket(cx[i], cy[i], mask)
+            b = bucket(cx[i], cy[i], mask)
             items[fill[b]] = i
             fill[b] += 1
     return start, items, cx, cy, inv
@@ -78,26 +79,43 @@ def neighbours(grid, p, after, out):
 
     Returns how many were written. ``out`` must have room for every point.
     """
-    start, items, cx, cy, inv = grid
-    mask = start.size - 2
-    px = int(math.floor(p.real * inv))
-    py = int(math.floor(p.imag * inv))
-    count = 0
-    for dx in range(-1, 2):
-        for dy in range(-1, 2):
-            qx, qy = px + dx, py + dy
-            b = _bucket(qx, qy, mask)
-            for k in range(start[b], start[b + 1]):
-                j = items[k]
-                if j > after and cx[j] == qx and cy[j] == qy:
-                    out[count] = j
-                    count += 1
-    _insertion_sort(out, count)
+    inv = grid[4]
+    count = block(grid, math.floor(p.real * inv), math.floor(p.imag * inv), 1, after, out)
+    insertion_sort(out, count)
     return count
 
 
 @njit(cache=True)
-def _insertion_sort(a, n):
+def neighbours_of(grid, i, after, out):
+    """:func:`neighbours` around the cell that indexed point ``i`` was filed in."""
+    count = block(grid, grid[2][i], grid[3][i], 1, after, out)
+    insertion_sort(out, count)
+    return count
+
+
+@njit(cache=True)
+def block(grid, px, py, k, after, out):
+    """Write into ``out`` the points j > ``after`` of the (2k + 1)^2 cells around cell (px, py).
+
+    Unordered; returns how many were written.
+    """
+    start, items, cx, cy, _ = grid
+    mask = start.size - 2
+    count = 0
+    for qx in range(px - k, px + k + 1):
+        for qy in range(py - k, py + k + 1):
+            b = bucket(qx, qy, mask)
+            for m in range(start[b], start[b + 1]):
+                j = items[m]
+                if j > after and cx[j] == qx and cy[j] == qy:
+                    out[count] = j
+                    count += 1
+    return count
+
+
+@njit(cache=True)
+def insertion_sort(a, n):
+    """Sort ``a[:n]`` in place (fast for the few points of a neighbourhood)."""
     for k in range(1, n):
         v = a[k]
         m = k - 1
@@ -116,14 +134,14 @@ def nearest(grid, points, p, within):
     """
     start, items, cx, cy, inv = grid
     mask = start.size - 2
-    px = int(math.floor(p.real * inv))
-    py = int(math.floor(p.imag * inv))
+    px = math.floor(p.real * inv)
+    py = math.floor(p.imag * inv)
     best = np.inf
     index = -1
     for dx in range(-1, 2):
         for dy in range(-1, 2):
             qx, qy = px + dx, py + dy
-            b = _bucket(qx, qy, mask)
+            b = bucket(qx, qy, mask)
             for k in range(start[b], start[b + 1]):
                 j = items[k]
                 if cx[j] != qx or cy[j] != qy:
