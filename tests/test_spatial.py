@@ -1,0 +1,66 @@
+"""The spatial index finds exactly what a scan of all points finds."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from colony_abm import spatial
+from colony_abm.foraging import _nearest
+from colony_abm.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, max_overlap_indexed
+
+points = st.builds(
+    lambda n, spread, seed, cell: (np.random.default_rng(seed), n, spread, cell),
+    st.integers(1, 300), st.floats(0.5, 200.0), st.integers(0, 2**32 - 1), st.floats(0.2, 10.0))
+
+
+def cloud(rng, n, spread):
+    z = spread * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+    z[rng.random(n) < 0.1] = z[0]  # coincident points
+    return z
+
+
+@settings(max_examples=80, deadline=None)
+@given(points)
+def test_neighbours_are_every_point_of_the_3x3_cells_ascending_and_hold_all_within_a_cell(case):
+    rng, n, spread, cell = case
+    z = cloud(rng, n, spread)
+    include = rng.random(n) < 0.8
+    grid = spatial.build(z, include, cell)
+    out = np.empty(n, dtype=np.int64)
+    cx, cy = np.floor(z.real / cell), np.floor(z.imag / cell)
+    for i in rng.choice(n, size=min(n, 20), replace=False):
+        count = spatial.neighbours(grid, z[i], i, out)
+        found = out[:count]
+        expected = [j for j in range(i + 1, n) if include[j]
+                    and abs(cx[j] - cx[i]) <= 1 and abs(cy[j] - cy[i]) <= 1]
+        assert found.tolist() == expected
+        near = {j for j in range(i + 1, n) if include[j] and abs(z[j] - z[i]) <= cell}
+        assert near <= set(found.tolist())
+
+
+@settings(max_examples=80, deadline=None)
+@given(points)
+def test_nearest_within_the_cell_is_the_scan_s_nearest_ties_to_the_lowest_index(case):
+    rng, n, spread, cell = case
+    sources = np.round(cloud(rng, n, spread), 1)  # rounding makes ties
+    sources[rng.random(n) < 0.2] = complex(np.inf, np.inf)  # away
+    present = np.isfinite(sources.real)
+    grid = spatial.build(sources, present, cell)
+    for p in np.round(cloud(rng, 30, spread), 1):
+        j, d = spatial.nearest(grid, sources, p, cell)
+        k, e = _nearest(p, sources)
+        if e <= cell:
+            assert (j, d) == (k, e)
+        else:
+            assert (j, d) == (-1, np.inf)
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(2, 400), spread=st.floats(0.3, 30.0), seed=st.integers(0, 2**32 - 1))
+def test_indexed_largest_overlap_equals_the_scan_s(n, spread, seed):
+    rng = np.random.default_rng(seed)
+    z = cloud(rng, n, spread)
+    role = rng.choice(np.array([ABSENT, MOVABLE, MOVABLE, OBSTACLE], dtype=np.int8), size=n)
+    assert max_overlap_indexed(z, role, 0.25) == max_overlap(z, role, 0.25)
