@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from colony_abm import foraging
-from colony_abm.separation import MOVABLE, project
+from colony_abm.separation import MOVABLE, project, project_restless
 
 # indices into the constants array
 HORIZON, DT, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR, INDEXED = range(10)
@@ -34,14 +34,21 @@ def constants(scenario, dt: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def advance(z, before, want, role, deficit, odometer, cost_per_metre, radius, limit,
+def advance(z, before, want, role, deficit, odometer, restless, cost_per_metre, radius, limit,
             tolerance, max_iterations, indexed):
-    """Apply ``want``, run the safety projection, charge the distance; return sweeps used."""
+    """Apply ``want``, run the safety projection, charge the distance; return sweeps used.
+
+    ``restless`` carries the grid projection's knowledge of who moved from one step to the next.
+    """
     for i in range(z.size):
         before[i] = z[i]
-        if role[i] == MOVABLE:
+        if role[i] == MOVABLE and want[i] != 0.0:
             z[i] += want[i]
-    sweeps = project(z, role, radius, limit, tolerance, max_iterations, indexed)
+            restless[i] = True
+    if indexed:
+        sweeps = project_restless(z, role, radius, limit, tolerance, max_iterations, restless)
+    else:
+        sweeps = project(z, role, radius, limit, tolerance, max_iterations, False)
     for i in range(z.size):
         if role[i] == MOVABLE:
             moved = abs(z[i] - before[i])
@@ -52,10 +59,11 @@ def advance(z, before, want, role, deficit, odometer, cost_per_metre, radius, li
 
 @njit(cache=True)
 def step(z, scratch, memory, has_memory, state, role, event, event_source, deficit, odometer,
-         speed, sources, walk_u, c):
+         restless, speed, sources, walk_u, c):
     """One whole kinematic step; return (sweeps used, total deficit, events raised).
 
-    ``speed`` is every robot's own maximum speed (m/s).
+    ``speed`` is every robot's own maximum speed (m/s); ``restless`` is the
+    separation's memory of who moved (all True before the first step).
     ``scratch`` is a (2, N) complex work array; ``event`` is filled with
     foraging.PICKUP / foraging.ARRIVE codes (``event_source`` for pick-ups).
     """
@@ -64,7 +72,7 @@ def step(z, scratch, memory, has_memory, state, role, event, event_source, defic
     indexed = c[INDEXED] > 0.0
     foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
                   c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, indexed, want, event, event_source)
-    sweeps = advance(z, before, want, role, deficit, odometer, c[COST], c[RADIUS], c[EDGE],
+    sweeps = advance(z, before, want, role, deficit, odometer, restless, c[COST], c[RADIUS], c[EDGE],
                      c[TOLERANCE], int(c[MAX_SWEEPS]), indexed)
     foraging.arrivals(z, state, c[NEST], event)
     total = 0.0

@@ -77,6 +77,7 @@ class ColonyModel(mesa.Model):
         self._scratch = np.zeros((2, n), dtype=np.complex128)
         self._event = np.zeros(n, dtype=np.int8)
         self._event_source = np.zeros(n, dtype=np.int64)
+        self._restless = np.ones(n, dtype=bool)  # the separation's memory of who moved
 
     def time_of(self, k: int) -> float:
         """t_k = k * dt."""
@@ -124,7 +125,7 @@ class ColonyModel(mesa.Model):
         self._decide(u[0])
         sweeps, self.deficit_total, raised = kinematics.step(
             swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
-            self._event, self._event_source, swarm.deficit, swarm.distance, swarm.max_speed,
+            self._event, self._event_source, swarm.deficit, swarm.distance, self._restless, swarm.max_speed,
             self.sources.z, u[1], self._constants)
         if sweeps >= self.scenario.safety.max_iterations:
             self.unresolved_steps += 1

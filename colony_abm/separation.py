@@ -25,7 +25,7 @@ from colony_abm import spatial
 ABSENT = 0
 MOVABLE = 1
 OBSTACLE = 2
-MARGIN = 3.0  # the first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
+MARGIN = 2.0  # the first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
 
 
 @njit(cache=True)
@@ -112,71 +112,16 @@ def project(z, role, radius, limit, tolerance, max_iterations, indexed=True):
     ``indexed`` finds pairs through the spatial grid (:func:`_project_indexed`),
     else by scanning all pairs: the two give identical positions, bit for bit.
     """
-    into_arena(z, role, limit)
     if indexed:
-        return _project_indexed(z, role, radius, limit, tolerance, max_iterations)
+        restless = np.ones(z.size, dtype=np.bool_)
+        return project_restless(z, role, radius, limit, tolerance, max_iterations, restless)
+    into_arena(z, role, limit)
     moved = np.zeros(z.size)
     for sweep in range(max_iterations):
         worst = _sweep_pairs(z, role, radius, 0.5 * tolerance, moved)
         into_arena(z, role, limit)
         if worst <= tolerance:
             return sweep + 1
-    return max_iterations
-
-
-@njit(cache=True)
-def _project_indexed(z, role, radius, limit, tolerance, max_iterations):
-    """The brute-force sweeps, visiting only the pairs that can overlap.
-
-    Two rules leave a pair out, and each leaves out only pairs that the
-    brute-force sweep would find apart (so would not touch):
-
-    - near pairs: the pairs within 2 r + 2 margin of each other are listed
-      (through the spatial grid) from where the robots stand at a sweep's
-      start. A pair not listed started farther apart, so it is still more
-      than 2 r apart while its two robots have moved less than 2 margin
-      between them since the listing; :func:`_listing_holds` checks that
-      after each sweep. If it does not hold, the sweep is undone and redone
-      on a fresh listing from where it started (with a margin twice as wide
-      if the listing was already fresh);
-    - quiet pairs: a pair neither of whose robots moved since its visit in the
-      previous sweep was apart then (or it would have been pushed), so it is
-      apart now. A robot is dirty once it moves; a sweep visits only the
-      listed pairs with a dirty robot, in the brute-force sweep's order.
-    """
-    n = z.size
-    contact = 2.0 * radius
-    present = role != ABSENT
-    moved = np.zeros(n)
-    dirty = present.copy()
-    flags = np.zeros((2, n), dtype=np.bool_)  # touched, moved in this sweep
-    saved = z.copy()
-    saved_dirty = dirty.copy()
-    buffer = np.empty(n, dtype=np.int64)
-    margin = MARGIN * radius
-    origin = z.copy()
-    grid, near = _near_pairs(z, present, contact + 2.0 * margin)
-    fresh = True
-    sweep = 0
-    while sweep < max_iterations:
-        saved[:] = z
-        saved_dirty[:] = dirty
-        worst = _sweep_near(z, role, contact, 0.5 * tolerance, near, moved, dirty, flags)
-        if not _listing_holds(origin, grid, moved, contact, margin, buffer):
-            z[:] = saved
-            moved[:] = 0.0
-            dirty[:] = saved_dirty
-            if fresh:
-                margin *= 2.0
-            origin[:] = z
-            grid, near = _near_pairs(z, present, contact + 2.0 * margin)
-            fresh = True
-            continue
-        fresh = False
-        _into_arena_tracked(z, role, limit, moved, dirty)
-        sweep += 1
-        if worst <= tolerance:
-            return sweep
     return max_iterations
 
 
@@ -210,18 +155,111 @@ def _listing_holds(origin, grid, moved, contact, margin, buffer):
 
 
 @njit(cache=True)
-def _near_pairs(z, present, reach):
-    """The grid of cell ``reach``, and each robot's neighbours within ``reach``, ascending.
+def project_restless(z, role, radius, limit, tolerance, max_iterations, restless):
+    """:func:`project` through the grid, told which robots may have moved since the last call.
 
-    The neighbours are (start, forward, items): robot i's are
-    ``items[start[i]:start[i + 1]]``, and those after it (j > i) begin at
-    ``forward[i]``. Each pair is found once, from the lower of its two cells
-    in a half stencil, and filed under both robots.
+    ``restless`` marks the robots moved since the previous projection ended
+    (by their own motion, or pushed in its last sweep); on return it marks
+    those this projection's last sweep moved. The first call must mark all.
+    """
+    for i in range(z.size):
+        if role[i] == MOVABLE:
+            r = abs(z[i])
+            if r > limit:
+                z[i] *= limit / r
+                restless[i] = True
+    return _project_indexed(z, role, radius, limit, tolerance, max_iterations, restless)
+
+
+@njit(cache=True)
+def _project_indexed(z, role, radius, limit, tolerance, max_iterations, dirty):
+    """The brute-force sweeps, visiting only the pairs that can overlap.
+
+    Two rules leave a pair out, and each leaves out only pairs that the
+    brute-force sweep would find apart (so would not touch):
+
+    - near pairs: a robot's neighbours within 2 r + 2 margin are listed
+      (through the spatial grid, when first needed) from where the robots
+      stood when the grid was built. A pair not listed started farther apart,
+      so it is still more than 2 r apart while its two robots have moved less
+      than 2 margin between them since; :func:`_listing_holds` checks that
+      after each sweep. If it does not hold, the sweep is undone and redone on
+      a fresh grid from where it started (with a margin twice as wide if the
+      grid was already fresh);
+    - quiet pairs: a pair neither of whose robots moved since its visit in the
+      previous sweep (of this step or, for the first sweep, of the previous
+      step) was apart then, or it would have been pushed, so it is apart now.
+      A robot is dirty once it moves; a sweep visits only the listed pairs
+      with a dirty robot, in the brute-force sweep's order. Robots that
+      nobody disturbs cost nothing but a flag test.
+    """
+    n = z.size
+    contact = 2.0 * radius
+    present = role != ABSENT
+    for i in range(n):
+        dirty[i] = dirty[i] and present[i]
+    moved = np.zeros(n)
+    flags = np.zeros((2, n), dtype=np.bool_)  # touched, moved in this sweep
+    saved = z.copy()
+    saved_dirty = dirty.copy()
+    block = np.empty(n, dtype=np.int64)
+    margin = MARGIN * radius
+    listing = _listing(z, present, contact + 2.0 * margin, dirty)
+    fresh = True
+    sweep = 0
+    while sweep < max_iterations:
+        saved[:] = z
+        saved_dirty[:] = dirty
+        worst, listing = _sweep_near(z, role, contact, 0.5 * tolerance, listing, moved, dirty, flags,
+                                     block)
+        if not _listing_holds(listing[1], listing[0], moved, contact, margin, block):
+            z[:] = saved
+            moved[:] = 0.0
+            dirty[:] = saved_dirty
+            if fresh:
+                margin *= 2.0
+            listing = _listing(z, present, contact + 2.0 * margin, dirty)
+            fresh = True
+            continue
+        fresh = False
+        _into_arena_tracked(z, role, limit, moved, dirty)
+        sweep += 1
+        if worst <= tolerance:
+            return sweep
+    return max_iterations
+
+
+@njit(cache=True)
+def _listing(z, present, reach, dirty):
+    """A listing: (grid, origin, reach^2, rows, pool, used); rows[0, i] < 0 until i is listed.
+
+    Robots are listed when first needed, or all at once when many are dirty.
+
+    Robot i's neighbours, once listed, are ``pool[rows[0, i]:rows[2, i]]``
+    ascending, and those after it (j > i) begin at ``rows[1, i]``.
+    """
+    listed = reach * reach * (1.0 + 1e-9)  # a pair not listed is surely farther than reach
+    restless = 0
+    for i in range(z.size):
+        restless += dirty[i]
+    if 8 * restless > z.size:
+        return _all_listed(z, present, reach, listed)
+    rows = np.full((3, z.size), -1, dtype=np.int64)
+    pool = np.empty(max(64, 4 * z.size), dtype=np.int64)
+    return spatial.build(z, present, reach), z.copy(), listed, rows, pool, 0
+
+
+@njit(cache=True)
+def _all_listed(z, present, reach, listed):
+    """A listing with every robot listed at once (what :func:`_listed` would find for each).
+
+    Each pair is found once, from the lower of its two cells in a half
+    stencil, and filed under both robots: faster than one robot at a time
+    when most robots need their neighbours.
     """
     n = z.size
     grid = spatial.build(z, present, reach)
     table, order, cx, cy, _ = grid
-    listed = reach * reach * (1.0 + 1e-9)  # a pair not listed is surely farther than reach
     mask = table.size - 2
     first = np.empty(max(16, 4 * n), dtype=np.int64)
     second = np.empty(first.size, dtype=np.int64)
@@ -258,14 +296,16 @@ def _near_pairs(z, present, reach):
         fill[i] += 1
         items[fill[j]] = i
         fill[j] += 1
-    forward = np.empty(n, dtype=np.int64)
+    rows = np.empty((3, n), dtype=np.int64)
     for i in range(n):
         row = items[start[i]:start[i + 1]]
         spatial.insertion_sort(row, row.size)
-        forward[i] = start[i]
-        while forward[i] < start[i + 1] and items[forward[i]] < i:
-            forward[i] += 1
-    return grid, (start, forward, items)
+        rows[0, i] = start[i]
+        rows[1, i] = start[i]
+        rows[2, i] = start[i + 1]
+        while rows[1, i] < rows[2, i] and items[rows[1, i]] < i:
+            rows[1, i] += 1
+    return grid, z.copy(), listed, rows, items, 2 * pairs
 
 
 @njit(cache=True)
@@ -276,47 +316,78 @@ def _grown(a, used):
 
 
 @njit(cache=True)
-def _sweep_near(z, role, contact, slack, near, moved, dirty, flags):
+def _listed(i, listing, block):
+    """``listing`` with robot i's neighbours listed (a no-op if they are)."""
+    grid, origin, listed, rows, pool, used = listing
+    if rows[0, i] >= 0:
+        return listing
+    kept = 0
+    for k in range(spatial.block(grid, grid[2][i], grid[3][i], 1, -1, block)):
+        j = block[k]
+        delta = origin[i] - origin[j]
+        if j != i and delta.real * delta.real + delta.imag * delta.imag <= listed:
+            block[kept] = j
+            kept += 1
+    spatial.insertion_sort(block, kept)
+    if used + kept > pool.size:
+        grown = np.empty(2 * (used + kept), dtype=np.int64)
+        grown[:used] = pool[:used]
+        pool = grown
+    rows[0, i] = used
+    rows[1, i] = used
+    for k in range(kept):
+        pool[used] = block[k]
+        used += 1
+        if block[k] < i:
+            rows[1, i] = used
+    rows[2, i] = used
+    return grid, origin, listed, rows, pool, used
+
+
+@njit(cache=True)
+def _sweep_near(z, role, contact, slack, listing, moved, dirty, flags, block):
     """One sweep over the listed pairs (i < j, ascending) that have a dirty robot.
 
-    On return ``dirty`` marks the robots this sweep moved: the next sweep's dirty set.
+    Returns the largest overlap met and the listing (grown as needed). On
+    return ``dirty`` marks the robots this sweep moved: the next sweep's dirty set.
     """
-    start, forward, items = near
     touched, now = flags[0], flags[1]
     touched[:] = False
     now[:] = False
     for x in range(z.size):
         if dirty[x]:
-            for k in range(start[x], start[x + 1]):
-                touched[items[k]] = True
+            listing = _touch(x, listing, touched, block)
     worst = 0.0
     for i in range(z.size):
         if not (dirty[i] or touched[i]):
             continue
-        for k in range(forward[i], start[i + 1]):
-            j = items[k]
+        listing = _listed(i, listing, block)
+        rows = listing[3]
+        for k in range(rows[1, i], rows[2, i]):
+            j = listing[4][k]
             if not (dirty[i] or dirty[j]) or (role[i] == OBSTACLE and role[j] == OBSTACLE):
                 continue
             overlap = _resolve(z, role, i, j, contact, slack, moved)
             if overlap > 0.0:
                 worst = max(worst, overlap)
-                _pushed(i, role, near, dirty, flags)
-                _pushed(j, role, near, dirty, flags)
+                for x in (i, j):
+                    if role[x] == MOVABLE:
+                        now[x] = True
+                        if not dirty[x]:
+                            dirty[x] = True
+                            listing = _touch(x, listing, touched, block)
     dirty[:] = now
-    return worst
+    return worst, listing
 
 
 @njit(cache=True)
-def _pushed(x, role, near, dirty, flags):
-    """Robot x was pushed (if movable): it is dirty, and its neighbours' pairs with it count."""
-    if role[x] != MOVABLE:
-        return
-    flags[1][x] = True
-    if not dirty[x]:
-        dirty[x] = True
-        start, _, items = near
-        for k in range(start[x], start[x + 1]):
-            flags[0][items[k]] = True
+def _touch(x, listing, touched, block):
+    """Mark x's neighbours: their pairs with x must be visited. Returns the listing."""
+    listing = _listed(x, listing, block)
+    rows, pool = listing[3], listing[4]
+    for k in range(rows[0, x], rows[2, x]):
+        touched[pool[k]] = True
+    return listing
 
 
 @njit(cache=True)
