@@ -29,8 +29,22 @@ def constants(scenario, dt: float) -> np.ndarray:
         scenario.arena.radius - r.radius, r.cost_per_metre, r.radius,
         scenario.safety.tolerance, scenario.safety.max_iterations,
         1.0 if scenario.slips.polar_heading else 0.0,
-        1.0 if scenario.safety.index == "grid" else 0.0,
+        1.0 if indexed(scenario) else 0.0,
     ])
+
+
+def indexed(scenario) -> bool:
+    """Whether the step finds neighbours and sources through the grid.
+
+    ``auto`` scans all pairs when robots x (robots + sources) <= 1,000 (the
+    paper's 12 robots and 6 sources): there a scan costs less than building
+    grids, and both give the same run.
+    """
+    index = scenario.safety.index
+    if index == "auto":
+        n = scenario.robots.count
+        return n * (n + scenario.sources.count) > 1000
+    return index == "grid"
 
 
 @njit(cache=True)

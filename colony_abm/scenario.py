@@ -113,9 +113,9 @@ class Safety:
 
     max_iterations: int = _spec(50, ge=1, doc="bound on projection sweeps per step")
     tolerance: float = _spec(1e-3, gt=0, doc="largest overlap left after projection, m")
-    index: str = _spec("grid", choices=("grid", "brute"),
+    index: str = _spec("auto", choices=("auto", "grid", "brute"),
                        doc="how neighbours and sources are found: a spatial grid or a scan of all "
-                           "(identical runs; the scan costs O(N^2))")
+                           "(identical runs; the scan costs O(N^2)); auto: the scan for tiny swarms")
 
 
 @dataclass(frozen=True)

@@ -361,8 +361,9 @@ def _sweep_near(z, role, contact, slack, listing, moved, dirty, flags, block):
     for i in range(z.size):
         if not (dirty[i] or touched[i]):
             continue
-        listing = _listed(i, listing, block)
         rows = listing[3]
+        if rows[0, i] < 0:
+            listing = _listed(i, listing, block)
         for k in range(rows[1, i], rows[2, i]):
             j = listing[4][k]
             if not (dirty[i] or dirty[j]) or (role[i] == OBSTACLE and role[j] == OBSTACLE):
@@ -383,7 +384,8 @@ def _sweep_near(z, role, contact, slack, listing, moved, dirty, flags, block):
 @njit(cache=True)
 def _touch(x, listing, touched, block):
     """Mark x's neighbours: their pairs with x must be visited. Returns the listing."""
-    listing = _listed(x, listing, block)
+    if listing[3][0, x] < 0:
+        listing = _listed(x, listing, block)
     rows, pool = listing[3], listing[4]
     for k in range(rows[0, x], rows[2, x]):
         touched[pool[k]] = True

@@ -14,8 +14,9 @@ Workloads (``--workload``):
   reaches c_a - kappa, then every robot forages at once; at N >= 1,000 it
   fails some 400 s in, so the default horizon is 300 s;
 - ``busy``: ``paper@N`` with kappa = c_a (foraging strictly dominant: every
-  idle robot forages at once). The colony lives 1,800 s at every N, and the
-  traffic through the nest's edge is the heaviest the model makes.
+  idle robot forages at once) and the store full at the start (with half of
+  it, N = 10,000 seed 0 fails at t = 399 s). Every robot moves every step and
+  the traffic through the nest's edge is the heaviest the model makes.
 
 ``--checked`` adds, per size, one untimed run with every timeseries row that
 checks each step the safety invariants (largest overlap <= safety.tolerance,
@@ -50,6 +51,7 @@ def scenario(n: int, horizon: float, workload: str, every: int):
     if workload == "busy":
         base = colony_abm.load("paper")
         overrides["mechanism.params.kappa"] = base.mechanism.params["cost"]
+        overrides["energy.initial"] = base.energy.capacity * n / base.robots.count
     return colony_abm.load(f"paper@{n}", overrides)
 
 
