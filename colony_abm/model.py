@@ -14,7 +14,7 @@ import mesa
 import numpy as np
 import simpy
 
-from colony_abm import foraging, human, kinematics, processes
+from colony_abm import foraging, human, kinematics, layout, processes
 from colony_abm.energy import Colony
 from colony_abm.mechanisms import (
     Decision,
@@ -51,7 +51,7 @@ class ColonyModel(mesa.Model):
         self.dt = scenario.time.dt
         self._setup_world()
         self.log = EventLog()
-        self.recorder = Recorder(self.n_steps)
+        self.recorder = Recorder(self.n_steps, scenario.recording.every)
         self.snapshots: list[Snapshot] = []
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
@@ -69,8 +69,7 @@ class ColonyModel(mesa.Model):
         s = self.scenario
         n = s.robots.count
         self.swarm = Swarm(n)
-        ring = s.arena.nest_radius - 2.0 * s.robots.radius
-        self.swarm.z[:] = ring * np.exp(2j * np.pi * np.arange(1, n + 1) / n)
+        self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
         self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
         self.robot_list = [Robot(self, i) for i in range(n)]
@@ -85,17 +84,18 @@ class ColonyModel(mesa.Model):
         self._scratch = np.zeros((2, n), dtype=np.complex128)
         self._event = np.zeros(n, dtype=np.int8)
         self._event_source = np.zeros(n, dtype=np.int64)
+        self._restless = np.ones(n, dtype=bool)  # the separation's memory of who moved
 
     def _setup_robot_attributes(self) -> None:
-        """Per-robot cost (and the mechanism's own attributes); fixes the decision path."""
+        """Per-robot cost and speed (and the mechanism's own attributes); fixes the decision path.
+
+        Each is given (``costs``, ``speeds``), drawn uniformly within its spread, or
+        the same for all; the generator is drawn from only when a spread is set.
+        """
         s, mech, n = self.scenario, self.mechanism, self.scenario.robots.count
         base = float(getattr(mech, "cost", 1.0))
-        if s.robots.costs:
-            self.swarm.cost[:] = s.robots.costs
-        elif s.robots.cost_spread > 0:
-            self.swarm.cost[:] = self.rng.uniform(base - s.robots.cost_spread, base + s.robots.cost_spread, n)
-        else:
-            self.swarm.cost[:] = base
+        self.swarm.cost[:] = self._per_robot(s.robots.costs, base, s.robots.cost_spread)
+        self.swarm.max_speed[:] = self._per_robot(s.robots.speeds, s.robots.max_speed, s.robots.speed_spread)
         self.attributes = mech.robot_values(n, self.rng)
         obs = s.observation
         self.noisy = obs.theta_noise > 0 or obs.n_noise > 0
@@ -105,6 +105,14 @@ class ColonyModel(mesa.Model):
         self.uniform = mech.uniform and not self.noisy and homogeneous and not self.centralised
         self._next_epoch = 0.0
         self.solve_seconds: list[float] = []
+
+    def _per_robot(self, given: list, base: float, spread: float) -> np.ndarray | float:
+        """A per-robot attribute: the values given, uniform in base +- spread, or base for all."""
+        if given:
+            return np.asarray(given, dtype=np.float64)
+        if spread > 0:
+            return self.rng.uniform(base - spread, base + spread, self.scenario.robots.count)
+        return base
 
     def time_of(self, k: int) -> float:
         """t_k = k * dt."""
@@ -121,7 +129,7 @@ class ColonyModel(mesa.Model):
         end = self.env.timeout(self.time_of(self.n_steps - 1) - self.env.now + 1e-9 * self.dt)
         self.env.run(until=self.env.any_of([end, self.failed]))
         if self.failure_time is not None and self.recorder.last_time < self.failure_time:
-            self.sample(self.step_at(self.failure_time))  # the failing step's row
+            self.sample(self.step_at(self.failure_time), keep=True)  # the failing step's row
 
     @property
     def t_end(self) -> float:
@@ -152,8 +160,8 @@ class ColonyModel(mesa.Model):
         self._decide(u[0])
         sweeps, self.deficit_total, raised = kinematics.step(
             swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
-            self._event, self._event_source, swarm.deficit, swarm.distance, self.sources.z, u[1],
-            self._constants)
+            self._event, self._event_source, swarm.deficit, swarm.distance, self._restless, swarm.max_speed,
+            self.sources.z, u[1], self._constants)
         if sweeps > self.scenario.safety.max_iterations:
             self.unresolved_steps += 1
         if raised:
@@ -315,8 +323,12 @@ class ColonyModel(mesa.Model):
             self.log.event(self.env.now, -1, "failure", amount=energy)
             processes.fire(self.env, self.failed, processes.FAILURE)
 
-    def sample(self, k: int) -> None:
-        """Write timeseries row k (and a snapshot if one is due)."""
+    def sample(self, k: int, keep: bool = False) -> None:
+        """Write timeseries row k if the recorder keeps it (or ``keep``); take a snapshot if due."""
+        if k in self._snapshot_steps:
+            self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
+        if not (keep or self.recorder.keeps(k)):
+            return
         deficits = self.deficit_total
         level = self.colony.level
         theta = self.colony.theta(deficits)
@@ -327,8 +339,6 @@ class ColonyModel(mesa.Model):
             c[FORAGE] + c[RETURN], c[IDLE], c[FORAGE], c[RETURN],
             self.mechanism.equilibrium(theta, n_present), self.last_p,
         ))
-        if k in self._snapshot_steps:
-            self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
 
     def snapshot(self, requested: float | None = None) -> Snapshot:
         """A copy of the arena now (``requested``: the time a scenario asked for)."""

@@ -26,6 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from colony_abm import layout
 from colony_abm.errors import ScenarioError
 
 RECRUIT_CHOICES = ("random", "foragers_first", "idle_first", "ids")
@@ -124,6 +125,9 @@ class Safety:
 
     max_iterations: int = _spec(50, ge=1, doc="bound on projection sweeps per step")
     tolerance: float = _spec(1e-3, gt=0, doc="largest overlap left after projection, m")
+    index: str = _spec("auto", choices=("auto", "grid", "brute"),
+                       doc="how neighbours and sources are found: a spatial grid or a scan of all "
+                           "(identical runs; the scan costs O(N^2)); auto: the scan for tiny swarms")
 
 
 @dataclass(frozen=True)
@@ -148,6 +152,7 @@ class Recording:
     """What a run keeps besides its summary."""
 
     timeseries: bool = _spec(True, doc="keep one row per step")
+    every: int = _spec(1, ge=1, doc="keep every k-th timeseries row (and the last); events are all kept")
     snapshots: list = _spec([800.0, 901.0], doc="times of arena snapshots, s (after the end: not taken)")
 
 
@@ -295,6 +300,11 @@ def _check_whole(s: Scenario) -> None:
             f"arena.nest_radius: must be < arena.radius ({s.arena.radius}), got {s.arena.nest_radius}")
     if s.robots.radius * 2 >= s.arena.radius:
         raise ScenarioError(f"robots.radius: too large for the arena, got {s.robots.radius}")
+    room = layout.capacity(s.arena.nest_radius, s.robots.radius)
+    if s.robots.count > room:
+        raise ScenarioError(
+            f"robots.count: {s.robots.count} robots do not fit in the nest of radius "
+            f"{s.arena.nest_radius} (at most {room}, 4 r apart)")
     inner = s.source_inner_radius
     if inner >= s.arena.radius:
         raise ScenarioError(
@@ -384,14 +394,26 @@ def presets() -> list[str]:
 
 def load(source: str | Path | Mapping[str, Any] | Scenario,
          overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """A scenario from a preset name, a TOML path, a mapping or a Scenario, plus overrides."""
+    """A scenario from a preset name, a TOML path (either ``@N`` for N robots), a mapping or a
+    Scenario, plus overrides."""
     if isinstance(source, Scenario):
         scenario = source
     elif isinstance(source, Mapping):
         scenario = from_mapping(source)
     else:
-        scenario = from_mapping(_read(source))
+        scenario = _load_named(str(source))
     return scenario.replace(overrides) if overrides else scenario
+
+
+def _load_named(text: str) -> Scenario:
+    """A preset or TOML file, or ``BASE@N``: BASE scaled to N robots (:mod:`colony_abm.scaling`)."""
+    from colony_abm import scaling  # scaling builds on this module
+
+    if text not in presets() and not Path(text).exists():
+        named = scaling.split_name(text)
+        if named is not None:
+            return scaling.scaled(_load_named(named[0]), named[1])
+    return from_mapping(_read(text))
 
 
 def _read(source: str | Path) -> dict[str, Any]:

@@ -21,9 +21,12 @@ import math
 import numpy as np
 from numba import njit
 
+from colony_abm import spatial
+
 ABSENT = 0
 MOVABLE = 1
 OBSTACLE = 2
+MARGIN = 2.0  # the first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
 
 
 @njit(cache=True)
@@ -36,11 +39,39 @@ def _unit(i: int, j: int, delta: complex, d: float) -> complex:
 
 
 @njit(cache=True)
-def _sweep_pairs(z, role, radius, slack):
-    """One Gauss-Seidel sweep: push apart every pair overlapping by more than ``slack``.
+def _resolve(z, role, i, j, contact, slack, moved):
+    """Push pair (i, j) apart if it overlaps by more than ``slack``; return the overlap.
 
-    Returns the largest overlap met (before pushing).
+    The overlap returned is exact when positive; -1 means surely apart.
+
+    ``moved`` accumulates how far each robot has been pushed (for the grid's check).
     """
+    delta = z[i] - z[j]
+    if delta.real * delta.real + delta.imag * delta.imag > contact * contact * (1.0 + 1e-9):
+        return -1.0  # surely apart: skip the square root
+    d = abs(delta)
+    overlap = contact - d
+    if overlap <= slack:
+        return overlap
+    u = _unit(i, j, delta, d)
+    push = overlap + slack
+    if role[j] == OBSTACLE:
+        z[i] += u * push
+        moved[i] += push
+    elif role[i] == OBSTACLE:
+        z[j] -= u * push
+        moved[j] += push
+    else:
+        z[i] += u * (0.5 * push)
+        z[j] -= u * (0.5 * push)
+        moved[i] += 0.5 * push
+        moved[j] += 0.5 * push
+    return overlap
+
+
+@njit(cache=True)
+def _sweep_pairs(z, role, radius, slack, moved):
+    """One Gauss-Seidel sweep over all pairs i < j, i then j ascending; return the largest overlap met."""
     worst = 0.0
     contact = 2.0 * radius
     n = z.size
@@ -50,22 +81,7 @@ def _sweep_pairs(z, role, radius, slack):
         for j in range(i + 1, n):
             if role[j] == ABSENT or (role[i] == OBSTACLE and role[j] == OBSTACLE):
                 continue
-            delta = z[i] - z[j]
-            d = abs(delta)
-            overlap = contact - d
-            if overlap <= slack:
-                worst = max(worst, overlap)
-                continue
-            worst = max(worst, overlap)
-            u = _unit(i, j, delta, d)
-            push = overlap + slack
-            if role[j] == OBSTACLE:
-                z[i] += u * push
-            elif role[i] == OBSTACLE:
-                z[j] -= u * push
-            else:
-                z[i] += u * (0.5 * push)
-                z[j] -= u * (0.5 * push)
+            worst = max(worst, _resolve(z, role, i, j, contact, slack, moved))
     return worst
 
 
@@ -80,20 +96,308 @@ def into_arena(z, role, limit):
 
 
 @njit(cache=True)
-def project(z, role, radius, limit, tolerance, max_iterations):
+def _into_arena_tracked(z, role, limit, moved, dirty):
+    """:func:`into_arena`, adding each robot's displacement to ``moved`` and marking it dirty."""
+    for i in range(z.size):
+        if role[i] == MOVABLE:
+            r = abs(z[i])
+            if r > limit:
+                before = z[i]
+                z[i] *= limit / r
+                moved[i] += abs(z[i] - before)
+                dirty[i] = True
+
+
+@njit(cache=True)
+def project(z, role, radius, limit, tolerance, max_iterations, indexed=True):
     """Separate overlapping robots and keep them in the arena.
 
     Returns the sweeps used, or ``max_iterations + 1`` if overlaps above the
     tolerance remain after the last one.
+
+    ``indexed`` finds pairs through the spatial grid (:func:`_project_indexed`),
+    else by scanning all pairs: the two give identical positions, bit for bit.
     """
+    if indexed:
+        restless = np.ones(z.size, dtype=np.bool_)
+        return project_restless(z, role, radius, limit, tolerance, max_iterations, restless)
     into_arena(z, role, limit)
+    moved = np.zeros(z.size)
     slack = 0.5 * tolerance
     for sweep in range(max_iterations):
-        worst = _sweep_pairs(z, role, radius, slack)
+        worst = _sweep_pairs(z, role, radius, slack, moved)
         if worst <= slack:
             return sweep + 1  # nobody moved in this sweep: every overlap is <= tolerance / 2
         into_arena(z, role, limit)
     return max_iterations + 1
+
+
+@njit(cache=True)
+def _listing_holds(origin, grid, moved, contact, margin, buffer):
+    """Whether no pair left out of the listing can have come within ``contact``.
+
+    A pair left out started more than contact + 2 margin apart (at ``origin``);
+    it may have closed in by the distance its two robots moved. Only a robot
+    that moved at least ``margin`` can be part of such a pair: each of those is
+    checked against every robot within reach, pair by pair.
+    """
+    reach = contact + 2.0 * margin
+    farthest = moved.max()
+    if farthest < 0.999 * margin:
+        return True
+    inv = grid[4]
+    for x in range(origin.size):
+        if moved[x] < 0.999 * margin:
+            continue
+        k = math.ceil((contact + moved[x] + farthest) * inv)
+        if 2 * k + 1 > 64:  # too far to check locally: take a wider margin
+            return False
+        count = spatial.block(grid, grid[2][x], grid[3][x], k, -1, buffer)
+        for m in range(count):
+            y = buffer[m]
+            d = abs(origin[x] - origin[y])
+            if y != x and d > reach and d <= 1.001 * (contact + moved[x] + moved[y]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def project_restless(z, role, radius, limit, tolerance, max_iterations, restless):
+    """:func:`project` through the grid, told which robots may have moved since the last call.
+
+    ``restless`` marks the robots moved since the previous projection ended
+    (by their own motion, or pushed in its last sweep); on return it marks
+    those this projection's last sweep moved. The first call must mark all.
+    """
+    for i in range(z.size):
+        if role[i] == MOVABLE:
+            r = abs(z[i])
+            if r > limit:
+                z[i] *= limit / r
+                restless[i] = True
+    return _project_indexed(z, role, radius, limit, tolerance, max_iterations, restless)
+
+
+@njit(cache=True)
+def _project_indexed(z, role, radius, limit, tolerance, max_iterations, dirty):
+    """The brute-force sweeps, visiting only the pairs that can overlap.
+
+    Two rules leave a pair out, and each leaves out only pairs that the
+    brute-force sweep would not touch:
+
+    - near pairs: a robot's neighbours within 2 r + 2 margin are listed
+      (through the spatial grid, when first needed) from where the robots
+      stood when the grid was built. A pair not listed started farther apart,
+      so it is still more than 2 r apart while its two robots have moved less
+      than 2 margin between them since; :func:`_listing_holds` checks that
+      after each sweep. If it does not hold, the sweep is undone and redone on
+      a fresh grid from where it started (with a margin twice as wide if the
+      grid was already fresh);
+    - quiet pairs: a pair neither of whose robots moved since its visit in the
+      previous sweep (of this step or, for the first sweep, of the previous
+      step) overlapped by at most half the tolerance then, or it would have
+      been pushed, so it still does and the brute-force sweep leaves it too.
+      A robot is dirty once it moves; a sweep visits only the listed pairs
+      with a dirty robot, in the brute-force sweep's order. Robots that
+      nobody disturbs cost nothing but a flag test.
+    """
+    n = z.size
+    contact = 2.0 * radius
+    present = role != ABSENT
+    for i in range(n):
+        dirty[i] = dirty[i] and present[i]
+    moved = np.zeros(n)
+    flags = np.zeros((2, n), dtype=np.bool_)  # touched, moved in this sweep
+    saved = z.copy()
+    saved_dirty = dirty.copy()
+    block = np.empty(n, dtype=np.int64)
+    margin = MARGIN * radius
+    listing = _listing(z, present, contact + 2.0 * margin, dirty)
+    fresh = True
+    sweep = 0
+    while sweep < max_iterations:
+        saved[:] = z
+        saved_dirty[:] = dirty
+        worst, listing = _sweep_near(z, role, contact, 0.5 * tolerance, listing, moved, dirty, flags,
+                                     block)
+        if not _listing_holds(listing[1], listing[0], moved, contact, margin, block):
+            z[:] = saved
+            moved[:] = 0.0
+            dirty[:] = saved_dirty
+            if fresh:
+                margin *= 2.0
+            listing = _listing(z, present, contact + 2.0 * margin, dirty)
+            fresh = True
+            continue
+        fresh = False
+        sweep += 1
+        if worst <= 0.5 * tolerance:
+            return sweep  # nobody moved in this sweep, as in the brute-force path
+        _into_arena_tracked(z, role, limit, moved, dirty)
+    return max_iterations + 1
+
+
+@njit(cache=True)
+def _listing(z, present, reach, dirty):
+    """A listing: (grid, origin, reach^2, rows, pool, used); rows[0, i] < 0 until i is listed.
+
+    Robots are listed when first needed, or all at once when many are dirty.
+
+    Robot i's neighbours, once listed, are ``pool[rows[0, i]:rows[2, i]]``
+    ascending, and those after it (j > i) begin at ``rows[1, i]``.
+    """
+    listed = reach * reach * (1.0 + 1e-9)  # a pair not listed is surely farther than reach
+    restless = 0
+    for i in range(z.size):
+        restless += dirty[i]
+    if 8 * restless > z.size:
+        return _all_listed(z, present, reach, listed)
+    rows = np.full((3, z.size), -1, dtype=np.int64)
+    pool = np.empty(max(64, 4 * z.size), dtype=np.int64)
+    return spatial.build(z, present, reach), z.copy(), listed, rows, pool, 0
+
+
+@njit(cache=True)
+def _all_listed(z, present, reach, listed):
+    """A listing with every robot listed at once (what :func:`_listed` would find for each).
+
+    Each pair is found once, from the lower of its two cells in a half
+    stencil, and filed under both robots: faster than one robot at a time
+    when most robots need their neighbours.
+    """
+    n = z.size
+    grid = spatial.build(z, present, reach)
+    table, order, cx, cy, _ = grid
+    mask = table.size - 2
+    first = np.empty(max(16, 4 * n), dtype=np.int64)
+    second = np.empty(first.size, dtype=np.int64)
+    pairs = 0
+    for i in range(n):
+        if not present[i]:
+            continue
+        for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
+            qx, qy = cx[i] + dx, cy[i] + dy
+            b = spatial.bucket(qx, qy, mask)
+            for m in range(table[b], table[b + 1]):
+                j = order[m]
+                if cx[j] != qx or cy[j] != qy or (dx == 0 and dy == 0 and j <= i):
+                    continue
+                delta = z[i] - z[j]
+                if delta.real * delta.real + delta.imag * delta.imag <= listed:
+                    if pairs == first.size:
+                        first = _grown(first, pairs)
+                        second = _grown(second, pairs)
+                    first[pairs] = i
+                    second[pairs] = j
+                    pairs += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for p in range(pairs):
+        start[first[p] + 1] += 1
+        start[second[p] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:n].copy()
+    items = np.empty(2 * pairs, dtype=np.int64)
+    for p in range(pairs):
+        i, j = first[p], second[p]
+        items[fill[i]] = j
+        fill[i] += 1
+        items[fill[j]] = i
+        fill[j] += 1
+    rows = np.empty((3, n), dtype=np.int64)
+    for i in range(n):
+        row = items[start[i]:start[i + 1]]
+        spatial.insertion_sort(row, row.size)
+        rows[0, i] = start[i]
+        rows[1, i] = start[i]
+        rows[2, i] = start[i + 1]
+        while rows[1, i] < rows[2, i] and items[rows[1, i]] < i:
+            rows[1, i] += 1
+    return grid, z.copy(), listed, rows, items, 2 * pairs
+
+
+@njit(cache=True)
+def _grown(a, used):
+    out = np.empty(2 * a.size, dtype=a.dtype)
+    out[:used] = a[:used]
+    return out
+
+
+@njit(cache=True)
+def _listed(i, listing, block):
+    """``listing`` with robot i's neighbours listed (a no-op if they are)."""
+    grid, origin, listed, rows, pool, used = listing
+    if rows[0, i] >= 0:
+        return listing
+    kept = 0
+    for k in range(spatial.block(grid, grid[2][i], grid[3][i], 1, -1, block)):
+        j = block[k]
+        delta = origin[i] - origin[j]
+        if j != i and delta.real * delta.real + delta.imag * delta.imag <= listed:
+            block[kept] = j
+            kept += 1
+    spatial.insertion_sort(block, kept)
+    if used + kept > pool.size:
+        grown = np.empty(2 * (used + kept), dtype=np.int64)
+        grown[:used] = pool[:used]
+        pool = grown
+    rows[0, i] = used
+    rows[1, i] = used
+    for k in range(kept):
+        pool[used] = block[k]
+        used += 1
+        if block[k] < i:
+            rows[1, i] = used
+    rows[2, i] = used
+    return grid, origin, listed, rows, pool, used
+
+
+@njit(cache=True)
+def _sweep_near(z, role, contact, slack, listing, moved, dirty, flags, block):
+    """One sweep over the listed pairs (i < j, ascending) that have a dirty robot.
+
+    Returns the largest overlap met and the listing (grown as needed). On
+    return ``dirty`` marks the robots this sweep moved: the next sweep's dirty set.
+    """
+    touched, now = flags[0], flags[1]
+    touched[:] = False
+    now[:] = False
+    for x in range(z.size):
+        if dirty[x]:
+            listing = _touch(x, listing, touched, block)
+    worst = 0.0
+    for i in range(z.size):
+        if not (dirty[i] or touched[i]):
+            continue
+        rows = listing[3]
+        if rows[0, i] < 0:
+            listing = _listed(i, listing, block)
+        for k in range(rows[1, i], rows[2, i]):
+            j = listing[4][k]
+            if not (dirty[i] or dirty[j]) or (role[i] == OBSTACLE and role[j] == OBSTACLE):
+                continue
+            overlap = _resolve(z, role, i, j, contact, slack, moved)
+            if overlap > slack:
+                worst = max(worst, overlap)
+                for x in (i, j):
+                    if role[x] == MOVABLE:
+                        now[x] = True
+                        if not dirty[x]:
+                            dirty[x] = True
+                            listing = _touch(x, listing, touched, block)
+    dirty[:] = now
+    return worst, listing
+
+
+@njit(cache=True)
+def _touch(x, listing, touched, block):
+    """Mark x's neighbours: their pairs with x must be visited. Returns the listing."""
+    if listing[3][0, x] < 0:
+        listing = _listed(x, listing, block)
+    rows, pool = listing[3], listing[4]
+    for k in range(rows[0, x], rows[2, x]):
+        touched[pool[k]] = True
+    return listing
 
 
 @njit(cache=True)
@@ -108,6 +412,24 @@ def max_overlap(z, role, radius):
             if role[j] == ABSENT or (role[i] == OBSTACLE and role[j] == OBSTACLE):
                 continue
             worst = max(worst, 2.0 * radius - abs(z[i] - z[j]))
+    return worst
+
+
+@njit(cache=True)
+def max_overlap_indexed(z, role, radius):
+    """:func:`max_overlap` through the spatial grid: the same value in O(N) for sparse swarms."""
+    worst = 0.0
+    contact = 2.0 * radius
+    grid = spatial.build(z, role != ABSENT, contact)
+    candidates = np.empty(z.size, dtype=np.int64)
+    for i in range(z.size):
+        if role[i] == ABSENT:
+            continue
+        for k in range(spatial.neighbours(grid, z[i], i, candidates)):
+            j = candidates[k]
+            if role[i] == OBSTACLE and role[j] == OBSTACLE:
+                continue
+            worst = max(worst, contact - abs(z[i] - z[j]))
     return worst
 
 
