@@ -16,10 +16,11 @@ import simpy
 
 from colony_abm import foraging, human, kinematics, processes
 from colony_abm.energy import Colony
+from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import checked_probability, registry
 from colony_abm.recording import EventLog, Recorder, Snapshot
 from colony_abm.robots import Robot, Swarm
-from colony_abm.scenario import Recruitment, Scenario, recruitments
+from colony_abm.scenario import RECRUIT_CHOICES, Recruitment, Scenario, recruitments
 from colony_abm.separation import roles
 from colony_abm.sources import SourceField
 from colony_abm.switching import State
@@ -92,6 +93,34 @@ class ColonyModel(mesa.Model):
         """Run to the horizon, or to the colony's failure."""
         end = self.env.timeout(self.time_of(self.n_steps - 1) - self.env.now + 1e-9 * self.dt)
         self.env.run(until=self.env.any_of([end, self.failed]))
+        self._close_failed_step()
+        self.running = False
+
+    def step(self) -> None:
+        """Advance by one step under SimPy: run every event of the next step instant.
+
+        After the k-th call the model has completed step k (t = k dt, its
+        timeseries row written); the first call also completes the initial
+        row at t = 0. Stepping to the horizon gives exactly the run that
+        :meth:`run` gives. At the horizon or on the colony's failure
+        ``self.running`` becomes False and further calls do nothing. Mesa
+        counts the calls in ``self.steps``: a count, never the clock.
+        """
+        if not self.running:
+            return
+        k = min(self.current_step + 1, self.n_steps - 1)
+        end = processes.At(self.env, self.time_of(k), processes.STEP_END)
+        self.env.run(until=self.env.any_of([end, self.failed]))
+        self._close_failed_step()
+        if self.failure_time is not None or k >= self.n_steps - 1:
+            self.running = False
+
+    @property
+    def current_step(self) -> int:
+        """The last step whose instant has been run (0 for a fresh model, which is about to run it)."""
+        return self.step_at(self.env.now)
+
+    def _close_failed_step(self) -> None:
         if self.failure_time is not None and self.recorder.last_time < self.failure_time:
             self.sample(self.step_at(self.failure_time))  # the failing step's row
 
@@ -221,6 +250,25 @@ class ColonyModel(mesa.Model):
             self.robot_list[i].remove()
         self.role = roles(self.swarm.state, REMOVED, self.scenario.slips.removed_as_obstacles)
         self.check_failure()
+
+    def recruit_now(self, count: int, choice: str = "random", ids: list[int] | None = None) -> Recruitment:
+        """Schedule a recruitment of ``count`` robots at the next step, before its decisions.
+
+        It goes through SimPy like a scenario's recruitments (priority RECRUIT)
+        and is added to ``self.recruitments``; returns the scheduled event.
+        """
+        if not self.running:
+            raise ScenarioError("recruit_now: the run has ended")
+        if count < 0:
+            raise ScenarioError(f"recruit_now: count must be >= 0, got {count}")
+        if choice not in RECRUIT_CHOICES:
+            raise ScenarioError(f"recruit_now: choice must be one of {', '.join(RECRUIT_CHOICES)}, "
+                                f"got {choice!r}")
+        event = Recruitment(self.time_of(self.current_step + 1), int(count), choice, list(ids or []))
+        self.recruitments.append(event)
+        self.recruitments.sort(key=lambda r: r.time)
+        self.env.process(processes.recruit(self, event))
+        return event
 
     def switch(self, i: int, to: State, cause: str, amount: float = math.nan) -> None:
         """Robot i changes state through the switching graph; the counts follow."""

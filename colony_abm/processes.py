@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from colony_abm.scenario import Recruitment
 
 FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE = range(7)
+STEP_END = SAMPLE + 1  # after everything of an instant: where ColonyModel.step() stops
 
 
 class At(Event):
