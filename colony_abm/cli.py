@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from colony_abm.errors import ColonyError, ScenarioError
+from colony_abm.viz import commands as viz_commands
 
 EXIT_BAD_INPUT = 2
 
@@ -31,6 +32,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario value, e.g. --set arena.radius=40 (repeatable)")
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
     sub.add_parser("presets", help="list the scenario presets")
+    viz_commands.add_parsers(sub)
     return parser
 
 
@@ -38,6 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
+        if hasattr(args, "execute"):  # subcommands registered by their own modules
+            return args.execute(args)
         if args.command == "run":
             return _run(args)
         if args.command == "presets":

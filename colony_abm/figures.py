@@ -3,6 +3,8 @@
 Each figure is a function that draws into a given matplotlib ``Axes`` (so a
 live view or an animation can reuse it) plus :func:`write_run_figures`,
 which saves them all as PNG. Colours of states are fixed here, once.
+Figures are plain ``matplotlib.figure.Figure`` objects, never pyplot's: no
+backend is chosen here, nothing global is touched, nothing needs closing.
 """
 
 from __future__ import annotations
@@ -10,16 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only; a live view sets its own backend before importing this
-
-import matplotlib.pyplot as plt
 import networkx as nx
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Wedge
 
 from colony_abm.switching import GRAPH, State
@@ -159,22 +157,26 @@ def write_run_figures(result: RunResult, folder: Path) -> list[Path]:
         result.events.loc[result.events["kind"] == "recruit", "t"].unique().tolist())
     paths = []
     for snap in result.snapshots:
-        fig, ax = plt.subplots(figsize=(6.4, 6.4))
+        fig, ax = _figure((6.4, 6.4))
         draw_arena(ax, snap, scenario)
         paths.append(_save(fig, folder / f"snapshot_t{snap.requested:g}.png"))
     if len(result.timeseries):
         for name, draw in (("energy", draw_energy), ("robots", draw_robots)):
-            fig, ax = plt.subplots(figsize=(7.5, 3.8))
+            fig, ax = _figure((7.5, 3.8))
             draw(ax, result.timeseries, recruit_times)
             paths.append(_save(fig, folder / f"{name}.png"))
-    fig, ax = plt.subplots(figsize=(7, 4.6))
+    fig, ax = _figure((7, 4.6))
     draw_switching(ax)
     paths.append(_save(fig, folder / "switching_system.png"))
     return paths
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _figure(size: tuple[float, float]) -> tuple[Figure, Axes]:
+    fig = Figure(figsize=size)
+    return fig, fig.subplots()
+
+
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path

@@ -95,7 +95,8 @@ def test_recruit_now_is_part_of_the_run_and_the_summary(short):
     while model.running:
         model.step()
     result = collect(model)
-    assert result.summary["recruitment0_before_mean_n_active"] == result.timeseries["n_active"].iloc[:2].mean()
+    before = result.timeseries["n_active"].iloc[:2].mean()  # rows at t = 0 and 1, before t = 2
+    assert result.summary["recruitment0_before_mean_n_active"] == before
     assert result.timeseries["n_present"].iloc[-1] == 12 - 2 - 6  # live, then the scenario's at t = 150
 
 

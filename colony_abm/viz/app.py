@@ -1,0 +1,30 @@
+"""The module ``solara run`` serves: the page for the scenario named in the environment.
+
+``colony-abm viz`` validates its arguments, then starts solara on this module
+with ``COLONY_ABM_VIZ`` set to JSON ``{"scenario": ..., "overrides": {...},
+"seed": ...}``; without it the page shows the ``paper`` preset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import solara
+
+from colony_abm.scenario import load
+from colony_abm.viz.page import ColonyPage
+
+ENV_VAR = "COLONY_ABM_VIZ"
+
+
+def _settings() -> dict:
+    return json.loads(os.environ.get(ENV_VAR) or "{}")
+
+
+@solara.component
+def Page():
+    """Solara's entry point."""
+    settings = _settings()
+    scenario = load(settings.get("scenario", "paper"), settings.get("overrides") or None)
+    return ColonyPage(scenario, int(settings.get("seed", 0)))

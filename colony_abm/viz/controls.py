@@ -1,0 +1,124 @@
+"""The page's model parameters, and the model Mesa builds from them.
+
+SolaraViz re-creates the model on Reset as ``type(model)(**parameters)``, so
+the parameters the page offers (N, seed, mechanism and each registered
+mechanism's numeric parameters) are keyword arguments of
+:class:`ViewedColony`, which turns them into scenario overrides. A
+mechanism parameter is keyed ``"<mechanism>.<parameter>"``; only those of
+the chosen mechanism are used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+from typing import Any
+
+import pandas as pd
+
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms import registry
+from colony_abm.model import ColonyModel
+from colony_abm.recording import Snapshot
+from colony_abm.scenario import Scenario
+
+
+class ViewedColony(ColonyModel):
+    """A ColonyModel built from the page's controls, safe to step and read from two threads.
+
+    The page steps the model in a worker thread while a button may recruit
+    and the drawing code reads it: :meth:`step`, :meth:`recruit_now` and
+    :meth:`view` hold one lock, so a picture never mixes two steps.
+    """
+
+    def __init__(self, scenario: Scenario, N: int | None = None, seed: int | str = 0,
+                 mechanism: str | None = None, **kwargs: float) -> None:
+        # Mesa's parameter check accepts extra keywords only under the name "kwargs".
+        self.lock = threading.RLock()
+        super().__init__(scenario.replace(overrides(scenario, N, mechanism, kwargs)), seed=_seed(seed))
+
+    def step(self) -> None:
+        """One step (see :meth:`ColonyModel.step`), under the lock."""
+        with self.lock:
+            super().step()
+
+    def recruit_now(self, count: int, choice: str = "random", ids: list[int] | None = None):
+        """A live recruitment at the next step (see :meth:`ColonyModel.recruit_now`), under the lock."""
+        with self.lock:
+            return super().recruit_now(count, choice, ids)
+
+    def view(self) -> tuple[Snapshot, pd.DataFrame, list[float]]:
+        """What the page draws: the arena now, the timeseries so far, the recruitment instants."""
+        with self.lock:
+            recruits = sorted({row.t for row in self.log.rows if row.kind == "recruit"})
+            return self.snapshot(), self.recorder.frame(), recruits
+
+
+def _seed(value: int | str) -> int:
+    try:
+        seed = int(str(value).strip())
+    except ValueError:
+        raise ScenarioError(f"seed: must be a non-negative integer, got {value!r}") from None
+    if seed < 0:
+        raise ScenarioError(f"seed: must be a non-negative integer, got {seed}")
+    return seed
+
+
+def overrides(scenario: Scenario, N: int | None, mechanism: str | None,
+              params: dict[str, float]) -> dict[str, Any]:
+    """Scenario overrides for robot count ``N`` and ``mechanism`` with the page's ``params``."""
+    out: dict[str, Any] = {}
+    if N is not None:
+        out["robots.count"] = int(N)
+    name = mechanism or scenario.mechanism.name
+    chosen = dict(scenario.mechanism.params) if name == scenario.mechanism.name else {}
+    prefix = f"{name}."
+    chosen.update({k.removeprefix(prefix): v for k, v in params.items() if k.startswith(prefix)})
+    out["mechanism.name"] = name
+    out["mechanism.params"] = chosen
+    return out
+
+
+def numeric_parameters(name: str) -> dict[str, float]:
+    """The numeric parameters of mechanism ``name`` under their scenario names, with defaults."""
+    mechanism = registry.build(name, {})
+    reverse = {v: k for k, v in getattr(type(mechanism), "aliases", {}).items()}
+    return {reverse.get(f.name, f.name): getattr(mechanism, f.name)
+            for f in dataclasses.fields(mechanism)
+            if isinstance(getattr(mechanism, f.name), int | float)
+            and not isinstance(getattr(mechanism, f.name), bool)}
+
+
+def model_params(scenario: Scenario, seed: int = 0) -> dict[str, Any]:
+    """SolaraViz ``model_params``: the fixed scenario, then one input per control."""
+    floor = max(1, sum(r["count"] for r in scenario.human.recruitments))
+    n = scenario.robots.count
+    out: dict[str, Any] = {
+        "scenario": scenario,
+        "N": {"type": "SliderInt", "label": "robots N", "value": n, "min": floor,
+              "max": max(48, 2 * n), "step": 1},
+        "seed": {"type": "InputText", "label": "seed", "value": str(seed)},
+        "mechanism": {"type": "Select", "label": "mechanism", "value": scenario.mechanism.name,
+                      "values": registry.names()},
+    }
+    for name in registry.names():
+        values = numeric_parameters(name)
+        if name == scenario.mechanism.name:
+            values.update({k: v for k, v in scenario.mechanism.params.items() if k in values})
+        for param, value in values.items():
+            top = _nice_ceiling(4.0 * abs(value)) if value else 1.0
+            out[f"{name}.{param}"] = {"type": "SliderFloat", "label": f"{param} ({name})",
+                                      "value": float(value), "min": 0.0, "max": top, "step": top / 100}
+    return out
+
+
+def initial_kwargs(params: dict[str, Any]) -> dict[str, Any]:
+    """The keyword arguments the page's first model is built with (the inputs' start values)."""
+    return {k: v["value"] if isinstance(v, dict) and "type" in v else v for k, v in params.items()}
+
+
+def _nice_ceiling(x: float) -> float:
+    """The smallest of 1, 2, 2.5, 5 times a power of ten that is >= x."""
+    power = 10.0 ** math.floor(math.log10(x))
+    return next(m * power for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * power >= x - 1e-12)

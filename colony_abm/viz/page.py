@@ -1,0 +1,140 @@
+"""The live page: Mesa's SolaraViz around the paper's pictures of the colony.
+
+SolaraViz supplies play / pause / step / reset and the model parameters
+(:mod:`colony_abm.viz.controls`); this module adds what it draws, each
+with the function that draws the snapshot PNGs (:mod:`colony_abm.figures`),
+a card with the colony's state now and a card that recruits robots now.
+Mesa's step counter is shown nowhere: the time shown is SimPy's clock.
+"""
+
+from __future__ import annotations
+
+import solara
+from matplotlib.figure import Figure
+from mesa.visualization import SolaraViz
+from mesa.visualization.utils import force_update, update_counter
+
+from colony_abm.figures import draw_arena, draw_energy, draw_robots
+from colony_abm.scenario import RECRUIT_CHOICES, Scenario
+from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params
+
+PLAY_INTERVAL_MS = 20
+RENDER_INTERVAL = 2  # steps per picture while playing (Mesa's slider changes it)
+PLOT_EVERY = 10  # the time plots are redrawn every this many steps (1800 s over ~450 px: < 3 px)
+ARENA_SIZE = (6.2, 6.2)
+PLOTS_SIZE = (7.0, 6.2)
+DPI = 80
+
+
+def arena_figure(model: ViewedColony) -> Figure:
+    """The arena now, drawn by :func:`colony_abm.figures.draw_arena`."""
+    snap, _, _ = model.view()
+    fig = Figure(figsize=ARENA_SIZE, dpi=DPI)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95)
+    draw_arena(fig.subplots(), snap, model.scenario, title=f"t = {snap.t:.1f} s")
+    return fig
+
+
+def plots_figure(model: ViewedColony) -> Figure:
+    """Energy and robots over time so far, drawn by ``draw_energy`` and ``draw_robots``."""
+    _, ts, recruits = model.view()
+    fig = Figure(figsize=PLOTS_SIZE, dpi=DPI)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95, hspace=0.15)
+    energy, robots = fig.subplots(2, 1, sharex=True)
+    draw_energy(energy, ts, recruits)
+    draw_robots(robots, ts, recruits)
+    energy.set_xlabel("")
+    s = model.scenario
+    energy.set_xlim(0.0, s.time.horizon)
+    energy.set_ylim(min(0.0, *ts["system_energy"]) if len(ts) else 0.0, s.energy.capacity)
+    robots.set_ylim(0.0, s.robots.count + 0.5)
+    for ax in (energy, robots):
+        ax.legend(loc="upper right", fontsize=8)
+    return fig
+
+
+@solara.component
+def ArenaView(model: ViewedColony):
+    """The arena, redrawn after every render interval."""
+    update_counter.get()
+    return solara.FigureMatplotlib(arena_figure(model), format="png",
+                                   dependencies=[model, update_counter.value])
+
+
+@solara.component
+def PlotsView(model: ViewedColony):
+    """Colony and system energy; robots active against n* and robots present.
+
+    Redrawn every PLOT_EVERY steps, and whenever the run ends or robots are
+    recruited, so that drawing the history does not slow the arena down.
+    """
+    update_counter.get()
+    key = (model, model.current_step // PLOT_EVERY, model.running, model.n_present)
+    figure = solara.use_memo(lambda: plots_figure(model), key)
+    return solara.FigureMatplotlib(figure, format="png", dependencies=key)
+
+
+def status_lines(model: ViewedColony) -> list[str]:
+    """The colony now, in words (the clock is SimPy's)."""
+    _, ts, _ = model.view()
+    if not len(ts):
+        return [f"t = 0.0 s of {model.scenario.time.horizon:g} s (not started)",
+                f"robots present: {model.n_present}"]
+    row = ts.iloc[-1]
+    lines = [
+        f"t = {row['t']:.1f} s of {model.scenario.time.horizon:g} s",
+        f"colony energy J = {row['colony_energy']:.1f}, system energy = {row['system_energy']:.1f}",
+        f"robots present: {int(row['n_present'])}",
+        f"active: {int(row['n_active'])} (Forage {int(row['n_forage'])}, Return {int(row['n_return'])}), "
+        f"n* = {row['n_star']:.2f}",
+    ]
+    if model.failure_time is not None:
+        lines.append(f"the colony failed at t = {model.failure_time:.1f} s")
+    elif not model.running:
+        lines.append("the colony survived to the horizon")
+    return lines
+
+
+@solara.component
+def StatusCard(model: solara.Reactive[ViewedColony]):
+    """The colony's state after the last step."""
+    update_counter.get()
+    with solara.Card("Colony now"):
+        for line in status_lines(model.value):
+            solara.Text(line, classes=["colony-status"], style={"display": "block"})
+
+
+@solara.component
+def RecruitCard(model: solara.Reactive[ViewedColony]):
+    """The human: take k robots away at the next step, chosen by a policy."""
+    update_counter.get()
+    count = solara.use_reactive(model.value.scenario.robots.count // 2)
+    choice = solara.use_reactive("random")
+    message = solara.use_reactive("")
+
+    def recruit() -> None:
+        event = model.value.recruit_now(count.value, choice.value)
+        message.set(f"{event.count} robot(s) ({event.choice}) leave at t = {event.time:.1f} s")
+        force_update()
+
+    with solara.Card("Human: recruit robots now"):
+        solara.SliderInt("robots to take (k)", value=count, min=0, max=model.value.scenario.robots.count)
+        solara.Select("which robots", value=choice, values=[c for c in RECRUIT_CHOICES if c != "ids"])
+        solara.Button(f"Recruit {count.value} now", color="primary", on_click=recruit,
+                      disabled=not model.value.running)
+        if message.value:
+            solara.Text(message.value, classes=["colony-recruit-message"], style={"display": "block"})
+
+
+@solara.component
+def ColonyPage(scenario: Scenario, seed: int = 0):
+    """The whole page for ``scenario``: SolaraViz with the colony's views and cards."""
+    params = solara.use_memo(lambda: model_params(scenario, seed), [])
+    first = solara.use_memo(lambda: ViewedColony(**initial_kwargs(params)), [])
+    model = solara.use_reactive(first)
+    with solara.Sidebar():
+        StatusCard(model)
+        RecruitCard(model)
+    SolaraViz(model, components=[ArenaView, PlotsView], model_params=params,
+              name=f"colony_abm: {scenario.name}", play_interval=PLAY_INTERVAL_MS,
+              render_interval=RENDER_INTERVAL)

@@ -1,0 +1,99 @@
+"""Animations of runs: frames spread over the run, drawn by the snapshot figures' code."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from colony_abm.cli import main
+from colony_abm.model import ColonyModel
+from colony_abm.viz import animation
+from colony_abm.viz.animation import AnimationError, frame_steps, record
+
+
+def test_an_animation_of_the_paper_run_has_the_frames_and_size_asked_for(tmp_path, capsys):
+    out = tmp_path / "paper.gif"
+    assert main(["animate", "paper", "--out", str(out), "--frames", "5", "--dpi", "40"]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    with Image.open(out) as gif:
+        assert gif.n_frames == 5
+        assert gif.size == (480, 240)  # 12 x 6 inches at 40 dpi
+        frames = []
+        for i in (0, 4):
+            gif.seek(i)
+            frames.append(np.asarray(gif.convert("RGB"), dtype=np.int16))
+    assert np.abs(frames[0] - frames[1]).sum(axis=2).astype(bool).mean() > 0.01  # the run moved on
+
+
+def test_frames_are_spread_evenly_over_the_run_ends_included():
+    np.testing.assert_array_equal(frame_steps(1800, 5), [0, 450, 900, 1349, 1799])
+    np.testing.assert_array_equal(frame_steps(3, 10), [0, 1, 2])
+    with pytest.raises(AnimationError, match="--frames"):
+        frame_steps(1800, 1)
+
+
+def test_recording_copies_the_arena_at_the_frame_steps(short):
+    model = ColonyModel(short, seed=0)
+    snaps = record(model, frame_steps(short.time.steps, 4))
+    assert [s.t for s in snaps] == [0.0, 100.0, 200.0, 300.0]
+    assert not np.array_equal(snaps[0].xy, snaps[1].xy)
+
+
+def test_a_failing_run_ends_on_the_failing_step(paper):
+    doomed = paper.replace({"energy.initial": 1.05, "time.horizon": 100.0, "time.steps": 101,
+                            "mechanism.params.cost": 50.0, "human.recruitments": []})
+    snaps = record(ColonyModel(doomed, seed=0), frame_steps(101, 5))
+    assert [s.t for s in snaps] == [0.0, 11.0]
+
+
+def test_the_overlay_gives_time_and_energy(short):
+    model = ColonyModel(short, seed=0)
+    for _ in range(10):
+        model.step()
+    text = animation.overlay(model.recorder.frame(), short)
+    assert text.splitlines()[0] == "t =     10 s of 300 s"
+    assert "J =" in text and "system =" in text
+
+
+def test_the_animation_draws_with_the_snapshot_figures_functions():
+    from colony_abm import figures
+
+    assert animation.draw_arena is figures.draw_arena
+    assert animation.draw_energy is figures.draw_energy
+    assert animation.draw_robots is figures.draw_robots
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")
+def test_mp4_goes_through_ffmpeg(tmp_path, short):
+    out = animation.render(short, tmp_path / "short.mp4", frames=4, dpi=40)
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0",
+                            "-show_entries", "stream=nb_read_frames,width,height", "-of", "csv=p=0",
+                            str(out)], capture_output=True, text=True, check=True)
+    assert probe.stdout.strip() == "480,240,4"
+
+
+def test_mp4_without_ffmpeg_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert main(["animate", "paper", "--out", str(tmp_path / "a.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert err == "colony-abm: error: --out: writing .mp4 needs ffmpeg on PATH (write a .gif instead)\n"
+    assert not (tmp_path / "a.mp4").exists()
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    (["--out", "x.png"], "--out: must end in .gif or .mp4"),
+    (["--out", "x.gif", "--frames", "1"], "--frames"),
+    (["--out", "x.gif", "--fps", "0"], "--fps"),
+    (["--out", "no/such/folder/x.gif"], "does not exist"),
+    (["--out", "x.gif", "--set", "robots.count=0"], "robots.count"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, args, field):
+    monkeypatch.chdir(tmp_path)
+    assert main(["animate", "paper", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("colony-abm: error: ") and field in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
