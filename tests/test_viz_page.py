@@ -112,6 +112,22 @@ def test_a_run_that_ends_says_so_and_stops_the_buttons(paper):
     rc.close()
 
 
+def test_the_served_page_takes_its_scenario_from_the_environment(monkeypatch):
+    from colony_abm.viz import app
+
+    monkeypatch.setenv(app.ENV_VAR, '{"scenario": "paper", "overrides": {"robots.count": 20}, "seed": 3}')
+
+    @solara.component
+    def App():
+        with solara.AppLayout():
+            app.Page()
+
+    _, rc = solara.render(App(), handle_error=False)
+    assert line(rc, "robots present") == "robots present: 20"
+    assert line(rc, "t =") == "t = 0.0 s of 1800 s (not started)"
+    rc.close()
+
+
 def test_the_page_draws_with_the_snapshot_figures_functions():
     # nothing is drawn twice: the page uses the functions the snapshot PNGs use
     assert page.draw_arena is figures.draw_arena
@@ -137,6 +153,11 @@ def test_the_page_model_takes_the_inputs_and_rejects_a_bad_seed(paper):
     assert model.scenario.mechanism.params == {"cost": 1.0, "kappa": 0.3, "lambda": 5.5}
     with pytest.raises(ScenarioError, match="seed"):
         ViewedColony(paper, seed="seven")
+
+
+def test_the_time_plots_zoom_out_in_steps_to_the_horizon():
+    assert [page.time_window(t, 1800.0) for t in (0.0, 57.0, 58.0, 500.0, 1799.0, 1800.0)] == [
+        60.0, 60.0, 120.0, 600.0, 1800.0, 1800.0]
 
 
 def test_n_cannot_go_below_the_robots_the_scenario_recruits(paper):

@@ -4,7 +4,8 @@ SolaraViz supplies play / pause / step / reset and the model parameters
 (:mod:`colony_abm.viz.controls`); this module adds what it draws, each
 with the function that draws the snapshot PNGs (:mod:`colony_abm.figures`),
 a card with the colony's state now and a card that recruits robots now.
-Mesa's step counter is shown nowhere: the time shown is SimPy's clock.
+The time shown is SimPy's clock; Mesa's "Step:" in its Information card
+is its count of ``step()`` calls (a Step press makes "render interval" of them).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ def plots_figure(model: ViewedColony) -> Figure:
     draw_robots(robots, ts, recruits)
     energy.set_xlabel("")
     s = model.scenario
-    energy.set_xlim(0.0, s.time.horizon)
+    energy.set_xlim(0.0, time_window(float(ts["t"].iloc[-1]) if len(ts) else 0.0, s.time.horizon))
     energy.set_ylim(min(0.0, *ts["system_energy"]) if len(ts) else 0.0, s.energy.capacity)
     robots.set_ylim(0.0, s.robots.count + 0.5)
     for ax in (energy, robots):
@@ -53,12 +54,21 @@ def plots_figure(model: ViewedColony) -> Figure:
     return fig
 
 
+WINDOWS = (1 / 30, 1 / 15, 1 / 6, 1 / 3, 1 / 2, 2 / 3, 1.0)  # of the horizon: 60, 120, 300 ... 1800 s
+
+
+def time_window(t: float, horizon: float) -> float:
+    """The time axis' end: the smallest of WINDOWS x horizon past ``t`` (the plots zoom out in steps)."""
+    return next((w * horizon for w in WINDOWS if w * horizon >= 1.05 * t), horizon)
+
+
 @solara.component
 def ArenaView(model: ViewedColony):
     """The arena, redrawn after every render interval."""
     update_counter.get()
-    return solara.FigureMatplotlib(arena_figure(model), format="png",
-                                   dependencies=[model, update_counter.value])
+    with solara.Div(classes=["colony-arena"]) as view:
+        solara.FigureMatplotlib(arena_figure(model), format="png", dependencies=[model, update_counter.value])
+    return view
 
 
 @solara.component
@@ -71,7 +81,9 @@ def PlotsView(model: ViewedColony):
     update_counter.get()
     key = (model, model.current_step // PLOT_EVERY, model.running, model.n_present)
     figure = solara.use_memo(lambda: plots_figure(model), key)
-    return solara.FigureMatplotlib(figure, format="png", dependencies=key)
+    with solara.Div(classes=["colony-plots"]) as view:
+        solara.FigureMatplotlib(figure, format="png", dependencies=key)
+    return view
 
 
 def status_lines(model: ViewedColony) -> list[str]:

@@ -1,0 +1,169 @@
+"""End to end: `colony-abm viz` served on loopback, driven in Debian's headless chromium.
+
+The test starts the server on a free port, waits for it, drives the page
+with playwright (its Python package only; the browser is /usr/bin/chromium,
+never one that playwright downloads), and stops the server. Screenshots are
+kept under the test's tmp path; with COLONY_ABM_SCREENSHOTS=DIR they are also
+copied to DIR (that is how docs/ gets the README's pictures).
+
+Without chromium the test skips locally, and fails where
+COLONY_ABM_REQUIRE_BROWSER is set (as .ci/run sets it).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+SERVER_START_S = 120
+VIEWPORT = {"width": 1400, "height": 900}
+
+
+def _require_browser():
+    reason = None
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        reason = "the playwright Python package is not installed (pip install -e '.[test]')"
+    if reason is None and not CHROMIUM.exists():
+        reason = f"{CHROMIUM} is missing (apt-get install -y chromium)"
+    if reason is not None:
+        if os.environ.get("COLONY_ABM_REQUIRE_BROWSER"):
+            pytest.fail(f"browser test required but {reason}")
+        pytest.skip(reason)
+    return sync_playwright
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def server(tmp_path):
+    """`colony-abm viz paper` on a free loopback port; yields its URL, stops it afterwards."""
+    port = _free_port()
+    log = (tmp_path / "server.log").open("w")
+    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.cli", "viz", "paper", "--port", str(port)],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    url = f"http://127.0.0.1:{port}/"
+    try:
+        _wait_for(url, proc, tmp_path / "server.log")
+        yield url
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        log.close()
+
+
+def _wait_for(url: str, proc: subprocess.Popen, log: Path) -> None:
+    deadline = time.monotonic() + SERVER_START_S
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"the viz server exited with {proc.returncode}:\n{log.read_text()}")
+        with contextlib.suppress(OSError), urllib.request.urlopen(url, timeout=5) as response:
+            if response.status == 200:
+                return
+        time.sleep(0.5)
+    pytest.fail(f"the viz server did not answer within {SERVER_START_S} s:\n{log.read_text()}")
+
+
+def _status(page, prefix: str) -> str:
+    return page.locator(".colony-status", has_text=prefix).first.inner_text()
+
+
+def _time(page) -> float:
+    return float(re.match(r"t = ([\d.]+) s", _status(page, "t =")).group(1))
+
+
+def _wait_until(condition, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        time.sleep(0.25)
+    pytest.fail(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+
+
+def _keep(path: Path) -> None:
+    folder = os.environ.get("COLONY_ABM_SCREENSHOTS")
+    if folder:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, Path(folder) / path.name)
+
+
+def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
+    sync_playwright = _require_browser()
+    with sync_playwright() as p:
+        browser = p.chromium.launch_persistent_context(
+            str(tmp_path / "profile"), executable_path=str(CHROMIUM), headless=True,
+            args=CHROMIUM_ARGS, viewport=VIEWPORT)
+        try:
+            page = browser.new_page()
+            page.goto(server)
+            page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
+            arena = page.locator(".colony-arena img")
+            arena.wait_for(timeout=30_000)
+            before = arena.screenshot(path=str(tmp_path / "arena_t0.png"))
+            assert _time(page) == 0.0
+
+            page.get_by_role("button", name="▶").click()
+            _wait_until(lambda: _time(page) >= 15.0, 120, "the clock to pass t = 15 s while playing")
+            after = arena.screenshot(path=str(tmp_path / "arena_playing.png"))
+            changed = np.abs(_pixels(before) - _pixels(after)).sum(axis=2) > 0
+            assert changed.mean() > 0.001, "the robots did not move between the two screenshots"
+
+            _wait_until(lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s")
+            page.screenshot(path=str(tmp_path / "viz_playing.png"))
+            page.get_by_role("button", name="Recruit 6 now").click()
+            page.locator(".colony-status", has_text="robots present: 6").wait_for(timeout=60_000)
+            recruited_at = _time(page)
+            _wait_until(lambda: _time(page) >= recruited_at + 60.0, 300, "60 s more after the recruitment")
+            page.get_by_role("button", name="❚❚").click()
+            page.get_by_role("button", name="▶").wait_for(timeout=30_000)
+            time.sleep(1.0)  # let the last picture arrive
+            page.screenshot(path=str(tmp_path / "viz_recruited.png"))
+        finally:
+            browser.close()
+    for name in ("viz_playing.png", "viz_recruited.png"):
+        _keep(tmp_path / name)
+
+
+def test_a_missing_browser_fails_where_it_is_required(monkeypatch, tmp_path):
+    module = sys.modules[__name__]
+    monkeypatch.setattr(module, "CHROMIUM", tmp_path / "no-chromium")
+    monkeypatch.setenv("COLONY_ABM_REQUIRE_BROWSER", "1")
+    with pytest.raises(pytest.fail.Exception, match="no-chromium is missing"):
+        _require_browser()
+    monkeypatch.delenv("COLONY_ABM_REQUIRE_BROWSER")
+    with pytest.raises(pytest.skip.Exception, match="no-chromium is missing"):
+        _require_browser()
