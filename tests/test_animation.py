@@ -29,6 +29,12 @@ def test_an_animation_of_the_paper_run_has_the_frames_and_size_asked_for(tmp_pat
     assert np.abs(frames[0] - frames[1]).sum(axis=2).astype(bool).mean() > 0.01  # the run moved on
 
 
+def test_progress_is_reported_once_per_frame(tmp_path, short):
+    ticks = []
+    animation.render(short, tmp_path / "short.gif", frames=3, dpi=30, progress=ticks.append)
+    assert ticks == [1, 1, 1]
+
+
 def test_frames_are_spread_evenly_over_the_run_ends_included():
     np.testing.assert_array_equal(frame_steps(1800, 5), [0, 450, 900, 1349, 1799])
     np.testing.assert_array_equal(frame_steps(3, 10), [0, 1, 2])

@@ -61,11 +61,16 @@ def _free_port() -> int:
 
 @pytest.fixture
 def server(tmp_path):
-    """`colony-abm viz paper` on a free loopback port; yields its URL, stops it afterwards."""
+    """`colony-abm viz paper` on a free loopback port; yields its URL, stops it afterwards.
+
+    The scenario's own recruitment is switched off, so that any robots that
+    leave are those the test's button took.
+    """
     port = _free_port()
     log = (tmp_path / "server.log").open("w")
-    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.cli", "viz", "paper", "--port", str(port)],
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    command = [sys.executable, "-m", "colony_abm.cli", "viz", "paper", "--port", str(port),
+               "--set", "human.recruitments=[]"]
+    proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"
     try:
         _wait_for(url, proc, tmp_path / "server.log")
@@ -101,13 +106,19 @@ def _time(page) -> float:
     return float(re.match(r"t = ([\d.]+) s", _status(page, "t =")).group(1))
 
 
-def _wait_until(condition, timeout_s: float, what: str) -> None:
+def _wait_until(page, condition, timeout_s: float, what: str, shot: Path) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if condition():
             return
         time.sleep(0.25)
-    pytest.fail(f"timed out after {timeout_s} s waiting for {what}")
+    page.screenshot(path=str(shot))
+    shown = page.locator(".colony-status").all_inner_texts()
+    pytest.fail(f"timed out after {timeout_s} s waiting for {what}; the page shows {shown} ({shot})")
+
+
+def _ended(page) -> bool:
+    return page.locator(".colony-status", has_text="the colony").count() > 0
 
 
 def _pixels(png: bytes) -> np.ndarray:
@@ -137,17 +148,24 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
             assert _time(page) == 0.0
 
             page.get_by_role("button", name="▶").click()
-            _wait_until(lambda: _time(page) >= 15.0, 120, "the clock to pass t = 15 s while playing")
+            timeout_shot = tmp_path / "timed_out.png"
+            _wait_until(page, lambda: _time(page) >= 15.0, 120, "the clock to pass t = 15 s while playing",
+                        timeout_shot)
             after = arena.screenshot(path=str(tmp_path / "arena_playing.png"))
             changed = np.abs(_pixels(before) - _pixels(after)).sum(axis=2) > 0
             assert changed.mean() > 0.001, "the robots did not move between the two screenshots"
 
-            _wait_until(lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s")
+            _wait_until(page, lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s", timeout_shot)
             page.screenshot(path=str(tmp_path / "viz_playing.png"))
+            assert _status(page, "robots present") == "robots present: 12"
             page.get_by_role("button", name="Recruit 6 now").click()
-            page.locator(".colony-status", has_text="robots present: 6").wait_for(timeout=60_000)
+            # the browser may show the server's steps late, but once taken, 6 robots stay taken
+            _wait_until(page, lambda: _status(page, "robots present") == "robots present: 6", 120,
+                        "the robots present to drop from 12 to 6", timeout_shot)
             recruited_at = _time(page)
-            _wait_until(lambda: _time(page) >= recruited_at + 60.0, 300, "60 s more after the recruitment")
+            # more history for the screenshot (the colony of 6 may also fail: then the clock stops)
+            _wait_until(page, lambda: _time(page) >= recruited_at + 60.0 or _ended(page), 300,
+                        "60 s more after the recruitment", timeout_shot)
             page.get_by_role("button", name="❚❚").click()
             page.get_by_role("button", name="▶").wait_for(timeout=30_000)
             time.sleep(1.0)  # let the last picture arrive

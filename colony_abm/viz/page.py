@@ -19,7 +19,7 @@ from colony_abm.figures import draw_arena, draw_energy, draw_robots
 from colony_abm.scenario import RECRUIT_CHOICES, Scenario
 from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params
 
-PLAY_INTERVAL_MS = 20
+PLAY_INTERVAL_MS = 50  # a pause between steps while playing, so that a slow browser keeps up
 RENDER_INTERVAL = 2  # steps per picture while playing (Mesa's slider changes it)
 PLOT_EVERY = 10  # the time plots are redrawn every this many steps (1800 s over ~450 px: < 3 px)
 ARENA_SIZE = (6.2, 6.2)
