@@ -14,6 +14,7 @@ from pathlib import Path
 
 from colony_abm import batch_command, compare, report_command
 from colony_abm.errors import ColonyError, ScenarioError
+from colony_abm.viz import commands as viz_commands
 
 EXIT_BAD_INPUT = 2
 
@@ -43,6 +44,7 @@ def _parser() -> argparse.ArgumentParser:
                       help="a mechanism parameter, e.g. --set lambda=2 (repeatable)")
     game.add_argument("--out", type=Path, default=None,
                       help="folder for the figure (default results/game-MECHANISM)")
+    viz_commands.add_parsers(sub)
     return parser
 
 
@@ -121,13 +123,14 @@ def _game(args: argparse.Namespace) -> int:
 
     analysis = game.analyse(mechanism, args.robots)
     out = args.out or Path("results") / f"game-{args.mechanism}"
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from colony_abm import figures
 
     print(analysis.text())
     out.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig = Figure(figsize=(6.4, 4.6))
+    ax = fig.subplots()
     game.draw_marginal_utility(ax, mechanism, args.robots)
     figures.save(fig, out / "marginal_utility.png")
     print(f"wrote {out}/marginal_utility.png")
