@@ -49,9 +49,9 @@ def scenario(n: int, horizon: float, workload: str, every: int):
 
     overrides = {"time.horizon": horizon, "time.steps": round(horizon) + 1, "recording.every": every}
     if workload == "busy":
-        base = colony_abm.load("paper")
-        overrides["mechanism.params.kappa"] = base.mechanism.params["cost"]
-        overrides["energy.initial"] = base.energy.capacity * n / base.robots.count
+        scaled = colony_abm.load(f"paper@{n}")
+        overrides["mechanism.params.kappa"] = scaled.mechanism.params["cost"]
+        overrides["energy.initial"] = scaled.energy.capacity
     return colony_abm.load(f"paper@{n}", overrides)
 
 
