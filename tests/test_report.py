@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import re
 
+import pandas as pd
 import pytest
 from synthetic import result_set
 
 from colony_abm.report import build_report
 from colony_abm.report.analyses.claims import INCONCLUSIVE, NOT_SUPPORTED, SUPPORTED, evaluate
+from colony_abm.report.analyses.provenance import _levels
 from colony_abm.report.base import Context
+from colony_abm.report.data import RECRUITED, with_roles
 
 
 def verdicts(data) -> dict[str, str]:
@@ -94,3 +97,14 @@ def test_the_report_is_reproducible_by_seed(tmp_path, seed):
     a = evaluate(data, Context(seed=seed))
     b = evaluate(data, Context(seed=seed))
     assert a.equals(b)
+
+
+def test_a_run_belongs_to_the_count_its_design_asked_for_even_if_it_failed_before_anyone_was_taken():
+    summary = pd.DataFrame({"mechanism": ["negative_feedback"] * 2, "recruit.count": [6, 6],
+                            "recruit.choice": ["random"] * 2, "recruited": [6, 0], "survived": [True, False]})
+    assert with_roles(summary, {})[RECRUITED].tolist() == [6, 6]
+
+
+def test_factor_levels_are_listed_in_numeric_order():
+    assert _levels(pd.Series([0, 1, 10, 11, 2])) == "0, 1, 2, 10, 11"
+    assert _levels(pd.Series(range(20)), shown=3) == "0, 1, 2, ..."

@@ -58,8 +58,12 @@ def with_roles(summary: pd.DataFrame, manifest: dict[str, Any]) -> pd.DataFrame:
         else:
             df[MECHANISM] = (base.get("mechanism") or {}).get("name", "negative_feedback")
     df[MECHANISM] = df[MECHANISM].map(_mechanism_name).astype(str)
-    if RECRUITED not in df:
-        df[RECRUITED] = df.get("recruit.count", 0)
+    # The number the design asked for, not the number taken: a colony that failed
+    # before its recruitment had nobody taken, yet belongs to its design cell.
+    if "recruit.count" in df:
+        df[RECRUITED] = df["recruit.count"]
+    elif RECRUITED not in df:
+        df[RECRUITED] = 0
     if CHOICE not in df:
         if "recruit.choice" in df:
             df[CHOICE] = df["recruit.choice"]

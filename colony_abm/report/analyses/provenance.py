@@ -27,7 +27,7 @@ class Provenance:
         factors = list(m.get("factors", []))
         levels = pd.DataFrame([
             {"factor": f, "levels": s[f].nunique() if f in s else "?",
-             "values": ", ".join(map(str, sorted(s[f].astype(str).unique())[:12])) if f in s else ""}
+             "values": _levels(s[f]) if f in s else ""}
             for f in factors])
         failed = len(data.errors)
         lines = [
@@ -51,3 +51,14 @@ class Provenance:
         if failed:
             tables.append(("Runs that raised", data.errors[["key", "error"]].head(20)))
         return Section(self.title, "\n".join(lines), tables)
+
+
+def _levels(column: pd.Series, shown: int = 12) -> str:
+    """The first ``shown`` distinct values of a factor, in numeric order when they are numbers."""
+    values = column.dropna().unique()
+    try:
+        ordered = sorted(values)
+    except TypeError:
+        ordered = sorted(values, key=str)
+    text = ", ".join(map(str, ordered[:shown]))
+    return text + (", ..." if len(ordered) > shown else "")
