@@ -83,6 +83,8 @@ class ColonyModel(mesa.Model):
         self.role = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
         self._constants = kinematics.constants(s, self.dt)
         self._scratch = np.zeros((2, n), dtype=np.complex128)
+        self._uniforms = np.zeros((2, n))  # each step's draws: decisions, then the random walk
+        self._max_sweeps = s.safety.max_iterations
         self._event = np.zeros(n, dtype=np.int8)
         self._event_source = np.zeros(n, dtype=np.int64)
         self._restless = np.ones(n, dtype=bool)  # the separation's memory of who moved
@@ -185,13 +187,13 @@ class ColonyModel(mesa.Model):
     def tick(self) -> None:
         """Decisions of the idle robots, then one kinematic step and its events."""
         swarm = self.swarm
-        u = self.rng.random((2, swarm.z.size))
+        u = self.rng.random(out=self._uniforms)
         self._decide(u[0])
         sweeps, self.deficit_total, raised = kinematics.step(
             swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
             self._event, self._event_source, swarm.deficit, swarm.distance, self._restless, swarm.max_speed,
             self.sources.z, u[1], self._constants)
-        if sweeps > self.scenario.safety.max_iterations:
+        if sweeps > self._max_sweeps:
             self.unresolved_steps += 1
         if raised:
             self._handle_events()
@@ -209,11 +211,15 @@ class ColonyModel(mesa.Model):
         if self.centralised:
             self._assign()
         elif self.uniform:
-            p = checked_probability(self.mechanism, self.n_active, self.theta(), self.n_present)
+            c = self.counts
+            idle, active = c[IDLE], c[FORAGE] + c[RETURN]
+            p = checked_probability(self.mechanism, active, self.colony.theta(self.deficit_total), idle + active)
             self.last_p = p
-            if p > 0.0 and self.counts[IDLE]:
-                for i in np.flatnonzero((self.swarm.state == IDLE) & (u < p)):
-                    self.switch(int(i), State.FORAGE, "draft")
+            if p > 0.0 and idle:
+                # Plain Python on the 12-element arrays: the same robots as a mask, in index order.
+                for i, (state, x) in enumerate(zip(self.swarm.state.tolist(), u.tolist(), strict=True)):
+                    if state == IDLE and x < p:
+                        self.switch(i, State.FORAGE, "draft")
         else:
             idle = np.flatnonzero(self.swarm.state == IDLE)
             if idle.size == 0:

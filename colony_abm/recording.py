@@ -75,13 +75,18 @@ class Recorder:
 
     With ``every = k`` it keeps the rows of steps 0, k, 2k, ... and of the last
     step (and any row written with ``keep``, such as the failing step's), so its
-    memory is (steps / k + 2) rows whatever the number of robots.
+    memory is (steps / k + 2) rows whatever the number of robots. Rows are
+    appended as tuples and copied into :attr:`data` in batches of ``BATCH``
+    (or when it is read): one array assignment per batch, not one per row.
     """
+
+    BATCH = 256
 
     def __init__(self, steps: int, every: int = 1) -> None:
         self.steps = steps
         self.every = every
-        self.data = np.zeros((-(-steps // every) + 2, len(TIMESERIES_COLUMNS)))
+        self._data = np.zeros((-(-steps // every) + 2, len(TIMESERIES_COLUMNS)))
+        self._pending: list[tuple] = []
         self.rows = 0
 
     def keeps(self, k: int) -> bool:
@@ -90,13 +95,29 @@ class Recorder:
 
     def write(self, k: int, values: tuple) -> None:
         """Store the row of step ``k`` (values in TIMESERIES_COLUMNS order) after those kept so far."""
-        self.data[self.rows] = values
+        self._pending.append(values)
         self.rows += 1
+        if len(self._pending) == self.BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Copy the pending rows into the array."""
+        if self._pending:
+            self._data[self.rows - len(self._pending): self.rows] = self._pending
+            self._pending.clear()
+
+    @property
+    def data(self) -> np.ndarray:
+        """The preallocated rows, those written so far first."""
+        self._flush()
+        return self._data
 
     @property
     def last_time(self) -> float:
         """The time of the last row written (-inf before any)."""
-        return float(self.data[self.rows - 1, 0]) if self.rows else -np.inf
+        if self._pending:
+            return float(self._pending[-1][0])
+        return float(self._data[self.rows - 1, 0]) if self.rows else -np.inf
 
     def frame(self) -> pd.DataFrame:
         """The rows written so far as a DataFrame (counts as integers)."""
