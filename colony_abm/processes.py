@@ -65,7 +65,7 @@ class Every(Event):
         self._value = None
         self._priority = priority
         self._action = action
-        self._time_of = model.time_of
+        self._dt = model.dt
         self._steps = model.n_steps
         self._k = first
         self._callback = self._fire
@@ -73,13 +73,13 @@ class Every(Event):
 
     def _arm(self) -> None:
         self.callbacks = [self._callback]
-        schedule_at(self.env, self, self._time_of(self._k), self._priority)
+        schedule_at(self.env, self, self._k * self._dt, self._priority)  # t_k = k dt, as model.time_of
 
     def _fire(self, _event: Event) -> None:
         k = self._k
         self._action(k)
-        self._k = k + 1
-        if self._k < self._steps:
+        self._k = k = k + 1
+        if k < self._steps:
             self._arm()
 
 

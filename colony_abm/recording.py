@@ -25,6 +25,9 @@ EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
                "recruit", "failure")
 STATE_NAMES = [s.label for s in State] + ["-"]
 _KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
+# Built once: a categorical made with a ready dtype skips validating its categories.
+KIND_DTYPE = pd.CategoricalDtype(EVENT_KINDS)
+STATE_DTYPE = pd.CategoricalDtype(STATE_NAMES)
 
 
 class Event(NamedTuple):
@@ -56,7 +59,7 @@ class EventLog:
         return pd.DataFrame({
             "t": np.array(cols[0], dtype=np.float64),
             "robot": np.array(cols[1], dtype=np.int32),
-            "kind": pd.Categorical.from_codes(kinds, categories=EVENT_KINDS),
+            "kind": pd.Categorical.from_codes(kinds, dtype=KIND_DTYPE),
             "from_state": _state_names(cols[3]),
             "to_state": _state_names(cols[4]),
             "amount": np.array(cols[5], dtype=np.float64),
@@ -67,7 +70,7 @@ def _state_names(codes: tuple[int, ...]) -> pd.Categorical:
     """States as categorical names; -1 (not a transition) becomes '-'."""
     values = np.array(codes, dtype=np.int8)
     values[values < 0] = len(STATE_NAMES) - 1
-    return pd.Categorical.from_codes(values, categories=STATE_NAMES)
+    return pd.Categorical.from_codes(values, dtype=STATE_DTYPE)
 
 
 class Recorder:

@@ -15,13 +15,15 @@ import pandas as pd
 from scipy.stats import spearmanr
 
 from colony_abm.model import ColonyModel
-from colony_abm.recording import Snapshot
+from colony_abm.recording import EVENT_KINDS, STATE_NAMES, Snapshot
 from colony_abm.scenario import Scenario, load
 from colony_abm.switching import ACTIVE
 
 ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
 
 TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
+_TRANSITION_CODES = [EVENT_KINDS.index(kind) for kind in TRANSITION_KINDS]
+_ACTIVE_CODES = [STATE_NAMES.index(name) for name in ACTIVE_NAMES]
 VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
              "matplotlib", "seaborn")
 
@@ -95,11 +97,11 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     step at which it happened, and the ``before``/``after`` figures split the
     run there (after includes that step).
     """
-    # NumPy on the columns, not pandas row selections: a batch calls this for every run.
-    kinds = events["kind"].to_numpy()
+    # NumPy on the categorical codes, not pandas row selections: a batch calls this for every run.
+    kinds = events["kind"].cat.codes.to_numpy()
     amount = events["amount"].to_numpy()
-    is_delivery = kinds == "delivery"
-    is_recruit = kinds == "recruit"
+    is_delivery = kinds == EVENT_KINDS.index("delivery")
+    is_recruit = kinds == EVENT_KINDS.index("recruit")
     t = ts["t"].to_numpy()
     columns = {name: ts[name].to_numpy(dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
     out: dict[str, Any] = {
@@ -109,14 +111,15 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "deliveries": int(is_delivery.sum()),
         "energy_delivered": float(amount[is_delivery].sum()),
         "robot_energy_spent": float(model.scenario.robots.cost_per_metre * model.swarm.distance.sum()),
-        "switches": int(np.isin(kinds, TRANSITION_KINDS).sum()),
+        "switches": int(np.isin(kinds, _TRANSITION_CODES).sum()),
         "min_system_energy": _min(columns["system_energy"]),
         "mean_system_energy": _mean(columns["system_energy"]),
         "mean_n_active": _mean(columns["n_active"]),
         "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
         "recruited": int(is_recruit.sum()),
-        "recruited_active": int(np.isin(events["from_state"].to_numpy()[is_recruit], ACTIVE_NAMES).sum()),
+        "recruited_active": int(np.isin(events["from_state"].cat.codes.to_numpy()[is_recruit],
+                                        _ACTIVE_CODES).sum()),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     for i, rec in enumerate(model.recruitments):
