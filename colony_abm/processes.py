@@ -1,4 +1,4 @@
-"""SimPy owns time: the processes of a run, and the order of same-instant events.
+"""SimPy owns time: the events and processes of a run, and the order of same-instant events.
 
 The clock is the SimPy environment's ``now``, in seconds. Step k happens at
 t_k = k * dt. Several things happen at one instant; their order is fixed by
