@@ -386,12 +386,12 @@ class ColonyModel(mesa.Model):
         deficits = self.deficit_total
         level = self.colony.level
         theta = self.colony.theta(deficits)
-        c = self.counts
-        n_present = c[IDLE] + c[FORAGE] + c[RETURN]
+        idle, forage, back, _ = self.counts  # in State order
+        active = forage + back
+        n_present = idle + active
         self.recorder.write(k, (
             self.env.now, level, deficits, level - deficits, theta, n_present,
-            c[FORAGE] + c[RETURN], c[IDLE], c[FORAGE], c[RETURN],
-            self.mechanism.equilibrium(theta, n_present), self.last_p,
+            active, idle, forage, back, self.mechanism.equilibrium(theta, n_present), self.last_p,
         ))
 
     def snapshot(self, requested: float | None = None) -> Snapshot:
