@@ -98,7 +98,7 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     run there (after includes that step).
     """
     # NumPy on the categorical codes, not pandas row selections: a batch calls this for every run.
-    kinds = events["kind"].cat.codes.to_numpy()
+    kinds = events["kind"].array.codes
     amount = events["amount"].to_numpy()
     is_delivery = kinds == EVENT_KINDS.index("delivery")
     is_recruit = kinds == EVENT_KINDS.index("recruit")
@@ -118,8 +118,7 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
         "recruited": int(is_recruit.sum()),
-        "recruited_active": int(np.isin(events["from_state"].cat.codes.to_numpy()[is_recruit],
-                                        _ACTIVE_CODES).sum()),
+        "recruited_active": int(np.isin(events["from_state"].array.codes[is_recruit], _ACTIVE_CODES).sum()),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     for i, rec in enumerate(model.recruitments):
