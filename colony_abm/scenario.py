@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import tomllib
 import types
@@ -218,7 +219,7 @@ def from_mapping(data: Mapping[str, Any]) -> Scenario:
 
 def build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Build dataclass ``cls`` from ``data``, naming bad fields as ``prefix + key``."""
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     known = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in known:
@@ -238,6 +239,12 @@ def build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
         else:
             values[name] = _check_value(where, data[name], hint, f.metadata)
     return cls(**values)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """The resolved type hints of ``cls``, once per class (a mechanism is built every replicate)."""
+    return typing.get_type_hints(cls)
 
 
 def _kind(value: Any) -> str:
