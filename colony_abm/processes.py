@@ -1,4 +1,4 @@
-"""SimPy owns time: the events and processes of a run, and the order of same-instant events.
+"""SimPy owns time: the processes of a run, and the order of same-instant events.
 
 The clock is the SimPy environment's ``now``, in seconds. Step k happens at
 t_k = k * dt. Several things happen at one instant; their order is fixed by
@@ -16,14 +16,13 @@ phase) where the system energy reached zero.
 from __future__ import annotations
 
 import math
-from heapq import heappush
 from typing import TYPE_CHECKING
 
 import simpy
 from simpy.events import Event
 
 if TYPE_CHECKING:
-    from collections.abc import Callable, Generator
+    from collections.abc import Generator
 
     from colony_abm.model import ColonyModel
     from colony_abm.robots import Robot
@@ -47,49 +46,11 @@ class At(Event):
         self.callbacks = []
         self._ok = True
         self._value = None
-        schedule_at(env, self, t, priority)
-
-
-class Every(Event):
-    """The event of one phase of every step k = ``first``, ..., steps - 1.
-
-    Processed at t_k with ``priority``, it runs ``action(k)`` and is then
-    scheduled again at t_{k+1}: one recurring event in place of a process
-    that would create an event and resume a generator every step.
-    """
-
-    def __init__(self, model: ColonyModel, priority: int, action: Callable[[int], None],
-                 first: int) -> None:
-        self.env = model.env
-        self._ok = True
-        self._value = None
-        self._priority = priority
-        self._action = action
-        self._dt = model.dt
-        self._steps = model.n_steps
-        self._k = first
-        self._callback = self._fire
-        self._arm()
-
-    def _arm(self) -> None:
-        self.callbacks = [self._callback]
-        schedule_at(self.env, self, self._k * self._dt, self._priority)  # t_k = k dt, as model.time_of
-
-    def _fire(self, _event: Event) -> None:
-        k = self._k
-        self._action(k)
-        self._k = k = k + 1
-        if k < self._steps:
-            self._arm()
-
-
-def schedule_at(env: simpy.Environment, event: Event, t: float, priority: int) -> None:
-    """``env.schedule`` inlined, with the delay that lands exactly on ``t``."""
-    now = env._now
-    delay = t - now
-    if now + delay != t:
-        delay = _exact_delay(now, t)
-    heappush(env._queue, (now + delay, priority, next(env._eid), event))
+        now = env.now
+        delay = t - now
+        if now + delay != t:
+            delay = _exact_delay(now, t)
+        env.schedule(self, priority, delay)
 
 
 def _exact_delay(now: float, t: float) -> float:
@@ -110,18 +71,34 @@ def fire(env: simpy.Environment, event: Event, priority: int) -> None:
 
 
 def start(model: ColonyModel) -> None:
-    """Register every phase and process of a run with the model's environment.
-
-    The kinematic tick and the trickle loss happen at every step after t = 0,
-    always; the sampler writes one timeseries row per step, t = 0 included,
-    after the step's events.
-    """
+    """Register every process of a run with the model's environment."""
     env = model.env
-    Every(model, TICK, lambda _k: model.tick(), 1)
-    Every(model, TRICKLE, lambda _k: model.trickle(), 1)
-    Every(model, SAMPLE, model.sample, 0)
+    env.process(clock(model))
+    env.process(trickle(model))
+    env.process(sampler(model))
     for recruitment in model.recruitments:
         env.process(recruit(model, recruitment))
+
+
+def clock(model: ColonyModel) -> Generator[Event, None, None]:
+    """The kinematic tick of every step after t = 0."""
+    for k in range(1, model.n_steps):
+        yield At(model.env, model.time_of(k), TICK)
+        model.tick()
+
+
+def trickle(model: ColonyModel) -> Generator[Event, None, None]:
+    """The colony's trickle loss, every step, always."""
+    for k in range(1, model.n_steps):
+        yield At(model.env, model.time_of(k), TRICKLE)
+        model.trickle()
+
+
+def sampler(model: ColonyModel) -> Generator[Event, None, None]:
+    """One timeseries row per step, t = 0 included, after the step's events."""
+    for k in range(model.n_steps):
+        yield At(model.env, model.time_of(k), SAMPLE)
+        model.sample(k)
 
 
 def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, None]:
