@@ -26,7 +26,9 @@ from colony_abm import spatial
 ABSENT = 0
 MOVABLE = 1
 OBSTACLE = 2
-MARGIN = 2.0  # the first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
+MARGIN = 2.0  # a step's first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
+FLOOR = 0.5  # the narrowest margin, in robot radii
+NO_ROOM = -1.0  # what a sweep returns when the listing's pool is full
 
 
 @njit(cache=True)
@@ -39,12 +41,10 @@ def _unit(i: int, j: int, delta: complex, d: float) -> complex:
 
 
 @njit(cache=True)
-def _resolve(z, role, i, j, contact, slack, moved):
+def _resolve(z, role, i, j, contact, slack):
     """Push pair (i, j) apart if it overlaps by more than ``slack``; return the overlap.
 
     The overlap returned is exact when positive; -1 means surely apart.
-
-    ``moved`` accumulates how far each robot has been pushed (for the grid's check).
     """
     delta = z[i] - z[j]
     if delta.real * delta.real + delta.imag * delta.imag > contact * contact * (1.0 + 1e-9):
@@ -57,20 +57,16 @@ def _resolve(z, role, i, j, contact, slack, moved):
     push = overlap + slack
     if role[j] == OBSTACLE:
         z[i] += u * push
-        moved[i] += push
     elif role[i] == OBSTACLE:
         z[j] -= u * push
-        moved[j] += push
     else:
         z[i] += u * (0.5 * push)
         z[j] -= u * (0.5 * push)
-        moved[i] += 0.5 * push
-        moved[j] += 0.5 * push
     return overlap
 
 
 @njit(cache=True)
-def _sweep_pairs(z, role, radius, slack, moved):
+def _sweep_pairs(z, role, radius, slack):
     """One Gauss-Seidel sweep over all pairs i < j, i then j ascending; return the largest overlap met."""
     worst = 0.0
     contact = 2.0 * radius
@@ -81,7 +77,7 @@ def _sweep_pairs(z, role, radius, slack, moved):
         for j in range(i + 1, n):
             if role[j] == ABSENT or (role[i] == OBSTACLE and role[j] == OBSTACLE):
                 continue
-            worst = max(worst, _resolve(z, role, i, j, contact, slack, moved))
+            worst = max(worst, _resolve(z, role, i, j, contact, slack))
     return worst
 
 
@@ -96,16 +92,15 @@ def into_arena(z, role, limit):
 
 
 @njit(cache=True)
-def _into_arena_tracked(z, role, limit, moved, dirty):
-    """:func:`into_arena`, adding each robot's displacement to ``moved`` and marking it dirty."""
+def _into_arena_tracked(z, role, limit, origin, far, dirty):
+    """:func:`into_arena`, marking each robot it moves dirty and updating its ``far`` (see :func:`_strayed`)."""
     for i in range(z.size):
         if role[i] == MOVABLE:
             r = abs(z[i])
             if r > limit:
-                before = z[i]
                 z[i] *= limit / r
-                moved[i] += abs(z[i] - before)
                 dirty[i] = True
+                _strayed(z, origin, far, i)
 
 
 @njit(cache=True)
@@ -122,10 +117,9 @@ def project(z, role, radius, limit, tolerance, max_iterations, indexed=True):
         restless = np.ones(z.size, dtype=np.bool_)
         return project_restless(z, role, radius, limit, tolerance, max_iterations, restless)
     into_arena(z, role, limit)
-    moved = np.zeros(z.size)
     slack = 0.5 * tolerance
     for sweep in range(max_iterations):
-        worst = _sweep_pairs(z, role, radius, slack, moved)
+        worst = _sweep_pairs(z, role, radius, slack)
         if worst <= slack:
             return sweep + 1  # nobody moved in this sweep: every overlap is <= tolerance / 2
         into_arena(z, role, limit)
@@ -133,30 +127,38 @@ def project(z, role, radius, limit, tolerance, max_iterations, indexed=True):
 
 
 @njit(cache=True)
-def _listing_holds(origin, grid, moved, contact, margin, buffer):
+def _strayed(z, origin, far, i):
+    """Record robot i's distance from its listing position if it is the farthest it has been."""
+    d = z[i] - origin[i]
+    far[i] = max(far[i], math.sqrt(d.real * d.real + d.imag * d.imag))
+
+
+@njit(cache=True)
+def _listing_holds(origin, grid, far, contact, margin, buffer):
     """Whether no pair left out of the listing can have come within ``contact``.
 
     A pair left out started more than contact + 2 margin apart (at ``origin``);
-    it may have closed in by the distance its two robots moved. Only a robot
-    that moved at least ``margin`` can be part of such a pair: each of those is
-    checked against every robot within reach, pair by pair.
+    it may have closed in by at most the farthest each of its two robots has
+    been from its ``origin`` since (``far``). Only a robot that went at
+    least ``margin`` away can be part of such a pair: each of those is checked
+    against every robot within reach, pair by pair.
     """
     reach = contact + 2.0 * margin
-    farthest = moved.max()
+    farthest = far.max()
     if farthest < 0.999 * margin:
         return True
     inv = grid[4]
     for x in range(origin.size):
-        if moved[x] < 0.999 * margin:
+        if far[x] < 0.999 * margin:
             continue
-        k = math.ceil((contact + moved[x] + farthest) * inv)
+        k = math.ceil((contact + far[x] + farthest) * inv)
         if 2 * k + 1 > 64:  # too far to check locally: take a wider margin
             return False
         count = spatial.block(grid, grid[2][x], grid[3][x], k, -1, buffer)
         for m in range(count):
             y = buffer[m]
             d = abs(origin[x] - origin[y])
-            if y != x and d > reach and d <= 1.001 * (contact + moved[x] + moved[y]):
+            if y != x and d > reach and d <= 1.001 * (contact + far[x] + far[y]):
                 return False
     return True
 
@@ -188,11 +190,11 @@ def _project_indexed(z, role, radius, limit, tolerance, max_iterations, dirty):
     - near pairs: a robot's neighbours within 2 r + 2 margin are listed
       (through the spatial grid, when first needed) from where the robots
       stood when the grid was built. A pair not listed started farther apart,
-      so it is still more than 2 r apart while its two robots have moved less
-      than 2 margin between them since; :func:`_listing_holds` checks that
-      after each sweep. If it does not hold, the sweep is undone and redone on
-      a fresh grid from where it started (with a margin twice as wide if the
-      grid was already fresh);
+      so it is still more than 2 r apart while its two robots have strayed
+      less than 2 margin between them since; :func:`_listing_holds` checks
+      that after each sweep. If it does not hold, the sweep is undone and
+      redone on a fresh grid from where it started (see :func:`_margin` for
+      the new margin);
     - quiet pairs: a pair neither of whose robots moved since its visit in the
       previous sweep (of this step or, for the first sweep, of the previous
       step) overlapped by at most half the tolerance then, or it would have
@@ -200,16 +202,23 @@ def _project_indexed(z, role, radius, limit, tolerance, max_iterations, dirty):
       A robot is dirty once it moves; a sweep visits only the listed pairs
       with a dirty robot, in the brute-force sweep's order. Robots that
       nobody disturbs cost nothing but a flag test.
+
+    A wide margin lists many pairs per robot, so a crowd that has settled
+    (each sweep moving robots less than a quarter of the margin) while many
+    robots are dirty gets a narrower listing where it stands. A sweep that
+    finds the listing's pool full is undone and redone with a larger pool.
     """
     n = z.size
     contact = 2.0 * radius
+    slack = 0.5 * tolerance
     present = role != ABSENT
     for i in range(n):
         dirty[i] = dirty[i] and present[i]
-    moved = np.zeros(n)
+    far = np.zeros(n)
     flags = np.zeros((2, n), dtype=np.bool_)  # touched, moved in this sweep
     saved = z.copy()
     saved_dirty = dirty.copy()
+    saved_far = far.copy()
     block = np.empty(n, dtype=np.int64)
     margin = MARGIN * radius
     listing = _listing(z, present, contact + 2.0 * margin, dirty)
@@ -218,33 +227,64 @@ def _project_indexed(z, role, radius, limit, tolerance, max_iterations, dirty):
     while sweep < max_iterations:
         saved[:] = z
         saved_dirty[:] = dirty
-        worst, listing = _sweep_near(z, role, contact, 0.5 * tolerance, listing, moved, dirty, flags,
-                                     block)
-        if not _listing_holds(listing[1], listing[0], moved, contact, margin, block):
+        saved_far[:] = far
+        worst = _sweep_near(z, role, contact, slack, listing, far, dirty, flags, block)
+        if worst == NO_ROOM:
             z[:] = saved
-            moved[:] = 0.0
             dirty[:] = saved_dirty
-            if fresh:
-                margin *= 2.0
+            far[:] = saved_far
+            listing = _roomier(listing)
+            continue
+        stride, moving = _stride(z, saved, dirty)
+        if not _listing_holds(listing[1], listing[0], far, contact, margin, block):
+            z[:] = saved
+            dirty[:] = saved_dirty
+            far[:] = 0.0
+            margin = 2.0 * margin if fresh else _margin(stride, radius)
             listing = _listing(z, present, contact + 2.0 * margin, dirty)
             fresh = True
             continue
         fresh = False
         sweep += 1
-        if worst <= 0.5 * tolerance:
+        if worst <= slack:
             return sweep  # nobody moved in this sweep, as in the brute-force path
-        _into_arena_tracked(z, role, limit, moved, dirty)
+        _into_arena_tracked(z, role, limit, listing[1], far, dirty)
+        if 8 * moving > n and margin > 2.0 * _margin(stride, radius):
+            margin = _margin(stride, radius)
+            far[:] = 0.0
+            listing = _listing(z, present, contact + 2.0 * margin, dirty)
+            fresh = True
     return max_iterations + 1
 
 
 @njit(cache=True)
+def _margin(stride, radius):
+    """The margin of a new listing after a sweep that moved robots up to ``stride``: twice that, at least FLOOR r."""
+    return max(FLOOR * radius, 2.0 * stride)
+
+
+@njit(cache=True)
+def _stride(z, saved, dirty):
+    """How far the farthest-moved robot went in the sweep from ``saved``, and how many moved."""
+    farthest = 0.0
+    moving = 0
+    for i in range(z.size):
+        if dirty[i]:
+            moving += 1
+            d = z[i] - saved[i]
+            farthest = max(farthest, d.real * d.real + d.imag * d.imag)
+    return math.sqrt(farthest), moving
+
+
+@njit(cache=True)
 def _listing(z, present, reach, dirty):
-    """A listing: (grid, origin, reach^2, rows, pool, used); rows[0, i] < 0 until i is listed.
+    """A listing: (grid, origin, reach^2, rows, pool, fill); rows[0, i] < 0 until i is listed.
 
     Robots are listed when first needed, or all at once when many are dirty.
 
     Robot i's neighbours, once listed, are ``pool[rows[0, i]:rows[2, i]]``
-    ascending, and those after it (j > i) begin at ``rows[1, i]``.
+    ascending, and those after it (j > i) begin at ``rows[1, i]``; the pool's
+    first ``fill[0]`` entries are in use.
     """
     listed = reach * reach * (1.0 + 1e-9)  # a pair not listed is surely farther than reach
     restless = 0
@@ -254,7 +294,7 @@ def _listing(z, present, reach, dirty):
         return _all_listed(z, present, reach, listed)
     rows = np.full((3, z.size), -1, dtype=np.int64)
     pool = np.empty(max(64, 4 * z.size), dtype=np.int64)
-    return spatial.build(z, present, reach), z.copy(), listed, rows, pool, 0
+    return spatial.build(z, present, reach), z.copy(), listed, rows, pool, np.zeros(1, dtype=np.int64)
 
 
 @njit(cache=True)
@@ -313,7 +353,7 @@ def _all_listed(z, present, reach, listed):
         rows[2, i] = start[i + 1]
         while rows[1, i] < rows[2, i] and items[rows[1, i]] < i:
             rows[1, i] += 1
-    return grid, z.copy(), listed, rows, items, 2 * pairs
+    return grid, z.copy(), listed, rows, items, np.full(1, 2 * pairs, dtype=np.int64)
 
 
 @njit(cache=True)
@@ -324,11 +364,16 @@ def _grown(a, used):
 
 
 @njit(cache=True)
+def _roomier(listing):
+    """``listing`` with a pool twice as large."""
+    grid, origin, listed, rows, pool, fill = listing
+    return grid, origin, listed, rows, _grown(pool, fill[0]), fill
+
+
+@njit(cache=True)
 def _listed(i, listing, block):
-    """``listing`` with robot i's neighbours listed (a no-op if they are)."""
-    grid, origin, listed, rows, pool, used = listing
-    if rows[0, i] >= 0:
-        return listing
+    """List robot i's neighbours (see :func:`_listing`); False if the pool has no room for them."""
+    grid, origin, listed, rows, pool, fill = listing
     kept = 0
     for k in range(spatial.block(grid, grid[2][i], grid[3][i], 1, -1, block)):
         j = block[k]
@@ -336,11 +381,10 @@ def _listed(i, listing, block):
         if j != i and delta.real * delta.real + delta.imag * delta.imag <= listed:
             block[kept] = j
             kept += 1
-    spatial.insertion_sort(block, kept)
+    used = fill[0]
     if used + kept > pool.size:
-        grown = np.empty(2 * (used + kept), dtype=np.int64)
-        grown[:used] = pool[:used]
-        pool = grown
+        return False
+    spatial.insertion_sort(block, kept)
     rows[0, i] = used
     rows[1, i] = used
     for k in range(kept):
@@ -349,55 +393,58 @@ def _listed(i, listing, block):
         if block[k] < i:
             rows[1, i] = used
     rows[2, i] = used
-    return grid, origin, listed, rows, pool, used
+    fill[0] = used
+    return True
 
 
 @njit(cache=True)
-def _sweep_near(z, role, contact, slack, listing, moved, dirty, flags, block):
+def _sweep_near(z, role, contact, slack, listing, far, dirty, flags, block):
     """One sweep over the listed pairs (i < j, ascending) that have a dirty robot.
 
-    Returns the largest overlap met and the listing (grown as needed). On
-    return ``dirty`` marks the robots this sweep moved: the next sweep's dirty set.
+    Returns the largest overlap met, or NO_ROOM (stopping there) if the
+    listing's pool has no room for a robot it must list. On return ``dirty``
+    marks the robots this sweep moved: the next sweep's dirty set.
     """
+    origin, rows, pool = listing[1], listing[3], listing[4]  # locals: a tuple read per pair is slow
     touched, now = flags[0], flags[1]
     touched[:] = False
     now[:] = False
     for x in range(z.size):
         if dirty[x]:
-            listing = _touch(x, listing, touched, block)
+            if rows[0, x] < 0 and not _listed(x, listing, block):
+                return NO_ROOM
+            _touch(x, rows, pool, touched)
     worst = 0.0
     for i in range(z.size):
         if not (dirty[i] or touched[i]):
             continue
-        rows = listing[3]
-        if rows[0, i] < 0:
-            listing = _listed(i, listing, block)
+        if rows[0, i] < 0 and not _listed(i, listing, block):
+            return NO_ROOM
         for k in range(rows[1, i], rows[2, i]):
-            j = listing[4][k]
+            j = pool[k]
             if not (dirty[i] or dirty[j]) or (role[i] == OBSTACLE and role[j] == OBSTACLE):
                 continue
-            overlap = _resolve(z, role, i, j, contact, slack, moved)
+            overlap = _resolve(z, role, i, j, contact, slack)
             if overlap > slack:
                 worst = max(worst, overlap)
                 for x in (i, j):
                     if role[x] == MOVABLE:
                         now[x] = True
+                        _strayed(z, origin, far, x)
                         if not dirty[x]:
                             dirty[x] = True
-                            listing = _touch(x, listing, touched, block)
+                            if rows[0, x] < 0 and not _listed(x, listing, block):
+                                return NO_ROOM
+                            _touch(x, rows, pool, touched)
     dirty[:] = now
-    return worst, listing
+    return worst
 
 
 @njit(cache=True)
-def _touch(x, listing, touched, block):
-    """Mark x's neighbours: their pairs with x must be visited. Returns the listing."""
-    if listing[3][0, x] < 0:
-        listing = _listed(x, listing, block)
-    rows, pool = listing[3], listing[4]
+def _touch(x, rows, pool, touched):
+    """Mark listed robot x's neighbours: their pairs with x must be visited."""
     for k in range(rows[0, x], rows[2, x]):
         touched[pool[k]] = True
-    return listing
 
 
 @njit(cache=True)
