@@ -29,6 +29,7 @@ OBSTACLE = 2
 MARGIN = 2.0  # a step's first listing's margin, in robot radii (a first sweep rarely moves anyone farther)
 FLOOR = 0.5  # the narrowest margin, in robot radii
 NO_ROOM = -1.0  # what a sweep returns when the listing's pool is full
+HALF_STENCIL = ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1))  # a cell and the neighbours it pairs with
 
 
 @njit(cache=True)
@@ -82,12 +83,21 @@ def _sweep_pairs(z, role, radius, slack):
 
 
 @njit(cache=True)
+def _beyond(p, limit):
+    """|p| if p lies farther than ``limit`` from the centre, else 0 (the square first: abs is slow)."""
+    if p.real * p.real + p.imag * p.imag <= limit * limit * (1.0 - 1e-9):
+        return 0.0
+    r = abs(p)
+    return r if r > limit else 0.0
+
+
+@njit(cache=True)
 def into_arena(z, role, limit):
     """Put every movable robot farther than ``limit`` from the centre back on that circle."""
     for i in range(z.size):
         if role[i] == MOVABLE:
-            r = abs(z[i])
-            if r > limit:
+            r = _beyond(z[i], limit)
+            if r > 0.0:
                 z[i] *= limit / r
 
 
@@ -96,8 +106,8 @@ def _into_arena_tracked(z, role, limit, origin, far, dirty):
     """:func:`into_arena`, marking each robot it moves dirty and updating its ``far`` (see :func:`_strayed`)."""
     for i in range(z.size):
         if role[i] == MOVABLE:
-            r = abs(z[i])
-            if r > limit:
+            r = _beyond(z[i], limit)
+            if r > 0.0:
                 z[i] *= limit / r
                 dirty[i] = True
                 _strayed(z, origin, far, i)
@@ -173,8 +183,8 @@ def project_restless(z, role, radius, limit, tolerance, max_iterations, restless
     """
     for i in range(z.size):
         if role[i] == MOVABLE:
-            r = abs(z[i])
-            if r > limit:
+            r = _beyond(z[i], limit)
+            if r > 0.0:
                 z[i] *= limit / r
                 restless[i] = True
     return _project_indexed(z, role, radius, limit, tolerance, max_iterations, restless)
@@ -302,33 +312,36 @@ def _all_listed(z, present, reach, listed):
     """A listing with every robot listed at once (what :func:`_listed` would find for each).
 
     Each pair is found once, from the lower of its two cells in a half
-    stencil, and filed under both robots: faster than one robot at a time
-    when most robots need their neighbours.
+    stencil, scanning copies of the robots' cells and positions laid out in
+    the grid's order, and filed under both robots; filing them once more,
+    robot by robot in ascending order, sorts every row. Faster than one robot
+    at a time when most robots need their neighbours.
     """
     n = z.size
     grid = spatial.build(z, present, reach)
     table, order, cx, cy, _ = grid
     mask = table.size - 2
-    first = np.empty(max(16, 4 * n), dtype=np.int64)
-    second = np.empty(first.size, dtype=np.int64)
+    zs, xs, ys = z[order], cx[order], cy[order]
+    capacity = 0
+    for m in range(order.size):
+        for dx, dy in HALF_STENCIL:
+            b = spatial.bucket(xs[m] + dx, ys[m] + dy, mask)
+            capacity += table[b + 1] - table[b]
+    first = np.empty(capacity, dtype=np.int64)
+    second = np.empty(capacity, dtype=np.int64)
     pairs = 0
-    for i in range(n):
-        if not present[i]:
-            continue
-        for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
-            qx, qy = cx[i] + dx, cy[i] + dy
+    for m in range(order.size):
+        for dx, dy in HALF_STENCIL:
+            qx, qy = xs[m] + dx, ys[m] + dy
             b = spatial.bucket(qx, qy, mask)
-            for m in range(table[b], table[b + 1]):
-                j = order[m]
-                if cx[j] != qx or cy[j] != qy or (dx == 0 and dy == 0 and j <= i):
+            # a bucket holds its robots in ascending order: in m's own cell, those after m
+            for q in range(m + 1 if dx == 0 and dy == 0 else table[b], table[b + 1]):
+                if xs[q] != qx or ys[q] != qy:
                     continue
-                delta = z[i] - z[j]
+                delta = zs[m] - zs[q]
                 if delta.real * delta.real + delta.imag * delta.imag <= listed:
-                    if pairs == first.size:
-                        first = _grown(first, pairs)
-                        second = _grown(second, pairs)
-                    first[pairs] = i
-                    second[pairs] = j
+                    first[pairs] = order[m]
+                    second[pairs] = order[q]
                     pairs += 1
     start = np.zeros(n + 1, dtype=np.int64)
     for p in range(pairs):
@@ -337,17 +350,22 @@ def _all_listed(z, present, reach, listed):
     for i in range(n):
         start[i + 1] += start[i]
     fill = start[:n].copy()
-    items = np.empty(2 * pairs, dtype=np.int64)
+    loose = np.empty(2 * pairs, dtype=np.int64)
     for p in range(pairs):
         i, j = first[p], second[p]
-        items[fill[i]] = j
+        loose[fill[i]] = j
         fill[i] += 1
-        items[fill[j]] = i
+        loose[fill[j]] = i
         fill[j] += 1
+    fill[:] = start[:n]
+    items = np.empty(2 * pairs, dtype=np.int64)
+    for j in range(n):
+        for k in range(start[j], start[j + 1]):
+            i = loose[k]
+            items[fill[i]] = j
+            fill[i] += 1
     rows = np.empty((3, n), dtype=np.int64)
     for i in range(n):
-        row = items[start[i]:start[i + 1]]
-        spatial.insertion_sort(row, row.size)
         rows[0, i] = start[i]
         rows[1, i] = start[i]
         rows[2, i] = start[i + 1]
