@@ -124,7 +124,7 @@ class Observation:
 class Safety:
     """The pairwise-separation projection that stands in for the paper's CBF."""
 
-    max_iterations: int = _spec(50, ge=1, doc="bound on projection sweeps per step")
+    max_iterations: int = _spec(200, ge=1, doc="bound on projection sweeps per step")
     tolerance: float = _spec(1e-3, gt=0, doc="largest overlap left after projection, m")
     index: str = _spec("auto", choices=("auto", "grid", "brute"),
                        doc="how neighbours and sources are found: a spatial grid or a scan of all "
