@@ -62,7 +62,23 @@ class Mechanism(Protocol):
         ...
 
 
-class Decentralised:
+class _Defaults:
+    """What a mechanism says when it does not say otherwise: no per-robot arrays, no n*, no notes."""
+
+    robot_attributes: ClassVar[tuple[str, ...]] = ()
+
+    def robot_values(self, robots: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Per-robot arrays named in ``robot_attributes``, drawn once per run."""
+        return {}
+
+    def equilibrium(self, theta: float, n_present: int) -> float:
+        return math.nan
+
+    def notes(self) -> list[str]:
+        return []
+
+
+class Decentralised(_Defaults):
     """Base of mechanisms where every robot decides for itself.
 
     A subclass gives ``probability(n, theta, n_present, cost)``: the chance
@@ -80,7 +96,6 @@ class Decentralised:
     kind: ClassVar[str] = "decentralised"
     uniform: ClassVar[bool] = True
     feedback: ClassVar[str] = "negative"
-    robot_attributes: ClassVar[tuple[str, ...]] = ()
 
     def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         raise NotImplementedError
@@ -92,36 +107,16 @@ class Decentralised:
             for n, t, c in zip(decision.n, decision.theta, decision.cost, strict=True)
         ], dtype=np.float64)
 
-    def robot_values(self, robots: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """Per-robot arrays named in ``robot_attributes``, drawn once per run."""
-        return {}
 
-    def equilibrium(self, theta: float, n_present: int) -> float:
-        return math.nan
-
-    def notes(self) -> list[str]:
-        return []
-
-
-class Centralised:
+class Centralised(_Defaults):
     """Base of mechanisms where one authority picks the robots to send."""
 
     kind: ClassVar[str] = "centralised"
     uniform: ClassVar[bool] = False
     feedback: ClassVar[str] = "central"
-    robot_attributes: ClassVar[tuple[str, ...]] = ()
 
     def assign(self, view: Any) -> np.ndarray:
         raise NotImplementedError
-
-    def robot_values(self, robots: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        return {}
-
-    def equilibrium(self, theta: float, n_present: int) -> float:
-        return math.nan
-
-    def notes(self) -> list[str]:
-        return []
 
 
 def _describe(p: Any) -> str:
