@@ -121,6 +121,25 @@ def _ended(page) -> bool:
     return page.locator(".colony-status", has_text="the colony").count() > 0
 
 
+def _stop_playing(page, shot: Path) -> None:
+    """Press pause, unless the colony has ended: then Mesa disables the button itself."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    pause = page.get_by_role("button", name="❚❚")
+
+    def paused_or_ended() -> bool:
+        if _ended(page) or not pause.is_enabled():
+            return _ended(page)
+        try:
+            pause.click(timeout=2_000)
+            page.get_by_role("button", name="▶").wait_for(timeout=30_000)
+        except PlaywrightTimeout:  # the colony ended between the look and the click
+            return False
+        return True
+
+    _wait_until(page, paused_or_ended, 60, "the page to pause or show the colony's end", shot)
+
+
 def _pixels(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
 
@@ -166,8 +185,7 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
             # more history for the screenshot (the colony of 6 may also fail: then the clock stops)
             _wait_until(page, lambda: _time(page) >= recruited_at + 60.0 or _ended(page), 300,
                         "60 s more after the recruitment", timeout_shot)
-            page.get_by_role("button", name="❚❚").click()
-            page.get_by_role("button", name="▶").wait_for(timeout=30_000)
+            _stop_playing(page, timeout_shot)
             time.sleep(1.0)  # let the last picture arrive
             page.screenshot(path=str(tmp_path / "viz_recruited.png"))
         finally:
