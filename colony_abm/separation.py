@@ -41,7 +41,7 @@ def _unit(i: int, j: int, delta: complex, d: float) -> complex:
     return complex(math.cos(angle), math.sin(angle))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _resolve(z, role, i, j, contact, slack):
     """Push pair (i, j) apart if it overlaps by more than ``slack``; return the overlap.
 
@@ -68,18 +68,42 @@ def _resolve(z, role, i, j, contact, slack):
 
 @njit(cache=True)
 def _sweep_pairs(z, role, radius, slack):
-    """One Gauss-Seidel sweep over all pairs i < j, i then j ascending; return the largest overlap met."""
+    """One Gauss-Seidel sweep over all pairs i < j, i then j ascending; return the largest overlap met.
+
+    Pairs surely apart are skipped by :func:`_next_near`'s tight scan (no
+    stores, so it runs several times faster than the resolving loop); the
+    pairs it stops at are resolved in the same order as a plain double loop.
+    """
     worst = 0.0
     contact = 2.0 * radius
+    near = contact * contact * (1.0 + 1e-9)  # the test of _resolve's early exit, exactly
     n = z.size
     for i in range(n):
         if role[i] == ABSENT:
             continue
-        for j in range(i + 1, n):
-            if role[j] == ABSENT or (role[i] == OBSTACLE and role[j] == OBSTACLE):
-                continue
+        j = _next_near(z, role, i, i + 1, near)
+        while j < n:
             worst = max(worst, _resolve(z, role, i, j, contact, slack))
+            j = _next_near(z, role, i, j + 1, near)
     return worst
+
+
+@njit(cache=True, inline="always")
+def _next_near(z, role, i, j, near):
+    """The first robot from ``j`` on that robot i must be checked against (z.size if none).
+
+    Skipped: absent robots, obstacle pairs, and robots whose squared distance exceeds ``near``.
+    """
+    zi = z[i]
+    obstacle = role[i] == OBSTACLE
+    n = z.size
+    while j < n:
+        d = zi - z[j]
+        if d.real * d.real + d.imag * d.imag <= near and role[j] != ABSENT and not (
+                obstacle and role[j] == OBSTACLE):
+            return j
+        j += 1
+    return n
 
 
 @njit(cache=True)
