@@ -6,7 +6,8 @@ pushed aside in the safety step, is added to its energy deficit (at
 
 The whole step is one compiled call (:func:`step`): for the paper's 12 robots
 the cost of a call is dominated by dispatch, so the kernel takes few
-arguments, its constants packed in one array built by :func:`constants`.
+arguments: the swarm's blocks (see :class:`colony_abm.robots.Swarm`) and its constants,
+packed in one array built by :func:`constants`.
 """
 
 from __future__ import annotations
@@ -72,17 +73,21 @@ def advance(z, before, want, role, deficit, odometer, restless, cost_per_metre, 
 
 
 @njit(cache=True)
-def step(z, scratch, memory, has_memory, state, role, event, event_source, deficit, odometer,
-         restless, speed, sources, walk_u, c):
-    """One whole kinematic step; return (sweeps used, total deficit, events raised).
+def step(points, reals, codes, flags, event_source, sources, c):
+    """One whole kinematic step on the swarm's blocks; return (sweeps used, total deficit, events raised).
 
-    ``speed`` is every robot's own maximum speed (m/s); ``restless`` is the
-    separation's memory of who moved (all True before the first step).
-    ``scratch`` is a (2, N) complex work array; ``event`` is filled with
-    foraging.PICKUP / foraging.ARRIVE codes (``event_source`` for pick-ups).
+    The blocks are :class:`colony_abm.robots.Swarm`'s, row by row:
+    ``points`` = (z, memory, wanted displacement, position before), ``reals``
+    = (deficit, odometer, maximum speed, decision draws, walk draws),
+    ``codes`` = (state, role, event), ``flags`` = (has memory, restless). The
+    step fills ``event`` with foraging.PICKUP / foraging.ARRIVE codes
+    (``event_source`` for pick-ups); ``restless`` is the separation's memory
+    of who moved (all True before the first step).
     """
-    want = scratch[0]
-    before = scratch[1]
+    z, memory, want, before = points[0], points[1], points[2], points[3]
+    deficit, odometer, speed, walk_u = reals[0], reals[1], reals[2], reals[4]
+    state, role, event = codes[0], codes[1], codes[2]
+    has_memory, restless = flags[0], flags[1]
     indexed = c[INDEXED] > 0.0
     foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
                   c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, indexed, want, event, event_source)

@@ -80,14 +80,9 @@ class ColonyModel(mesa.Model):
                                         log_of_negative=s.slips.log_of_negative)
         self._setup_robot_attributes()
         self.edge = s.arena.radius - s.robots.radius
-        self.role = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
+        self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
         self._constants = kinematics.constants(s, self.dt)
-        self._scratch = np.zeros((2, n), dtype=np.complex128)
-        self._uniforms = np.zeros((2, n))  # each step's draws: decisions, then the random walk
         self._max_sweeps = s.safety.max_iterations
-        self._event = np.zeros(n, dtype=np.int8)
-        self._event_source = np.zeros(n, dtype=np.int64)
-        self._restless = np.ones(n, dtype=bool)  # the separation's memory of who moved
 
     def _setup_robot_attributes(self) -> None:
         """Per-robot cost and speed (and the mechanism's own attributes); fixes the decision path.
@@ -168,6 +163,11 @@ class ColonyModel(mesa.Model):
         return self.failure_time if self.failure_time is not None else self.time_of(self.n_steps - 1)
 
     @property
+    def role(self) -> np.ndarray:
+        """Each robot's part in the separation step (separation.MOVABLE, ABSENT or OBSTACLE)."""
+        return self.swarm.role
+
+    @property
     def n_present(self) -> int:
         """Robots still in the system."""
         c = self.counts
@@ -187,12 +187,11 @@ class ColonyModel(mesa.Model):
     def tick(self) -> None:
         """Decisions of the idle robots, then one kinematic step and its events."""
         swarm = self.swarm
-        u = self.rng.random(out=self._uniforms)
-        self._decide(u[0])
+        self.rng.random(out=swarm.uniforms)  # decisions, then the random walk
+        self._decide(swarm.uniforms[0])
         sweeps, self.deficit_total, raised = kinematics.step(
-            swarm.z, self._scratch, swarm.memory, swarm.has_memory, swarm.state, self.role,
-            self._event, self._event_source, swarm.deficit, swarm.distance, self._restless, swarm.max_speed,
-            self.sources.z, u[1], self._constants)
+            swarm.points, swarm.reals, swarm.codes, swarm.flags, swarm.event_source, self.sources.z,
+            self._constants)
         if sweeps > self._max_sweeps:
             self.unresolved_steps += 1
         if raised:
@@ -200,9 +199,10 @@ class ColonyModel(mesa.Model):
         self.check_failure()
 
     def _handle_events(self) -> None:
-        for i in np.flatnonzero(self._event):
-            if self._event[i] == foraging.PICKUP:
-                self._pick_up(int(i), int(self._event_source[i]))
+        event = self.swarm.event
+        for i in np.flatnonzero(event):
+            if event[i] == foraging.PICKUP:
+                self._pick_up(int(i), int(self.swarm.event_source[i]))
             else:
                 processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
 
@@ -340,7 +340,7 @@ class ColonyModel(mesa.Model):
             self.swarm.deficit[i] = 0.0
             self.swarm.has_memory[i] = False
             self.robot_list[i].remove()
-        self.role = roles(self.swarm.state, REMOVED, self.scenario.slips.removed_as_obstacles)
+        self.swarm.role[:] = roles(self.swarm.state, REMOVED, self.scenario.slips.removed_as_obstacles)
         self.check_failure()
 
     def recruit_now(self, count: int, choice: str = "random", ids: list[int] | None = None) -> Recruitment:

@@ -41,16 +41,45 @@ class At(Event):
     """
 
     def __init__(self, env: simpy.Environment, t: float, priority: int) -> None:
-        # Event.__init__ inlined, as simpy.Timeout does: this runs several times a step.
+        # Event.__init__ inlined, as simpy.Timeout does.
         self.env = env
         self.callbacks = []
         self._ok = True
         self._value = None
-        now = env.now
-        delay = t - now
-        if now + delay != t:
-            delay = _exact_delay(now, t)
-        env.schedule(self, priority, delay)
+        _schedule_at(env, self, t, priority)
+
+
+class Alarm(Event):
+    """One process's alarm clock: an :class:`At` that is set again after it has rung.
+
+    A process that waits for one instant after another (every step's tick,
+    trickle and sample) yields ``alarm.at(t, priority)`` each time: the same
+    event object, re-armed once it has been processed, instead of a new event
+    per step. Only the process that owns it may wait on it.
+    """
+
+    def __init__(self, env: simpy.Environment) -> None:
+        self.env = env
+        self.callbacks = None  # not armed: processed, as far as SimPy can tell
+        self._ok = True
+        self._value = None
+
+    def at(self, t: float, priority: int) -> Alarm:
+        """Arm for the absolute time ``t`` with ``priority``; return self, to be yielded."""
+        if self.callbacks is not None:
+            raise RuntimeError("Alarm.at: the alarm is already set and has not rung yet")
+        self.callbacks = []
+        _schedule_at(self.env, self, t, priority)
+        return self
+
+
+def _schedule_at(env: simpy.Environment, event: Event, t: float, priority: int) -> None:
+    """Schedule ``event`` so that it is processed with ``env.now == t`` exactly."""
+    now = env.now
+    delay = t - now
+    if now + delay != t:
+        delay = _exact_delay(now, t)
+    env.schedule(event, priority, delay)
 
 
 def _exact_delay(now: float, t: float) -> float:
@@ -82,22 +111,25 @@ def start(model: ColonyModel) -> None:
 
 def clock(model: ColonyModel) -> Generator[Event, None, None]:
     """The kinematic tick of every step after t = 0."""
+    alarm, dt = Alarm(model.env), model.dt
     for k in range(1, model.n_steps):
-        yield At(model.env, model.time_of(k), TICK)
+        yield alarm.at(k * dt, TICK)  # k * dt: model.time_of(k), inlined
         model.tick()
 
 
 def trickle(model: ColonyModel) -> Generator[Event, None, None]:
     """The colony's trickle loss, every step, always."""
+    alarm, dt = Alarm(model.env), model.dt
     for k in range(1, model.n_steps):
-        yield At(model.env, model.time_of(k), TRICKLE)
+        yield alarm.at(k * dt, TRICKLE)
         model.trickle()
 
 
 def sampler(model: ColonyModel) -> Generator[Event, None, None]:
     """One timeseries row per step, t = 0 included, after the step's events."""
+    alarm, dt = Alarm(model.env), model.dt
     for k in range(model.n_steps):
-        yield At(model.env, model.time_of(k), SAMPLE)
+        yield alarm.at(k * dt, SAMPLE)
         model.sample(k)
 
 

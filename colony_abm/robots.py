@@ -28,17 +28,32 @@ if TYPE_CHECKING:
 
 
 class Swarm:
-    """The arrays of N robots' shared state."""
+    """The arrays of N robots' shared state, as rows of four blocks.
+
+    The compiled kinematic step takes the blocks, not the rows: for the
+    paper's 12 robots a call costs more in argument checking than in work,
+    and each argument costs the same whatever its size. Every named array
+    (``z``, ``state``, ``deficit``...) is a row of a block: read and write
+    the rows in place, never rebind them.
+    """
 
     def __init__(self, n: int) -> None:
-        self.z = np.zeros(n, dtype=np.complex128)
-        self.state = np.zeros(n, dtype=np.int8)
-        self.memory = np.zeros(n, dtype=np.complex128)
-        self.has_memory = np.zeros(n, dtype=bool)
-        self.deficit = np.zeros(n, dtype=np.float64)
-        self.distance = np.zeros(n, dtype=np.float64)  # odometer: metres moved in total
+        # z, memory, then the step's work rows (wanted displacement, position before the step)
+        self.points = np.zeros((4, n), dtype=np.complex128)
+        # deficit, odometer (metres moved in total), maximum speed (m/s, each its own), then the
+        # step's two uniform draws per robot (decision, random walk)
+        self.reals = np.zeros((5, n), dtype=np.float64)
+        self.codes = np.zeros((3, n), dtype=np.int8)  # state, separation role, the step's event
+        # has memory; restless: moved since the last separation (its memory of who moved)
+        self.flags = np.zeros((2, n), dtype=bool)
+        self.event_source = np.zeros(n, dtype=np.int64)  # the source of a PICKUP event
+        self.z, self.memory = self.points[0], self.points[1]
+        self.deficit, self.distance, self.max_speed = self.reals[0], self.reals[1], self.reals[2]
+        self.uniforms = self.reals[3:5]
+        self.state, self.role, self.event = self.codes[0], self.codes[1], self.codes[2]
+        self.has_memory, self.restless = self.flags[0], self.flags[1]
+        self.restless[:] = True  # before the first separation, anyone may have moved
         self.cost = np.ones(n, dtype=np.float64)  # each robot's own cost c_a
-        self.max_speed = np.zeros(n, dtype=np.float64)  # m/s, each robot its own
 
     @property
     def xy(self) -> np.ndarray:

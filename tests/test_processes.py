@@ -7,7 +7,7 @@ import pytest
 import simpy
 
 from colony_abm import run
-from colony_abm.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, At
+from colony_abm.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At
 
 
 def test_at_lands_exactly_on_the_requested_instant():
@@ -23,6 +23,36 @@ def test_at_lands_exactly_on_the_requested_instant():
     env.process(proc())
     env.run()
     assert all(seen)
+
+
+def test_an_alarm_set_again_rings_at_each_instant_in_priority_order():
+    env = simpy.Environment()
+    dt = 1800 / 1799
+    log = []
+
+    def proc(name, priority):
+        alarm = Alarm(env)
+        for k in range(1, 1800):
+            yield alarm.at(k * dt, priority)
+            log.append((env.now == k * dt, k, name))
+
+    env.process(proc("trickle", TRICKLE))
+    env.process(proc("tick", TICK))
+    env.run()
+    assert all(exact for exact, _, _ in log)
+    assert [(k, name) for _, k, name in log] == [(k, name) for k in range(1, 1800) for name in ("tick", "trickle")]
+
+
+def test_an_alarm_cannot_be_set_twice_before_it_rings():
+    env = simpy.Environment()
+    alarm = Alarm(env).at(1.0, TICK)
+    with pytest.raises(RuntimeError, match="already set"):
+        alarm.at(2.0, TICK)
+    env.run()
+    assert env.now == 1.0
+    alarm.at(2.0, TICK)  # once it has rung, it may be set again
+    env.run()
+    assert env.now == 2.0
 
 
 def test_same_instant_events_run_in_priority_order_not_creation_order():
