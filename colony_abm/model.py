@@ -52,7 +52,8 @@ class ColonyModel(mesa.Model):
         self.dt = scenario.time.dt
         self._setup_world()
         self.log = EventLog()
-        self.recorder = Recorder(self.n_steps, scenario.recording.every)
+        self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
+                                 self.mechanism.equilibria)
         self.snapshots: list[Snapshot] = []
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
@@ -188,7 +189,7 @@ class ColonyModel(mesa.Model):
         """Decisions of the idle robots, then one kinematic step and its events."""
         swarm = self.swarm
         self.rng.random(out=swarm.uniforms)  # decisions, then the random walk
-        self._decide(swarm.uniforms[0])
+        self._decide(swarm.decision_draws)
         sweeps, self.deficit_total, raised = kinematics.step(
             swarm.points, swarm.reals, swarm.codes, swarm.flags, swarm.event_source, self.sources.z,
             self._constants)
@@ -383,16 +384,10 @@ class ColonyModel(mesa.Model):
             self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
         if not (keep or self.recorder.keeps(k)):
             return
-        deficits = self.deficit_total
-        level = self.colony.level
-        theta = self.colony.theta(deficits)
         idle, forage, back, _ = self.counts  # in State order
-        active = forage + back
-        n_present = idle + active
-        self.recorder.write(k, (
-            self.env.now, level, deficits, level - deficits, theta, n_present,
-            active, idle, forage, back, self.mechanism.equilibrium(theta, n_present), self.last_p,
-        ))
+        # the rest of the row (system energy, theta, sums, n*) is derived by the recorder, per column
+        self.recorder.write(k, (self.env.now, self.colony.level, self.deficit_total, idle, forage, back,
+                                self.last_p))
 
     def snapshot(self, requested: float | None = None) -> Snapshot:
         """A copy of the arena now (``requested``: the time a scenario asked for)."""

@@ -32,54 +32,44 @@ FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE = range(7)
 STEP_END = SAMPLE + 1  # after everything of an instant: where ColonyModel.step() stops
 
 
-class At(Event):
-    """An event that fires at the absolute time ``t`` with ``priority``.
-
-    Like ``simpy.Timeout``, but the delay is chosen so that ``env.now``
-    becomes exactly ``t`` (float subtraction can be off by one ulp), so that
-    events of one step share one instant and are ordered by priority alone.
-    """
-
-    def __init__(self, env: simpy.Environment, t: float, priority: int) -> None:
-        # Event.__init__ inlined, as simpy.Timeout does.
-        self.env = env
-        self.callbacks = []
-        self._ok = True
-        self._value = None
-        _schedule_at(env, self, t, priority)
-
-
 class Alarm(Event):
-    """One process's alarm clock: an :class:`At` that is set again after it has rung.
+    """One process's alarm clock: set it for an instant, wait for it, set it again.
 
+    ``alarm.at(t, priority)`` schedules the alarm so that ``env.now`` becomes
+    exactly ``t`` (a plain ``t - now`` delay can be off by one ulp), so that
+    events of one step share one instant and are ordered by priority alone.
     A process that waits for one instant after another (every step's tick,
-    trickle and sample) yields ``alarm.at(t, priority)`` each time: the same
-    event object, re-armed once it has been processed, instead of a new event
-    per step. Only the process that owns it may wait on it.
+    trickle and sample) yields the same alarm each time, re-armed once it
+    has rung, instead of a new event per step. Only its owner may wait on it.
     """
 
     def __init__(self, env: simpy.Environment) -> None:
+        # Event.__init__ inlined, as simpy.Timeout does.
         self.env = env
-        self.callbacks = None  # not armed: processed, as far as SimPy can tell
+        self.callbacks = None  # not set: as far as SimPy can tell, processed
         self._ok = True
         self._value = None
 
     def at(self, t: float, priority: int) -> Alarm:
-        """Arm for the absolute time ``t`` with ``priority``; return self, to be yielded."""
+        """Set the alarm for the absolute time ``t`` with ``priority``; return it, to be yielded."""
         if self.callbacks is not None:
             raise RuntimeError("Alarm.at: the alarm is already set and has not rung yet")
         self.callbacks = []
-        _schedule_at(self.env, self, t, priority)
+        env = self.env
+        now = env.now
+        delay = t - now
+        if now + delay != t:
+            delay = _exact_delay(now, t)
+        env.schedule(self, priority, delay)
         return self
 
 
-def _schedule_at(env: simpy.Environment, event: Event, t: float, priority: int) -> None:
-    """Schedule ``event`` so that it is processed with ``env.now == t`` exactly."""
-    now = env.now
-    delay = t - now
-    if now + delay != t:
-        delay = _exact_delay(now, t)
-    env.schedule(event, priority, delay)
+class At(Alarm):
+    """A one-off event that fires at the absolute time ``t`` with ``priority`` (see :class:`Alarm`)."""
+
+    def __init__(self, env: simpy.Environment, t: float, priority: int) -> None:
+        super().__init__(env)
+        self.at(t, priority)
 
 
 def _exact_delay(now: float, t: float) -> float:

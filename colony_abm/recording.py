@@ -7,6 +7,7 @@ shape and become a tidy DataFrame at the end.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -19,6 +20,8 @@ TIMESERIES_COLUMNS = (
     "t", "colony_energy", "robot_deficit", "system_energy", "theta", "n_present",
     "n_active", "n_idle", "n_forage", "n_return", "n_star", "p",
 )
+# What a step writes; the other columns follow from these (see Recorder.frame).
+RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage", "n_return", "p")
 _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
 
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
@@ -81,23 +84,34 @@ class Recorder:
     memory is (steps / k + 2) rows whatever the number of robots. Rows are
     appended as tuples and copied into :attr:`data` in batches of ``BATCH``
     (or when it is read): one array assignment per batch, not one per row.
+
+    A step writes only :data:`RECORDED_COLUMNS`; :meth:`frame` derives the rest
+    for the whole column at once, with the same operations a step would use:
+    system energy = J - deficits, theta = 1 - system energy / ``capacity``,
+    the counts' sums, and n* from ``equilibria(theta, n_present)`` (a
+    mechanism's :meth:`equilibria`).
     """
 
     BATCH = 256
 
-    def __init__(self, steps: int, every: int = 1) -> None:
+    def __init__(self, steps: int, every: int = 1, capacity: float = 1.0,
+                 equilibria: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> None:
         self.steps = steps
         self.every = every
-        self._data = np.zeros((-(-steps // every) + 2, len(TIMESERIES_COLUMNS)))
+        self.capacity = capacity
+        self.equilibria = equilibria
+        self._data = np.zeros((-(-steps // every) + 2, len(RECORDED_COLUMNS)))
         self._pending: list[tuple] = []
         self.rows = 0
+        self._n_star = np.full(self._data.shape[0], np.nan)  # derived once per row: frame() may run often
+        self._derived = 0
 
     def keeps(self, k: int) -> bool:
         """Whether row ``k`` is one the recorder keeps."""
         return k % self.every == 0 or k == self.steps - 1
 
     def write(self, k: int, values: tuple) -> None:
-        """Store the row of step ``k`` (values in TIMESERIES_COLUMNS order) after those kept so far."""
+        """Store the row of step ``k`` (values in RECORDED_COLUMNS order) after those kept so far."""
         self._pending.append(values)
         self.rows += 1
         if len(self._pending) == self.BATCH:
@@ -111,7 +125,7 @@ class Recorder:
 
     @property
     def data(self) -> np.ndarray:
-        """The preallocated rows, those written so far first."""
+        """The preallocated rows (of RECORDED_COLUMNS), those written so far first."""
         self._flush()
         return self._data
 
@@ -123,11 +137,22 @@ class Recorder:
         return float(self._data[self.rows - 1, 0]) if self.rows else -np.inf
 
     def frame(self) -> pd.DataFrame:
-        """The rows written so far as a DataFrame (counts as integers)."""
+        """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers)."""
         rows = self.data[: self.rows]
+        col = {name: rows[:, j] for j, name in enumerate(RECORDED_COLUMNS)}
+        col["system_energy"] = col["colony_energy"] - col["robot_deficit"]
+        col["theta"] = 1.0 - col["system_energy"] / self.capacity
+        col["n_active"] = col["n_forage"] + col["n_return"]
+        col["n_present"] = col["n_idle"] + col["n_active"]
+        new = slice(self._derived, self.rows)
+        if self.equilibria is not None and self._derived < self.rows:
+            counts = col["n_present"][new].astype(np.int64)
+            self._n_star[new] = self.equilibria(col["theta"][new], counts)
+        self._derived = self.rows
+        col["n_star"] = self._n_star[: self.rows]
         return pd.DataFrame({
-            name: rows[:, j].astype(np.int32) if name in _INT_COLUMNS else rows[:, j]
-            for j, name in enumerate(TIMESERIES_COLUMNS)
+            name: col[name].astype(np.int32) if name in _INT_COLUMNS else col[name]
+            for name in TIMESERIES_COLUMNS
         })
 
 

@@ -49,7 +49,7 @@ class Swarm:
         self.event_source = np.zeros(n, dtype=np.int64)  # the source of a PICKUP event
         self.z, self.memory = self.points[0], self.points[1]
         self.deficit, self.distance, self.max_speed = self.reals[0], self.reals[1], self.reals[2]
-        self.uniforms = self.reals[3:5]
+        self.uniforms, self.decision_draws = self.reals[3:5], self.reals[3]
         self.state, self.role, self.event = self.codes[0], self.codes[1], self.codes[2]
         self.has_memory, self.restless = self.flags[0], self.flags[1]
         self.restless[:] = True  # before the first separation, anyone may have moved

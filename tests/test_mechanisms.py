@@ -146,6 +146,28 @@ def test_vectorised_probabilities_are_validated_naming_the_mechanism():
         checked_probabilities(Bad(), d)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.0, 1.0), st.floats(0.01, 5.0), st.floats(0.0, 12.0), st.booleans(),
+       st.lists(st.floats(-2.0, 3.0, allow_nan=False), min_size=1, max_size=40))
+def test_negative_feedback_n_star_for_a_column_equals_it_value_by_value(kappa, lam, cost, slip, thetas):
+    mech = NegativeFeedback(cost=cost, kappa=kappa, lam=lam, log_of_negative=slip)
+    theta = np.array(thetas)
+    n_present = np.arange(theta.size) % 13
+    expected = [mech.equilibrium(t, int(n)) for t, n in zip(thetas, n_present, strict=True)]
+    np.testing.assert_array_equal(mech.equilibria(theta, n_present), expected)
+
+
+def test_the_checker_rejects_an_n_star_column_that_disagrees_with_n_star():
+    class Drifting(NegativeFeedback):
+        name = "drifting"
+
+        def equilibria(self, theta, n_present):
+            return super().equilibria(theta, n_present) + 1e-12
+
+    with pytest.raises(MechanismError, match="'drifting': equilibria disagrees with equilibrium"):
+        check_mechanism(Drifting(), simulate=False)
+
+
 def test_a_centralised_assignment_must_send_distinct_idle_robots():
     mech = build("centralised", {})
     with pytest.raises(MechanismError, match="not idle"):

@@ -57,13 +57,20 @@ class Mechanism(Protocol):
         """The number of foragers it aims for at ``theta`` (capped at ``n_present``)."""
         ...
 
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """``equilibrium`` for a whole timeseries column, equal to it value for value."""
+        ...
+
     def notes(self) -> list[str]:
         """Facts about the parameters a user must be told (a broken assumption...)."""
         ...
 
 
 class _Defaults:
-    """What a mechanism says when it does not say otherwise: no per-robot arrays, no n*, no notes."""
+    """What a mechanism says when it does not say otherwise: no per-robot arrays, no n*, no notes.
+
+    The timeseries' ``n_star`` column comes from :meth:`equilibria`, once per run.
+    """
 
     robot_attributes: ClassVar[tuple[str, ...]] = ()
 
@@ -73,6 +80,11 @@ class _Defaults:
 
     def equilibrium(self, theta: float, n_present: int) -> float:
         return math.nan
+
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """``equilibrium`` row by row, on Python numbers (a subclass may vectorise it, value for value)."""
+        return np.array([self.equilibrium(t, n) for t, n in zip(theta.tolist(), n_present.tolist(), strict=True)],
+                        dtype=np.float64)
 
     def notes(self) -> list[str]:
         return []

@@ -31,7 +31,8 @@ def check_mechanism(mechanism: Any, robots: int = 12, simulate: bool = True) -> 
       theta well outside [0, 1]; ``probabilities`` gives one such number per robot,
       and agrees with ``probability`` for a mechanism that declares itself uniform;
     - centralised: ``assign`` sends distinct idle robots;
-    - ``equilibrium`` lies in [0, N] (or is NaN: none defined);
+    - ``equilibrium`` lies in [0, N] (or is NaN: none defined), and ``equilibria``
+      gives the same values for a whole column;
     - per-robot attributes it declares come back with one value per robot;
     - the same inputs give the same outputs, and (``simulate``) a short `paper` run completes.
     """
@@ -52,6 +53,7 @@ def check_mechanism(mechanism: Any, robots: int = 12, simulate: bool = True) -> 
         eq = mech.equilibrium(theta, robots)
         _require(math.isnan(eq) or 0.0 <= eq <= robots, label,
                  f"equilibrium({theta}, {robots}) = {eq!r} is outside [0, {robots}]")
+    _check_equilibria(mech, label, robots)
     if mech.kind == "decentralised":
         _check_decentralised(mech, label, robots, attrs)
     else:
@@ -63,6 +65,16 @@ def check_mechanism(mechanism: Any, robots: int = 12, simulate: bool = True) -> 
 def _require(ok: bool, label: str, rule: str) -> None:
     if not ok:
         raise MechanismError(f"mechanism {label!r}: {rule}")
+
+
+def _check_equilibria(mech: Any, label: str, robots: int) -> None:
+    """The column version gives what the scalar gives, value for value (the timeseries' n* uses it)."""
+    theta = np.repeat(np.r_[THETAS, np.linspace(-1.0, 2.0, 61)], 3)
+    n_present = np.resize(np.array([robots, robots // 2, 0]), theta.size)
+    column = np.asarray(mech.equilibria(theta, n_present), dtype=np.float64)
+    one_by_one = np.array([mech.equilibrium(float(t), int(n)) for t, n in zip(theta, n_present, strict=True)])
+    _require(column.shape == theta.shape and bool(np.array_equal(column, one_by_one, equal_nan=True)),
+             label, "equilibria disagrees with equilibrium value by value")
 
 
 def _check_decentralised(mech: Any, label: str, robots: int, attrs: dict[str, np.ndarray]) -> None:

@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from colony_abm.mechanisms.base import Decentralised
 
 
@@ -92,6 +94,21 @@ class NegativeFeedback(Decentralised):
     def equilibrium(self, theta: float, n_present: int) -> float:
         """n*(theta) clipped to [0, n_present]."""
         return min(float(n_present), max(0.0, self.expected_foragers(theta)))
+
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, equal value for value.
+
+        The arithmetic is NumPy's (the same IEEE operations in the same order);
+        the logarithm is ``math.log`` value by value, because NumPy's may differ
+        from it in the last bit.
+        """
+        gap = self.cost - self.kappa - np.asarray(theta, dtype=np.float64)
+        if self.log_of_negative:
+            gap = np.abs(gap)
+        n = np.full(gap.shape, np.inf)
+        finite = gap > 0.0 if self.lam > 0.0 else np.zeros(gap.shape, dtype=bool)
+        n[finite] = [-math.log(x) - 1.0 for x in (gap[finite] / self.lam).tolist()]
+        return np.minimum(np.asarray(n_present, dtype=np.float64), np.maximum(n, 0.0))
 
     def notes(self) -> list[str]:
         """The paper's Assumptions 1 and 2, and what follows when they fail."""
