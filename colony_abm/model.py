@@ -84,6 +84,9 @@ class ColonyModel(mesa.Model):
         self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
         self._constants = kinematics.constants(s, self.dt)
         self._max_sweeps = s.safety.max_iterations
+        sw = self.swarm  # the compiled step's arguments: arrays changed in place only, so bound once
+        self._step_arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, self.sources.z,
+                             self._constants)
 
     def _setup_robot_attributes(self) -> None:
         """Per-robot cost and speed (and the mechanism's own attributes); fixes the decision path.
@@ -190,9 +193,7 @@ class ColonyModel(mesa.Model):
         swarm = self.swarm
         self.rng.random(out=swarm.uniforms)  # decisions, then the random walk
         self._decide(swarm.decision_draws)
-        sweeps, self.deficit_total, raised = kinematics.step(
-            swarm.points, swarm.reals, swarm.codes, swarm.flags, swarm.event_source, self.sources.z,
-            self._constants)
+        sweeps, self.deficit_total, raised = kinematics.step(*self._step_arrays)
         if sweeps > self._max_sweeps:
             self.unresolved_steps += 1
         if raised:
