@@ -92,7 +92,21 @@ def plan(z, state, memory, has_memory, sources, walk_u, horizon, speed, dt, radi
     sensed = horizon
     for i in range(z.size):
         sensed = max(sensed, radius + speed[i] * dt)
-    grid = _source_grid(sources, sensed if indexed else 1.0)
+    if indexed:
+        _plan_all(_source_grid(sources, sensed), sensed, z, state, memory, has_memory, sources, walk_u,
+                  horizon, speed, dt, radius, nest_radius, edge_radius, polar_heading, want, event, event_source)
+    else:  # no grid to build: the paper's 6 sources are scanned
+        _plan_all(None, sensed, z, state, memory, has_memory, sources, walk_u, horizon, speed, dt, radius,
+                  nest_radius, edge_radius, polar_heading, want, event, event_source)
+
+
+@njit(cache=True)
+def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horizon, speed, dt, radius,
+              nest_radius, edge_radius, polar_heading, want, event, event_source):
+    """:func:`plan`'s loop; ``grid`` is the sources' grid, or None to scan every source.
+
+    Numba compiles one version for each (the ``is None`` branch is resolved at compile time).
+    """
     for i in range(z.size):
         want[i] = 0.0
         event[i] = NOTHING
@@ -101,10 +115,10 @@ def plan(z, state, memory, has_memory, sources, walk_u, horizon, speed, dt, radi
         if s == RETURN:
             want[i] = _toward(-z[i], reach)
         elif s == FORAGE:
-            if indexed:
-                j, dist = spatial.nearest(grid, sources, z[i], sensed)
-            else:
+            if grid is None:
                 j, dist = _nearest(z[i], sources)
+            else:
+                j, dist = spatial.nearest(grid, sources, z[i], sensed)
             fresh = False
             if dist <= horizon:
                 target = sources[j]
