@@ -33,6 +33,7 @@ from colony_abm.sources import SourceField
 from colony_abm.switching import State
 
 IDLE, FORAGE, RETURN, REMOVED = (int(s) for s in State)
+FLOAT64 = np.dtype(np.float64)
 
 
 class ColonyModel(mesa.Model):
@@ -191,7 +192,7 @@ class ColonyModel(mesa.Model):
     def tick(self) -> None:
         """Decisions of the idle robots, then one kinematic step and its events."""
         swarm = self.swarm
-        self.rng.random(out=swarm.uniforms)  # decisions, then the random walk
+        self.rng.random(None, FLOAT64, swarm.uniforms)  # decisions, then the random walk (positional: faster)
         self._decide(swarm.decision_draws)
         sweeps, self.deficit_total, raised = kinematics.step(*self._step_arrays)
         if sweeps > self._max_sweeps:
