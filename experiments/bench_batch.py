@@ -3,7 +3,10 @@
 Three executors run the same experiment (``--runs`` replicates of the
 ``paper`` scenario, summaries only, written to a fresh store each time):
 in-process serial, a local process pool of 2 workers, and a Dask
-LocalCluster of 2 single-threaded worker processes on loopback. Each
+LocalCluster of 2 single-threaded worker processes on loopback, reached
+through its address (``--scheduler``). The cluster runs in a process of its
+own: a scheduler in this process would slow the serial runs it is compared
+with (by 12 % when measured: its event loop takes the interpreter lock). Each
 executor is started once and warmed up (its workers load the compiled
 kernels); then ``--repeats`` rounds time one batch on each executor in
 turn. Prints the median runs/s of each, the pool's speed-up over serial
@@ -49,11 +52,12 @@ def measure(runs: int, repeats: int) -> dict:
     """
     from colony_abm.batch import execute, executors
 
-    options = {"serial": {}, "pool": {"workers": WORKERS}, "dask": {"dask_local": WORKERS}}
+    options = {"serial": {}, "pool": {"workers": WORKERS}, "dask": {}}
     rates: dict[str, list[float]] = {kind: [] for kind in options}
     out: dict[str, dict] = {}
     with contextlib.ExitStack() as stack:
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        options["dask"] = {"scheduler": stack.enter_context(cluster_process(WORKERS))}
         found = {}
         for kind, extra in options.items():
             t0 = time.perf_counter()
@@ -79,6 +83,37 @@ def measure(runs: int, repeats: int) -> dict:
         out[name] = round(statistics.median(values), 2)
         out[name + "_rounds"] = [round(v, 2) for v in values]
     return out
+
+
+CLUSTER = """
+import sys, dask, distributed
+with dask.config.set({"distributed.worker.profile.enabled": False}):
+    cluster = distributed.LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address=None)
+print(cluster.scheduler_address, flush=True)
+sys.stdin.read()  # until the benchmark closes our stdin
+cluster.close()
+"""
+
+
+@contextlib.contextmanager
+def cluster_process(workers: int):
+    """A Dask LocalCluster of ``workers`` single-threaded workers in a process of its own; yields its address."""
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, "-c", CLUSTER, str(workers)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        address = proc.stdout.readline().strip()
+        if not address.startswith("tcp://"):
+            raise RuntimeError(f"the Dask cluster process did not start (it printed {address!r})")
+        yield address
+    finally:
+        proc.stdin.close()
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 def _spin(n: int) -> float:

@@ -2,8 +2,9 @@
 
 The parent validates the experiment, connects to the executor, opens the
 store, skips the keys it already holds, and submits the remaining runs in
-chunks, with a bounded number of chunks in flight (so 100,000 runs never
-become 100,000 futures). Each finished chunk's rows go to the store, which
+chunks sized by :mod:`colony_abm.batch.chunking` (it times the executor's
+round trip first), with a bounded number of chunks in flight (so 100,000
+runs never become 100,000 futures). Each finished chunk's rows go to the store, which
 writes them as Parquet parts. Results do not depend on the executor, the
 chunking or the completion order: each run's seed comes from its key.
 """
@@ -22,12 +23,12 @@ from typing import Any
 import pandas as pd
 
 from colony_abm.batch import executors, progress
+from colony_abm.batch.chunking import Chunking, round_trip
 from colony_abm.batch.experiment import Experiment, Run, load_experiment
 from colony_abm.batch.store import Store
 from colony_abm.batch.worker import Chunk, ChunkResult, run_chunk
 
 IN_FLIGHT_PER_WORKER = 3
-MAX_CHUNK = 64
 
 
 class BatchWarning(UserWarning):
@@ -84,10 +85,12 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         ran = 0
         try:
             skip = store.finished_keys()
-            sizes = _chunk_sizes(len(exp) - len(skip), found.workers, chunk_size)
-            chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), sizes))
+            latency = 0.0 if chunk_size else round_trip(found.executor)
+            chunking = Chunking(len(exp) - len(skip), found.workers, latency, chunk_size)
+            chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), chunking.sizes()))
             with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
                 for result in _stream(found.executor, chunks, found.workers * IN_FLIGHT_PER_WORKER):
+                    chunking.observe(len(result), result.seconds)
                     store.add(result)
                     ran += len(result)
                     bar.update(len(result))
@@ -105,19 +108,6 @@ def _backend(executor: str | Executor, workers: int | None, scheduler: str | Non
     if executor == "pool" and (scheduler or dask_local):
         executor = "dask"
     return executors.backend(executor, workers, scheduler, dask_local)
-
-
-def _chunk_sizes(todo: int, workers: int, fixed: int | None = None) -> Iterator[int]:
-    """Guided chunking: each chunk a quarter of the remaining runs per worker, 1 to MAX_CHUNK.
-
-    Big chunks first keep the per-chunk overhead small; chunks shrink toward
-    the end so that no worker is left with a long last chunk while the others idle.
-    """
-    remaining = todo
-    while True:
-        size = fixed or max(1, min(MAX_CHUNK, remaining // (workers * 4)))
-        remaining -= size
-        yield size
 
 
 def _batched(runs: Iterable[Run], sizes: Iterator[int]) -> Iterator[list[Run]]:

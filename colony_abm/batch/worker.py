@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 import traceback
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,11 +37,12 @@ class Chunk:
 
 @dataclass
 class ChunkResult:
-    """What came back from one chunk: summary rows, error rows, timeseries rows."""
+    """What came back from one chunk: summary rows, error rows, timeseries rows, compute seconds."""
 
     rows: list[dict[str, Any]] = field(default_factory=list)
     errors: list[dict[str, Any]] = field(default_factory=list)
     timeseries: list[pd.DataFrame] = field(default_factory=list)
+    seconds: float = 0.0  # the worker's wall time over the chunk's runs (for chunk sizing)
 
     def __len__(self) -> int:
         return len(self.rows) + len(self.errors)
@@ -50,6 +52,7 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
     """Run every run of ``chunk``; a run that raises is recorded and the rest go on."""
     result = ChunkResult()
     scenarios: dict[str, Scenario] = {}
+    start = time.perf_counter()
     for run in chunk.runs:
         identity = _identity(run)
         try:
@@ -62,6 +65,7 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
         result.rows.append({**identity, **flat(outcome.summary)})
         if chunk.output.keeps_timeseries():
             result.timeseries.append(_timeseries(run, outcome.timeseries, chunk.output))
+    result.seconds = time.perf_counter() - start
     return result
 
 
