@@ -12,6 +12,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
+
+Number = TypeVar("Number")  # a float, or a NumPy array of them (a recorded column)
+
+
+def urgency(level: Number, deficits: Number, capacity: float) -> Number:
+    """theta = 1 - (J - deficits) / capacity, for one instant or for whole columns alike."""
+    return 1.0 - (level - deficits) / capacity
 
 
 @dataclass
@@ -40,4 +48,4 @@ class Colony:
 
     def theta(self, deficits: float) -> float:
         """The urgency theta = 1 - s, with s = system energy / capacity."""
-        return 1.0 - (self.level - deficits) / self.capacity
+        return urgency(self.level, deficits, self.capacity)

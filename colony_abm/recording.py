@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
+from colony_abm.energy import urgency
 from colony_abm.switching import State
 
 TIMESERIES_COLUMNS = (
@@ -87,7 +88,7 @@ class Recorder:
 
     A step writes only :data:`RECORDED_COLUMNS`; :meth:`frame` derives the rest
     for the whole column at once, with the same operations a step would use:
-    system energy = J - deficits, theta = 1 - system energy / ``capacity``,
+    system energy = J - deficits, theta by :func:`colony_abm.energy.urgency`,
     the counts' sums, and n* from ``equilibria(theta, n_present)`` (a
     mechanism's :meth:`equilibria`).
     """
@@ -141,7 +142,7 @@ class Recorder:
         rows = self.data[: self.rows]
         col = {name: rows[:, j] for j, name in enumerate(RECORDED_COLUMNS)}
         col["system_energy"] = col["colony_energy"] - col["robot_deficit"]
-        col["theta"] = 1.0 - col["system_energy"] / self.capacity
+        col["theta"] = urgency(col["colony_energy"], col["robot_deficit"], self.capacity)
         col["n_active"] = col["n_forage"] + col["n_return"]
         col["n_present"] = col["n_idle"] + col["n_active"]
         new = slice(self._derived, self.rows)

@@ -86,13 +86,11 @@ def measure(runs: int, repeats: int) -> dict:
 
 
 CLUSTER = """
-import sys, dask, distributed
-with dask.config.set({"distributed.worker.profile.enabled": False}):
-    cluster = distributed.LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None)
-print(cluster.scheduler_address, flush=True)
-sys.stdin.read()  # until the benchmark closes our stdin
-cluster.close()
+import sys
+from colony_abm.batch import executors
+with executors.backend("dask", dask_local=int(sys.argv[1])) as found:  # what --dask-local N starts
+    print(found.address, flush=True)
+    sys.stdin.read()  # until the benchmark closes our stdin
 """
 
 
