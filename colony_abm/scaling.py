@@ -31,7 +31,7 @@ scale: with one nest at the centre, the far part of the annulus lies farther
 from the nest as N grows; that is the geometry of a central-place forager.
 Nor does a mechanism's equilibrium: the negative-feedback n* does not depend
 on N, so at large N it recruits a handful of robots until theta reaches
-c_a - kappa, then all of them (see the README).
+c_a - kappa, then all of them (see docs/running.md, Large swarms).
 Recruitments that name robot ids can not be scaled and are refused.
 
 A scenario name ``BASE@N`` (``paper@1000``, ``my.toml@500``) means
