@@ -176,12 +176,13 @@ def test_a_centralised_assignment_must_send_distinct_idle_robots():
         checked_assignment(mech, [1, 1], np.array([1, 2]))
 
 
-def test_the_integer_program_finds_the_cheapest_assignment():
+@pytest.mark.parametrize("solver", ["assignment", "milp"])
+def test_the_assignment_program_finds_the_cheapest_assignment(solver):
     rng = np.random.default_rng(3)
     robots = rng.uniform(-5, 5, 6) + 1j * rng.uniform(-5, 5, 6)
     sources = rng.uniform(-20, 20, 3) + 1j * rng.uniform(-20, 20, 3)
     cost = rng.uniform(0.5, 1.5, 6)
-    rows, cols = solve_assignment(robots, sources, cost, 3)
+    rows, cols = solve_assignment(robots, sources, cost, 3, solver=solver)
     got = sum(cost[i] * abs(robots[i] - sources[j]) for i, j in zip(rows, cols, strict=True))
     best = min(sum(cost[i] * abs(robots[i] - sources[j]) for i, j in zip(pick, perm, strict=True))
                for pick in itertools.combinations(range(6), 3) for perm in itertools.permutations(range(3)))

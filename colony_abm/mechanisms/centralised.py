@@ -1,21 +1,27 @@
-"""Centralised assignment: one authority solves an integer program each decision epoch.
+"""Centralised assignment: one authority solves an assignment program each decision epoch.
 
 The paper's MILP row. Every ``epoch`` seconds the colony decides how many
 robots should be active, k = ceil(n*(theta)) (the same target as the
 negative-feedback equilibrium, so the two differ only in *how* robots are
-chosen), and, if fewer are active, sends idle robots to sources by solving
+chosen), and, if fewer are active, sends m = min(k - n_active, idle robots)
+idle robots to sources by solving
 
     minimise    sum_ij  c_i * d_ij * x_ij
     subject to  sum_j x_ij <= 1                 each robot to at most one source
                 sum_i x_ij <= ceil(m / F)       spread over the F sources present
-                sum_ij x_ij  = m                m = min(k - n_active, idle robots)
+                sum_ij x_ij  = m
                 x_ij in {0, 1}
 
 with d_ij the distance from robot i to source j and c_i the robot's own cost
-(the robots' costs are data). It is solved by HiGHS through
-``scipy.optimize.milp``. A robot sent is told where its source is (its
-memory is set to it) and then forages as any robot does. After a delivery a
-robot goes idle: only the authority sends robots out.
+(the robots' costs are data). ``solver`` chooses how (``assignment.py``):
+``"assignment"`` (the default) solves it exactly in polynomial time as a
+linear assignment problem (the program is a transportation problem, totally
+unimodular); ``"milp"`` hands the integer program to HiGHS through
+``scipy.optimize.milp``, as the paper's table does. Both reach the same
+optimal cost; they may differ only in which of several equal-cost optima
+they return. A robot sent is told where its source is (its memory is set to
+it) and then forages as any robot does. After a delivery a robot goes idle:
+only the authority sends robots out.
 """
 
 from __future__ import annotations
@@ -26,10 +32,12 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, milp
-from scipy.sparse import csr_array, eye, hstack, kron
 
-from colony_abm.mechanisms.base import Centralised, MechanismError
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment
+from colony_abm.mechanisms.base import Centralised
+
+__all__ = ["Assignment", "CentralisedMILP", "ColonyView", "solve_assignment"]
 
 
 @dataclass(frozen=True)
@@ -56,17 +64,23 @@ class Assignment:
 
 @dataclass(frozen=True)
 class CentralisedMILP(Centralised):
-    """A central integer program sends the cheapest robots to the nearest sources."""
+    """A central assignment program sends the cheapest robots to the nearest sources."""
 
     cost: float = 1.0
     kappa: float = 0.25
     lam: float = 5.5
     epoch: float = 5.0
-    time_limit: float = 10.0
+    time_limit: float = 10.0   # seconds, for the MILP only
+    solver: str = "assignment"  # or "milp" (see colony_abm/mechanisms/assignment.py)
     solve_log: list = field(default_factory=list, compare=False, repr=False)
 
     name: ClassVar[str] = "centralised"
     aliases: ClassVar[dict[str, str]] = {"lambda": "lam"}
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ScenarioError(
+                f"mechanism.params.solver: must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
 
     def target(self, theta: float, n_present: int) -> int:
         """k = ceil(n*(theta)), capped at the robots present."""
@@ -85,29 +99,8 @@ class CentralisedMILP(Centralised):
         if m <= 0 or view.sources.size == 0:
             return Assignment(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.complex128))
         start = time.perf_counter()
-        chosen, source = solve_assignment(view.positions, view.sources, view.cost, m, self.time_limit)
+        chosen, source = solve_assignment(view.positions, view.sources, view.cost, m, self.time_limit,
+                                          self.solver)
         seconds = time.perf_counter() - start
         self.solve_log.append((view.idle.size, view.sources.size, m, seconds))
         return Assignment(view.idle[chosen], view.sources[source], seconds)
-
-
-def solve_assignment(robots: np.ndarray, sources: np.ndarray, cost: np.ndarray, m: int,
-                     time_limit: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
-    """The integer program of the module docstring: (robot rows chosen, source of each)."""
-    n, f = robots.size, sources.size
-    weights = (cost[:, None] * np.abs(robots[:, None] - sources[None, :])).ravel()
-    per_robot = kron(eye(n, format="csr"), csr_array(np.ones((1, f))), format="csr")
-    per_source = kron(csr_array(np.ones((1, n))), eye(f, format="csr"), format="csr")
-    total = csr_array(np.ones((1, n * f)))
-    matrix = hstack([per_robot.T, per_source.T, total.T]).T
-    cap = math.ceil(m / f)
-    lower = np.r_[np.zeros(n), np.zeros(f), m]
-    upper = np.r_[np.ones(n), np.full(f, cap), m]
-    result = milp(weights, constraints=LinearConstraint(matrix, lower, upper),
-                  integrality=np.ones(n * f), bounds=Bounds(0, 1),
-                  options={"time_limit": time_limit})
-    if result.x is None:
-        raise MechanismError(f"mechanism 'centralised': the assignment program failed ({result.message})")
-    x = np.round(result.x).reshape(n, f).astype(bool)
-    rows, cols = np.nonzero(x)
-    return rows, cols
