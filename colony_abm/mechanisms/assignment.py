@@ -21,16 +21,18 @@ Two solvers give the same optimal cost on every instance:
   F ceil(m / F) - m filler rows may take any slot at cost 0 but no idle
   column. The matrix is square, every idle column must go to a robot, so
   exactly n - m robots stay idle and m fill slots, each robot once and each
-  source at most its capacity: the program's feasible set, cost for cost.
+  source at most its capacity.
 - ``"milp"``: the program itself, HiGHS through ``scipy.optimize.milp`` (the
   paper's MILP row; about N^2.3 in time).
 
-Why the polynomial solver is exact: the constraint matrix is that of a
-transportation problem (each x_ij appears once in its robot's row and once
-in its source's row, and once in the total), hence totally unimodular, so
-the program's linear relaxation already has an integral optimum; the
-assignment reformulation above is a bijection of feasible sets that keeps
-the cost.
+Why the polynomial solver is exact: the program is a transportation problem
+(each x_ij has coefficient 1 in one robot row, one source row and the total
+row); its constraint matrix is totally unimodular (Ghouila-Houri: in any
+set of rows, sign the total row +1 and the others -1 if the set holds it,
+else robot rows +1 and source rows -1; every column then sums to -1, 0 or
+1), so its linear relaxation has integral optima; and every assignment of
+the matrix above is a feasible plan of the same cost, every plan one such
+assignment.
 
 Ties (equal-cost optima: robots at the same place, equal costs, a robot
 standing on a source) are broken by whatever each solver's search meets
