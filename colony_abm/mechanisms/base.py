@@ -166,6 +166,8 @@ def checked_probabilities(mechanism: Any, decision: Decision) -> np.ndarray:
 def checked_assignment(mechanism: Any, chosen: Any, idle: np.ndarray) -> np.ndarray:
     """Validate a centralised assignment: distinct indices of idle robots."""
     out = np.asarray(chosen, dtype=np.int64).ravel()
+    if out.size == 0:
+        return out  # most epochs send no one: nothing to check
     if np.unique(out).size != out.size:
         raise MechanismError(f"mechanism {mechanism.name!r} sent the same robot twice: {out.tolist()}")
     wrong = np.setdiff1d(out, idle)
