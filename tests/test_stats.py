@@ -93,3 +93,152 @@ def test_bootstrap_is_reproducible_by_seed_and_covers_the_truth():
     estimate, lower, upper = first
     assert lower < 1.0 < upper and lower < estimate < upper
     assert upper - lower == pytest.approx(2 * 1.96 * np.sqrt(2 / 200), rel=0.15)
+
+
+# --- Firth's penalised logistic regression -------------------------------------------------------
+
+def _separated():
+    """Negative feedback never fails; the positive variant fails more as more robots are taken."""
+    counts = np.arange(1, 6, dtype=float)
+    design = pd.DataFrame({"intercept": 1.0, "positive": np.repeat([0.0, 1.0], 5),
+                           "count": np.tile(counts - 3, 2)})
+    design["positive:count"] = design["positive"] * design["count"]
+    return design, np.array([0, 0, 0, 0, 0, 0, 1, 3, 6, 10]), np.full(10, 10)
+
+
+def _jeffreys(X, y, m, beta):
+    """The Jeffreys-penalised log-likelihood, written out independently of the module."""
+    eta = X @ beta
+    mu = 1 / (1 + np.exp(-eta))
+    loglik = np.sum(y * np.log(mu) + (m - y) * np.log1p(-mu))
+    return loglik + 0.5 * np.log(np.linalg.det(X.T @ np.diag(m * mu * (1 - mu)) @ X))
+
+
+def test_firth_on_separated_data_is_finite_and_maximises_the_jeffreys_penalised_likelihood():
+    from scipy import optimize
+
+    from colony_abm.stats.firth import firth_logistic
+
+    design, y, m = _separated()
+    assert logistic(design, y, m).separated  # the MLE does not exist here
+    fit = firth_logistic(design, y, m)
+    assert fit.converged and np.isfinite(fit.table.to_numpy()).all()
+    assert (fit.table["se"] > 0).all()
+    X = design.to_numpy()
+    direct = optimize.minimize(lambda b: -_jeffreys(X, y, m, b), np.zeros(4), method="BFGS",
+                               options={"gtol": 1e-10})
+    assert fit.table["coef"].to_numpy() == pytest.approx(direct.x, abs=1e-6)
+    assert (fit.table["lower"] < fit.table["coef"]).all() and (fit.table["coef"] < fit.table["upper"]).all()
+
+
+def test_firth_on_a_two_by_two_table_adds_a_half_to_every_cell():
+    """Saturated model: Firth's estimate is the log odds ratio with 0.5 added to each cell (Haldane)."""
+    from colony_abm.stats.firth import firth_logistic
+
+    design = pd.DataFrame({"intercept": [1.0, 1.0], "treated": [0.0, 1.0]})
+    fit = firth_logistic(design, np.array([0, 30]), np.array([30, 30]))
+    assert fit.table.loc["treated", "coef"] == pytest.approx(np.log(30.5 * 30.5 / (0.5 * 0.5)), abs=1e-7)
+    assert fit.table.loc["intercept", "coef"] == pytest.approx(np.log(0.5 / 30.5), abs=1e-7)
+    fit = firth_logistic(design, np.array([20, 45]), np.array([100, 100]))
+    assert fit.table.loc["treated", "coef"] == pytest.approx(np.log(45.5 * 80.5 / (55.5 * 20.5)), abs=1e-7)
+
+
+def test_firth_profile_interval_is_where_the_penalised_deviance_reaches_the_chi_square_cut():
+    from scipy import stats as st
+
+    from colony_abm.stats.firth import _fit, firth_logistic, penalised_loglik
+
+    design, y, m = _separated()
+    fit = firth_logistic(design, y, m)
+    X = design.to_numpy()
+    best = penalised_loglik(X, y, m, fit.table["coef"].to_numpy())
+    for bound in ("lower", "upper"):
+        b = fit.table.loc["positive", bound]
+        constrained, _, _ = _fit(X, y.astype(float), m.astype(float), {1: b})
+        assert 2 * (best - penalised_loglik(X, y, m, constrained)) == pytest.approx(st.chi2.ppf(0.95, 1), abs=1e-5)
+    assert fit.table.loc["positive", "p_value"] < 0.01
+
+
+# --- intervals for differences ---------------------------------------------------------------------
+
+@pytest.mark.parametrize(("args", "expected"), [  # Newcombe (1998), Table II, method 10
+    ((56, 70, 48, 80), (0.0524, 0.3339)), ((9, 10, 3, 10), (0.1705, 0.8090)), ((0, 10, 0, 20), (-0.1611, 0.2775))])
+def test_newcombe_difference_interval_matches_his_table(args, expected):
+    from colony_abm.stats.proportions import newcombe_difference
+
+    _, lo, hi = newcombe_difference(*args)
+    assert (lo, hi) == pytest.approx(expected, abs=5e-5)
+
+
+def test_paired_newcombe_interval_reduces_to_the_margins_and_covers_the_truth():
+    from colony_abm.stats.proportions import newcombe_paired_difference
+
+    d, lo, hi = newcombe_paired_difference(0, 0, 0, 40)
+    assert d == 0 and lo < 0 < hi and hi == pytest.approx(wilson(0, 40)[1], abs=1e-12)
+    rng = np.random.default_rng(3)
+    covered = 0
+    for _ in range(400):
+        a = rng.random(60) < 0.3
+        b = a & (rng.random(60) < 0.6)  # b fails only where a did: positively correlated, true d = 0.12
+        table = (int(np.sum(a & b)), int(np.sum(a & ~b)), int(np.sum(~a & b)), int(np.sum(~a & ~b)))
+        _, lo, hi = newcombe_paired_difference(*table)
+        covered += lo <= 0.12 <= hi
+    assert 0.92 <= covered / 400 <= 0.99
+
+
+def test_mcnemar_exact_p_value():
+    from colony_abm.stats.proportions import mcnemar
+
+    assert mcnemar(0, 0) == 1.0
+    assert mcnemar(10, 0) == pytest.approx(2 * 0.5**10)
+    assert mcnemar(3, 3) == pytest.approx(1.0)
+
+
+# --- power -----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("h", "n"), [(0.2, 392), (0.5, 63)])  # Cohen (1988), Table 6.4.1
+def test_two_proportion_power_reaches_80_percent_at_cohens_sample_sizes(h, n):
+    from colony_abm.stats.power import two_proportions_power
+
+    p1 = 0.5
+    p2 = float(np.sin(np.arcsin(np.sqrt(p1)) + h / 2) ** 2)
+    assert two_proportions_power(p1, p2 - p1, n, n) == pytest.approx(0.80, abs=0.006)
+    assert two_proportions_power(p1, p2 - p1, n // 2, n // 2) < 0.6
+
+
+def test_the_detectable_difference_is_the_inverse_of_the_power():
+    from colony_abm.stats.power import detectable, two_proportions_power
+
+    mde = detectable(lambda d: two_proportions_power(0.05, d, 24, 24), upper=0.95)
+    assert two_proportions_power(0.05, mde, 24, 24) == pytest.approx(0.8, abs=1e-6)
+    assert 0.2 < mde < 0.4
+    assert np.isnan(detectable(lambda d: two_proportions_power(0.5, d, 2, 2), upper=0.5))
+
+
+def test_mean_power_is_the_normal_formula_and_its_detectable_mean_inverts_it():
+    from colony_abm.stats.power import detectable_mean, mean_power
+
+    assert mean_power(0.5, 1.0, 32) == pytest.approx(stats_norm_cdf(0.5 * np.sqrt(32) - 1.959964), abs=1e-4)
+    assert mean_power(detectable_mean(2.0, 50), 2.0, 50) == pytest.approx(0.8, abs=1e-3)
+
+
+def stats_norm_cdf(x: float) -> float:
+    from scipy import stats as st
+
+    return float(st.norm.cdf(x))
+
+
+def test_mcnemar_power_agrees_with_simulated_mcnemar_tests():
+    """Connor's formula against the rejection rate of the (uncorrected) McNemar chi-square test."""
+    from scipy import stats as st
+
+    from colony_abm.stats.power import mcnemar_power
+
+    rng = np.random.default_rng(8)
+    p10, p01, n = 0.15, 0.05, 120
+    draws = rng.multinomial(n, [p10, p01, 1 - p10 - p01], size=4000)
+    b, c = draws[:, 0], draws[:, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        chi2 = (b - c) ** 2 / (b + c)
+    rejected = np.mean(np.nan_to_num(chi2) > st.chi2.ppf(0.95, 1))
+    assert mcnemar_power(p10, p01, n) == pytest.approx(rejected, abs=0.03)

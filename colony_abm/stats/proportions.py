@@ -38,3 +38,47 @@ def holm(p_values: list[float]) -> list[float]:
         running = max(running, min(1.0, (m - rank) * p[i]))
         adjusted[i] = running
     return adjusted.tolist()
+
+
+def newcombe_difference(a_successes: int, a_trials: int, b_successes: int, b_trials: int,
+                        level: float = 0.95) -> tuple[float, float, float]:
+    """(p_a - p_b, lower, upper): Newcombe's hybrid score interval for independent proportions.
+
+    Newcombe (1998, method 10): from the Wilson limits (l, u) of each proportion,
+    lower = d - sqrt((p_a - l_a)^2 + (u_b - p_b)^2), upper = d + sqrt((u_a - p_a)^2 + (p_b - l_b)^2).
+    It stays inside [-1, 1] and is informative when a group has no successes at all.
+    """
+    pa, pb = a_successes / a_trials, b_successes / b_trials
+    la, ua = wilson(a_successes, a_trials, level)
+    lb, ub = wilson(b_successes, b_trials, level)
+    d = pa - pb
+    return d, d - float(np.hypot(pa - la, ub - pb)), d + float(np.hypot(ua - pa, pb - lb))
+
+
+def newcombe_paired_difference(both: int, only_a: int, only_b: int, neither: int,
+                               level: float = 0.95) -> tuple[float, float, float]:
+    """(p_a - p_b, lower, upper) for paired binary outcomes: Newcombe's (1998b) method 10.
+
+    The pairs form the table [[both, only_a], [only_b, neither]]; p_a = (both + only_a) / n,
+    p_b = (both + only_b) / n. The limits combine each margin's Wilson limits, corrected by
+    the table's phi coefficient (0 when a margin is empty):
+    lower = d - sqrt(dl_a^2 - 2 phi dl_a du_b + du_b^2), upper = d + sqrt(du_a^2 - 2 phi du_a dl_b + dl_b^2).
+    """
+    n = both + only_a + only_b + neither
+    pa, pb = (both + only_a) / n, (both + only_b) / n
+    la, ua = wilson(both + only_a, n, level)
+    lb, ub = wilson(both + only_b, n, level)
+    margins = float(both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
+    phi = (both * neither - only_a * only_b) / np.sqrt(margins) if margins > 0 else 0.0
+    d = pa - pb
+    low = d - np.sqrt(max(0.0, (pa - la) ** 2 - 2 * phi * (pa - la) * (ub - pb) + (ub - pb) ** 2))
+    high = d + np.sqrt(max(0.0, (ua - pa) ** 2 - 2 * phi * (ua - pa) * (pb - lb) + (pb - lb) ** 2))
+    return d, float(low), float(high)
+
+
+def mcnemar(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar p-value: the discordant pairs against Binomial(b + c, 1/2)."""
+    total = only_a + only_b
+    if total == 0:
+        return 1.0
+    return float(min(1.0, stats.binomtest(only_a, total, 0.5).pvalue))

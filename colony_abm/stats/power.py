@@ -1,0 +1,88 @@
+"""Power of the report's tests, and the smallest effects they can detect.
+
+Every verdict says how strong its test was: the power against a stated effect
+(the smallest effect that matters, in the claim's own units) at the observed
+numbers of runs, and the smallest effect detectable with 80 % power. The
+approximations are the standard ones:
+
+- two proportions (independent runs): Cohen's arcsine effect size
+  h = 2 asin sqrt(p2) - 2 asin sqrt(p1), power = Phi(|h| sqrt(n1 n2 / (n1 + n2)) - z) + Phi(-|h| ... - z);
+- one proportion against a threshold: the same with sqrt(n);
+- paired proportions (McNemar): Connor (1987), with discordance psi = p10 + p01 and
+  difference delta = p10 - p01: power = Phi((|delta| sqrt(n) - z sqrt(psi)) / sqrt(psi - delta^2));
+- a mean (one sample, or mean of paired differences): Phi(|delta| sqrt(n) / sd - z).
+
+z is the normal quantile of 1 - alpha / sides.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import optimize, stats
+
+
+def _z(alpha: float, sides: int) -> float:
+    return float(stats.norm.ppf(1 - alpha / sides))
+
+
+def _normal_power(shift: float, alpha: float, sides: int) -> float:
+    """P(reject) when the test statistic is N(shift, 1)."""
+    z = _z(alpha, sides)
+    power = stats.norm.cdf(abs(shift) - z)
+    if sides == 2:
+        power += stats.norm.cdf(-abs(shift) - z)
+    return float(power)
+
+
+def arcsine_h(p1: float, p2: float) -> float:
+    """Cohen's effect size h between two proportions."""
+    return float(2 * np.arcsin(np.sqrt(p2)) - 2 * np.arcsin(np.sqrt(p1)))
+
+
+def two_proportions_power(p_ref: float, delta: float, n_ref: int, n_other: int,
+                          alpha: float = 0.05, sides: int = 2) -> float:
+    """Power to tell p_ref + delta from p_ref with n_ref and n_other independent runs."""
+    p2 = min(1.0, max(0.0, p_ref + delta))
+    n_eff = n_ref * n_other / (n_ref + n_other)
+    return _normal_power(arcsine_h(p_ref, p2) * np.sqrt(n_eff), alpha, sides)
+
+
+def one_proportion_power(p0: float, delta: float, n: int, alpha: float = 0.05, sides: int = 1) -> float:
+    """Power to tell p0 + delta from the threshold p0 with n runs."""
+    p1 = min(1.0, max(0.0, p0 + delta))
+    return _normal_power(arcsine_h(p0, p1) * np.sqrt(n), alpha, sides)
+
+
+def mcnemar_power(p10: float, p01: float, n: int, alpha: float = 0.05, sides: int = 2) -> float:
+    """Connor's (1987) power of McNemar's test with n pairs and discordant probabilities p10, p01."""
+    psi, delta = p10 + p01, p10 - p01
+    if psi <= 0 or psi <= delta * delta:
+        return 1.0 if delta != 0 else 0.0
+    z = _z(alpha, sides)
+    return float(stats.norm.cdf((abs(delta) * np.sqrt(n) - z * np.sqrt(psi)) / np.sqrt(psi - delta * delta)))
+
+
+def paired_proportions_power(discordance: float, delta: float, n: int, alpha: float = 0.05,
+                             sides: int = 2) -> float:
+    """McNemar power against an excess ``delta``, the discordance being at least |delta|."""
+    psi = max(discordance, abs(delta))
+    return mcnemar_power((psi + delta) / 2, (psi - delta) / 2, n, alpha, sides)
+
+
+def mean_power(delta: float, sd: float, n: int, alpha: float = 0.05, sides: int = 2) -> float:
+    """Power of a test of mean 0 against mean ``delta`` with n observations of spread ``sd``."""
+    if sd <= 0:
+        return 1.0 if delta != 0 else 0.0
+    return _normal_power(delta * np.sqrt(n) / sd, alpha, sides)
+
+
+def detectable(power_of, target: float = 0.8, upper: float = 1.0) -> float:
+    """The smallest effect e in (0, upper] with power_of(e) >= target (NaN if none)."""
+    if power_of(upper) < target:
+        return float("nan")
+    return float(optimize.brentq(lambda e: power_of(e) - target, 1e-9, upper, xtol=1e-9))
+
+
+def detectable_mean(sd: float, n: int, target: float = 0.8, alpha: float = 0.05, sides: int = 2) -> float:
+    """The smallest mean detectable with power ``target``: (z + z_power) sd / sqrt(n), closed form."""
+    return float((_z(alpha, sides) + stats.norm.ppf(target)) * sd / np.sqrt(n))
