@@ -29,10 +29,10 @@ def cascade(k, choice):
 
 
 TRUE = dict(p_fail={"negative_feedback": lambda k, c: 0.0, "positive_feedback": cascade}, gap=0.6,
-            share_change={"negative_feedback": 0.05, "positive_feedback": -0.05}, cost_rho=0.6)
+            compensation={"negative_feedback": 0.5, "positive_feedback": -0.5}, cost_rho=0.6)
 FALSE = dict(p_fail={"negative_feedback": lambda k, c: 0.9 if k >= 6 else 0.0,
                      "positive_feedback": lambda k, c: 0.0}, gap=-0.6,
-             share_change={"negative_feedback": -0.05, "positive_feedback": 0.05}, cost_rho=-0.6)
+             compensation={"negative_feedback": -0.5, "positive_feedback": 0.5}, cost_rho=-0.6)
 
 
 def test_every_claim_is_supported_when_the_data_say_so():
@@ -47,7 +47,7 @@ def test_every_claim_is_not_supported_when_the_data_contradict_it():
 
 def test_claims_are_inconclusive_on_too_little_or_ambiguous_data():
     ambiguous = dict(p_fail={"negative_feedback": lambda k, c: 0.2, "positive_feedback": lambda k, c: 0.2},
-                     gap=0.0, share_change={}, cost_rho=0.0)
+                     gap=0.0, compensation={}, cost_rho=0.0)
     v = verdicts(result_set(runs=6, **ambiguous))
     assert set(v.values()) == {INCONCLUSIVE}, v
 
@@ -55,7 +55,7 @@ def test_claims_are_inconclusive_on_too_little_or_ambiguous_data():
 def test_a_claim_without_its_data_is_inconclusive_and_says_why():
     data = result_set(mechanisms=("negative_feedback",), **{**TRUE, "cost_rho": None})
     table = evaluate(data, Context())
-    row = table[table["claim"].str.startswith("Positive feedback cascades")].iloc[0]
+    row = table[table["claim"].str.contains("cascades")].iloc[0]
     assert row["verdict"] == INCONCLUSIVE and row["evidence"].startswith("no data")
     assert _pick(verdicts(data), "Heterogeneous") == INCONCLUSIVE
     assert _pick(verdicts(data), "Negative feedback survives") == SUPPORTED

@@ -170,8 +170,23 @@ def test_newcombe_difference_interval_matches_his_table(args, expected):
     assert (lo, hi) == pytest.approx(expected, abs=5e-5)
 
 
+def test_paired_newcombe_interval_matches_altmans_worked_example():
+    """Altman et al., Statistics with Confidence (2000), Table 6.2: pairs [[14, 5], [0, 22]].
+
+    The limits are those of R's biostatUZH::confIntPairedProportion on that table.
+    """
+    from colony_abm.stats.proportions import newcombe_paired_difference
+
+    d, lo, hi = newcombe_paired_difference(14, 5, 0, 22)
+    assert d == pytest.approx(5 / 41)
+    assert (lo, hi) == pytest.approx((0.01148324, 0.22649268), abs=2e-6)
+
+
 def test_paired_newcombe_interval_reduces_to_the_margins_and_covers_the_truth():
     from colony_abm.stats.proportions import newcombe_paired_difference
+
+    _, lo, hi = newcombe_paired_difference(4, 0, 0, 14)  # all concordant: the interval does not collapse
+    assert lo < -0.1 and hi > 0.1
 
     d, lo, hi = newcombe_paired_difference(0, 0, 0, 40)
     assert d == 0 and lo < 0 < hi and hi == pytest.approx(wilson(0, 40)[1], abs=1e-12)

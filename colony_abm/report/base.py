@@ -56,6 +56,6 @@ class Analysis(Protocol):
         """Whether the experiment has the data this analysis needs."""
         ...
 
-    def run(self, data: ResultSet, context: Context) -> Section:
-        """Compute the section."""
+    def run(self, data: ResultSet, context: Context) -> Section | list[Section]:
+        """Compute the section (or sections: one per factor, say)."""
         ...

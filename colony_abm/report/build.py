@@ -37,9 +37,10 @@ def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
     for name in recipe.analyses:
         analysis = REGISTRY[name]()
         if analysis.applies(data):
-            section = analysis.run(data, context)
-            context.earlier[name] = section
-            out.append(section)
+            produced = analysis.run(data, context)
+            produced = produced if isinstance(produced, list) else [produced]
+            context.earlier[name] = produced[0]
+            out.extend(produced)
     return out
 
 

@@ -4,7 +4,10 @@ Whatever the experiment's factors were called, the analyses read three
 roles from the summary table: ``mechanism`` (the allocation mechanism of a
 run), ``recruited`` (robots the human took) and ``choice`` (which robots).
 They come from the factors when the experiment varied them, else from the
-base scenario (one value for every run).
+base scenario (one value for every run). Two optional factors, ``regime`` (a
+named set of parameter overrides) and ``tuning`` ("default" or "calibrated"),
+split the comparison: analyses never pool across them, and ``slice`` labels
+each run's (regime, tuning) ("all" when the experiment has neither).
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ import numpy as np
 import pandas as pd
 
 MECHANISM, RECRUITED, CHOICE = "mechanism", "recruited", "choice"
+REGIME, TUNING, SLICE = "regime", "tuning", "slice"
+STRATA = (REGIME, TUNING)  # optional factors that split a comparison into separate ones
+LEVEL = "mechanism_level"  # the mechanism factor's level as given (name, or JSON of name and params)
 
 
 @dataclass
@@ -54,10 +60,17 @@ def with_roles(summary: pd.DataFrame, manifest: dict[str, Any]) -> pd.DataFrame:
     if MECHANISM not in df or (df[MECHANISM].dtype == object and df[MECHANISM].map(type).eq(dict).any()):
         source = next((c for c in ("mechanism.name", MECHANISM) if c in df), None)
         if source is not None:
+            df[LEVEL] = df[source].map(_level_text)
             df[MECHANISM] = df[source].map(_mechanism_name)
         else:
             df[MECHANISM] = (base.get("mechanism") or {}).get("name", "negative_feedback")
+    if LEVEL not in df and MECHANISM in summary:
+        df[LEVEL] = summary[MECHANISM].map(_level_text)
     df[MECHANISM] = df[MECHANISM].map(_mechanism_name).astype(str)
+    for column in STRATA:
+        if column in df:
+            df[column] = df[column].astype(str)
+    df[SLICE] = slice_labels(df)
     # The number the design asked for, not the number taken: a colony that failed
     # before its recruitment had nobody taken, yet belongs to its design cell.
     if "recruit.count" in df:
@@ -74,6 +87,26 @@ def with_roles(summary: pd.DataFrame, manifest: dict[str, Any]) -> pd.DataFrame:
     df[CHOICE] = df[CHOICE].astype(str)
     df["survived"] = df["survived"].astype(bool)
     return df
+
+
+def strata(summary: pd.DataFrame) -> list[str]:
+    """The optional stratifying factors (``regime``, ``tuning``) the summary has."""
+    return [c for c in STRATA if c in summary]
+
+
+def slice_labels(summary: pd.DataFrame) -> pd.Series:
+    """Per run, its (regime, tuning) as "regime=paper, tuning=default"; "all" without them."""
+    present = strata(summary)
+    if not present:
+        return pd.Series("all", index=summary.index)
+    return summary[present].astype(str).apply(
+        lambda row: ", ".join(f"{c}={row[c]}" for c in present), axis=1)
+
+
+def _level_text(value: Any) -> str:
+    import json
+
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
 
 
 def _mechanism_name(value: Any) -> str:

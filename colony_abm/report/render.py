@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from colony_abm.report.base import Figure, Section
+from colony_abm.report.format import format_p, is_p_column
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
@@ -50,11 +51,14 @@ def _md_table(table: pd.DataFrame) -> str:
     cols = [str(c) for c in table.columns]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for row in table.itertuples(index=False):
-        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
+        lines.append("| " + " | ".join(_cell(v, c) for c, v in zip(table.columns, row, strict=True)) + " |")
     return "\n".join(lines)
 
 
-def _cell(value: object) -> str:
+def _cell(value: object, column: object = "") -> str:
+    """A table cell as text: p-value columns by :func:`format_p`, other floats to 4 significant digits."""
+    if is_p_column(column) and isinstance(value, int | float):
+        return format_p(float(value))
     if isinstance(value, float):
         return f"{value:.4g}"
     return str(value).replace("|", "\\|")
@@ -101,7 +105,7 @@ def _html_table(table: pd.DataFrame) -> str:
         cells = []
         for col, value in zip(table.columns, row, strict=True):
             css = f' class="{str(value).replace(" ", "-")}"' if col == "verdict" else ""
-            cells.append(f"<td{css}>{html.escape(_cell(value))}</td>")
+            cells.append(f"<td{css}>{html.escape(_cell(value, col))}</td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
 

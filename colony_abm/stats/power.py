@@ -62,11 +62,14 @@ def mcnemar_power(p10: float, p01: float, n: int, alpha: float = 0.05, sides: in
     return float(stats.norm.cdf((abs(delta) * np.sqrt(n) - z * np.sqrt(psi)) / np.sqrt(psi - delta * delta)))
 
 
-def paired_proportions_power(discordance: float, delta: float, n: int, alpha: float = 0.05,
+def paired_proportions_power(background: float, delta: float, n: int, alpha: float = 0.05,
                              sides: int = 2) -> float:
-    """McNemar power against an excess ``delta``, the discordance being at least |delta|."""
-    psi = max(discordance, abs(delta))
-    return mcnemar_power((psi + delta) / 2, (psi - delta) / 2, n, alpha, sides)
+    """McNemar power against an excess ``delta`` over a symmetric discordance ``background``.
+
+    The pairs then split p10 = background / 2 + delta, p01 = background / 2. Estimate the
+    background from data by 2 min(b, c) / n, the discordance that is not excess.
+    """
+    return mcnemar_power(background / 2 + max(delta, 0.0), background / 2 + max(-delta, 0.0), n, alpha, sides)
 
 
 def mean_power(delta: float, sd: float, n: int, alpha: float = 0.05, sides: int = 2) -> float:

@@ -61,15 +61,20 @@ def newcombe_paired_difference(both: int, only_a: int, only_b: int, neither: int
 
     The pairs form the table [[both, only_a], [only_b, neither]]; p_a = (both + only_a) / n,
     p_b = (both + only_b) / n. The limits combine each margin's Wilson limits, corrected by
-    the table's phi coefficient (0 when a margin is empty):
-    lower = d - sqrt(dl_a^2 - 2 phi dl_a du_b + du_b^2), upper = d + sqrt(du_a^2 - 2 phi du_a dl_b + dl_b^2).
+    the table's phi coefficient with Newcombe's continuity correction (its numerator
+    B = both * neither - only_a * only_b becomes B - n/2 when B > n/2, 0 when 0 <= B <= n/2;
+    phi = 0 when a margin is empty), so that perfectly concordant pairs do not make the
+    interval collapse: lower = d - sqrt(dl_a^2 - 2 phi dl_a du_b + du_b^2),
+    upper = d + sqrt(du_a^2 - 2 phi du_a dl_b + dl_b^2).
     """
     n = both + only_a + only_b + neither
     pa, pb = (both + only_a) / n, (both + only_b) / n
     la, ua = wilson(both + only_a, n, level)
     lb, ub = wilson(both + only_b, n, level)
     margins = float(both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
-    phi = (both * neither - only_a * only_b) / np.sqrt(margins) if margins > 0 else 0.0
+    b = float(both * neither - only_a * only_b)
+    corrected = b - n / 2 if b > n / 2 else (b if b < 0 else 0.0)
+    phi = corrected / np.sqrt(margins) if margins > 0 else 0.0
     d = pa - pb
     low = d - np.sqrt(max(0.0, (pa - la) ** 2 - 2 * phi * (pa - la) * (ub - pb) + (ub - pb) ** 2))
     high = d + np.sqrt(max(0.0, (ua - pa) ** 2 - 2 * phi * (ua - pa) * (pb - lb) + (pb - lb) ** 2))

@@ -3,13 +3,15 @@
 from colony_abm.report.analyses.claims import Claims
 from colony_abm.report.analyses.effects import EffectSizes
 from colony_abm.report.analyses.energy import EnergyOverTime
+from colony_abm.report.analyses.factors import MainEffects
 from colony_abm.report.analyses.failure import FailureProbability
 from colony_abm.report.analyses.hysteresis import Hysteresis
+from colony_abm.report.analyses.notes import Notes
 from colony_abm.report.analyses.provenance import Provenance
 from colony_abm.report.analyses.survival import Survival
 
 REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, EnergyOverTime,
-                                       Hysteresis, EffectSizes, Claims)}
+                                       Hysteresis, EffectSizes, MainEffects, Claims, Notes)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]

@@ -1,50 +1,82 @@
-"""The paper's testable claims, each with its statistic, interval and a verdict computed from the data.
+"""The paper's testable claims, each framed so that the data could refute it.
 
-Verdicts are ``supported``, ``not supported`` or ``inconclusive`` (also when
-the experiment lacks the data: then the reason is given). The rules, with
-intervals at the report's level (95 percent):
+Every row has a statistic with its 95 % interval, a verdict (``supported``,
+``not supported`` or ``inconclusive``) from a rule stated in advance, the
+power of the rule's test against a stated effect (the smallest effect that
+matters, a recipe option), and the reason for its verdict: an inconclusive
+row says why ("power 0.31 against a 0.10 excess with 24 runs per cell"), and
+a row without its data says what is missing. The rules (``RULES``) are
+printed in the report's notes section. A comparison is never pooled over
+regimes or tunings (``slice``) nor over the positive-feedback variants.
 
-1. *Negative feedback survives the loss of half the robots.* Runs of
-   negative feedback that recruited N/2 robots (or the nearest level above): survival fraction
-   with its Wilson interval. Supported if the lower bound is >= ``survive``
-   (0.8), not supported if the upper bound is below it.
-2. *Positive feedback cascades into failure when foragers are recruited.*
-   Positive-feedback runs with choice ``foragers_first``: failure fraction at
-   the largest number recruited (Wilson) and the difference from negative
-   feedback there (bootstrap). Supported if the difference's lower bound is
-   > 0 and the failure fraction rises with the number recruited; not supported
-   if the difference's upper bound is <= 0.
-3. *More robots forage than the equilibrium predicts.* Negative feedback:
-   mean of (time-mean n_active - time-mean n*) with a bootstrap interval.
-   Supported if the lower bound is > 0; not supported if the upper bound is <= 0.
-4. *After a recruitment the remaining robots forage more under negative
-   feedback and less under positive feedback.* Change in the share of robots
-   present that forage, after minus before (runs that recruited someone),
-   bootstrap interval per family. Supported if negative's lower bound > 0 and
-   positive's upper bound < 0; not supported if negative's upper bound <= 0 or
-   positive's lower bound >= 0.
-5. *Heterogeneous robots: the capable forage first.* Runs with a
-   ``cost_start_correlation`` column (Spearman correlation of a robot's cost
-   with when it first foraged): mean with a bootstrap interval. Supported if the
-   lower bound is > 0; not supported if the upper bound is <= 0.
+Recipe options, ``[options.claims]``: ``survive`` (0.8), ``survival_effect``
+(0.1), ``cascade_effect`` (0.10), ``robots_effect`` (0.25 robots),
+``rho_effect`` (0.1).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from colony_abm.report.analyses.effects import share_change
+from colony_abm.report.analyses.effects import robots_total
 from colony_abm.report.base import Context, Section
-from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, ResultSet
-from colony_abm.stats.bootstrap import bootstrap_ci, mean_difference
+from colony_abm.report.cascade import excess
+from colony_abm.report.controls import extra_foragers, per_replicate
+from colony_abm.report.data import MECHANISM, RECRUITED, SLICE, TUNING, ResultSet
+from colony_abm.report.format import format_p, format_power, p_equals
+from colony_abm.stats.bootstrap import bootstrap_ci
+from colony_abm.stats.power import detectable_mean, mean_power, one_proportion_power
 from colony_abm.stats.proportions import wilson
 
 SUPPORTED, NOT_SUPPORTED, INCONCLUSIVE = "supported", "not supported", "inconclusive"
 NEGATIVE = "negative_feedback"
+POSITIVE = ("positive_feedback", "positive_feedback_best_response")
+
+RULES = {
+    "survival": ("Negative feedback survives the loss of half the robots",
+                 "Negative-feedback runs that recruited N/2 robots (or the nearest count above), per regime, "
+                 "default tuning: survival fraction with its Wilson interval. Supported if the lower bound is "
+                 ">= `survive`; not supported if the upper bound is below it. Power: of the one-sided test "
+                 "that survival exceeds `survive` when it is `survive` + `survival_effect` (arcsine "
+                 "approximation)."),
+    "cascade": ("A positive-feedback variant cascades: more failures than negative feedback after removals",
+                "Per slice (regime, tuning) and per positive variant, never pooled: runs that recruited at "
+                "least one robot (foragers first when the experiment has that policy), pre-removal failures "
+                "left out; the outcome is a coordination failure where failures are attributed, else any "
+                "failure. Statistic: the excess P(outcome | positive) - P(outcome | negative) over all counts "
+                "(balanced cells: the mean over counts), with Newcombe's paired score interval when runs are "
+                "paired by common random numbers (test: exact McNemar), else his independent one (test: "
+                "Fisher). Supported if the lower bound is > 0 (an excess); not supported if the upper bound "
+                "is < `cascade_effect` (the data exclude an excess that large). Where theory excludes a "
+                "cascade for the variant in that regime (`cascade_possible` false), the expected verdict is "
+                "not supported; where it allows one, supported. The mechanism x count model (Firth's "
+                "logistic regression of the outcome on positive, the centred count and their product) shows "
+                "whether the excess grows with the count. Power: McNemar's (Connor) or the two-proportion "
+                "test's (arcsine) against an excess of `cascade_effect`."),
+    "hysteresis": ("More robots forage than the equilibrium predicts (hysteresis)",
+                   "Negative feedback, per regime, default tuning: mean over runs of (time-mean n_active - "
+                   "time-mean n*), percentile bootstrap interval. Supported if the lower bound is > 0; not "
+                   "supported if the upper bound is <= 0. Power: of the test of mean 0 against a gap of "
+                   "`robots_effect` robots, at the observed spread."),
+    "compensation": ("After a removal the remaining robots forage more than they would have (negative "
+                     "feedback compensates); under positive feedback, less",
+                     "Absolute foragers against no-removal controls (colony_abm/report/controls.py): per "
+                     "removal run, E = A - C (N - k) / N, with A its mean active robots after the removal "
+                     "and C that of the count-0 run of the same mechanism, slice, choice and replicate over "
+                     "the same window. Mean of the per-replicate means of E, percentile bootstrap over "
+                     "replicates. Negative feedback: supported if the lower bound is > 0, not supported if "
+                     "the upper bound is <= 0. A positive variant: supported if the upper bound is < 0, not "
+                     "supported if the lower bound is >= 0. Power: against |E| = `robots_effect` robots."),
+    "capable": ("Heterogeneous robots: the capable (lower-cost) forage first",
+                "Runs with a `cost_start_correlation` (Spearman correlation of a robot's cost with when it "
+                "first foraged): mean with a bootstrap interval. Supported if the lower bound is > 0; not "
+                "supported if the upper bound is <= 0. Power: against a mean of `rho_effect`."),
+}
 
 
 @dataclass(frozen=True)
@@ -57,116 +89,204 @@ class Claim:
     interval: tuple[float, float]
     verdict: str
     evidence: str
+    rule: str = ""
+    power: float = float("nan")
+    reason: str = ""
 
 
-def _verdict(supported: bool, refuted: bool) -> str:
+def verdict(supported: bool, refuted: bool) -> str:
+    """``supported`` if its rule holds, ``not supported`` if the refuting one does, else ``inconclusive``."""
     return SUPPORTED if supported else NOT_SUPPORTED if refuted else INCONCLUSIVE
 
 
-def _missing(claim: str, why: str) -> Claim:
-    return Claim(claim, "-", np.nan, (np.nan, np.nan), INCONCLUSIVE, f"no data: {why}")
+def reason(result: str, interval: tuple[float, float], power: float, effect: str, units: str) -> str:
+    """Why the verdict is what it is, with the test's power against the stated effect."""
+    lo, hi = interval
+    if result == INCONCLUSIVE:
+        return (f"the interval [{lo:.3f}, {hi:.3f}] decides neither way; power {format_power(power)} "
+                f"against {effect} with {units}")
+    return f"the interval [{lo:.3f}, {hi:.3f}] decides it; power {format_power(power)} against {effect} with {units}"
 
 
-def _positive(data: ResultSet) -> list[str]:
-    return [m for m in data.mechanisms if m.startswith("positive_feedback")]
+def missing(claim: str, why: str, rule: str = "") -> Claim:
+    """A claim the experiment cannot test, and why."""
+    return Claim(claim, "-", np.nan, (np.nan, np.nan), INCONCLUSIVE, f"no data: {why}", rule, np.nan,
+                 f"cannot run: {why}")
 
 
-def survives_half(data: ResultSet, context: Context) -> Claim:
-    text = "Negative feedback survives the loss of half the robots"
+def _label(text: str, slice_: str) -> str:
+    return text if slice_ == "all" else f"{text} [{slice_}]"
+
+
+def _default_tuning(s: pd.DataFrame) -> pd.DataFrame:
+    return s[s[TUNING] == "default"] if TUNING in s and (s[TUNING] == "default").any() else s
+
+
+def survives_half(data: ResultSet, context: Context) -> list[Claim]:
+    text, _ = RULES["survival"]
     threshold = context.option("claims", "survive", 0.8)
+    effect = context.option("claims", "survival_effect", 0.1)
+    s = _default_tuning(data.summary.assign(N=robots_total(data).to_numpy()))
+    negative = s[(s[MECHANISM] == NEGATIVE) & (s[RECRUITED] >= s["N"] / 2)]
+    if negative.empty:
+        return [missing(text, "no negative-feedback runs that recruited half the robots",
+                        "survival >= survive")]
+    out = []
+    for slice_, part in negative.groupby(SLICE):
+        runs = part[part[RECRUITED] == part[RECRUITED].min()]  # exactly half, or the nearest level above
+        k, total = int(runs["survived"].sum()), len(runs)
+        lo, hi = wilson(k, total, context.level)
+        result = verdict(lo >= threshold, hi < threshold)
+        power = one_proportion_power(threshold, min(effect, 1 - threshold), total, sides=2)
+        why = reason(result, (lo, hi), power, f"survival {min(1.0, threshold + effect):.2f}", f"{total} runs")
+        out.append(Claim(_label(text, slice_), f"survival fraction at {int(runs[RECRUITED].iloc[0])} recruited "
+                         f"(Wilson), threshold {threshold}", k / total, (lo, hi), result,
+                         f"{k} of {total} runs survived; {why}", f"lower >= {threshold}; upper < {threshold}",
+                         power, why))
+    return out
+
+
+def cascades(data: ResultSet, context: Context) -> list[Claim]:
+    text, _ = RULES["cascade"]
+    effect = context.option("claims", "cascade_effect", 0.10)
     s = data.summary
-    n = s["robots.count"] if "robots.count" in s else (data.manifest.get("base_scenario") or {}).get(
-        "robots", {}).get("count", 12)
-    negative = s[s[MECHANISM] == NEGATIVE]
-    half = negative[negative[RECRUITED] >= np.asarray(n)[negative.index] / 2 if np.ndim(n) else
-                    negative[RECRUITED] >= n / 2]
-    if half.empty:
-        return _missing(text, "no negative-feedback runs that recruited half the robots")
-    runs = half[half[RECRUITED] == half[RECRUITED].min()]  # exactly half, or the nearest level above
-    k, total = int(runs["survived"].sum()), len(runs)
-    lo, hi = wilson(k, total, context.level)
-    return Claim(text, f"survival fraction (Wilson), threshold {threshold}", k / total, (lo, hi),
-                 _verdict(lo >= threshold, hi < threshold), f"{k} of {total} runs survived")
+    variants = [v for v in POSITIVE if v in data.mechanisms]
+    if not variants or NEGATIVE not in data.mechanisms:
+        return [missing(text, "needs positive- and negative-feedback runs that recruited robots",
+                        f"lower > 0; upper < {effect}")]
+    out = []
+    for slice_, part in s.groupby(SLICE):
+        for variant in variants:
+            out.append(_cascade_row(part, variant, slice_, effect, context))
+    return out
 
 
-def positive_cascades(data: ResultSet, context: Context) -> Claim:
-    text = "Positive feedback cascades into failure when foragers are recruited"
-    s = data.summary
-    pos = _positive(data)
-    chosen = s[s[CHOICE] == "foragers_first"]
-    if not pos or chosen.empty or NEGATIVE not in data.mechanisms:
-        return _missing(text, "needs positive- and negative-feedback runs recruiting foragers first")
-    part = chosen[chosen[MECHANISM].isin(pos)]
-    top = part[RECRUITED].max()
-    at_top = part[part[RECRUITED] == top]
-    ref = chosen[(chosen[MECHANISM] == NEGATIVE) & (chosen[RECRUITED] == top)]
-    if at_top.empty or ref.empty:
-        return _missing(text, f"no runs of both families with {top} recruited")
-    fail_pos = (~at_top["survived"]).to_numpy(float)
-    fail_neg = (~ref["survived"]).to_numpy(float)
-    est, lo, hi = bootstrap_ci((fail_pos, fail_neg), mean_difference, seed=context.seed + 7)
-    by_k = part.groupby(RECRUITED)["survived"].apply(lambda v: 1 - v.mean())
-    rising = len(by_k) < 2 or float(np.polyfit(by_k.index.to_numpy(float), by_k.to_numpy(float), 1)[0]) > 0
-    return Claim(text, f"P(fail) positive - negative at {top} recruited (bootstrap)", est, (lo, hi),
-                 _verdict(lo > 0 and rising, hi <= 0),
-                 f"P(fail) {fail_pos.mean():.3f} ({len(fail_pos)} runs) vs {fail_neg.mean():.3f} "
-                 f"({len(fail_neg)} runs); rises with recruited: {'yes' if rising else 'no'}")
+def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, context: Context) -> Claim:
+    claim = _label(f"{variant} cascades: more failures than negative feedback after removals", slice_)
+    rule = f"lower > 0; upper < {effect}"
+    e = excess(part, variant, effect, context.level)
+    if e is None:
+        return missing(claim, f"no {variant} and negative-feedback runs that recruited robots here", rule)
+    result = verdict(e.lower > 0, e.upper < effect)
+    units = f"{e.n_positive} vs {e.n_negative} runs" + (" (paired)" if e.paired else "")
+    why = reason(result, (e.lower, e.upper), e.power, f"a {effect:.2f} excess", units)
+    expected = {"allows": SUPPORTED, "excludes": NOT_SUPPORTED}.get(e.theory)
+    evidence = [f"outcome {e.outcome}: {e.events_positive}/{e.n_positive} {variant} against "
+                f"{e.events_negative}/{e.n_negative} negative feedback ({e.choices}; "
+                f"{'McNemar' if e.paired else 'Fisher'} {p_equals(e.p_value)})"]
+    if e.model is not None:
+        t = e.model.table
+        evidence.append("Firth log-OR at the mean count "
+                        f"{t.loc['positive', 'coef']:+.2f} [{t.loc['positive', 'lower']:.2f}, "
+                        f"{t.loc['positive', 'upper']:.2f}], p {format_p(t.loc['positive', 'p_value'])}")
+        if "positive:count" in t.index:
+            evidence.append(f"x count {t.loc['positive:count', 'coef']:+.2f} per robot, "
+                            f"p {format_p(t.loc['positive:count', 'p_value'])}")
+    if e.excluded_pre_removal:
+        evidence.append(f"{e.excluded_pre_removal} pre-removal failures left out")
+    if expected is not None:
+        evidence.append(f"theory {e.theory} a cascade: expected {expected}, "
+                        f"{'as found' if result == expected else 'found ' + result}")
+    evidence.append(f"detectable excess at 80% power {e.detectable:.3f}; {why}")
+    statistic = f"excess P({e.outcome}), {variant} - negative ({'paired ' if e.paired else ''}Newcombe)"
+    return Claim(claim, statistic, e.excess, (e.lower, e.upper), result, "; ".join(evidence), rule, e.power, why)
 
 
-def more_than_equilibrium(data: ResultSet, context: Context) -> Claim:
-    text = "More robots forage than the equilibrium predicts (hysteresis)"
-    s = data.summary
+def more_than_equilibrium(data: ResultSet, context: Context) -> list[Claim]:
+    text, _ = RULES["hysteresis"]
+    effect = context.option("claims", "robots_effect", 0.25)
+    s = _default_tuning(data.summary)
     runs = s[s[MECHANISM] == NEGATIVE]
     if runs.empty or not {"mean_n_active", "mean_n_star"} <= set(s):
-        return _missing(text, "no negative-feedback runs with n_active and n*")
-    gap = (runs["mean_n_active"] - runs["mean_n_star"]).dropna().to_numpy()
-    est, lo, hi = bootstrap_ci((gap,), np.mean, seed=context.seed + 11)
-    return Claim(text, "mean of time-mean n_active - n* (bootstrap)", est, (lo, hi),
-                 _verdict(lo > 0, hi <= 0), f"{np.mean(gap > 0):.0%} of {gap.size} runs above n*")
+        return [missing(text, "no negative-feedback runs with n_active and n*", "lower > 0; upper <= 0")]
+    out = []
+    for i, (slice_, part) in enumerate(runs.groupby(SLICE)):
+        gap = (part["mean_n_active"] - part["mean_n_star"]).dropna().to_numpy()
+        if gap.size < 2:
+            out.append(missing(_label(text, slice_), "fewer than 2 runs with n*", "lower > 0; upper <= 0"))
+            continue
+        out.append(_mean_claim(_label(text, slice_), "mean of time-mean n_active - n* (bootstrap)", gap,
+                               effect, " robots", context.seed + 11 + i, positive=True,
+                               extra=f"{np.mean(gap > 0):.0%} of {gap.size} runs above n*"))
+    return out
 
 
-def foraging_share_after_recruitment(data: ResultSet, context: Context) -> Claim:
-    text = ("After a recruitment the remaining robots forage more under negative feedback "
-            "and less under positive feedback")
+def _mean_claim(claim: str, statistic: str, values: np.ndarray, effect: float, unit: str, seed: int,
+                positive: bool, extra: str, units: str = "runs") -> Claim:
+    """A claim on the sign of a mean: bootstrap interval, power against ``effect`` at the observed spread."""
+    est, lo, hi = bootstrap_ci((values,), np.mean, seed=seed)
+    result = verdict(lo > 0, hi <= 0) if positive else verdict(hi < 0, lo >= 0)
+    sd = float(np.std(values, ddof=1))
+    power = mean_power(effect, sd, values.size)
+    why = reason(result, (lo, hi), power, f"a mean of {'' if positive else '-'}{effect}{unit}",
+                 f"{values.size} {units}")
+    rule = "lower > 0; upper <= 0" if positive else "upper < 0; lower >= 0"
+    return Claim(claim, statistic, est, (lo, hi), result,
+                 f"{extra}; detectable at 80% power {detectable_mean(sd, values.size):.3f}{unit}; {why}",
+                 rule, power, why)
+
+
+def compensation(data: ResultSet, context: Context) -> list[Claim]:
+    text, _ = RULES["compensation"]
+    effect = context.option("claims", "robots_effect", 0.25)
     s = data.summary
-    pos = _positive(data)
-    if "recruitment0_after_mean_n_active" not in s or not pos or NEGATIVE not in data.mechanisms:
-        return _missing(text, "needs recruitments under both negative and positive feedback")
-    change = share_change(data)
-    took = s[RECRUITED] > 0
-    neg = change[took & (s[MECHANISM] == NEGATIVE)].dropna().to_numpy()
-    posv = change[took & s[MECHANISM].isin(pos)].dropna().to_numpy()
-    if neg.size == 0 or posv.size == 0:
-        return _missing(text, "no runs where someone was recruited in both families")
-    e1, l1, h1 = bootstrap_ci((neg,), np.mean, seed=context.seed + 13)
-    e2, l2, h2 = bootstrap_ci((posv,), np.mean, seed=context.seed + 17)
-    return Claim(text, "change in foraging share, negative (positive in evidence)", e1, (l1, h1),
-                 _verdict(l1 > 0 and h2 < 0, h1 <= 0 or l2 >= 0),
-                 f"negative {e1:+.3f} [{l1:+.3f}, {h1:+.3f}]; positive {e2:+.3f} [{l2:+.3f}, {h2:+.3f}]")
+    if "recruitment0_after_mean_n_active" not in s or NEGATIVE not in data.mechanisms:
+        return [missing(text, "needs negative-feedback runs with recruitments", "lower > 0; upper <= 0")]
+    if not (s[RECRUITED] == 0).any():
+        return [missing(text, "no no-removal controls (runs with count 0)", "lower > 0; upper <= 0")]
+    units = per_replicate(extra_foragers(s, robots_total(data)))
+    out = []
+    for i, ((slice_, mech), part) in enumerate(units.groupby([SLICE, MECHANISM])):
+        if mech != NEGATIVE and mech not in POSITIVE:
+            continue
+        claim = ("Negative feedback compensates: the remaining robots forage more than they would have"
+                 if mech == NEGATIVE else f"{mech}: the remaining robots forage less than they would have")
+        values = part["E"].dropna().to_numpy()
+        if values.size < 2:
+            out.append(missing(_label(claim, slice_), "fewer than 2 replicates with a control",
+                               "lower > 0; upper <= 0"))
+            continue
+        out.append(_mean_claim(_label(claim, slice_), "extra foragers E = A - C (N - k)/N, mean per "
+                               "replicate (bootstrap)", values, effect, " robots", context.seed + 13 + i,
+                               positive=mech == NEGATIVE,
+                               extra=f"foragers lost outright A - C {part['lost'].mean():+.2f}",
+                               units="replicates"))
+    return out or [missing(text, "no negative or positive feedback runs with controls", "lower > 0; upper <= 0")]
 
 
-def capable_first(data: ResultSet, context: Context) -> Claim:
-    text = "Heterogeneous robots: the capable (lower-cost) forage first"
+def capable_first(data: ResultSet, context: Context) -> list[Claim]:
+    text, _ = RULES["capable"]
+    effect = context.option("claims", "rho_effect", 0.1)
     s = data.summary
-    if "cost_start_correlation" not in s or s["cost_start_correlation"].notna().sum() == 0:
-        return _missing(text, "no heterogeneous-cost runs (column cost_start_correlation)")
+    if "cost_start_correlation" not in s or s["cost_start_correlation"].notna().sum() < 2:
+        return [missing(text, "no heterogeneous-cost runs (column cost_start_correlation)",
+                        "lower > 0; upper <= 0")]
     rho = s["cost_start_correlation"].dropna().to_numpy()
-    est, lo, hi = bootstrap_ci((rho,), np.mean, seed=context.seed + 19)
-    return Claim(text, "mean Spearman(cost, first start time) (bootstrap)", est, (lo, hi),
-                 _verdict(lo > 0, hi <= 0), f"{rho.size} runs")
+    return [_mean_claim(text, "mean Spearman(cost, first start time) (bootstrap)", rho, effect, "",
+                        context.seed + 19, positive=True, extra=f"{rho.size} runs")]
 
 
-CLAIMS = (survives_half, positive_cascades, more_than_equilibrium, foraging_share_after_recruitment,
-          capable_first)
+CLAIMS: tuple[Callable[[ResultSet, Context], list[Claim]], ...] = (
+    survives_half, cascades, more_than_equilibrium, compensation, capable_first)
 
 
-def evaluate(data: ResultSet, context: Context) -> pd.DataFrame:
-    """The claims table."""
-    rows = [claim(data, context) for claim in CLAIMS]
+def claims(data: ResultSet, context: Context) -> list[Claim]:
+    """Every claim's rows."""
+    return [row for claim in CLAIMS for row in claim(data, context)]
+
+
+def table(rows: list[Claim]) -> pd.DataFrame:
+    """The claims table: claim, statistic, estimate, interval, verdict, power, rule, evidence."""
     return pd.DataFrame([{
         "claim": c.claim, "statistic": c.statistic, "estimate": round(c.estimate, 4),
         "95% interval": "-" if np.isnan(c.interval[0]) else f"[{c.interval[0]:.4f}, {c.interval[1]:.4f}]",
-        "verdict": c.verdict, "evidence": c.evidence} for c in rows])
+        "verdict": c.verdict, "power": format_power(c.power), "rule": c.rule, "evidence": c.evidence}
+        for c in rows])
+
+
+def evaluate(data: ResultSet, context: Context) -> pd.DataFrame:
+    """The claims table of ``data``."""
+    return table(claims(data, context))
 
 
 class Claims:
@@ -179,8 +299,10 @@ class Claims:
         return "survived" in data.summary
 
     def run(self, data: ResultSet, context: Context) -> Section:
-        table = evaluate(data, context)
-        return Section(self.title, "Each verdict follows a rule stated in advance (see the report's "
-                       "notes): *supported* when the interval clears the claim, *not supported* when it "
-                       "excludes it, *inconclusive* otherwise or when the data are missing.",
-                       [("Claims", table)], results={"table": table})
+        rows = claims(data, context)
+        shown = table(rows)
+        return Section(self.title, "Each verdict follows a rule stated in advance (section *Notes: the rules "
+                       "of the claims*, at the end of this report): *supported* when the interval clears the "
+                       "claim, *not supported* when it excludes it, *inconclusive* otherwise, with the reason "
+                       "and the test's power against the stated effect. The power column is that power.",
+                       [("Claims", shown)], results={"table": shown, "claims": rows})

@@ -2,13 +2,20 @@
 
 The mechanism effect is estimated by a binomial (logistic) regression of
 failure on mechanism (negative feedback as reference), the number recruited
-and the choice policy; and, design point by design point, by Fisher's exact
+and the choice policy, fitted by Firth's penalised likelihood
+(:mod:`colony_abm.stats.firth`) always: cells where a mechanism never (or
+always) fails are common here, where maximum likelihood has no finite estimate
+and used to print a standard error of 0; with many runs per cell Firth's
+estimate is the maximum likelihood one to within its O(1/n) bias correction, so
+one method serves both. Intervals are profile penalised likelihood intervals
+and p-values penalised likelihood ratio tests; and, design point by design point, by Fisher's exact
 test of each mechanism against negative feedback, Holm-adjusted over all
 those comparisons.
 """
 
 from __future__ import annotations
 
+import itertools
 from typing import ClassVar
 
 import matplotlib.pyplot as plt
@@ -16,16 +23,18 @@ import numpy as np
 import pandas as pd
 
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, ResultSet
+from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet
+from colony_abm.stats.firth import firth_logistic
 from colony_abm.stats.proportions import fisher_exact, holm, wilson
-from colony_abm.stats.regression import logistic
 
 REFERENCE = "negative_feedback"
 
 
 def failure_table(summary: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
-    """Runs, failures, failure probability and its Wilson interval per (mechanism, choice, recruited)."""
-    groups = summary.assign(failed=~summary["survived"]).groupby([MECHANISM, CHOICE, RECRUITED])
+    """Runs, failures, failure probability and its Wilson interval per (slice, mechanism, choice, recruited)."""
+    if SLICE not in summary:
+        summary = summary.assign(**{SLICE: "all"})
+    groups = summary.assign(failed=~summary["survived"]).groupby([SLICE, MECHANISM, CHOICE, RECRUITED])
     out = groups["failed"].agg(runs="size", failures="sum").reset_index()
     out["p_fail"] = out["failures"] / out["runs"]
     bounds = [wilson(int(f), int(n), level) for f, n in zip(out["failures"], out["runs"], strict=True)]
@@ -51,12 +60,12 @@ class FailureProbability:
         text = ["Each point is the fraction of colonies that failed, with its Wilson score interval."]
         fit = self._regression(data.summary)
         if fit is not None:
-            section.tables.append(("Logistic regression of failure (log-odds; reference: negative feedback, "
-                                   "random choice)", fit.table.round(4).reset_index(names="term")))
+            section.tables.append(("Logistic regression of failure, Firth-penalised (log-odds; reference: "
+                                   "negative feedback, random choice; profile 95% intervals, penalised "
+                                   "likelihood ratio p)", regression_table(fit)))
             section.results["regression"] = fit
-            if fit.separated:
-                text.append("Some groups failed always or never (separation): the regression's estimates "
-                            "for those terms are unbounded, so rely on the exact tests below.")
+            text.append("The regression is Firth's penalised logistic regression: its estimates stay finite "
+                        "where a mechanism never or always failed (separation), and no standard error is 0.")
         exact = self._exact_tests(table)
         if exact is not None and len(exact):
             significant = exact[exact["p (Holm)"] < 0.05].sort_values("p (Holm)")
@@ -71,26 +80,31 @@ class FailureProbability:
 
     def _plot(self, table: pd.DataFrame, data: ResultSet, context: Context) -> Figure:
         choices = sorted(table[CHOICE].unique())
-        fig, axes = plt.subplots(1, len(choices), figsize=(4.6 * len(choices), 3.8), squeeze=False,
-                                 sharey=True)
-        for ax, choice in zip(axes[0], choices, strict=True):
+        slices = sorted(table[SLICE].unique())
+        fig, axes = plt.subplots(len(slices), len(choices), figsize=(4.6 * len(choices), 3.8 * len(slices)),
+                                 squeeze=False, sharey=True)
+        for (row, slice_), (col, choice) in itertools.product(enumerate(slices), enumerate(choices)):
+            ax = axes[row, col]
             for mech in data.mechanisms:
-                part = table[(table[MECHANISM] == mech) & (table[CHOICE] == choice)].sort_values(RECRUITED)
+                part = table[(table[MECHANISM] == mech) & (table[CHOICE] == choice)
+                             & (table[SLICE] == slice_)].sort_values(RECRUITED)
                 if part.empty:
                     continue
                 colour = context.palette.get(mech)
                 ax.errorbar(part[RECRUITED], part["p_fail"],
                             yerr=np.maximum(0.0, [part["p_fail"] - part["lower"], part["upper"] - part["p_fail"]]),
                             marker="o", ms=4, capsize=2, lw=1.3, color=colour, label=mech)
-            ax.set(title=f"choice: {choice}", xlabel="robots recruited", ylim=(-0.03, 1.03))
-        axes[0, 0].set_ylabel("P(colony fails)")
+            title = f"choice: {choice}" if slice_ == "all" else f"{slice_}\nchoice: {choice}"
+            ax.set(title=title, xlabel="robots recruited", ylim=(-0.03, 1.03))
+            if col == 0:
+                ax.set_ylabel("P(colony fails)")
         axes[0, -1].legend(fontsize=7, loc="upper left")
         fig.tight_layout()
         return Figure("failure_probability", fig,
                       f"Failure probability with {context.level:.0%} Wilson intervals.")
 
     def _regression(self, summary: pd.DataFrame):
-        grouped = summary.assign(failed=~summary["survived"]).groupby([MECHANISM, CHOICE, RECRUITED])["failed"]
+        grouped = summary.assign(failed=~summary["survived"]).groupby([SLICE, MECHANISM, CHOICE, RECRUITED])["failed"]
         agg = grouped.agg(["sum", "size"]).reset_index()
         if agg["sum"].sum() == 0 or agg["sum"].sum() == agg["size"].sum():
             return None
@@ -101,22 +115,24 @@ class FailureProbability:
         choices = sorted(agg[CHOICE].unique(), key=lambda c: (c != "random", c))
         for choice in choices[1:]:
             design[f"choice={choice}"] = (agg[CHOICE] == choice).astype(float)
+        for slice_ in sorted(agg[SLICE].unique())[1:]:
+            design[slice_] = (agg[SLICE] == slice_).astype(float)
         if agg[RECRUITED].nunique() > 1:
             design["recruited"] = agg[RECRUITED].astype(float)
-        return logistic(design, agg["sum"].to_numpy(), agg["size"].to_numpy())
+        return firth_logistic(design, agg["sum"].to_numpy(), agg["size"].to_numpy())
 
     def _exact_tests(self, table: pd.DataFrame) -> pd.DataFrame | None:
         if REFERENCE not in set(table[MECHANISM]):
             return None
-        ref = table[table[MECHANISM] == REFERENCE].set_index([CHOICE, RECRUITED])
+        ref = table[table[MECHANISM] == REFERENCE].set_index([SLICE, CHOICE, RECRUITED])
         rows = []
         for _, row in table[table[MECHANISM] != REFERENCE].iterrows():
-            key = (row[CHOICE], row[RECRUITED])
+            key = (row[SLICE], row[CHOICE], row[RECRUITED])
             if key not in ref.index:
                 continue
             r = ref.loc[key]
             p = fisher_exact(int(row["failures"]), int(row["runs"]), int(r["failures"]), int(r["runs"]))
-            rows.append({MECHANISM: row[MECHANISM], CHOICE: key[0], RECRUITED: key[1],
+            rows.append({SLICE: key[0], MECHANISM: row[MECHANISM], CHOICE: key[1], RECRUITED: key[2],
                          "P(fail)": row["p_fail"], "P(fail) reference": r["p_fail"],
                          "difference": row["p_fail"] - r["p_fail"], "p": p})
         if not rows:
@@ -126,13 +142,23 @@ class FailureProbability:
         return out.round({"P(fail)": 3, "P(fail) reference": 3, "difference": 3})
 
 
+def regression_table(fit) -> pd.DataFrame:
+    """A Firth fit as a table: term, coefficient, its standard error, interval and p-value."""
+    t = fit.table
+    return pd.DataFrame({"term": t.index, "coef": t["coef"].round(4).to_numpy(), "se": t["se"].round(4).to_numpy(),
+                         "95% interval": [f"[{lo:.3f}, {hi:.3f}]" for lo, hi in zip(t["lower"], t["upper"],
+                                                                                    strict=True)],
+                         "p": t["p_value"].to_numpy()})
+
+
 def pivot(table: pd.DataFrame) -> pd.DataFrame:
     """One row per (mechanism, choice), one column per number recruited: "p [lower, upper]" (runs)."""
     cells = table.assign(cell=[f"{p:.2f} [{lo:.2f}, {hi:.2f}]" for p, lo, hi in
                                zip(table["p_fail"], table["lower"], table["upper"], strict=True)])
-    wide = cells.pivot_table(index=[MECHANISM, CHOICE], columns=RECRUITED, values="cell", aggfunc="first")
-    runs = table.groupby([MECHANISM, CHOICE])["runs"].min().rename("runs per cell")
-    return wide.join(runs).reset_index().rename(columns=str)
+    wide = cells.pivot_table(index=[SLICE, MECHANISM, CHOICE], columns=RECRUITED, values="cell", aggfunc="first")
+    runs = table.groupby([SLICE, MECHANISM, CHOICE])["runs"].min().rename("runs per cell")
+    out = wide.join(runs).reset_index().rename(columns=str)
+    return out.drop(columns=SLICE) if table[SLICE].nunique() == 1 else out
 
 
 def monotone_increase(part: pd.DataFrame) -> float:

@@ -12,6 +12,7 @@ import seaborn as sns
 
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
+from colony_abm.report.format import p_equals
 from colony_abm.stats.proportions import holm
 from colony_abm.stats.survival import kaplan_meier, log_rank
 
@@ -38,18 +39,21 @@ class Survival:
         t, failed = durations(s)
         fig, ax = plt.subplots(figsize=(7.5, 4.2))
         rows = []
+        floor = 1.0
         for mech in data.mechanisms:
             mask = (s[MECHANISM] == mech).to_numpy()
             curve = kaplan_meier(t[mask], failed[mask], context.level)
             _draw_curve(ax, curve, s["t_end"].max(), context.palette.get(mech), mech)
+            floor = min(floor, float(curve["lower"].min()))
             rows.append({"mechanism": mech, "runs": int(mask.sum()), "failures": int(failed[mask].sum()),
                          "survival at end": float(curve["survival"].iloc[-1]),
                          "band": f"[{curve['lower'].iloc[-1]:.3f}, {curve['upper'].iloc[-1]:.3f}]"})
-        ax.set(xlabel="time (s)", ylabel="fraction of colonies alive", ylim=(-0.02, 1.02),
+        ax.set(xlabel="time (s)", ylabel="fraction of colonies alive", ylim=zoomed(floor),
                title="Kaplan-Meier survival per mechanism (all recruitments pooled)")
         ax.legend(fontsize=8, loc="lower left")
         section.figures.append(Figure("survival_by_mechanism", fig,
-                                      f"Kaplan-Meier estimates with {context.level:.0%} log(-log) bands."))
+                                      f"Kaplan-Meier estimates with {context.level:.0%} log(-log) bands."
+                                      + zoom_note(floor)))
         section.tables.append(("Survival at the end of the runs", pd.DataFrame(rows)))
         if data.varies(RECRUITED):
             section.figures.append(self._by_recruited(data, t, failed, context))
@@ -63,7 +67,8 @@ class Survival:
                         "by Holm's method.")
         if tests is not None:
             chi2, df, p = tests.attrs["overall"]
-            section.text += f" Log-rank test across all mechanisms: chi2 = {chi2:.2f} on {df} df, p = {p:.3g}."
+            section.text += (f" Log-rank test across all mechanisms: chi2 = {chi2:.2f} on {df} df, "
+                             f"{p_equals(p)}.")
         return section
 
     def _by_recruited(self, data: ResultSet, t: np.ndarray, failed: np.ndarray, context: Context) -> Figure:
@@ -74,6 +79,7 @@ class Survival:
         fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharey=True)
         counts = sorted(s[RECRUITED].unique())
         colours = sns.color_palette("viridis", len(counts))
+        floor = 1.0
         for ax, mech in zip(axes.flat, mechs, strict=False):
             for colour, k in zip(colours, counts, strict=True):
                 mask = ((s[MECHANISM] == mech) & (s[RECRUITED] == k)).to_numpy()
@@ -81,13 +87,17 @@ class Survival:
                     curve = kaplan_meier(t[mask], failed[mask], context.level)
                     ax.step(curve["time"], curve["survival"], where="post", color=colour, lw=1.2,
                             label=f"{k}")
-            ax.set(title=mech, xlabel="time (s)", ylim=(-0.02, 1.02))
+                    floor = min(floor, float(curve["survival"].min()))
+            ax.set(title=mech, xlabel="time (s)")
+        for ax in axes.flat:
+            ax.set_ylim(*zoomed(floor))
         for ax in axes.flat[len(mechs):]:
             ax.axis("off")
         axes[0, 0].set_ylabel("fraction alive")
         axes[0, 0].legend(title="recruited", fontsize=7, ncol=2)
         fig.tight_layout()
-        return Figure("survival_by_recruited", fig, "Kaplan-Meier curves per number of robots recruited.")
+        return Figure("survival_by_recruited", fig, "Kaplan-Meier curves per number of robots recruited."
+                      + zoom_note(floor))
 
     def _log_rank(self, data: ResultSet, t: np.ndarray, failed: np.ndarray) -> pd.DataFrame | None:
         mechs = data.mechanisms
@@ -109,6 +119,18 @@ class Survival:
         return table
 
 
+def zoomed(floor: float) -> tuple[float, float]:
+    """The survival axis's limits: from a little below the lowest value drawn to just above 1."""
+    low = max(0.0, floor - 0.05 * (1.0 - floor) - 0.005)
+    return (-0.02, 1.02) if low < 0.05 else (low, 1.0 + 0.05 * (1.0 - low))
+
+
+def zoom_note(floor: float) -> str:
+    """The caption's note when the axis does not start at 0."""
+    low, _ = zoomed(floor)
+    return "" if low < 0 else f" The vertical axis is zoomed to the data: it starts at {low:.3f}, not 0."
+
+
 def _draw_curve(ax, curve: pd.DataFrame, t_end: float, colour, label: str) -> None:
     times = np.r_[curve["time"], t_end]
     surv = np.r_[curve["survival"], curve["survival"].iloc[-1]]
@@ -116,3 +138,4 @@ def _draw_curve(ax, curve: pd.DataFrame, t_end: float, colour, label: str) -> No
     upper = np.r_[curve["upper"], curve["upper"].iloc[-1]]
     ax.step(times, surv, where="post", color=colour, lw=1.6, label=label)
     ax.fill_between(times, lower, upper, step="post", color=colour, alpha=0.15)
+
