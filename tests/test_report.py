@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
 import pandas as pd
 import pytest
 from synthetic import result_set
@@ -108,3 +109,118 @@ def test_a_run_belongs_to_the_count_its_design_asked_for_even_if_it_failed_befor
 def test_factor_levels_are_listed_in_numeric_order():
     assert _levels(pd.Series([0, 1, 10, 11, 2])) == "0, 1, 2, 10, 11"
     assert _levels(pd.Series(range(20)), shown=3) == "0, 1, 2, ..."
+
+
+# --- the report's visible defects, fixed -----------------------------------------------------------
+
+def test_the_energy_curve_of_a_set_with_failed_runs_has_no_drop_to_zero_and_no_spike():
+    from colony_abm.report.analyses.energy import EnergyOverTime
+
+    data = result_set(runs=20, with_timeseries=True, p_fail={"negative_feedback": lambda k, c: 0.3,
+                                                             "positive_feedback": lambda k, c: 0.5})
+    failed = set(data.summary.loc[~data.summary["survived"], "key"]) & set(data.timeseries["key"])
+    assert len(failed) > 10, "the set has failed runs with time series, each ending off the grid"
+    section = EnergyOverTime().run(data, Context(palette={}))
+    grid = np.arange(0.0, 1800.0 + 1e-9, 30)
+    for curve in section.results["curves"].values():
+        assert curve["t"].to_numpy() == pytest.approx(grid), "only the common grid's times"
+        assert curve["mean"].min() > 10, "no time point held by a dying run alone"
+        assert np.abs(np.diff(curve["mean"])).max() < 6, "no spike"
+        assert curve["alive"].iloc[-1] < 1
+
+
+def test_failed_runs_count_as_zero_after_their_failure_on_the_common_grid():
+    from colony_abm.report.analyses.energy import aligned
+
+    ts = pd.DataFrame({"key": ["a"] * 4 + ["b"] * 3, "t": [0, 10, 20, 30, 0, 10, 14.5],
+                       "system_energy": [5.0, 6.0, 7.0, 8.0, 5.0, 2.0, 0.0]})
+    summary = pd.DataFrame({"key": ["a", "b"], "survived": [True, False], "failure_time": [np.nan, 14.5]})
+    wide = aligned(ts, summary)
+    assert wide.index.tolist() == [0, 10, 20, 30]
+    assert wide["b"].tolist() == [5.0, 2.0, 0.0, 0.0] and wide["a"].tolist() == [5.0, 6.0, 7.0, 8.0]
+
+
+def test_survival_axes_are_zoomed_to_the_data_with_a_note():
+    from colony_abm.report.analyses.survival import Survival
+
+    data = result_set(runs=100, p_fail={"negative_feedback": lambda k, c: 0.03, "positive_feedback": lambda k, c: 0.05})
+    section = Survival().run(data, Context(palette={}))
+    for fig in section.figures:
+        low, high = fig.figure.axes[0].get_ylim()
+        assert 0.8 < low < 0.96 and high > 1.0
+        assert "zoomed to the data" in fig.caption
+
+
+def test_p_values_below_1e_4_are_written_so_everywhere():
+    from colony_abm.report.format import format_p
+    from colony_abm.report.render import _md_table
+
+    assert [format_p(p) for p in (0.0, 3e-5, 0.00032, 0.0123, 0.5, float("nan"))] == [
+        "< 1e-4", "< 1e-4", "0.00032", "0.012", "0.500", "-"]
+    md = _md_table(pd.DataFrame({"p": [0.0, 0.2], "p (Holm)": [1e-9, 0.3], "x": [0.0, 1.0]}))
+    assert "| < 1e-4 | < 1e-4 | 0 |" in md and "| 0.200 | 0.300 | 1 |" in md
+
+
+def test_the_failure_regression_on_separated_groups_has_finite_estimates_and_no_zero_standard_error():
+    from colony_abm.report.analyses.failure import FailureProbability
+
+    section = FailureProbability().run(result_set(runs=30, **TRUE), Context(palette={}))
+    fit = section.results["regression"]
+    assert np.isfinite(fit.table.to_numpy()).all() and (fit.table["se"] > 0).all()
+    table = dict(section.tables)[next(c for c, _ in section.tables if "Firth" in c)]
+    assert (table["p"] > 0).all()
+
+
+def test_the_notes_section_exists_and_states_every_rule_power_and_reason(tmp_path):
+    from colony_abm.report.analyses.claims import RULES
+
+    page = build_report(result_set(runs=20, **TRUE), tmp_path)
+    text = page.read_text()
+    assert "Notes: the rules of the claims" in text
+    notes = text[text.index("Notes: the rules of the claims"):]
+    for title, _ in RULES.values():
+        assert title.split(":")[0] in notes
+    assert "Each verdict, its rule, its power and its reason" in notes and "power" in notes
+
+
+def test_the_provenance_shows_the_mechanisms_parameters_and_the_calibration():
+    from colony_abm.report.analyses.provenance import Provenance
+
+    data = result_set(runs=4)
+    data.manifest["calibration"] = {"paper": {"positive_feedback": {
+        "parameter": "gamma", "value": 0.031, "baseline": 3.28, "achieved": 3.21}}}
+    section = Provenance().run(data, Context())
+    assert "base scenario's mechanism: `negative_feedback` with cost = 1, kappa = 0.25, lambda = 5.5" in section.text
+    tables = dict(section.tables)
+    mechanisms = tables["Mechanisms as run (every parameter, resolved)"].set_index("mechanism")["parameters"]
+    assert "gamma = 0.05" in mechanisms["positive_feedback"] and "sigma = 0.05" in mechanisms["positive_feedback"]
+    calibration = next(t for c, t in section.tables if c.startswith("Calibrated"))
+    assert calibration.iloc[0].to_dict() == {"regime": "paper", "mechanism": "positive_feedback",
+                                             "parameter": "gamma", "calibrated value": 0.031,
+                                             "target baseline": 3.28, "achieved": 3.21}
+
+
+def test_a_level_given_as_a_table_shows_its_own_parameters():
+    from colony_abm.report.analyses.provenance import mechanism_levels
+    from colony_abm.report.data import ResultSet
+
+    summary = pd.DataFrame({"mechanism": ['{"name": "positive_feedback", "params": {"gamma": 0.2}}'],
+                            "survived": [True]})
+    (row,) = mechanism_levels(ResultSet(summary)).to_dict("records")
+    assert row["mechanism"] == "positive_feedback" and "gamma = 0.2" in row["parameters"]
+
+
+def test_every_factor_of_a_users_experiment_gets_its_own_main_effect_section(tmp_path):
+    from colony_abm.report.analyses.factors import MainEffects
+
+    gammas = list(np.round(np.linspace(0.01, 0.3, 40), 4))
+    data = result_set(runs=10, extra_factor=("mechanism.params.gamma", gammas))
+    sections = MainEffects().run(data, Context())
+    titles = [s.title for s in sections]
+    assert titles == [f"Main effect of {f}" for f in ("mechanism", "recruit.choice", "recruit.count",
+                                                      "mechanism.params.gamma")]
+    gamma = sections[-1].results["table"]
+    assert len(gamma) == 6 and gamma["runs"].sum() == len(data.summary)  # quantile bins, every run once
+    assert "Wilson 95%" in gamma and "quantile bins" in sections[-1].text
+    text = build_report(data, tmp_path).read_text()
+    assert "Main effect of mechanism.params.gamma" in text

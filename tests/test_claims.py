@@ -1,0 +1,111 @@
+"""The claims are refutable: a known cascade is called supported, its absence not supported."""
+
+from __future__ import annotations
+
+import numpy as np
+from synthetic import result_set
+
+from colony_abm.report.analyses.claims import INCONCLUSIVE, NOT_SUPPORTED, SUPPORTED, evaluate
+from colony_abm.report.base import Context
+
+BOTH = ("negative_feedback", "positive_feedback", "positive_feedback_best_response")
+
+
+def cascade_rows(data) -> dict[str, dict]:
+    table = evaluate(data, Context(seed=0))
+    rows = table[table["claim"].str.contains("cascades")]
+    return {claim: row for claim, row in zip(rows["claim"], rows.to_dict("records"), strict=True)}
+
+
+def known_cascade(**extra):
+    """Best response cascades (coordination failures rising with the count) where theory allows it
+    (regime "gamma"); in "paper" every failure is a capacity failure, as theory says."""
+    def p_fail(mech):
+        def p(k, choice, regime):
+            if regime == "gamma" and mech == "positive_feedback_best_response" and choice == "foragers_first":
+                return min(1.0, 0.08 * k)
+            return 0.15 if k >= 9 else 0.0
+        return p
+
+    def kind(mech, k, choice, regime):
+        cascading = regime == "gamma" and mech == "positive_feedback_best_response" and k < 9
+        return "coordination" if cascading else "capacity"
+
+    return result_set(runs=24, mechanisms=BOTH, regimes=("paper", "gamma"), recruited=(0, 3, 6, 9),
+                      p_fail={m: p_fail(m) for m in BOTH}, kind=kind,
+                      cascade_possible={"paper": False, "gamma": True}, **extra)
+
+
+def test_a_known_cascade_is_supported_and_its_absence_is_not():
+    rows = cascade_rows(known_cascade())
+    assert len(rows) == 4, "one row per regime and per positive variant, never pooled"
+    by = {(r.split(" cascades")[0], "gamma" in r): row for r, row in rows.items()}
+    assert by[("positive_feedback_best_response", True)]["verdict"] == SUPPORTED
+    assert by[("positive_feedback", True)]["verdict"] == NOT_SUPPORTED
+    assert by[("positive_feedback_best_response", False)]["verdict"] == NOT_SUPPORTED
+    assert by[("positive_feedback", False)]["verdict"] == NOT_SUPPORTED
+    cascade = by[("positive_feedback_best_response", True)]
+    assert "coordination failure" in cascade["statistic"] and "paired" in cascade["statistic"]
+    assert "theory allows a cascade: expected supported, as found" in cascade["evidence"]
+    assert "McNemar" in cascade["evidence"] and "Firth log-OR" in cascade["evidence"]
+    absent = by[("positive_feedback_best_response", False)]
+    assert "theory excludes a cascade: expected not supported, as found" in absent["evidence"]
+    assert 0.5 < float(absent["power"]) < 1  # 72 pairs against a 0.10 excess: 0.78
+
+
+def test_capacity_failures_are_not_counted_as_a_cascade():
+    """In "paper" both mechanisms fail at 9 recruited, all by capacity: no excess of coordination."""
+    rows = cascade_rows(known_cascade())
+    paper = next(row for claim, row in rows.items() if "regime=paper" in claim)
+    assert paper["estimate"] == 0 and paper["verdict"] == NOT_SUPPORTED
+
+
+def test_without_failure_attribution_every_failure_after_the_removal_counts_and_the_claim_says_so():
+    cascade = {"negative_feedback": lambda k, c: 0.0, "positive_feedback": lambda k, c: min(1.0, 0.1 * k)}
+    rows = cascade_rows(result_set(runs=24, p_fail=cascade))
+    (row,) = rows.values()
+    assert row["verdict"] == SUPPORTED and "failure after the recruitment" in row["statistic"]
+    rows = cascade_rows(result_set(runs=24, p_fail={m: (lambda k, c: 0.1) for m in cascade}))
+    (row,) = rows.values()
+    assert row["verdict"] == NOT_SUPPORTED  # the same draws (common random numbers): no excess at all
+
+
+def test_pre_removal_failures_are_left_out():
+    def kind(mech, k, choice, regime):
+        return "pre_removal" if mech == "negative_feedback" else "coordination"
+
+    data = result_set(runs=24, p_fail={"negative_feedback": lambda k, c: 0.3, "positive_feedback": lambda k, c: 0.3},
+                      kind=kind)
+    (row,) = cascade_rows(data).values()
+    assert "pre-removal failures left out" in row["evidence"]
+
+
+def test_unpaired_runs_use_the_independent_interval_and_fishers_test():
+    data = result_set(runs=24, p_fail={"negative_feedback": lambda k, c: 0.0,
+                                       "positive_feedback": lambda k, c: min(1.0, 0.1 * k)})
+    data.summary["seed"] = np.arange(len(data.summary))  # no common random numbers
+    (row,) = cascade_rows(data).values()
+    assert row["verdict"] == SUPPORTED and "Fisher" in row["evidence"] and "paired" not in row["statistic"]
+
+
+def test_an_inconclusive_cascade_states_its_power():
+    data = result_set(runs=3, recruited=(0, 6), p_fail={"negative_feedback": lambda k, c: 0.0,
+                                                         "positive_feedback": lambda k, c: 0.3})
+    (row,) = cascade_rows(data).values()
+    assert row["verdict"] == INCONCLUSIVE
+    assert "decides neither way; power" in row["evidence"] and "against a 0.10 excess" in row["evidence"]
+    assert float(row["power"]) < 0.8
+
+
+def test_compensation_is_measured_against_no_removal_controls_not_by_the_share():
+    """A mechanism that keeps the control's rate per remaining robot (E = 0) does not compensate,
+    although its share of robots foraging after the removal is the control's."""
+    data = result_set(runs=24, compensation={"negative_feedback": 0.6, "positive_feedback": 0.0})
+    table = evaluate(data, Context())
+    rows = dict(zip(table["claim"], table["verdict"], strict=True))
+    assert rows["Negative feedback compensates: the remaining robots forage more than they would have"] == SUPPORTED
+    assert rows["positive_feedback: the remaining robots forage less than they would have"] in (
+        INCONCLUSIVE, NOT_SUPPORTED)
+    data = result_set(runs=24, recruited=(3, 6), compensation={"negative_feedback": 0.6})
+    row = evaluate(data, Context()).set_index("claim").filter(like="compensates", axis=0).iloc[0]
+    assert row["verdict"] == INCONCLUSIVE and "no no-removal controls" in row["evidence"]
