@@ -26,6 +26,12 @@ MAX_LEVELS, BINS = 8, 6
 OUTCOMES = ("mean_system_energy", "mean_n_active", "deliveries", "forage_robot_seconds", "effort_per_energy")
 
 
+def label(outcome: str) -> str:
+    """A summary column as a table heading: "mean_system_energy" -> "mean system energy"."""
+    text = outcome.replace("_", " ")
+    return text if text.startswith("mean ") else f"mean {text}"
+
+
 def factors(data: ResultSet) -> list[str]:
     """The experiment's factors (and regime, tuning) with at least two levels in the summary."""
     names = list(data.manifest.get("factors", [])) + [c for c in STRATA if c in data.summary]
@@ -61,7 +67,7 @@ def main_effect(summary: pd.DataFrame, factor: str, level: float = 0.95) -> tupl
     for outcome in OUTCOMES:
         if outcome in frame:
             means = frame.groupby("level", observed=True)[outcome].mean()
-            out[f"mean {outcome}"] = out["level"].map(means).round(3)
+            out[label(outcome)] = out["level"].map(means).round(3)
     return out.rename(columns={"level": factor}), binned
 
 
@@ -85,7 +91,7 @@ class MainEffects:
         axes[0].errorbar(x, p, yerr=np.maximum(0.0, [p - table["lower"], table["upper"] - p]), marker="o",
                          capsize=3, color="#1f4e79")
         axes[0].set(ylabel="P(colony fails)", title=f"P(fail) by {factor}")
-        outcome = next((c for c in table if c.startswith("mean ")), None)
+        outcome = next((label(c) for c in OUTCOMES if label(c) in table), None)
         if outcome is not None:
             axes[1].plot(x, table[outcome], marker="o", color="#b03a2e")
             axes[1].set(ylabel=outcome, title=f"{outcome} by {factor}")

@@ -79,14 +79,15 @@ class Survival:
         fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharey=True)
         counts = sorted(s[RECRUITED].unique())
         colours = sns.color_palette("viridis", len(counts))
+        t_end = float(s["t_end"].max())
         floor = 1.0
         for ax, mech in zip(axes.flat, mechs, strict=False):
             for colour, k in zip(colours, counts, strict=True):
                 mask = ((s[MECHANISM] == mech) & (s[RECRUITED] == k)).to_numpy()
                 if mask.any():
                     curve = kaplan_meier(t[mask], failed[mask], context.level)
-                    ax.step(curve["time"], curve["survival"], where="post", color=colour, lw=1.2,
-                            label=f"{k}")
+                    ax.step(np.r_[curve["time"], t_end], np.r_[curve["survival"], curve["survival"].iloc[-1]],
+                            where="post", color=colour, lw=1.2, label=f"{k}")
                     floor = min(floor, float(curve["survival"].min()))
             ax.set(title=mech, xlabel="time (s)")
         for ax in axes.flat:
