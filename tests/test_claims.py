@@ -109,3 +109,14 @@ def test_compensation_is_measured_against_no_removal_controls_not_by_the_share()
     data = result_set(runs=24, recruited=(3, 6), compensation={"negative_feedback": 0.6})
     row = evaluate(data, Context()).set_index("claim").filter(like="compensates", axis=0).iloc[0]
     assert row["verdict"] == INCONCLUSIVE and "no no-removal controls" in row["evidence"]
+
+
+def test_a_report_of_regimes_never_pools_them(tmp_path):
+    from colony_abm.report import build_report
+
+    page = build_report(known_cascade(with_timeseries=True), tmp_path)
+    text = page.read_text()
+    for slice_ in ("regime=paper", "regime=gamma"):
+        assert f"Log-rank tests between mechanisms (Holm-adjusted), {slice_}" in text
+        assert f"cascades: more failures than negative feedback after removals [{slice_}]" in text
+    assert "Main effect of regime" in text

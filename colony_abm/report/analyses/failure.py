@@ -60,9 +60,14 @@ class FailureProbability:
         text = ["Each point is the fraction of colonies that failed, with its Wilson score interval."]
         fit = self._regression(data.summary)
         if fit is not None:
-            section.tables.append(("Logistic regression of failure, Firth-penalised (log-odds; reference: "
-                                   "negative feedback, random choice; profile 95% intervals, penalised "
-                                   "likelihood ratio p)", regression_table(fit)))
+            s = data.summary
+            first = sorted(s[MECHANISM].unique(), key=lambda n: (n != REFERENCE, n))[0]
+            reference = [first, f"choice {sorted(s[CHOICE].unique(), key=lambda c: (c != 'random', c))[0]}"]
+            if s[SLICE].nunique() > 1:
+                reference.append(sorted(s[SLICE].unique())[0])
+            section.tables.append((f"Logistic regression of failure, Firth-penalised (log-odds; reference: "
+                                   f"{', '.join(reference)}; profile 95% intervals, penalised likelihood ratio p)",
+                                   regression_table(fit)))
             section.results["regression"] = fit
             text.append("The regression is Firth's penalised logistic regression: its estimates stay finite "
                         "where a mechanism never or always failed (separation), and no standard error is 0.")

@@ -11,7 +11,7 @@ import pandas as pd
 import seaborn as sns
 
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
+from colony_abm.report.data import MECHANISM, RECRUITED, SLICE, ResultSet
 from colony_abm.report.format import p_equals
 from colony_abm.stats.proportions import holm
 from colony_abm.stats.survival import kaplan_meier, log_rank
@@ -37,43 +37,57 @@ class Survival:
         s = data.summary
         section = Section(self.title)
         t, failed = durations(s)
-        fig, ax = plt.subplots(figsize=(7.5, 4.2))
-        rows = []
-        floor = 1.0
-        for mech in data.mechanisms:
-            mask = (s[MECHANISM] == mech).to_numpy()
-            curve = kaplan_meier(t[mask], failed[mask], context.level)
-            _draw_curve(ax, curve, s["t_end"].max(), context.palette.get(mech), mech)
-            floor = min(floor, float(curve["lower"].min()))
-            rows.append({"mechanism": mech, "runs": int(mask.sum()), "failures": int(failed[mask].sum()),
-                         "survival at end": float(curve["survival"].iloc[-1]),
-                         "band": f"[{curve['lower'].iloc[-1]:.3f}, {curve['upper'].iloc[-1]:.3f}]"})
-        ax.set(xlabel="time (s)", ylabel="fraction of colonies alive", ylim=zoomed(floor),
-               title="Kaplan-Meier survival per mechanism (all recruitments pooled)")
-        ax.legend(fontsize=8, loc="lower left")
-        section.figures.append(Figure("survival_by_mechanism", fig,
-                                      f"Kaplan-Meier estimates with {context.level:.0%} log(-log) bands."
-                                      + zoom_note(floor)))
+        slices = sorted(s[SLICE].unique())
+        fig, axes = plt.subplots(1, len(slices), figsize=(7.5 * min(len(slices), 2), 4.2), squeeze=False,
+                                 sharey=True)
+        rows, tests, floor = [], [], 1.0
+        for ax, slice_ in zip(axes[0], slices, strict=True):
+            in_slice = (s[SLICE] == slice_).to_numpy()
+            for mech in data.mechanisms:
+                mask = in_slice & (s[MECHANISM] == mech).to_numpy()
+                if not mask.any():
+                    continue
+                curve = kaplan_meier(t[mask], failed[mask], context.level)
+                _draw_curve(ax, curve, s["t_end"].max(), context.palette.get(mech), mech)
+                floor = min(floor, float(curve["lower"].min()))
+                rows.append({**({} if slice_ == "all" else {SLICE: slice_}), "mechanism": mech,
+                             "runs": int(mask.sum()), "failures": int(failed[mask].sum()),
+                             "survival at end": float(curve["survival"].iloc[-1]),
+                             "band": f"[{curve['lower'].iloc[-1]:.3f}, {curve['upper'].iloc[-1]:.3f}]"})
+            title = "Kaplan-Meier survival per mechanism (all recruitments pooled)"
+            ax.set(xlabel="time (s)", title=title if slice_ == "all" else f"{title}\n{slice_}")
+            ax.legend(fontsize=8, loc="lower left")
+            table = self._log_rank(s[in_slice], t[in_slice], failed[in_slice], data.mechanisms)
+            if table is not None:
+                tests.append((slice_, table))
+            if data.varies(RECRUITED):
+                section.figures.append(self._by_recruited(data, in_slice, slice_, t, failed, context))
+        for ax in axes[0]:
+            ax.set_ylim(*zoomed(floor))
+        axes[0, 0].set_ylabel("fraction of colonies alive")
+        fig.tight_layout()
+        section.figures.insert(0, Figure("survival_by_mechanism", fig, f"Kaplan-Meier estimates with "
+                                         f"{context.level:.0%} log(-log) bands." + zoom_note(floor)))
         section.tables.append(("Survival at the end of the runs", pd.DataFrame(rows)))
-        if data.varies(RECRUITED):
-            section.figures.append(self._by_recruited(data, t, failed, context))
-        tests = self._log_rank(data, t, failed)
-        if tests is not None:
-            section.tables.append(("Log-rank tests between mechanisms (Holm-adjusted)", tests))
-            section.results["log_rank"] = tests
         failures = int(failed.sum())
         section.text = (f"{failures} of {len(s)} colonies failed. A run that survived to its horizon is "
                         "censored there. Pairwise log-rank p-values are adjusted for multiple comparisons "
-                        "by Holm's method.")
-        if tests is not None:
-            chi2, df, p = tests.attrs["overall"]
-            section.text += (f" Log-rank test across all mechanisms: chi2 = {chi2:.2f} on {df} df, "
+                        "by Holm's method" + (", within each slice (regime, tuning)." if len(slices) > 1 else "."))
+        for slice_, table in tests:
+            section.tables.append(("Log-rank tests between mechanisms (Holm-adjusted)"
+                                   + ("" if slice_ == "all" else f", {slice_}"), table))
+            chi2, df, p = table.attrs["overall"]
+            where = "" if slice_ == "all" else f" ({slice_})"
+            section.text += (f" Log-rank test across all mechanisms{where}: chi2 = {chi2:.2f} on {df} df, "
                              f"{p_equals(p)}.")
+        if tests:
+            section.results["log_rank"] = tests[0][1]
         return section
 
-    def _by_recruited(self, data: ResultSet, t: np.ndarray, failed: np.ndarray, context: Context) -> Figure:
+    def _by_recruited(self, data: ResultSet, in_slice: np.ndarray, slice_: str, t: np.ndarray,
+                      failed: np.ndarray, context: Context) -> Figure:
         s = data.summary
-        mechs = data.mechanisms
+        mechs = [m for m in data.mechanisms if ((s[MECHANISM] == m).to_numpy() & in_slice).any()]
         cols = min(3, len(mechs))
         rows = int(np.ceil(len(mechs) / cols))
         fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharey=True)
@@ -83,13 +97,13 @@ class Survival:
         floor = 1.0
         for ax, mech in zip(axes.flat, mechs, strict=False):
             for colour, k in zip(colours, counts, strict=True):
-                mask = ((s[MECHANISM] == mech) & (s[RECRUITED] == k)).to_numpy()
+                mask = in_slice & ((s[MECHANISM] == mech) & (s[RECRUITED] == k)).to_numpy()
                 if mask.any():
                     curve = kaplan_meier(t[mask], failed[mask], context.level)
                     ax.step(np.r_[curve["time"], t_end], np.r_[curve["survival"], curve["survival"].iloc[-1]],
                             where="post", color=colour, lw=1.2, label=f"{k}")
                     floor = min(floor, float(curve["survival"].min()))
-            ax.set(title=mech, xlabel="time (s)")
+            ax.set(title=mech if slice_ == "all" else f"{mech}\n{slice_}", xlabel="time (s)")
         for ax in axes.flat:
             ax.set_ylim(*zoomed(floor))
         for ax in axes.flat[len(mechs):]:
@@ -97,14 +111,16 @@ class Survival:
         axes[0, 0].set_ylabel("fraction alive")
         axes[0, 0].legend(title="recruited", fontsize=7, ncol=2)
         fig.tight_layout()
-        return Figure("survival_by_recruited", fig, "Kaplan-Meier curves per number of robots recruited."
-                      + zoom_note(floor))
+        suffix = "" if slice_ == "all" else "_" + "".join(ch if ch.isalnum() else "_" for ch in slice_)
+        return Figure(f"survival_by_recruited{suffix}", fig, "Kaplan-Meier curves per number of robots recruited"
+                      + ("" if slice_ == "all" else f", {slice_}") + "." + zoom_note(floor))
 
-    def _log_rank(self, data: ResultSet, t: np.ndarray, failed: np.ndarray) -> pd.DataFrame | None:
-        mechs = data.mechanisms
+    def _log_rank(self, summary: pd.DataFrame, t: np.ndarray, failed: np.ndarray,
+                  mechanisms: list[str]) -> pd.DataFrame | None:
+        group = summary[MECHANISM].to_numpy()
+        mechs = [m for m in mechanisms if (group == m).any()]
         if len(mechs) < 2 or not failed.any():
             return None
-        group = data.summary[MECHANISM].to_numpy()
         rows = []
         for a, b in itertools.combinations(mechs, 2):
             mask = (group == a) | (group == b)
