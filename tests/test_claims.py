@@ -120,3 +120,10 @@ def test_a_report_of_regimes_never_pools_them(tmp_path):
         assert f"Log-rank tests between mechanisms (Holm-adjusted), {slice_}" in text
         assert f"cascades: more failures than negative feedback after removals [{slice_}]" in text
     assert "Main effect of regime" in text
+
+
+def test_the_cascade_row_gives_the_share_of_failures_attributed_to_coordination():
+    rows = cascade_rows(known_cascade())
+    row = next(r for c, r in rows.items() if c.startswith("positive_feedback_best_response") and "gamma" in c)
+    share = row["evidence"].split("failures attributed to coordination: ")[1]
+    assert share.startswith("positive_feedback_best_response ") and ", negative feedback 0/" in share

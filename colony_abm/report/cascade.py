@@ -59,6 +59,8 @@ class Excess:
     excluded_pre_removal: int
     choices: str
     theory: str             # "allows", "excludes" or "unknown"
+    failures_positive: int  # failures of any kind after the recruitment (the outcome's denominator
+    failures_negative: int  # when the outcome is the coordination failures among them)
 
 
 def runs_for(summary: pd.DataFrame, variant: str) -> tuple[pd.DataFrame, int, str]:
@@ -138,9 +140,11 @@ def excess(summary: pd.DataFrame, variant: str, effect: float, level: float = 0.
 
         def power_of(e: float) -> float:
             return two_proportions_power(p_ref, e, n_neg, n_pos)
+    failed = ~part["survived"].astype(bool)
     return Excess(name, d, lo, hi, p, joined is not None, n_pos, n_neg, k_pos, k_neg, power_of(effect),
                   detectable(power_of, upper=1.0 - k_neg / n_neg if joined is None else 1.0),
-                  model(part, y, variant), early, choices, theory(part, variant))
+                  model(part, y, variant), early, choices, theory(part, variant),
+                  int(failed[is_pos].sum()), int(failed[~is_pos].sum()))
 
 
 def model(part: pd.DataFrame, y: pd.Series, variant: str) -> FirthFit | None:

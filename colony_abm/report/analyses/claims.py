@@ -174,6 +174,13 @@ def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, c
     evidence = [f"outcome {e.outcome}: {e.events_positive}/{e.n_positive} {variant} against "
                 f"{e.events_negative}/{e.n_negative} negative feedback ({e.choices}; "
                 f"{'McNemar' if e.paired else 'Fisher'} {p_equals(e.p_value)})"]
+    if e.outcome == "coordination failure":
+        shares = []
+        for who, k, n in ((variant, e.events_positive, e.failures_positive),
+                          ("negative feedback", e.events_negative, e.failures_negative)):
+            lo, hi = wilson(k, n, context.level)
+            shares.append(f"{who} {k}/{n}" + (f" [{lo:.2f}, {hi:.2f}]" if n else ""))
+        evidence.append("failures attributed to coordination: " + ", ".join(shares))
     if e.model is not None:
         t = e.model.table
         evidence.append("Firth log-OR at the mean count "
