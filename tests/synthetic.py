@@ -17,7 +17,7 @@ def result_set(*, runs: int = 200, p_fail: dict | None = None, gap: float = 0.5,
                recruited=(0, 3, 6, 9), choices=("random", "foragers_first"),
                mechanisms=("negative_feedback", "positive_feedback"), with_timeseries: bool = False,
                regimes: tuple[str, ...] | None = None, kind: Callable | None = None,
-               cascade_possible: dict | None = None, extra_factor: tuple[str, list] | None = None) -> ResultSet:
+               cascade_possible: Callable | None = None, extra_factor: tuple[str, list] | None = None) -> ResultSet:
     """Runs per (regime, choice, recruited, replicate) for every mechanism, with common random numbers.
 
     ``p_fail[mech](k, choice)`` (or ``(k, choice, regime)`` with ``regimes``) gives P(fail); runs
@@ -25,8 +25,8 @@ def result_set(*, runs: int = 200, p_fail: dict | None = None, gap: float = 0.5,
     ``gap``: mean of n_active - n* per run; ``compensation[mech]``: extra active robots after a
     removal, beyond the control's rate applied to the robots that remain; ``cost_rho``: mean
     Spearman(cost, start) (None: no column). ``kind(mech, k, choice, regime)`` names a failed run's
-    ``failure_kind`` (None: no such column); ``cascade_possible[regime]`` is the theory's flag for
-    the positive variants (None: no column). ``extra_factor = (name, levels)`` adds a factor whose
+    ``failure_kind`` (None: no such column); ``cascade_possible(mech, regime)`` is the theory's
+    flag (None: no column). ``extra_factor = (name, levels)`` adds a factor whose
     level is drawn per run and does nothing.
     """
     rng = np.random.default_rng(seed)
@@ -58,7 +58,7 @@ def result_set(*, runs: int = 200, p_fail: dict | None = None, gap: float = 0.5,
             if kind is not None:
                 row["failure_kind"] = kind(mech, k, choice, regime) if failed else "survived"
             if cascade_possible is not None:
-                row["cascade_possible"] = mech.startswith("positive") and cascade_possible[regime]
+                row["cascade_possible"] = bool(cascade_possible(mech, regime))
             if cost_rho is not None:
                 row["cost_start_correlation"] = np.clip(rng.normal(cost_rho, 0.2), -1, 1)
             if extra_factor is not None:

@@ -18,8 +18,9 @@ def cascade_rows(data) -> dict[str, dict]:
 
 
 def known_cascade(**extra):
-    """Best response cascades (coordination failures rising with the count) where theory allows it
-    (regime "gamma"); in "paper" every failure is a capacity failure, as theory says."""
+    """Best response cascades (coordination failures) where theory allows it (regime "gamma"; the
+    threshold variant ignores n, so theory excludes it there); in "paper" every failure is a
+    capacity failure, as theory says."""
     def p_fail(mech):
         def p(k, choice, regime):
             if regime == "gamma" and mech == "positive_feedback_best_response" and choice == "foragers_first":
@@ -33,7 +34,7 @@ def known_cascade(**extra):
 
     return result_set(runs=24, mechanisms=BOTH, regimes=("paper", "gamma"), recruited=(0, 3, 6, 9),
                       p_fail={m: p_fail(m) for m in BOTH}, kind=kind,
-                      cascade_possible={"paper": False, "gamma": True}, **extra)
+                      cascade_possible=lambda mech, regime: regime == "gamma" and mech == BOTH[2], **extra)
 
 
 def test_a_known_cascade_is_supported_and_its_absence_is_not():
@@ -42,6 +43,7 @@ def test_a_known_cascade_is_supported_and_its_absence_is_not():
     by = {(r.split(" cascades")[0], "gamma" in r): row for r, row in rows.items()}
     assert by[("positive_feedback_best_response", True)]["verdict"] == SUPPORTED
     assert by[("positive_feedback", True)]["verdict"] == NOT_SUPPORTED
+    assert "expected not supported, as found" in by[("positive_feedback", True)]["evidence"]
     assert by[("positive_feedback_best_response", False)]["verdict"] == NOT_SUPPORTED
     assert by[("positive_feedback", False)]["verdict"] == NOT_SUPPORTED
     cascade = by[("positive_feedback_best_response", True)]
