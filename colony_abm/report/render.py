@@ -56,11 +56,11 @@ def _md_table(table: pd.DataFrame) -> str:
 
 
 def _cell(value: object, column: object = "") -> str:
-    """A table cell as text: p-value columns by :func:`format_p`, other floats to 4 significant digits."""
+    """A table cell as text: p-value columns by :func:`format_p`, other floats to 4 significant digits, NaN as -."""
     if is_p_column(column) and isinstance(value, int | float):
         return format_p(float(value))
     if isinstance(value, float):
-        return f"{value:.4g}"
+        return "-" if value != value else f"{value:.4g}"  # NaN: no value
     return str(value).replace("|", "\\|")
 
 
