@@ -70,7 +70,9 @@ def _fit(X: np.ndarray, y: np.ndarray, m: np.ndarray, fixed: dict[int, float],
         if free.size == 0:
             return beta, True, iteration
         step = np.linalg.lstsq(info[np.ix_(free, free)], score[free], rcond=None)[0]
-        step = np.clip(step, -5.0, 5.0)  # log-odds move at most 5 a step, as in logistf
+        largest = np.max(np.abs(step))
+        if largest > 5.0:  # no log-odds moves more than 5 a step (logistf's maxstep), direction kept
+            step = step * (5.0 / largest)
         for _ in range(60):
             trial = beta.copy()
             trial[free] += step
