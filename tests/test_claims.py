@@ -129,3 +129,13 @@ def test_the_cascade_row_gives_the_share_of_failures_attributed_to_coordination(
     row = next(r for c, r in rows.items() if c.startswith("positive_feedback_best_response") and "gamma" in c)
     share = row["evidence"].split("failures attributed to coordination: ")[1]
     assert share.startswith("positive_feedback_best_response ") and ", negative feedback 0/" in share
+
+
+def test_the_claims_section_shows_each_cascade_rows_model_with_no_zero_standard_error():
+    from colony_abm.report.analyses.claims import Claims
+
+    section = Claims().run(known_cascade(), Context())
+    models = dict(section.tables)[next(c for c, _ in section.tables if "mechanism x count" in c)]
+    assert models["claim"].nunique() == 4 and set(models["term"]) == {"intercept", "positive", "count",
+                                                                      "positive:count"}
+    assert (models["se"] > 0).all() and models["coef"].notna().all()

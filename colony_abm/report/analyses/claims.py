@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from colony_abm.report.analyses.effects import robots_total
+from colony_abm.report.analyses.failure import regression_table
 from colony_abm.report.base import Context, Section
 from colony_abm.report.cascade import excess
 from colony_abm.report.controls import extra_foragers, per_replicate
@@ -92,6 +93,7 @@ class Claim:
     rule: str = ""
     power: float = float("nan")
     reason: str = ""
+    model: pd.DataFrame | None = None  # the cascade rows' mechanism x count model (Firth), term by term
 
 
 def verdict(supported: bool, refuted: bool) -> str:
@@ -196,7 +198,9 @@ def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, c
                         f"{'as found' if result == expected else 'found ' + result}")
     evidence.append(f"detectable excess at 80% power {e.detectable:.3f}; {why}")
     statistic = f"excess P({e.outcome}), {variant} - negative ({'paired ' if e.paired else ''}Newcombe)"
-    return Claim(claim, statistic, e.excess, (e.lower, e.upper), result, "; ".join(evidence), rule, e.power, why)
+    terms = None if e.model is None else regression_table(e.model)
+    return Claim(claim, statistic, e.excess, (e.lower, e.upper), result, "; ".join(evidence), rule, e.power, why,
+                 terms)
 
 
 def more_than_equilibrium(data: ResultSet, context: Context) -> list[Claim]:
@@ -308,8 +312,14 @@ class Claims:
     def run(self, data: ResultSet, context: Context) -> Section:
         rows = claims(data, context)
         shown = table(rows)
+        tables = [("Claims", shown)]
+        models = [c.model.assign(claim=c.claim)[["claim", *c.model.columns]] for c in rows if c.model is not None]
+        if models:
+            tables.append(("The cascade rows' mechanism x count models: Firth's logistic regression of the outcome "
+                           "on positive (0/1), the count recruited (centred) and their product",
+                           pd.concat(models, ignore_index=True)))
         return Section(self.title, "Each verdict follows a rule stated in advance (section *Notes: the rules "
                        "of the claims*, at the end of this report): *supported* when the interval clears the "
                        "claim, *not supported* when it excludes it, *inconclusive* otherwise, with the reason "
                        "and the test's power against the stated effect. The power column is that power.",
-                       [("Claims", shown)], results={"table": shown, "claims": rows})
+                       tables, results={"table": shown, "claims": rows})
