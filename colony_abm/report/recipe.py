@@ -1,7 +1,7 @@
 """Report recipes: which analyses, in which order, with which options (TOML).
 
     title = "Cascading failure"
-    analyses = ["provenance", "survival", "failure", "energy", "hysteresis", "effects", "claims"]
+    analyses = ["provenance", "survival", "failure", "energy", "hysteresis", "effects", "factors", "claims", "notes"]
     seed = 0                       # seeds every bootstrap of the report
 
     [options.claims]
