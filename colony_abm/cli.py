@@ -37,11 +37,19 @@ def _parser() -> argparse.ArgumentParser:
     batch_command.add_parser(sub)
     report_command.add_parser(sub)
     compare.add_parser(sub)
-    game = sub.add_parser("game", help="analyse a mechanism's game: bounds, n*, p tables, figure")
-    game.add_argument("mechanism", help="a registered mechanism name (see colony-abm mechanisms)")
+    game = sub.add_parser("game", help="analyse a mechanism's game: bounds, n*, p tables, figure, "
+                                       "whether a cascade is possible")
+    game.add_argument("mechanism", nargs="?", default=None,
+                      help="a registered mechanism name (see colony-abm mechanisms); "
+                           "with --cascade and no name: every mechanism")
     game.add_argument("--robots", type=int, default=12, help="robots present N (default 12)")
-    game.add_argument("--set", dest="overrides", action="append", default=[], metavar="PARAM=VALUE",
-                      help="a mechanism parameter, e.g. --set lambda=2 (repeatable)")
+    game.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                      help="a mechanism parameter (--set lambda=2) or, with a dot, a scenario key "
+                           "(--set energy.trickle_loss=0.2, --set recruit.count=11) (repeatable)")
+    game.add_argument("--cascade", action="store_true",
+                      help="only the line per mechanism: cascade possible or excluded in the scenario, and why")
+    game.add_argument("--scenario", default="paper",
+                      help="the scenario the cascade line is judged in (default paper)")
     game.add_argument("--out", type=Path, default=None,
                       help="folder for the figure (default results/game-MECHANISM)")
     viz_commands.add_parsers(sub)
@@ -109,16 +117,23 @@ def _mechanisms() -> int:
 
 
 def _game(args: argparse.Namespace) -> int:
+    from colony_abm import theory
     from colony_abm.mechanisms import registry
-    from colony_abm.scenario import parse_override
 
     if args.robots < 1:
         raise ScenarioError(f"--robots: must be a positive integer, got {args.robots}")
-    params = {}
-    for item in args.overrides:
-        key, value = parse_override(item)
-        params[key.removeprefix("mechanism.params.")] = value
+    params, scenario = _game_inputs(args)
+    if args.mechanism is None:
+        if not args.cascade:
+            raise ScenarioError("game: give a MECHANISM, or --cascade for every mechanism")
+        for regime in theory.regimes(scenario, params):
+            print(regime.line())
+        return 0
     mechanism = registry.build(args.mechanism, params)
+    cascade = theory.regimes(scenario, params, [args.mechanism])[0].line()
+    if args.cascade:
+        print(cascade)
+        return 0
     from colony_abm import game
 
     analysis = game.analyse(mechanism, args.robots)
@@ -128,6 +143,7 @@ def _game(args: argparse.Namespace) -> int:
     from colony_abm import figures
 
     print(analysis.text())
+    print(f"in {scenario.name}: {cascade}")
     out.mkdir(parents=True, exist_ok=True)
     fig = Figure(figsize=(6.4, 4.6))
     ax = fig.subplots()
@@ -135,6 +151,22 @@ def _game(args: argparse.Namespace) -> int:
     figures.save(fig, out / "marginal_utility.png")
     print(f"wrote {out}/marginal_utility.png")
     return 0
+
+
+def _game_inputs(args: argparse.Namespace) -> tuple[dict, object]:
+    """Mechanism parameters (bare names) and the scenario (dotted keys, batch shorthands too)."""
+    from colony_abm.batch import factors
+    from colony_abm.scenario import load, parse_override
+
+    params, keys = {}, {}
+    for item in args.overrides:
+        key, value = parse_override(item)
+        if "." not in key or key.startswith("mechanism.params."):
+            params[key.removeprefix("mechanism.params.")] = value
+        else:
+            keys[key] = value
+    base = load(args.scenario)
+    return params, base.replace(factors.overrides(base, keys)) if keys else base
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -56,6 +56,7 @@ class ColonyModel(mesa.Model):
         self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
                                  self.mechanism.equilibria)
         self.snapshots: list[Snapshot] = []
+        self.energy_trace = [math.nan] * self.n_steps  # system energy after each step (all steps kept)
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
         self.failed = self.env.event()
@@ -382,6 +383,7 @@ class ColonyModel(mesa.Model):
 
     def sample(self, k: int, keep: bool = False) -> None:
         """Write timeseries row k if the recorder keeps it (or ``keep``); take a snapshot if due."""
+        self.energy_trace[k] = self.colony.level - self.deficit_total  # every step, for attribution
         if k in self._snapshot_steps:
             self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
         if not (keep or self.recorder.keeps(k)):

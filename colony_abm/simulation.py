@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import spearmanr
 
+from colony_abm import attribution, theory
 from colony_abm.model import ColonyModel
 from colony_abm.recording import EVENT_KINDS, STATE_NAMES, Snapshot
 from colony_abm.scenario import Scenario, load
@@ -121,9 +122,14 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "recruited_active": int(np.isin(events["from_state"].array.codes[is_recruit], _ACTIVE_CODES).sum()),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
+    states = attribution.counts(events, model.scenario.robots.count)
+    out.update(_theory_columns(model, events, is_recruit, states))
+    out["forage_robot_seconds"] = states.robot_seconds("active", 0.0, model.t_end)
+    out["effort_per_energy"] = attribution.effort_per_energy(out["robot_energy_spent"], out["energy_delivered"])
     for i, rec in enumerate(model.recruitments):
         cut = model.time_of(model.step_at(rec.time))
         out[f"recruitment{i}_time"] = float(cut)
+        out[f"recruitment{i}_after_forage_robot_seconds"] = states.robot_seconds("active", cut, model.t_end)
         for label, rows in (("before", t < cut), ("after", t >= cut)):
             energy = columns["system_energy"][rows]
             out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(energy)
@@ -131,6 +137,26 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
             out[f"recruitment{i}_{label}_mean_n_active"] = _mean(columns["n_active"][rows])
             out[f"recruitment{i}_{label}_mean_n_star"] = _mean(columns["n_star"][rows])
     return out
+
+
+def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.ndarray,
+                    states: attribution.Counts) -> dict[str, Any]:
+    """``failure_kind`` (colony_abm.attribution) and the theory's regime for the run's mechanism."""
+    scenario = model.scenario
+    regime = theory.regime_for(scenario)
+    cap = theory.capacity(scenario)
+    takes = events["t"].to_numpy()[is_recruit]
+    last = model.step_at(model.t_end)
+    verdict = attribution.attribute(
+        failure_time=model.failure_time,
+        scheduled_removal=any(r.count > 0 for r in model.recruitments),
+        first_take=float(takes[0]) if takes.size else None,
+        present_at_failure=model.n_present, capacity_limit=regime.capacity_limit,
+        energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
+        floor=scenario.energy.trickle_loss * cap.trip_time, trip_time=cap.trip_time, states=states)
+    return {"failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
+            "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
+            "capacity_limit": int(regime.capacity_limit)}
 
 
 def cost_start_correlation(cost: np.ndarray, events: pd.DataFrame) -> float:

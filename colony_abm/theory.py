@@ -1,0 +1,411 @@
+"""When can a mechanism leave idle robots idle while the colony starves? (docs/theory.md)
+
+The urgency theta = 1 - (J - deficits) / J_max rises toward 1 as the colony
+starves, and the colony fails when it reaches 1. Three numbers decide whether a
+*coordination* failure (idle robots idle while the energy runs out) can happen,
+as against a *capacity* failure (the robots present cannot out-forage the loss):
+
+- :func:`forage_dominance`: the theta from which every idle robot forages
+  (probability >= 1 - ``EPSILON_P``) whatever the count n of others active.
+  At or above it nobody stays idle, so if it lies below theta_late every
+  failure is a capacity failure;
+- :func:`capacity_limit`: the fewest robots whose foraging out-paces the
+  trickle loss, from a short simulation of always-foraging robots (their
+  trip time and energy per trip);
+- :func:`stall_count`: the largest n such that, with at most n others active,
+  an idle robot is (almost surely) not drafted before theta reaches a given
+  value: its expected number of drafts while theta climbs there at the
+  trickle's pace is at most ``EPSILON_DRAFTS``.
+
+:func:`cascade_regime` combines them for a scenario. It asks about
+theta_late = 1 - loss * trip time / J_max, the last urgency at which a
+robot drafted can still bring energy home before the colony fails: a
+coordination failure is possible when some count n of active robots below
+the capacity limit stalls up to theta_late, and the robots present can
+sustain the colony at all.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from statistics import NormalDist
+from typing import Any
+
+import numpy as np
+
+from colony_abm.mechanisms.centralised import CentralisedMILP
+from colony_abm.mechanisms.negative_feedback import NegativeFeedback
+from colony_abm.mechanisms.no_feedback import NoFeedback
+from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
+from colony_abm.mechanisms.response_threshold import ResponseThreshold
+from colony_abm.mechanisms.utilities import MonotoneUtility
+from colony_abm.scenario import Scenario
+
+EPSILON_P = 1e-6         # "probability 1" for the noisy games: at least 1 - EPSILON_P per step
+EPSILON_DRAFTS = 0.05    # a stall: at most this many expected drafts of one idle robot
+PAPER_PACE = 0.1 * (1800.0 / 1799.0) / 100.0  # theta's rise per step from the trickle alone, in paper
+CALIBRATION_SEEDS = (0, 1, 2, 3)
+CALIBRATION_HORIZON = 1800.0  # s, at least
+_Z = NormalDist().inv_cdf(1.0 - EPSILON_P)
+
+
+@dataclass(frozen=True)
+class CascadeRegime:
+    """Whether a coordination failure is possible for a mechanism in a scenario, and why."""
+
+    mechanism: str
+    feedback: str
+    possible: bool
+    reason: str
+    dominance_theta: float
+    stall_count: float
+    capacity_limit: int
+
+    def line(self) -> str:
+        """One line: ``name: cascade possible|excluded: reason``."""
+        verdict = "cascade possible" if self.possible else "cascade excluded"
+        return f"{self.mechanism}: {verdict}: {self.reason}"
+
+
+@dataclass(frozen=True)
+class Capacity:
+    """What always-foraging robots achieve in a scenario's world (see :func:`capacity`)."""
+
+    team: int
+    trip_time: float         # robot-seconds per delivery
+    energy_per_trip: float   # source energy minus deficit, per delivery
+    rate: float              # energy per robot-second
+    limit: int               # fewest robots with limit * rate >= trickle loss
+    theta_late: float        # 1 - loss * trip_time / J_max (at least 0)
+
+
+# ---------------------------------------------------------------- dominance
+
+
+def forage_dominance(mechanism: Any, n_present: int) -> float:
+    """The theta at or above which every idle robot forages whatever n (math.inf if never).
+
+    "Forages" means probability 1 for the step rules and at least
+    1 - EPSILON_P for the noisy games; for a strict threshold (no feedback,
+    response thresholds) the value is the threshold itself, the infimum.
+    -math.inf means: at every theta.
+    """
+    cost = getattr(mechanism, "cost", 1.0)
+    if isinstance(mechanism, NegativeFeedback) and not mechanism.log_of_negative:
+        return mechanism.theta_high
+    if isinstance(mechanism, PositiveFeedbackBestResponse):
+        return cost - mechanism.kappa + _noise_margin(mechanism.sigma)  # the worst case: n = 0
+    if isinstance(mechanism, PositiveFeedback):
+        return mechanism.threshold(n_present) + _noise_margin(mechanism.sigma)
+    if isinstance(mechanism, NoFeedback):
+        return cost - mechanism.kappa
+    if isinstance(mechanism, MonotoneUtility):
+        return _monotone_dominance(mechanism, n_present)
+    if isinstance(mechanism, ResponseThreshold):
+        lowest = min(mechanism.thresholds) if mechanism.thresholds else mechanism.low
+        return 1.0 - lowest
+    if isinstance(mechanism, CentralisedMILP):
+        if mechanism.lam <= 0:
+            return -math.inf
+        # target ceil(n* - 1e-9) reaches n_present once n* > n_present - 1 + 1e-9
+        return cost - mechanism.kappa - mechanism.lam * math.exp(-(n_present + 1e-9))
+    return _numeric_dominance(mechanism, n_present)
+
+
+def _noise_margin(sigma: float) -> float:
+    return sigma * _Z if sigma > 0 else 0.0
+
+
+def _monotone_dominance(mechanism: MonotoneUtility, n_present: int) -> float:
+    """p = 1 once pi(N, theta) >= 0 (then for every n <= N), or past c_a - kappa - lambda f(inf)."""
+    c = mechanism.cost
+    at_n = c - mechanism.kappa - mechanism.lam * mechanism.f(float(n_present))
+    return min(at_n, c - mechanism.kappa - mechanism.lam * mechanism._f_inf)
+
+
+def _numeric_dominance(mechanism: Any, n_present: int, top: float = 4.0) -> float:
+    """Bisection on theta in [-1, top] of min over n of p(n, theta) >= 1 - EPSILON_P (p rising in theta)."""
+    def dominant(theta: float) -> bool:
+        return min(mechanism.probability(n, theta, n_present) for n in range(n_present)) >= 1.0 - EPSILON_P
+
+    lo, hi = -1.0, top
+    if not dominant(hi):
+        return math.inf
+    if dominant(lo):
+        return -math.inf
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if dominant(mid) else (mid, hi)
+    return hi
+
+
+# ---------------------------------------------------------------- stalls
+
+
+def expected_drafts(mechanism: Any, n: int, n_present: int, theta: float = 1.0,
+                    pace: float = PAPER_PACE) -> float:
+    """One idle robot's expected drafts, with n others active, while theta climbs from 0 to ``theta``.
+
+    theta rises by ``pace`` a step (the trickle alone: a stalled colony
+    delivers nothing); the sum of the per-step probabilities is taken over
+    theta_j = theta - 1e-9 - j * pace >= 0, so the value just below
+    ``theta`` always counts.
+    """
+    top = theta - 1e-9
+    if top < 0:
+        return 0.0
+    grid = top - pace * np.arange(int(top / pace) + 1)
+    return float(sum(mechanism.probability(n, float(t), n_present) for t in grid))
+
+
+def stall_count(mechanism: Any, n_present: int, theta: float = 1.0, pace: float = PAPER_PACE) -> float:
+    """The largest n such that, with at most n others active, an idle robot stays idle up to ``theta``.
+
+    "Stays idle": for every m in 0..n, ``expected_drafts(m, theta)`` <=
+    EPSILON_DRAFTS (for the step rules: p = 0 at every theta < ``theta``).
+    -1.0 when even with no robot active an idle robot is drafted;
+    n_present - 1 when it never is. The centralised authority sends nobody
+    while n >= k(theta), its target, so its initial segment is empty (-1)
+    unless k(theta^-) = 0; response thresholds likewise (-1 unless no
+    threshold is crossed before ``theta``).
+    """
+    if isinstance(mechanism, CentralisedMILP):
+        return float(n_present - 1) if mechanism.target(theta - 1e-9, n_present) == 0 else -1.0
+    if isinstance(mechanism, ResponseThreshold):
+        return float(n_present - 1) if forage_dominance(mechanism, n_present) >= theta else -1.0
+    count = -1
+    for n in range(n_present):
+        if expected_drafts(mechanism, n, n_present, theta, pace) > EPSILON_DRAFTS:
+            break
+        count = n
+    return float(count)
+
+
+def _stalled_counts(mechanism: Any, n_present: int, below: int, theta: float, pace: float) -> list[int]:
+    """The counts n < ``below`` (and < n_present) at which an idle robot is not drafted up to ``theta``."""
+    counts = range(min(below, n_present))
+    if isinstance(mechanism, CentralisedMILP):
+        k = mechanism.target(theta - 1e-9, n_present)
+        return [n for n in counts if n >= k]
+    if isinstance(mechanism, ResponseThreshold):
+        return list(counts) if forage_dominance(mechanism, n_present) >= theta else []
+    return [n for n in counts if expected_drafts(mechanism, n, n_present, theta, pace) <= EPSILON_DRAFTS]
+
+
+# ---------------------------------------------------------------- capacity
+
+
+def capacity_limit(scenario: Scenario) -> int:
+    """The fewest robots that can out-forage the trickle loss (robots.count + 1 if none can).
+
+    Estimated by :func:`capacity`: always-foraging robots are simulated in
+    the scenario's own world, and limit = ceil(loss / rate per robot).
+    """
+    return capacity(scenario).limit
+
+
+def capacity(scenario: Scenario) -> Capacity:
+    """Trip time, energy per trip and the capacity limit, from simulating always-foraging teams.
+
+    A team of k robots that always forage (no trickle loss, no human, so the
+    run never fails) is run for the scenario's horizon (at least
+    CALIBRATION_HORIZON, with the scenario's step) with each of
+    CALIBRATION_SEEDS; rate = energy delivered / (k * horizon) and
+    limit = ceil(loss / rate). Starting from k = 1, k is set to the limit
+    found and measured again (crowding slows bigger teams) until it is
+    stable (at most four rounds). Cached per world (the scenario without its
+    mechanism, human, recording, observation and robot count).
+    """
+    return _by_identity(_SEEN_CAPACITY, scenario, lambda: _capacity(_world_key(scenario), scenario.robots.count))
+
+
+_SEEN_CAPACITY: dict[int, tuple[Scenario, Any]] = {}
+_SEEN_REGIME: dict[int, tuple[Scenario, Any]] = {}
+
+
+def _by_identity(memo: dict[int, tuple[Scenario, Any]], scenario: Scenario, compute: Any) -> Any:
+    """``compute()``, remembered for this very scenario object (a batch reuses one per design point).
+
+    The memo holds the scenario, so its id is not reused while remembered; it keeps the last 16.
+    """
+    hit = memo.get(id(scenario))
+    if hit is not None and hit[0] is scenario:
+        return hit[1]
+    value = compute()
+    if len(memo) >= 16:
+        memo.pop(next(iter(memo)))
+    memo[id(scenario)] = (scenario, value)
+    return value
+
+
+def _world_key(scenario: Scenario) -> str:
+    data = scenario.to_dict()
+    for section in ("name", "mechanism", "human", "recording", "observation"):
+        data.pop(section, None)
+    data["robots"] = {k: v for k, v in data["robots"].items() if k not in ("count", "costs", "cost_spread")}
+    return json.dumps(data, sort_keys=True, default=str)
+
+
+@lru_cache(maxsize=64)
+def _capacity(key: str, robots: int) -> Capacity:
+    world = json.loads(key)
+    loss = float(world["energy"]["trickle_loss"])
+    capacity_j = float(world["energy"]["capacity"])
+    team, seen = 1, {}
+    for _ in range(4):
+        if team not in seen:
+            seen[team] = _measure(world, team)
+        trips, delivered, robot_seconds = seen[team]
+        rate = delivered / robot_seconds if robot_seconds > 0 else 0.0
+        limit = math.ceil(loss / rate - 1e-12) if rate > 0 else robots + 1
+        limit = max(1, min(limit, robots + 1))
+        if limit == team or limit > robots:
+            break
+        team = limit
+    trip = robot_seconds / trips if trips else math.inf
+    per_trip = delivered / trips if trips else 0.0
+    late = max(0.0, 1.0 - loss * trip / capacity_j) if math.isfinite(trip) else 0.0
+    return Capacity(team, trip, per_trip, rate, limit, late)
+
+
+def _measure(world: dict, team: int) -> tuple[int, float, float]:
+    """Deliveries, energy delivered and robot-seconds of ``team`` always-foraging robots, over the seeds."""
+    from colony_abm.model import ColonyModel
+    from colony_abm.recording import EVENT_KINDS
+    from colony_abm.scenario import from_mapping
+
+    data = json.loads(json.dumps(world))
+    data["robots"].update(count=team, costs=[], cost_spread=0.0, speeds=[])
+    data["energy"].update(trickle_loss=0.0, initial=data["energy"]["capacity"])
+    data["mechanism"] = {"name": "no_feedback", "params": {"cost": 1.0, "kappa": 3.0}}  # p = 1 for theta > -2
+    data["recording"] = {"timeseries": False, "every": 1, "snapshots": []}
+    dt = data["time"]["horizon"] / (data["time"]["steps"] - 1)
+    if data["time"]["horizon"] < CALIBRATION_HORIZON:  # a short run would see too few trips
+        steps = math.ceil(CALIBRATION_HORIZON / dt) + 1
+        data["time"].update(horizon=dt * (steps - 1), steps=steps)
+    data["human"] = {"recruitments": []}
+    scenario = from_mapping(data)
+    trips, delivered, seconds = 0, 0.0, 0.0
+    delivery = EVENT_KINDS.index("delivery")
+    for seed in CALIBRATION_SEEDS:
+        model = ColonyModel(scenario, seed=seed)
+        model.run()
+        rows = [e for e in model.log.rows if e.kind == EVENT_KINDS[delivery]]
+        trips += len(rows)
+        delivered += sum(e.amount for e in rows)
+        seconds += team * model.t_end
+    return trips, delivered, seconds
+
+
+# ---------------------------------------------------------------- the regime
+
+
+def cascade_regime(mechanism: Any, scenario: Scenario) -> CascadeRegime:
+    """Whether ``mechanism`` can leave idle robots idle while ``scenario``'s colony starves.
+
+    With N_p robots present after the scenario's recruitments, the capacity
+    limit K and theta_late from :func:`capacity`: possible iff N_p >= K (the
+    colony can be sustained at all) and some count n < K of active robots
+    stalls up to theta_late (an idle robot is not drafted in time). Robots of
+    their own cost (Remark 4) are judged by the dearest one.
+    """
+    cap = capacity(scenario)
+    present = max(1, scenario.robots.count - sum(int(r["count"]) for r in scenario.human.recruitments))
+    mechanism = _dearest(mechanism, scenario)
+    name, feedback = mechanism.name, getattr(mechanism, "feedback", "?")
+    pace = scenario.energy.trickle_loss * scenario.time.dt / scenario.energy.capacity
+    try:
+        dominance = forage_dominance(mechanism, present)
+        stall = stall_count(mechanism, present, cap.theta_late, pace)
+        stalled = _stalled_counts(mechanism, present, cap.limit, cap.theta_late, pace)
+    except (NotImplementedError, AttributeError, TypeError):  # a mechanism without probability()
+        return CascadeRegime(name, feedback, False, "no theory for this mechanism (it has no "
+                             "per-robot probability to analyse)", math.nan, math.nan, cap.limit)
+    late = f"theta_late = {cap.theta_late:.3f}"
+
+    def regime(possible: bool, reason: str) -> CascadeRegime:
+        return CascadeRegime(name, feedback, possible, reason, dominance, stall, cap.limit)
+
+    if present < cap.limit:
+        return regime(False, f"{present} robots present, fewer than the capacity limit {cap.limit}: "
+                             "every failure is a capacity failure")
+    if dominance < cap.theta_late:
+        return regime(False, f"foraging dominant from theta = {dominance:.3f}, below {late}: "
+                             "every idle robot is drafted in time")
+    if not stalled:
+        return regime(False, f"forage dominance at theta = {_fmt(dominance)} is out of reach ({late}), but "
+                             f"at every count below the capacity limit {cap.limit} idle robots are drafted")
+    where = _counts(stalled)
+    return regime(True, f"forage dominance at theta = {_fmt(dominance)} is out of reach ({late}) and with "
+                        f"{where} active (capacity limit {cap.limit}) idle robots stay idle")
+
+
+def _dearest(mechanism: Any, scenario: Scenario) -> Any:
+    costs = list(scenario.robots.costs)
+    spread = scenario.robots.cost_spread
+    if not hasattr(mechanism, "cost") or not dataclasses.is_dataclass(mechanism) or not (costs or spread):
+        return mechanism
+    dearest = max(costs) if costs else mechanism.cost + spread
+    return dataclasses.replace(mechanism, cost=float(dearest))
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3f}" if math.isfinite(x) else ("never" if x > 0 else "always")
+
+
+def _counts(counts: list[int]) -> str:
+    if len(counts) == 1:
+        return f"n = {counts[0]}"
+    if counts == list(range(counts[0], counts[-1] + 1)):
+        return f"n = {counts[0]}..{counts[-1]}"
+    return "n in {" + ", ".join(map(str, counts)) + "}"
+
+
+def regime_for(scenario: Scenario) -> CascadeRegime:
+    """:func:`cascade_regime` of the scenario's own mechanism, cached per (mechanism, scenario)."""
+    return _by_identity(_SEEN_REGIME, scenario, lambda: _regime_for(scenario))
+
+
+def _regime_for(scenario: Scenario) -> CascadeRegime:
+    from colony_abm.mechanisms import registry
+
+    mechanism = registry.build(scenario.mechanism.name, scenario.mechanism.params,
+                               log_of_negative=scenario.slips.log_of_negative)
+    key = json.dumps(scenario.to_dict(), sort_keys=True, default=str)
+    try:
+        return _regime_cached(mechanism, key)
+    except TypeError:  # a mechanism with an unhashable parameter
+        return cascade_regime(mechanism, scenario)
+
+
+@lru_cache(maxsize=256)
+def _regime_cached(mechanism: Any, key: str) -> CascadeRegime:
+    from colony_abm.scenario import from_mapping
+
+    return cascade_regime(mechanism, from_mapping(json.loads(key)))
+
+
+def regimes(scenario: Scenario, params: dict[str, Any] | None = None,
+            names: list[str] | None = None) -> list[CascadeRegime]:
+    """:func:`cascade_regime` of every registered mechanism (or ``names``) in ``scenario``.
+
+    Each mechanism starts from its own defaults; of ``params`` it takes those
+    it has (so ``kappa = 0`` reaches every game and leaves the thresholds alone).
+    """
+    from colony_abm.mechanisms import registry
+
+    out = []
+    for name in names or registry.names():
+        cls = registry.get(name)
+        aliases = getattr(cls, "aliases", {})
+        fields = getattr(cls, "__dataclass_fields__", {})
+        own = {k: v for k, v in (params or {}).items() if aliases.get(k, k) in fields}
+        if name == scenario.mechanism.name:  # the scenario's own mechanism keeps its parameters
+            own = {**scenario.mechanism.params, **own}
+        resolved = scenario.replace({"mechanism.name": name, "mechanism.params": own})
+        out.append(regime_for(resolved))
+    return out
