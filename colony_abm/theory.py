@@ -11,18 +11,20 @@ as against a *capacity* failure (the robots present cannot out-forage the loss):
   failure is a capacity failure;
 - :func:`capacity_limit`: the fewest robots whose foraging out-paces the
   trickle loss, from a short simulation of always-foraging robots (their
-  trip time and energy per trip);
+  trip time and energy per trip); :func:`capacity` also gives the limit for
+  robots that start every trip from scratch (as a robot just drafted does);
 - :func:`stall_count`: the largest n such that, with at most n others active,
   an idle robot is (almost surely) not drafted before theta reaches a given
   value: its expected number of drafts while theta climbs there at the
   trickle's pace is at most ``EPSILON_DRAFTS``.
 
 :func:`cascade_regime` combines them for a scenario. It asks about
-theta_late = 1 - loss * trip time / J_max, the last urgency at which a
-robot drafted can still bring energy home before the colony fails: a
-coordination failure is possible when some count n of active robots below
-the capacity limit stalls up to theta_late, and the robots present can
-sustain the colony at all.
+theta_late = 1 - loss * fresh trip time / J_max, the last urgency at which
+a robot drafted can still bring energy home before the colony fails: a
+coordination failure is possible when the robots present can sustain the
+colony at all (N_p >= limit) and at some count n of active robots below
+the fresh limit the idle robots are expected to be drafted fewer times
+than the robots missing before theta_late.
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ from colony_abm.scenario import Scenario
 EPSILON_P = 1e-6         # "probability 1" for the noisy games: at least 1 - EPSILON_P per step
 EPSILON_DRAFTS = 0.05    # a stall: at most this many expected drafts of one idle robot
 PAPER_PACE = 0.1 * (1800.0 / 1799.0) / 100.0  # theta's rise per step from the trickle alone, in paper
-CALIBRATION_SEEDS = (0, 1, 2, 3)
+CALIBRATION_SEEDS = (0, 1)
+CALIBRATION_CROWD = 48        # at most this many robots in the calibration colony
 CALIBRATION_HORIZON = 1800.0  # s, at least
 _Z = NormalDist().inv_cdf(1.0 - EPSILON_P)
 
@@ -73,14 +76,22 @@ class CascadeRegime:
 
 @dataclass(frozen=True)
 class Capacity:
-    """What always-foraging robots achieve in a scenario's world (see :func:`capacity`)."""
+    """What always-foraging robots achieve in a scenario's world (see :func:`capacity`).
 
-    team: int
-    trip_time: float         # robot-seconds per delivery
+    ``limit`` is for robots that keep foraging (and their memory of a
+    source) trip after trip; ``fresh_limit`` for robots that start every
+    trip from scratch (idle after each delivery, memory cleared), as a robot
+    just drafted does. theta_late = 1 - loss * fresh_trip_time / J_max: a
+    robot drafted later cannot bring energy home before the colony fails.
+    """
+
+    trip_time: float         # robot-seconds per delivery, foraging on
     energy_per_trip: float   # source energy minus deficit, per delivery
-    rate: float              # energy per robot-second
+    rate: float              # energy per robot-second, foraging on
     limit: int               # fewest robots with limit * rate >= trickle loss
-    theta_late: float        # 1 - loss * trip_time / J_max (at least 0)
+    fresh_trip_time: float   # robot-seconds per delivery, from scratch every trip
+    fresh_limit: int
+    theta_late: float        # at least 0
 
 
 # ---------------------------------------------------------------- dominance
@@ -185,42 +196,55 @@ def stall_count(mechanism: Any, n_present: int, theta: float = 1.0, pace: float 
     return float(count)
 
 
-def _stalled_counts(mechanism: Any, n_present: int, below: int, theta: float, pace: float) -> list[int]:
-    """The counts n < ``below`` (and < n_present) at which an idle robot is not drafted up to ``theta``."""
-    counts = range(min(below, n_present))
+def _stalled_counts(mechanism: Any, n_present: int, needed: int, theta: float, pace: float) -> list[int]:
+    """The counts n < ``needed`` at which the colony's idle robots are not drafted enough by ``theta``.
+
+    n stalls when the expected drafts of all N_p - n idle robots, each
+    ``expected_drafts(n)``, fall short of the ``needed - n`` robots missing.
+    """
+    counts = range(min(needed, n_present))
     if isinstance(mechanism, CentralisedMILP):
         k = mechanism.target(theta - 1e-9, n_present)
         return [n for n in counts if n >= k]
     if isinstance(mechanism, ResponseThreshold):
         return list(counts) if forage_dominance(mechanism, n_present) >= theta else []
-    return [n for n in counts if expected_drafts(mechanism, n, n_present, theta, pace) <= EPSILON_DRAFTS]
+    return [n for n in counts
+            if (n_present - n) * expected_drafts(mechanism, n, n_present, theta, pace) < needed - n]
 
 
 # ---------------------------------------------------------------- capacity
 
 
 def capacity_limit(scenario: Scenario) -> int:
-    """The fewest robots that can out-forage the trickle loss (robots.count + 1 if none can).
+    """The fewest robots that can out-forage the trickle loss (robots present + 1 if none can).
 
-    Estimated by :func:`capacity`: always-foraging robots are simulated in
-    the scenario's own world, and limit = ceil(loss / rate per robot).
+    Estimated by :func:`capacity` for the robots present after the
+    scenario's recruitments: limit = ceil(loss / rate per active robot).
     """
     return capacity(scenario).limit
 
 
-def capacity(scenario: Scenario) -> Capacity:
-    """Trip time, energy per trip and the capacity limit, from simulating always-foraging teams.
+def present_after_recruitments(scenario: Scenario) -> int:
+    """Robots left once every recruitment of the scenario has taken its count (at least 1)."""
+    return max(1, scenario.robots.count - sum(int(r["count"]) for r in scenario.human.recruitments))
 
-    A team of k robots that always forage (no trickle loss, no human, so the
-    run never fails) is run for the scenario's horizon (at least
-    CALIBRATION_HORIZON, with the scenario's step) with each of
-    CALIBRATION_SEEDS; rate = energy delivered / (k * horizon) and
-    limit = ceil(loss / rate). Starting from k = 1, k is set to the limit
-    found and measured again (crowding slows bigger teams) until it is
+
+def capacity(scenario: Scenario) -> Capacity:
+    """Trip times, energy per trip and the capacity limits, from simulating teams that always forage.
+
+    The scenario's colony (at most CALIBRATION_CROWD robots) is simulated
+    with k robots always foraging and the rest idle in the nest (crowding
+    it, as in a real colony), with no trickle loss and no human, so the run
+    never fails, for the scenario's horizon (at least CALIBRATION_HORIZON,
+    with its step) and each of CALIBRATION_SEEDS: once with the foragers
+    foraging on after each delivery, once with them idle after each (memory
+    cleared) and drafted again at the next step. rate = energy delivered /
+    (k * time), limit = ceil(loss / rate); from k = 1, k is set to the
+    limit found and measured again (a bigger team crowds itself) until it is
     stable (at most four rounds). Cached per world (the scenario without its
-    mechanism, human, recording, observation and robot count).
+    mechanism, human, recording and observation).
     """
-    return _by_identity(_SEEN_CAPACITY, scenario, lambda: _capacity(_world_key(scenario), scenario.robots.count))
+    return _by_identity(_SEEN_CAPACITY, scenario, lambda: _capacity(_world_key(scenario)))
 
 
 _SEEN_CAPACITY: dict[int, tuple[Scenario, Any]] = {}
@@ -246,57 +270,64 @@ def _world_key(scenario: Scenario) -> str:
     data = scenario.to_dict()
     for section in ("name", "mechanism", "human", "recording", "observation"):
         data.pop(section, None)
-    data["robots"] = {k: v for k, v in data["robots"].items() if k not in ("count", "costs", "cost_spread")}
+    data["robots"] = {k: v for k, v in data["robots"].items() if k not in ("costs", "cost_spread")}
     return json.dumps(data, sort_keys=True, default=str)
 
 
 @lru_cache(maxsize=64)
-def _capacity(key: str, robots: int) -> Capacity:
+def _capacity(key: str) -> Capacity:
     world = json.loads(key)
-    loss = float(world["energy"]["trickle_loss"])
-    capacity_j = float(world["energy"]["capacity"])
+    on = _limit(world, "redecide")
+    fresh = _limit(world, "idle")
+    trip = fresh[1]
+    late = max(0.0, 1.0 - world["energy"]["trickle_loss"] * trip / world["energy"]["capacity"]) \
+        if math.isfinite(trip) else 0.0
+    return Capacity(on[1], on[2], on[3], on[0], fresh[1], fresh[0], late)
+
+
+def _limit(world: dict, after_delivery: str) -> tuple[int, float, float, float]:
+    """(limit, trip time, energy per trip, rate) for foragers that ``after_delivery`` (redecide or idle)."""
+    loss, robots = float(world["energy"]["trickle_loss"]), int(world["robots"]["count"])
+    crowd = min(robots, CALIBRATION_CROWD)
     team, seen = 1, {}
     for _ in range(4):
         if team not in seen:
-            seen[team] = _measure(world, team)
+            seen[team] = _measure(world, team, crowd, after_delivery)
         trips, delivered, robot_seconds = seen[team]
         rate = delivered / robot_seconds if robot_seconds > 0 else 0.0
-        limit = math.ceil(loss / rate - 1e-12) if rate > 0 else robots + 1
-        limit = max(1, min(limit, robots + 1))
-        if limit == team or limit > robots:
+        limit = max(1, math.ceil(loss / rate - 1e-12)) if rate > 0 else robots + 1
+        if limit == team or limit > crowd:
             break
         team = limit
     trip = robot_seconds / trips if trips else math.inf
-    per_trip = delivered / trips if trips else 0.0
-    late = max(0.0, 1.0 - loss * trip / capacity_j) if math.isfinite(trip) else 0.0
-    return Capacity(team, trip, per_trip, rate, limit, late)
+    return min(limit, robots + 1), trip, (delivered / trips if trips else 0.0), rate
 
 
-def _measure(world: dict, team: int) -> tuple[int, float, float]:
-    """Deliveries, energy delivered and robot-seconds of ``team`` always-foraging robots, over the seeds."""
+def _measure(world: dict, team: int, crowd: int, after_delivery: str) -> tuple[int, float, float]:
+    """Deliveries, energy delivered and robot-seconds of ``team`` foragers among ``crowd`` robots."""
     from colony_abm.model import ColonyModel
-    from colony_abm.recording import EVENT_KINDS
     from colony_abm.scenario import from_mapping
 
     data = json.loads(json.dumps(world))
-    data["robots"].update(count=team, costs=[], cost_spread=0.0, speeds=[])
+    data["robots"].update(count=crowd, costs=[], cost_spread=0.0, speeds=[], after_delivery=after_delivery)
     data["energy"].update(trickle_loss=0.0, initial=data["energy"]["capacity"])
-    data["mechanism"] = {"name": "no_feedback", "params": {"cost": 1.0, "kappa": 3.0}}  # p = 1 for theta > -2
+    # thresholds on the signal s in (0, 1]: 2 forages always, -1 never
+    always = [2.0] * team + [-1.0] * (crowd - team)
+    data["mechanism"] = {"name": "response_threshold", "params": {"thresholds": always}}
     data["recording"] = {"timeseries": False, "every": 1, "snapshots": []}
+    data["human"] = {"recruitments": []}
     dt = data["time"]["horizon"] / (data["time"]["steps"] - 1)
     if data["time"]["horizon"] < CALIBRATION_HORIZON:  # a short run would see too few trips
         steps = math.ceil(CALIBRATION_HORIZON / dt) + 1
         data["time"].update(horizon=dt * (steps - 1), steps=steps)
-    data["human"] = {"recruitments": []}
     scenario = from_mapping(data)
     trips, delivered, seconds = 0, 0.0, 0.0
-    delivery = EVENT_KINDS.index("delivery")
     for seed in CALIBRATION_SEEDS:
         model = ColonyModel(scenario, seed=seed)
         model.run()
-        rows = [e for e in model.log.rows if e.kind == EVENT_KINDS[delivery]]
-        trips += len(rows)
-        delivered += sum(e.amount for e in rows)
+        amounts = [e.amount for e in model.log.rows if e.kind == "delivery"]
+        trips += len(amounts)
+        delivered += sum(amounts)
         seconds += team * model.t_end
     return trips, delivered, seconds
 
@@ -307,21 +338,24 @@ def _measure(world: dict, team: int) -> tuple[int, float, float]:
 def cascade_regime(mechanism: Any, scenario: Scenario) -> CascadeRegime:
     """Whether ``mechanism`` can leave idle robots idle while ``scenario``'s colony starves.
 
-    With N_p robots present after the scenario's recruitments, the capacity
-    limit K and theta_late from :func:`capacity`: possible iff N_p >= K (the
-    colony can be sustained at all) and some count n < K of active robots
-    stalls up to theta_late (an idle robot is not drafted in time). Robots of
-    their own cost (Remark 4) are judged by the dearest one.
+    With N_p robots present after the scenario's recruitments and the limits
+    K (foraging on), K_fresh (every trip from scratch) and theta_late from
+    :func:`capacity`: possible iff N_p >= K (the colony can be sustained at
+    all), forage dominance lies at or above theta_late, and some count
+    n < K_fresh of active robots stalls up to theta_late: the N_p - n idle
+    robots are expected to be drafted fewer than K_fresh - n times by then
+    (those active, re-deciding after each delivery, may be too few). Robots of their own cost (Remark 4) are
+    judged by the dearest one.
     """
     cap = capacity(scenario)
-    present = max(1, scenario.robots.count - sum(int(r["count"]) for r in scenario.human.recruitments))
+    present = present_after_recruitments(scenario)
     mechanism = _dearest(mechanism, scenario)
     name, feedback = mechanism.name, getattr(mechanism, "feedback", "?")
     pace = scenario.energy.trickle_loss * scenario.time.dt / scenario.energy.capacity
     try:
         dominance = forage_dominance(mechanism, present)
         stall = stall_count(mechanism, present, cap.theta_late, pace)
-        stalled = _stalled_counts(mechanism, present, cap.limit, cap.theta_late, pace)
+        stalled = _stalled_counts(mechanism, present, cap.fresh_limit, cap.theta_late, pace)
     except (NotImplementedError, AttributeError, TypeError):  # a mechanism without probability()
         return CascadeRegime(name, feedback, False, "no theory for this mechanism (it has no "
                              "per-robot probability to analyse)", math.nan, math.nan, cap.limit)
@@ -338,10 +372,12 @@ def cascade_regime(mechanism: Any, scenario: Scenario) -> CascadeRegime:
                              "every idle robot is drafted in time")
     if not stalled:
         return regime(False, f"forage dominance at theta = {_fmt(dominance)} is out of reach ({late}), but "
-                             f"at every count below the capacity limit {cap.limit} idle robots are drafted")
+                             f"at every count below {cap.fresh_limit} (the robots needed when each trip "
+                             "starts from scratch) idle robots are drafted")
     where = _counts(stalled)
     return regime(True, f"forage dominance at theta = {_fmt(dominance)} is out of reach ({late}) and with "
-                        f"{where} active (capacity limit {cap.limit}) idle robots stay idle")
+                        f"{where} active (fewer than the {cap.fresh_limit} needed when each trip starts "
+                        "from scratch) idle robots stay idle")
 
 
 def _dearest(mechanism: Any, scenario: Scenario) -> Any:
