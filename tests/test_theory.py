@@ -107,7 +107,8 @@ def test_with_kappa_0_and_beyond():
     assert "n = 0 active" in kappa0["positive_feedback_best_response"].reason
     assert kappa0["positive_feedback_best_response"].stall_count == -1.0  # one robot alone: 0.13 > 0.05
     noiseless = theory.regimes(paper, {"kappa": 0.0, "sigma": 0.0}, ["positive_feedback_best_response"])[0]
-    assert noiseless.possible and noiseless.stall_count == 0.0
+    late = theory.capacity(paper).theta_late
+    assert noiseless.possible and noiseless.stall_count == math.floor((1.0 - late) / 0.05)  # = 2
     below = {r.mechanism: r for r in theory.regimes(paper, {"kappa": -0.25})}
     assert below["positive_feedback_best_response"].possible
     assert below["positive_feedback_best_response"].stall_count == 4.0
