@@ -1,15 +1,18 @@
 """The analyses a report can hold, registered by name."""
 
+from colony_abm.report.analyses.attribution import Attribution
 from colony_abm.report.analyses.claims import Claims
 from colony_abm.report.analyses.effects import EffectSizes
+from colony_abm.report.analyses.effort import Effort
 from colony_abm.report.analyses.energy import EnergyOverTime
 from colony_abm.report.analyses.failure import FailureProbability
 from colony_abm.report.analyses.hysteresis import Hysteresis
+from colony_abm.report.analyses.phase import PhaseDiagram
 from colony_abm.report.analyses.provenance import Provenance
 from colony_abm.report.analyses.survival import Survival
 
-REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, EnergyOverTime,
-                                       Hysteresis, EffectSizes, Claims)}
+REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
+                                       EnergyOverTime, Hysteresis, EffectSizes, Effort, Claims)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
