@@ -138,12 +138,16 @@ def _monotone_dominance(mechanism: MonotoneUtility, n_present: int) -> float:
     return min(at_n, c - mechanism.kappa - mechanism.lam * mechanism._f_inf)
 
 
-def _numeric_dominance(mechanism: Any, n_present: int, top: float = 4.0) -> float:
-    """Bisection on theta in [-1, top] of min over n of p(n, theta) >= 1 - EPSILON_P (p rising in theta)."""
+def _numeric_dominance(mechanism: Any, n_present: int) -> float:
+    """Bisection on the reachable theta in [0, 1] of min over n of p(n, theta) >= 1 - EPSILON_P.
+
+    For a mechanism without a closed form here; p must not fall as theta
+    rises. math.inf if it is not dominant even just below 1, -math.inf if it is at 0.
+    """
     def dominant(theta: float) -> bool:
         return min(mechanism.probability(n, theta, n_present) for n in range(n_present)) >= 1.0 - EPSILON_P
 
-    lo, hi = -1.0, top
+    lo, hi = 0.0, 1.0 - 1e-9
     if not dominant(hi):
         return math.inf
     if dominant(lo):
@@ -356,9 +360,9 @@ def cascade_regime(mechanism: Any, scenario: Scenario) -> CascadeRegime:
         dominance = forage_dominance(mechanism, present)
         stall = stall_count(mechanism, present, cap.theta_late, pace)
         stalled = _stalled_counts(mechanism, present, cap.fresh_limit, cap.theta_late, pace)
-    except (NotImplementedError, AttributeError, TypeError):  # a mechanism without probability()
-        return CascadeRegime(name, feedback, False, "no theory for this mechanism (it has no "
-                             "per-robot probability to analyse)", math.nan, math.nan, cap.limit)
+    except Exception as exc:  # no probability(), or one that rejects a theta: never break a run
+        return CascadeRegime(name, feedback, False, "no theory for this mechanism (probing its "
+                             f"probability failed: {type(exc).__name__})", math.nan, math.nan, cap.limit)
     late = f"theta_late = {cap.theta_late:.3f}"
 
     def regime(possible: bool, reason: str) -> CascadeRegime:
