@@ -39,6 +39,9 @@ KINDS = ("survived", "pre_removal", "capacity", "coordination")
 
 _DRAFT, _DELIVER_IDLE, _RECRUIT = (EVENT_KINDS.index(k) for k in ("draft", "deliver_idle", "recruit"))
 _IDLE_CODE = STATE_NAMES.index("Idle")
+_ACTIVE_DELTA = np.zeros(len(EVENT_KINDS), dtype=np.int64)   # per event kind: change of the active count
+_ACTIVE_DELTA[[_DRAFT, _DELIVER_IDLE]] = (1, -1)
+_IDLE_DELTA = -_ACTIVE_DELTA                                    # a draft leaves Idle, deliver_idle enters it
 _ACTIVE_CODES = [STATE_NAMES.index("Forage"), STATE_NAMES.index("Return")]
 
 
@@ -60,12 +63,13 @@ class Counts:
 
 def counts(events: pd.DataFrame, robots: int) -> Counts:
     """The idle and active counts over time, from the state-change events (all robots idle at 0)."""
-    kinds = events["kind"].array.codes
-    src = events["from_state"].array.codes
-    d_active = np.where(kinds == _DRAFT, 1, 0) - (kinds == _DELIVER_IDLE) \
-        - ((kinds == _RECRUIT) & np.isin(src, _ACTIVE_CODES))
-    d_idle = -(kinds == _DRAFT).astype(np.int64) + (kinds == _DELIVER_IDLE) \
-        - ((kinds == _RECRUIT) & (src == _IDLE_CODE))
+    kinds = events["kind"].array.codes.astype(np.intp)
+    d_active, d_idle = _ACTIVE_DELTA[kinds], _IDLE_DELTA[kinds]
+    taken = np.flatnonzero(kinds == _RECRUIT)
+    if taken.size:  # a recruit leaves the state it was in
+        src = events["from_state"].array.codes[taken]
+        d_active[taken] = -np.isin(src, _ACTIVE_CODES).astype(np.int64)
+        d_idle[taken] = -(src == _IDLE_CODE).astype(np.int64)
     t = events["t"].to_numpy()
     return Counts(np.r_[0.0, t], np.r_[robots, robots + np.cumsum(d_idle)].astype(np.float64),
                   np.r_[0, np.cumsum(d_active)].astype(np.float64))
