@@ -69,6 +69,8 @@ def test_attribution_counts_every_run_once_and_splits_by_regime(data):
     assert pooled["runs"].sum() == len(data.summary)
     assert (pooled[["survived", "pre_removal", "capacity", "coordination"]].sum(axis=1) == pooled["runs"]).all()
     assert "**The rule.**" in section.text and "0.5 robots were idle" in section.text
+    by_theory = section.results["by_theory"]
+    assert set(by_theory["theory"]) == {"possible", "excluded"} and by_theory["runs"].sum() == len(data.summary)
 
 
 def test_the_coordination_share_is_among_post_removal_failures_with_a_wilson_interval():
@@ -87,8 +89,15 @@ def test_effort_gives_a_table_and_survival_against_effort(data):
     assert section.figures[0].name == "effort_survival"
 
 
-def test_a_report_without_a_regime_column_splits_by_dominance_theta(data, tmp_path):
+def test_without_a_regime_column_runs_split_by_their_mechanism_parameters(data):
     plain = ResultSet(data.summary.drop(columns=["regime"]), None, data.errors, data.manifest)
+    section = Attribution().run(plain, Context())
+    assert section.results["regime"] == "mechanism_params"
+    assert set(section.results["pooled"]["regime"]) == {"kappa=0.25", "kappa=0.0"}
+
+
+def test_without_regime_or_parameters_runs_split_by_dominance_theta(data, tmp_path):
+    plain = ResultSet(data.summary.drop(columns=["regime", "mechanism_params"]), None, data.errors, data.manifest)
     section = Attribution().run(plain, Context())
     assert section.results["regime"] == "dominance_theta"
     page = build_report(plain, tmp_path, None)

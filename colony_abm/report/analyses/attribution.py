@@ -70,6 +70,10 @@ class Attribution:
         pooled = attribution_table(summary, [MECHANISM, *groups], context.level)
         cells = attribution_table(summary, [MECHANISM, *groups, RECRUITED], context.level)
         section = Section(self.title, results={"pooled": pooled, "cells": cells, "regime": source})
+        if "cascade_possible" in summary:
+            verdict = summary.assign(theory=summary["cascade_possible"].map({True: "possible", False: "excluded"}))
+            by_theory = attribution_table(verdict, [MECHANISM, *groups, "theory"], context.level)
+            section.results["by_theory"] = by_theory
         text = [RULE]
         if source:
             text.append(f"Runs are split by regime (`{source}`).")
@@ -77,6 +81,10 @@ class Attribution:
         section.text = "\n\n".join(text)
         section.tables.append(("Failure kinds per mechanism" + (" and regime" if source else "")
                                + ", pooled over robots recruited", _shown(pooled)))
+        if "by_theory" in section.results:
+            section.tables.append(("Failure kinds where theory says a coordination failure is possible or "
+                                   "excluded (the runs' own verdicts)",
+                                   _shown(section.results["by_theory"]).drop(columns=["theory: cascade possible"])))
         section.tables.append(("Failure kinds per design point", _shown(cells)))
         return section
 

@@ -2,9 +2,10 @@
 
 The regime of a run is, in this order: the recipe's option ``parameter``
 (any summary column, say a factor ``mechanism.params.gamma``); a ``regime``
-column (an experiment's named regimes); or, when it varies, the theory's
-``dominance_theta`` (rounded to 3 decimals), which tells the regimes apart
-whatever the experiment called them. None when none of these varies.
+column (an experiment's named regimes); ``mechanism_params`` (the run's
+mechanism parameters as given, "kappa=0.0, lambda=30.0") when they vary; or,
+when it varies, the theory's ``dominance_theta`` (rounded to 3 decimals).
+None when none of these varies.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import pandas as pd
 from colony_abm.errors import ScenarioError
 
 REGIME = "regime"
+PARAMS = "mechanism_params"
 DOMINANCE = "dominance_theta"
 
 
@@ -23,7 +25,7 @@ def regime_column(summary: pd.DataFrame, parameter: str | None = None) -> str | 
         if parameter not in summary:
             raise ScenarioError(f"recipe.options: parameter {parameter!r} is not a column of the summary")
         return parameter
-    for column in (REGIME, DOMINANCE):
+    for column in (REGIME, PARAMS, DOMINANCE):
         if column in summary and summary[column].nunique(dropna=False) > 1:
             return column
     return None
