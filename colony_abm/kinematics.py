@@ -1,8 +1,14 @@
-"""One kinematic step: plan, move, project, charge the motion, detect arrivals.
+"""One kinematic step: plan, move through the safety step, charge the motion, detect arrivals.
 
+The safety step is the scenario's ``safety.filter``: ``cbf``, the published
+simulation's velocity filter (:mod:`colony_abm.barrier`), or ``overlap``, a
+free move followed by the overlap projection (:mod:`colony_abm.separation`).
 Every metre a robot moves in a step, whether by its own motion or by being
 pushed aside in the safety step, is added to its energy deficit (at
-``cost_per_metre``) and to its odometer.
+``cost_per_metre``) and to its odometer. A returning robot arrives where it
+stands after the move (``timing.delivery = "on_entry"``) or where it stood at
+the step's start (``"next_step"``: the published simulation delivers one step
+after the robot enters the nest, the robot making that step's move home first).
 
 The whole step is one compiled call (:func:`step`): for the paper's 12 robots
 the cost of a call is dominated by dispatch, so the kernel takes few
@@ -15,22 +21,26 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from colony_abm import foraging
+from colony_abm import barrier, foraging
 from colony_abm.separation import MOVABLE, project, project_restless
 
 # indices into the constants array
-HORIZON, DT, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR, INDEXED = range(10)
+(HORIZON, DT, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR, INDEXED, CBF, GAIN, LEAD, AIM,
+ SEQUENTIAL, LATE) = range(16)
 
 
 def constants(scenario, dt: float) -> np.ndarray:
     """The step's constants, in the order of the index names above."""
-    r = scenario.robots
+    r, safety = scenario.robots, scenario.safety
     return np.array([
         r.sensing_horizon, dt, scenario.arena.nest_radius,
         scenario.arena.radius - r.radius, r.cost_per_metre, r.radius,
-        scenario.safety.tolerance, scenario.safety.max_iterations,
+        safety.tolerance, safety.max_iterations,
         1.0 if scenario.slips.polar_heading else 0.0,
         1.0 if indexed(scenario) else 0.0,
+        1.0 if safety.filter == "cbf" else 0.0, safety.gain, safety.speed_term * r.max_speed, safety.aim,
+        1.0 if safety.order == "index" else 0.0,
+        1.0 if scenario.timing.delivery == "next_step" else 0.0,
     ])
 
 
@@ -49,32 +59,45 @@ def indexed(scenario) -> bool:
 
 
 @njit(cache=True)
-def advance(z, before, want, role, deficit, odometer, restless, cost_per_metre, radius, limit,
-            tolerance, max_iterations, indexed):
-    """Apply ``want``, run the safety projection, charge the distance; return sweeps used.
+def advance(z, before, want, role, deficit, odometer, restless, speed, c):
+    """Move every robot through the safety step and charge the distance.
 
-    ``restless`` carries the grid projection's knowledge of who moved from one step to the next.
+    Returns how many robots the safety step left unresolved (overlap: 1 if
+    the projection ran out of sweeps; cbf: the robots whose problem was
+    infeasible). ``restless`` carries the grid projection's knowledge of who
+    moved from one step to the next.
     """
+    indexed = c[INDEXED] > 0.0
     for i in range(z.size):
         before[i] = z[i]
+    if c[CBF] > 0.0:
+        unresolved = barrier.apply(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD],
+                                   c[AIM], c[SEQUENTIAL] > 0.0, indexed)
+    else:
+        unresolved = 1 if _overlap(z, want, role, restless, c, indexed) > int(c[MAX_SWEEPS]) else 0
+    for i in range(z.size):
+        if role[i] == MOVABLE:
+            moved = abs(z[i] - before[i])
+            deficit[i] += c[COST] * moved
+            odometer[i] += moved
+    return unresolved
+
+
+@njit(cache=True)
+def _overlap(z, want, role, restless, c, indexed):
+    """Apply ``want``, then the overlap projection; return the sweeps used."""
+    for i in range(z.size):
         if role[i] == MOVABLE and want[i] != 0.0:
             z[i] += want[i]
             restless[i] = True
     if indexed:
-        sweeps = project_restless(z, role, radius, limit, tolerance, max_iterations, restless)
-    else:
-        sweeps = project(z, role, radius, limit, tolerance, max_iterations, False)
-    for i in range(z.size):
-        if role[i] == MOVABLE:
-            moved = abs(z[i] - before[i])
-            deficit[i] += cost_per_metre * moved
-            odometer[i] += moved
-    return sweeps
+        return project_restless(z, role, c[RADIUS], c[EDGE], c[TOLERANCE], int(c[MAX_SWEEPS]), restless)
+    return project(z, role, c[RADIUS], c[EDGE], c[TOLERANCE], int(c[MAX_SWEEPS]), False)
 
 
 @njit(cache=True)
 def step(points, reals, codes, flags, event_source, sources, c):
-    """One whole kinematic step on the swarm's blocks; return (sweeps used, total deficit, events raised).
+    """One whole kinematic step on the swarm's blocks; return (robots unresolved, total deficit, events raised).
 
     The blocks are :class:`colony_abm.robots.Swarm`'s, row by row:
     ``points`` = (z, memory, wanted displacement, position before), ``reals``
@@ -91,13 +114,12 @@ def step(points, reals, codes, flags, event_source, sources, c):
     indexed = c[INDEXED] > 0.0
     foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
                   c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, indexed, want, event, event_source)
-    sweeps = advance(z, before, want, role, deficit, odometer, restless, c[COST], c[RADIUS], c[EDGE],
-                     c[TOLERANCE], int(c[MAX_SWEEPS]), indexed)
-    foraging.arrivals(z, state, c[NEST], event)
+    unresolved = advance(z, before, want, role, deficit, odometer, restless, speed, c)
+    foraging.arrivals(before if c[LATE] > 0.0 else z, state, c[NEST], event)
     total = 0.0
     raised = 0
     for i in range(z.size):
         total += deficit[i]
         if event[i] != foraging.NOTHING:
             raised += 1
-    return sweeps, total, raised
+    return unresolved, total, raised

@@ -84,7 +84,11 @@ class ColonyModel(mesa.Model):
         self.edge = s.arena.radius - s.robots.radius
         self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
         self._constants = kinematics.constants(s, self.dt)
-        self._max_sweeps = s.safety.max_iterations
+        timing = s.timing
+        self._draft_later = timing.draft_moves == "next_step"
+        self._signal_at_start = timing.redecision == "step_start"
+        self._late_delivery = timing.delivery == "next_step"
+        self._signal = (0, 0.0)  # (n, theta) broadcast at the current step's start
         sw = self.swarm  # the compiled step's arguments: arrays changed in place only, so bound once
         self._step_arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, self.sources.z,
                              self._constants)
@@ -190,16 +194,34 @@ class ColonyModel(mesa.Model):
     # ------------------------------------------------------------ phases
 
     def tick(self) -> None:
-        """Decisions of the idle robots, then one kinematic step and its events."""
+        """Decisions of the idle robots, then one kinematic step and its events.
+
+        The drafted robots switch to Forage before the step's move, or after it
+        when ``timing.draft_moves`` is ``next_step`` (they then stand still in it).
+        """
         swarm = self.swarm
         self.rng.random(None, FLOAT64, swarm.uniforms)  # decisions, then the random walk (positional: faster)
-        self._decide(swarm.decision_draws)
-        sweeps, self.deficit_total, raised = kinematics.step(*self._step_arrays)
-        if sweeps > self._max_sweeps:
+        if self._signal_at_start:
+            self._signal = (self.n_active, self.theta())
+        drafts = self._decide(swarm.decision_draws)
+        if drafts and not self._draft_later:
+            self._draft(drafts)
+        unresolved, self.deficit_total, raised = kinematics.step(*self._step_arrays)
+        if unresolved:
             self.unresolved_steps += 1
+        if drafts and self._draft_later:
+            self._draft(drafts)
         if raised:
             self._handle_events()
         self.check_failure()
+
+    def _draft(self, drafts: list[tuple[int, complex | None]]) -> None:
+        """Send the drafted robots foraging (toward a target, when the authority gave one)."""
+        for i, target in drafts:
+            self.switch(i, State.FORAGE, "draft")
+            if target is not None:
+                self.swarm.memory[i] = target
+                self.swarm.has_memory[i] = True
 
     def _handle_events(self) -> None:
         event = self.swarm.event
@@ -209,35 +231,33 @@ class ColonyModel(mesa.Model):
             else:
                 processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
 
-    def _decide(self, u: np.ndarray) -> None:
-        """Every idle robot decides whether to start foraging (or the authority sends some)."""
+    def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
+        """Which idle robots start foraging (or whom the authority sends where), in index order."""
         if self.centralised:
-            self._assign()
-        elif self.uniform:
+            return self._assign()
+        if self.uniform:
             c = self.counts
             idle, active = c[IDLE], c[FORAGE] + c[RETURN]
             p = checked_probability(self.mechanism, active, self.colony.theta(self.deficit_total), idle + active)
             self.last_p = p
             if p > 0.0 and idle:
                 # Plain Python on the 12-element arrays: the same robots as a mask, in index order.
-                for i, (state, x) in enumerate(zip(self.swarm.state.tolist(), u.tolist(), strict=True)):
-                    if state == IDLE and x < p:
-                        self.switch(i, State.FORAGE, "draft")
-        else:
-            idle = np.flatnonzero(self.swarm.state == IDLE)
-            if idle.size == 0:
-                self.last_p = math.nan
-                return
-            p = checked_probabilities(self.mechanism, self.decision(idle, self.n_active))
-            self.last_p = float(p.mean())
-            for i in idle[u[idle] < p]:
-                self.switch(int(i), State.FORAGE, "draft")
+                return [(i, None) for i, (state, x) in enumerate(zip(self.swarm.state.tolist(), u.tolist(),
+                                                                     strict=True)) if state == IDLE and x < p]
+            return []
+        idle = np.flatnonzero(self.swarm.state == IDLE)
+        if idle.size == 0:
+            self.last_p = math.nan
+            return []
+        p = checked_probabilities(self.mechanism, self.decision(idle, self.n_active))
+        self.last_p = float(p.mean())
+        return [(int(i), None) for i in idle[u[idle] < p]]
 
-    def decision(self, robots: np.ndarray, n_others: int) -> Decision:
-        """What ``robots`` know now: n and theta as each observes them, their own attributes."""
+    def decision(self, robots: np.ndarray, n_others: int, theta: float | None = None) -> Decision:
+        """What ``robots`` know: n and theta (now, unless given) as each observes them, their own attributes."""
         k = robots.size
         n = np.full(k, float(n_others))
-        theta = np.full(k, self.theta())
+        theta = np.full(k, self.theta() if theta is None else theta)
         obs = self.scenario.observation
         if self.noisy:
             eps = self.rng.standard_normal((2, k))
@@ -246,11 +266,11 @@ class ColonyModel(mesa.Model):
         attrs = {name: values[robots] for name, values in self.attributes.items()}
         return Decision(robots, n, theta, self.n_present, self.swarm.cost[robots], attrs)
 
-    def _assign(self) -> None:
-        """A centralised mechanism's decision epoch: send the robots it chooses to their sources."""
+    def _assign(self) -> list[tuple[int, complex | None]]:
+        """A centralised mechanism's decision epoch: the robots it sends, each with its source."""
         self.last_p = math.nan
         if self.env.now + 1e-9 < self._next_epoch:
-            return
+            return []
         self._next_epoch = self.env.now + self.mechanism.epoch
         idle = np.flatnonzero(self.swarm.state == IDLE)
         present = np.isfinite(self.sources.z)
@@ -260,11 +280,7 @@ class ColonyModel(mesa.Model):
         chosen = checked_assignment(self.mechanism, plan.robots, idle)
         self.solve_seconds.append(plan.solve_seconds)
         self.last_p = chosen.size / idle.size if idle.size else math.nan
-        for i, target in zip(plan.robots, plan.targets, strict=True):
-            i = int(i)
-            self.switch(i, State.FORAGE, "draft")
-            self.swarm.memory[i] = target
-            self.swarm.has_memory[i] = True
+        return [(int(i), target) for i, target in zip(plan.robots, plan.targets, strict=True)]
 
     def _pick_up(self, i: int, j: int) -> None:
         s = self.scenario
@@ -297,13 +313,20 @@ class ColonyModel(mesa.Model):
         self.sources.restore(j, self.rng if new_place else None)
 
     def deliver(self, robot: Robot) -> None:
-        """Robot delivers its source: J gains energy - deficit; then it re-decides or idles."""
+        """Robot delivers its source: J gains energy - deficit; then it re-decides or idles.
+
+        A delivery in the step after the robot entered the nest (``timing.delivery
+        = "next_step"``) comes before that step's move, as in the published
+        simulation: the move is charged to the robot's next trip.
+        """
         i = robot.index
         swarm = self.swarm
-        brought = self.scenario.sources.energy - swarm.deficit[i]
+        fresh = self._moved_this_step(i) if self._late_delivery else 0.0
+        spent = swarm.deficit[i] - fresh
+        brought = self.scenario.sources.energy - spent
         self.colony.deliver(brought)
-        self.deficit_total -= swarm.deficit[i]
-        swarm.deficit[i] = 0.0
+        self.deficit_total -= spent
+        swarm.deficit[i] = fresh
         self._deliveries.pop(i, None)
         self.log.event(self.env.now, i, "delivery", amount=brought)
         if self._keeps_foraging(i):
@@ -313,15 +336,24 @@ class ColonyModel(mesa.Model):
             swarm.has_memory[i] = False
         self.check_failure()
 
+    def _moved_this_step(self, i: int) -> float:
+        """The deficit robot i's move of this step added."""
+        return self.scenario.robots.cost_per_metre * abs(self.swarm.z[i] - self.swarm.points[3][i])
+
     def _keeps_foraging(self, i: int) -> bool:
-        """The post-delivery decision: the robot decides alone, not counting itself."""
+        """The post-delivery decision: the robot decides alone, not counting itself.
+
+        It sees n and theta as broadcast at the step's start (``timing.redecision
+        = "step_start"``, the published simulation) or as they are after its delivery.
+        """
         if self.scenario.robots.after_delivery == "idle" or self.centralised:
             return False
-        others = self.n_active - 1 + (1 if self.scenario.slips.double_count else 0)
+        n, theta = self._signal if self._signal_at_start else (self.n_active, self.theta())
+        others = n - 1 + (1 if self.scenario.slips.double_count else 0)
         if self.uniform:
-            p = checked_probability(self.mechanism, others, self.theta(), self.n_present)
+            p = checked_probability(self.mechanism, others, theta, self.n_present)
         else:
-            p = float(checked_probabilities(self.mechanism, self.decision(np.array([i]), others))[0])
+            p = float(checked_probabilities(self.mechanism, self.decision(np.array([i]), others, theta))[0])
         return bool(self.rng.random() < p)
 
     def trickle(self) -> None:

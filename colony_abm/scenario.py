@@ -122,13 +122,40 @@ class Observation:
 
 @dataclass(frozen=True)
 class Safety:
-    """The pairwise-separation projection that stands in for the paper's CBF."""
+    """The safety step: the published control-barrier-function filter, or an overlap projection (docs/safety.md)."""
 
-    max_iterations: int = _spec(200, ge=1, doc="bound on projection sweeps per step")
-    tolerance: float = _spec(1e-3, gt=0, doc="largest overlap left after projection, m")
+    filter: str = _spec("cbf", choices=("cbf", "overlap"),
+                        doc="cbf: each robot's velocity projected onto its barrier constraints, as the "
+                            "published simulation; overlap: move freely, then push overlapping pairs apart")
+    gain: float = _spec(0.5, ge=0, doc="cbf: barrier gain g (pairs g^2 h, the arena g h)")
+    speed_term: float = _spec(0.5, ge=0, doc="cbf: the pair barrier is d^2 - (2 r)^2 - speed_term v_max d, s")
+    order: str = _spec("index", choices=("index", "simultaneous"),
+                       doc="cbf: robots filtered in index order, each seeing those before it moved; "
+                           "or all against the step's start")
+    aim: float = _spec(1.0, gt=0, doc="cbf: the filter minimises |u - aim u_d|^2 (the published code's "
+                                      "linear term aims at 2)")
+    max_iterations: int = _spec(200, ge=1, doc="overlap: bound on projection sweeps per step")
+    tolerance: float = _spec(1e-3, gt=0, doc="overlap: largest overlap left after projection, m")
     index: str = _spec("auto", choices=("auto", "grid", "brute"),
                        doc="how neighbours and sources are found: a spatial grid or a scan of all "
                            "(identical runs; the scan costs O(N^2)); auto: the scan for tiny swarms")
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Where in a step things happen, when colony_abm's and the published simulation's order differ.
+
+    The defaults are the published simulation's (see docs/safety.md for what each changes).
+    """
+
+    redecision: str = _spec("step_start", choices=("step_start", "after_delivery"),
+                            doc="the theta and n a delivering robot re-decides with: those broadcast at "
+                                "the step's start, or those after its own delivery")
+    delivery: str = _spec("next_step", choices=("next_step", "on_entry"),
+                          doc="a returning robot delivers in the step after it enters the nest (making "
+                              "that step's move home first), or as it enters")
+    draft_moves: str = _spec("next_step", choices=("next_step", "same_step"),
+                             doc="a drafted robot starts moving in the next step, or in the step it is drafted")
 
 
 @dataclass(frozen=True)
@@ -180,6 +207,7 @@ class Scenario:
     mechanism: Mechanism = field(default_factory=Mechanism)
     observation: Observation = field(default_factory=Observation)
     safety: Safety = field(default_factory=Safety)
+    timing: Timing = field(default_factory=Timing)
     human: Human = field(default_factory=Human)
     recording: Recording = field(default_factory=Recording)
     slips: Slips = field(default_factory=Slips)
