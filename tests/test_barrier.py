@@ -1,0 +1,228 @@
+"""The CBF safety filter: an exact 2-D QP, the published barrier, the same run on either index."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog, minimize, nnls
+
+from colony_abm import layout, load, run
+from colony_abm.barrier import apply, reach, solve
+from colony_abm.errors import ScenarioError
+from colony_abm.scenario import parse_override
+from colony_abm.separation import ABSENT, MOVABLE, OBSTACLE
+
+RADIUS, LIMIT, GAIN, LEAD, DT = 0.25, 29.75, 0.5, 0.5, 1800 / 1799
+D0 = (LEAD + np.sqrt(LEAD**2 + 16 * RADIUS**2)) / 2  # where the pair barrier d^2 - 4 r^2 - lead d is 0
+
+
+def problem(seed: int, m: int, feasible: bool):
+    """A random 2-D QP: a target a and m half-planes n . u <= b (around a known point if ``feasible``)."""
+    rng = np.random.default_rng(seed)
+    a = complex(*rng.normal(0.0, 1.5, 2))
+    normals = (rng.normal(size=m) + 1j * rng.normal(size=m)) * rng.choice([0.1, 1.0, 10.0], size=m)
+    if feasible:
+        inside = complex(*rng.normal(0.0, 1.0, 2))
+        rhs = normals.real * inside.real + normals.imag * inside.imag + rng.exponential(0.5, m) * (rng.random(m) < 0.7)
+    else:
+        rhs = rng.normal(0.0, 2.0, m)
+    return a, normals, rhs
+
+
+def as_matrix(normals):
+    return np.column_stack([normals.real, normals.imag])
+
+
+def objective(u: np.ndarray, a: complex) -> float:
+    return float((u[0] - a.real) ** 2 + (u[1] - a.imag) ** 2)
+
+
+def reference(a, normals, rhs):
+    """scipy's SLSQP from the origin and from a, the better of the two feasible answers."""
+    A = as_matrix(normals)
+    best = None
+    for start in ([0.0, 0.0], [a.real, a.imag]):
+        res = minimize(lambda u: objective(u, a), start, jac=lambda u: 2 * (u - [a.real, a.imag]),
+                       constraints=[{"type": "ineq", "fun": lambda u: rhs - A @ u, "jac": lambda u: -A}],
+                       method="SLSQP", options={"ftol": 1e-15, "maxiter": 500})
+        if np.all(A @ res.x <= rhs + 1e-9) and (best is None or res.fun < best.fun):
+            best = res
+    return best
+
+
+@settings(max_examples=3000, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 12))
+def test_the_solver_is_exact_on_random_feasible_problems(seed, m):
+    a, normals, rhs = problem(seed, m, feasible=True)
+    u, ok = solve(a, normals, rhs, m)
+    assert ok
+    A, x = as_matrix(normals), np.array([u.real, u.imag])
+    scale = np.abs(normals) * (abs(a) + 1) + np.abs(rhs)
+    assert np.all(A @ x - rhs <= 1e-9 * scale)  # feasible
+    ours, ref = objective(x, a), reference(a, normals, rhs)
+    assert ref is not None
+    assert ours <= ref.fun + 1e-9 * (1 + ref.fun)  # never worse than the general solver
+    assert ours == pytest.approx(ref.fun, rel=1e-8, abs=1e-8)
+    # and optimal outright: a - u is a nonnegative combination of the active normals (KKT)
+    active = A @ x - rhs >= -1e-7 * scale
+    if active.any():
+        _, residual = nnls(A[active].T, np.array([a.real, a.imag]) - x)
+        assert residual <= 1e-7 * (1 + abs(a))
+    else:
+        assert u == a
+
+
+@settings(max_examples=1000, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 8))
+def test_the_solver_says_infeasible_only_when_no_velocity_satisfies_every_constraint(seed, m):
+    a, normals, rhs = problem(seed, m, feasible=False)
+    u, ok = solve(a, normals, rhs, m)
+    lp = linprog(np.zeros(2), A_ub=as_matrix(normals), b_ub=rhs, bounds=[(None, None)] * 2, method="highs")
+    if ok:
+        assert lp.status == 0
+        ref = reference(a, normals, rhs)
+        x = np.array([u.real, u.imag])
+        assert objective(x, a) == pytest.approx(ref.fun, rel=1e-8, abs=1e-8)
+    else:
+        assert lp.status == 2  # infeasible
+
+
+def test_a_robot_approaching_a_standing_robot_head_on_slows_to_a_stop_short_of_contact():
+    z = np.array([0.0 + 0j, 10.0 + 0j])
+    role = np.full(2, MOVABLE, dtype=np.int8)
+    speed = np.ones(2)
+    want = np.array([1.0 * DT + 0j, 0.0])  # robot 0 wants full speed toward robot 1, which stands
+    gaps, speeds = [], []
+    for _ in range(60):
+        before = z.copy()
+        assert apply(z, before, want, role, speed, DT, RADIUS, LIMIT, GAIN, LEAD, 1.0, True, False) == 0
+        gaps.append(abs(z[1] - z[0]))
+        speeds.append(abs(z[0] - before[0]) / DT)
+    assert z[1] == 10.0  # the standing robot never moves
+    assert np.all(np.diff(gaps) < 0) and gaps[-1] > D0 > 2 * RADIUS  # closer every step, never touching
+    assert gaps[-1] == pytest.approx(D0, abs=1e-3) and speeds[-1] < 1e-3  # it has come to a stop
+    # the published cap toward a neighbour at d: (d^2 - 4 r^2 - d v_max / 2) / (8 d), full speed beyond 8.5 m
+    d = gaps[:-1]
+    np.testing.assert_allclose(speeds[1:], np.minimum(1.0, (np.square(d) - 0.25 - 0.5 * np.array(d)) / (8 * np.array(d))))
+
+
+def test_the_published_figures_of_the_speed_cap():
+    cap = [(d * d - 4 * RADIUS**2 - d * LEAD) / (8 * d) for d in (2.0, 5.0)]
+    assert cap == pytest.approx([0.17, 0.56], abs=0.01)
+    assert D0 == pytest.approx(0.81, abs=0.005)
+    assert reach(1.0, GAIN**2, 4 * RADIUS**2, LEAD) == pytest.approx(8.5, abs=0.05)
+    assert reach(0.0, GAIN**2, 4 * RADIUS**2, LEAD) == pytest.approx(D0)
+
+
+def test_idle_robots_stand_obstacles_never_move_absent_robots_take_no_part():
+    z = np.array([0.0 + 0j, 1.0 + 0j, 2.0 + 0j, 0.5 + 0j])
+    role = np.array([MOVABLE, OBSTACLE, MOVABLE, ABSENT], dtype=np.int8)
+    want = np.array([0.0, 1.0, -1.0, 0.0], dtype=complex)  # 2 heads for the obstacle; 3 is absent, 0.5 m from 0
+    before = z.copy()
+    apply(z, before, want, role, np.ones(4), 1.0, RADIUS, LIMIT, GAIN, LEAD, 1.0, True, False)
+    assert z[0] == 0.0 and z[1] == 1.0 and z[3] == 0.5
+    assert 1.0 + D0 <= z[2].real < 2.0 and z[2].imag == 0.0  # slowed by the obstacle, stopped short of d0
+
+
+@pytest.mark.parametrize("n", [12, 100, 1000, 5000])
+def test_robots_starting_in_the_nest_are_feasible_and_stand_still(n):
+    nest = 5.0 * np.sqrt(n / 12)
+    z = layout.start_positions(n, nest, RADIUS)
+    gaps = np.abs(z[:, None] - z[None, :]) + np.eye(n) * 99 if n <= 1000 else None
+    if gaps is not None:
+        assert gaps.min() > D0  # 4 r apart on their rings: every barrier starts positive
+    before = z.copy()
+    role = np.full(n, MOVABLE, dtype=np.int8)
+    assert apply(z, before, np.zeros(n, complex), role, np.ones(n), DT, RADIUS, 30 * np.sqrt(n / 12) - RADIUS,
+                 GAIN, LEAD, 1.0, True, True) == 0
+    assert np.array_equal(z, before)
+
+
+def test_a_pair_nearer_than_the_barrier_allows_is_counted_and_gets_no_closer():
+    z = np.array([0.0 + 0j, 0.4 + 0j, -0.4 + 0j])  # robot 0 wedged between two, both nearer than d0
+    role = np.array([MOVABLE, OBSTACLE, OBSTACLE], dtype=np.int8)
+    before = z.copy()
+    assert apply(z, before, np.array([0.3, 0, 0], dtype=complex), role, np.ones(3), 1.0, RADIUS, LIMIT,
+                 GAIN, LEAD, 1.0, True, False) == 1
+    assert abs(z[1] - z[0]) >= 0.4 - 1e-12 and abs(z[2] - z[0]) >= 0.4 - 1e-12
+
+
+@settings(max_examples=150, deadline=None)
+@given(n=st.integers(2, 300), spread=st.floats(0.5, 15.0), seed=st.integers(0, 2**32 - 1),
+       sequential=st.booleans(), gain=st.sampled_from([0.0, 0.2, 0.5, 1.0]))
+def test_the_grid_and_the_scan_of_all_robots_give_the_same_step_bit_for_bit(n, spread, seed, sequential, gain):
+    rng = np.random.default_rng(seed)
+    z = spread * (rng.standard_normal(n) + 1j * rng.standard_normal(n)) + 0.7 * LIMIT
+    z[rng.random(n) < 0.05] = z[0]  # coincident robots: infeasible problems too
+    z[np.abs(z) > LIMIT] *= LIMIT / np.abs(z[np.abs(z) > LIMIT])
+    role = rng.choice(np.array([ABSENT, MOVABLE, MOVABLE, MOVABLE, OBSTACLE], dtype=np.int8), size=n)
+    speed = rng.uniform(0.3, 2.0, n)
+    angle = rng.uniform(0, 2 * np.pi, n)
+    want = speed * DT * np.exp(1j * angle) * (rng.random(n) < 0.7)
+    a, b = z.copy(), z.copy()
+    args = (role, speed, DT, RADIUS, LIMIT, gain, LEAD, 1.0, sequential)
+    assert apply(a, z.copy(), want, *args, True) == apply(b, z.copy(), want, *args, False)
+    assert np.array_equal(a, b)
+    assert np.all(np.abs(a[role == MOVABLE]) <= LIMIT + 1e-12)
+
+
+@pytest.mark.parametrize("safety", ["cbf", "overlap"])
+def test_same_seed_same_run_whichever_index_crowded_swarm_either_filter(safety):
+    crowded = load("paper@150", {"time.horizon": 150.0, "time.steps": 151, "mechanism.params.kappa": 1.0,
+                                 "human.recruitments": [{"time": 60.0, "count": 40, "choice": "random"}],
+                                 "safety.filter": safety})
+    grid = run(crowded, seed=1, overrides={"safety.index": "grid"})
+    brute = run(crowded, seed=1, overrides={"safety.index": "brute"})
+    pd.testing.assert_frame_equal(grid.timeseries, brute.timeseries, check_exact=True)
+    pd.testing.assert_frame_equal(grid.events, brute.events, check_exact=True)
+    assert grid.summary == brute.summary and grid.summary["deliveries"] >= 1
+
+
+def test_paper_uses_the_published_filter_and_overlap_is_one_setting_away(paper):
+    assert (paper.safety.filter, paper.safety.gain, paper.safety.speed_term, paper.safety.order) == (
+        "cbf", 0.5, 0.5, "index")
+    assert paper.replace({"safety.filter": "overlap"}).safety.filter == "overlap"
+
+
+def test_the_filter_slows_active_robots_but_never_lets_a_pair_touch(short, watch):
+    from colony_abm.model import ColonyModel
+
+    model = ColonyModel(short, seed=2)
+    nearest = []
+
+    def measure(m, k):
+        z = m.swarm.z[m.role != ABSENT]
+        gaps = np.abs(z[:, None] - z[None, :]) + np.eye(z.size) * 99
+        nearest.append(gaps.min())
+
+    watch(model, measure)
+    model.run()
+    assert min(nearest) >= D0 - 1e-9 and model.unresolved_steps == 0
+    assert model.swarm.distance.max() < 0.9 * short.time.horizon
+
+
+@pytest.mark.parametrize(("setting", "message"), [
+    ("safety.gain=-0.5", "safety.gain: must be >= 0, got -0.5"),
+    ("safety.filter=magic", "safety.filter: must be one of cbf, overlap, got 'magic'"),
+    ("safety.order=random", "safety.order: must be one of index, simultaneous"),
+    ("safety.speed_term=-1", "safety.speed_term: must be >= 0"),
+    ("safety.aim=0", "safety.aim: must be > 0"),
+    ("timing.delivery=later", "timing.delivery: must be one of next_step, on_entry"),
+    ("timing.redecision=never", "timing.redecision: must be one of step_start, after_delivery"),
+    ("timing.draft_moves=2", "timing.draft_moves: must be a string"),
+])
+def test_bad_safety_and_timing_settings_are_one_line_errors_exit_2(tmp_path, setting, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        load("paper", dict([parse_override(setting)]))
+    proc = subprocess.run([sys.executable, "-m", "colony_abm.cli", "run", "paper", "--set", setting,
+                           "--out", str(tmp_path / "never")], capture_output=True, text=True, check=False)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
