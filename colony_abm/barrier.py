@@ -31,7 +31,9 @@ Rules:
   by the arena's wall). Then every negative right-hand side is raised to 0
   ("get no closer to that neighbour, no farther out"), which u = 0 satisfies:
   a pair the filter cannot separate never gets closer. Such robot-steps are
-  counted (:func:`apply` returns how many);
+  counted (:func:`apply` returns how many), unless every right-hand side is
+  above -ROUNDING: a jam of robots pressed together at exactly d0 (the
+  feasible set shrunk to u = 0, lost to rounding) stands still uncounted;
 - skipped neighbours: a constraint can be active only if some u with
   |u| <= |aim u_d| violates it, i.e. g^2 h < 2 d |aim u_d|: when u = 0 is
   feasible the answer lies in that disc (a projection onto a convex set holding
@@ -58,6 +60,7 @@ from colony_abm import spatial
 from colony_abm.separation import ABSENT, MOVABLE
 
 EPS = 1e-12  # relative tolerance of the solver's feasibility tests
+ROUNDING = 1e-9  # a right-hand side above -ROUNDING is negative by rounding alone (a pair ~2 nm inside d0)
 
 
 @njit(cache=True, inline="always")
@@ -178,17 +181,19 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
 
 @njit(cache=True)
 def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
-    """Robot i's filtered velocity and whether its problem was feasible (see the module's rules)."""
+    """Robot i's filtered velocity, and False if its problem was infeasible beyond rounding (module rules)."""
     p = seen[i]
     amag = abs(a)
     while True:
         m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found)
         u, feasible = solve(a, normals, rhs, m)
         if not feasible:
+            deepest = 0.0
             for k in range(m):
+                deepest = min(deepest, rhs[k])
                 rhs[k] = max(rhs[k], 0.0)
             u, _ = solve(a, normals, rhs, m)
-            return u, False
+            return u, deepest > -ROUNDING
         length = abs(u)
         if length <= amag * (1.0 + 1e-12) + 1e-15:
             return u, True

@@ -24,6 +24,9 @@ nobody farther than R - r) and at the end the energy accounting (see
 :func:`energy_errors`). ``--memory`` runs N = 10,000 ``busy`` for 1,800 s with
 ``recording.every = 10`` and reports its time and peak memory.
 
+``--set KEY=VALUE`` overrides every scaled scenario (``--set safety.filter=overlap``
+times the overlap projection instead of the CBF filter).
+
     python experiments/bench_scaling.py --repeats 3 --checked --memory --json out.json
 """
 
@@ -43,11 +46,12 @@ RATIO_BUDGET = 3.0  # cost per robot-step at 10,000 over that at 100
 MEMORY_BUDGET_MB = 2048.0
 
 
-def scenario(n: int, horizon: float, workload: str, every: int):
-    """The scaled scenario of one measurement."""
+def scenario(n: int, horizon: float, workload: str, every: int, extra: dict | None = None):
+    """The scaled scenario of one measurement (``extra``: the user's overrides)."""
     import colony_abm
 
-    overrides = {"time.horizon": horizon, "time.steps": round(horizon) + 1, "recording.every": every}
+    overrides = {"time.horizon": horizon, "time.steps": round(horizon) + 1, "recording.every": every,
+                 **(extra or {})}
     if workload == "busy":
         scaled = colony_abm.load(f"paper@{n}")
         overrides["mechanism.params.kappa"] = scaled.mechanism.params["cost"]
@@ -98,14 +102,15 @@ def energy_errors(model, result) -> dict[str, float]:
     return {k: float(np.float64(v)) for k, v in out.items()}
 
 
-def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked: bool) -> dict:
+def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked: bool,
+           extra: dict | None = None) -> dict:
     """One measurement in this process; returns its record."""
     import colony_abm
     from colony_abm.model import ColonyModel
     from colony_abm.simulation import collect
 
-    colony_abm.run(scenario(100, 20.0, workload, 1), seed=0)  # compile (or load) the kernels
-    sc = scenario(n, horizon, workload, every)
+    colony_abm.run(scenario(100, 20.0, workload, 1, extra), seed=0)  # compile (or load) the kernels
+    sc = scenario(n, horizon, workload, every, extra)
     model = ColonyModel(sc, seed=seed)
     checks = {"max_overlap": 0.0, "max_radius": 0.0}
     if checked:
@@ -149,9 +154,10 @@ def _watch_invariants(model, checks: dict) -> None:
     model.env.process(process())
 
 
-def measure(n: int, horizon: float, workload: str, every: int, seed: int, checked: bool = False) -> dict:
+def measure(n: int, horizon: float, workload: str, every: int, seed: int, checked: bool = False,
+            extra: dict | None = None) -> dict:
     """Run :func:`worker` in a fresh process pinned to one core."""
-    cmd = [sys.executable, __file__, "--worker", json.dumps([n, horizon, workload, every, seed, checked])]
+    cmd = [sys.executable, __file__, "--worker", json.dumps([n, horizon, workload, every, seed, checked, extra])]
     core = {min(os.sched_getaffinity(0))} if hasattr(os, "sched_getaffinity") else None
     out = subprocess.run(cmd, capture_output=True, text=True, check=True,
                          preexec_fn=(lambda: os.sched_setaffinity(0, core)) if core else None)
@@ -167,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--checked", action="store_true", help="also check the invariants, per size")
     parser.add_argument("--memory", action="store_true", help="also N = 10,000 busy, 1,800 s, every = 10")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario override for every size (repeatable)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -175,15 +183,19 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.repeats < 1 or min(args.sizes) < 1:
         parser.error("--repeats and --sizes must be positive integers")
+    from colony_abm.scenario import parse_override
+
+    extra = dict(parse_override(item) for item in args.overrides)
     horizon = args.horizon or (300.0 if args.workload == "paper" else 1800.0)
     report = {"workload": args.workload, "horizon": horizon, "repeats": args.repeats, "sizes": [],
-              "python": sys.version.split()[0]}
-    print(f"workload {args.workload}, {horizon:g} simulated s, median of {args.repeats}, one core")
+              "overrides": extra, "python": sys.version.split()[0]}
+    print(f"workload {args.workload}, {horizon:g} simulated s, median of {args.repeats}, one core"
+          + (f", {extra}" if extra else ""))
     print(f"{'N':>7} {'steps':>6} {'seconds':>8} {'us/robot-step':>14} {'ratio':>6} {'peak RSS MB':>12}"
           f" {'t_end':>7} {'unresolved':>10}")
     base = None
     for n in args.sizes:
-        runs = [measure(n, horizon, args.workload, 1, seed) for seed in range(args.repeats)]
+        runs = [measure(n, horizon, args.workload, 1, seed, extra=extra) for seed in range(args.repeats)]
         median = statistics.median(r["us_per_robot_step"] for r in runs)
         base = base or median
         row = {"n": n, "steps": runs[0]["steps"],
@@ -194,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
               f" {row['peak_rss_mb']:>12.0f} {runs[0]['t_end']:>7.0f}"
               f" {max(r['unresolved_steps'] for r in runs):>10}")
         if args.checked:
-            row["checked"] = measure(n, horizon, args.workload, 1, 0, checked=True)
+            row["checked"] = measure(n, horizon, args.workload, 1, 0, checked=True, extra=extra)
             c = row["checked"]
             print(f"{'':>7} checked: max overlap {c['max_overlap']:.2e} m (tolerance {c['tolerance']:g}), "
                   f"max radius {c['max_radius']:.3f} m (limit {c['limit']:.3f}), energy books "
@@ -206,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"budget at N = {largest['n']}: <= {BUDGET_US} us per robot-step and ratio <= {RATIO_BUDGET}: "
           f"{'met' if report['within_budget'] else 'NOT met'}")
     if args.memory:
-        m = measure(10000, 1800.0, "busy", 10, 0)
+        m = measure(10000, 1800.0, "busy", 10, 0, extra=extra)
         report["memory"] = m
         print(f"memory: N = 10,000 busy, 1,800 s, every = 10: {m['seconds']:.0f} s, "
               f"{m['us_per_robot_step']:.2f} us per robot-step, peak RSS {m['peak_rss_mb']:.0f} MB "

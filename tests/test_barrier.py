@@ -7,13 +7,12 @@ import subprocess
 import sys
 
 import numpy as np
-import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog, minimize, nnls
 
-from colony_abm import layout, load, run
+from colony_abm import layout, load
 from colony_abm.barrier import apply, reach, solve
 from colony_abm.errors import ScenarioError
 from colony_abm.scenario import parse_override
@@ -109,14 +108,14 @@ def test_a_robot_approaching_a_standing_robot_head_on_slows_to_a_stop_short_of_c
     assert np.all(np.diff(gaps) < 0) and gaps[-1] > D0 > 2 * RADIUS  # closer every step, never touching
     assert gaps[-1] == pytest.approx(D0, abs=1e-3) and speeds[-1] < 1e-3  # it has come to a stop
     # the published cap toward a neighbour at d: (d^2 - 4 r^2 - d v_max / 2) / (8 d), full speed beyond 8.5 m
-    d = gaps[:-1]
-    np.testing.assert_allclose(speeds[1:], np.minimum(1.0, (np.square(d) - 0.25 - 0.5 * np.array(d)) / (8 * np.array(d))))
+    d = np.array(gaps[:-1])
+    np.testing.assert_allclose(speeds[1:], np.minimum(1.0, (d * d - 0.25 - 0.5 * d) / (8 * d)))
 
 
 def test_the_published_figures_of_the_speed_cap():
     cap = [(d * d - 4 * RADIUS**2 - d * LEAD) / (8 * d) for d in (2.0, 5.0)]
     assert cap == pytest.approx([0.17, 0.56], abs=0.01)
-    assert D0 == pytest.approx(0.81, abs=0.005)
+    assert pytest.approx(0.81, abs=0.005) == D0
     assert reach(1.0, GAIN**2, 4 * RADIUS**2, LEAD) == pytest.approx(8.5, abs=0.05)
     assert reach(0.0, GAIN**2, 4 * RADIUS**2, LEAD) == pytest.approx(D0)
 
@@ -171,18 +170,6 @@ def test_the_grid_and_the_scan_of_all_robots_give_the_same_step_bit_for_bit(n, s
     assert apply(a, z.copy(), want, *args, True) == apply(b, z.copy(), want, *args, False)
     assert np.array_equal(a, b)
     assert np.all(np.abs(a[role == MOVABLE]) <= LIMIT + 1e-12)
-
-
-@pytest.mark.parametrize("safety", ["cbf", "overlap"])
-def test_same_seed_same_run_whichever_index_crowded_swarm_either_filter(safety):
-    crowded = load("paper@150", {"time.horizon": 150.0, "time.steps": 151, "mechanism.params.kappa": 1.0,
-                                 "human.recruitments": [{"time": 60.0, "count": 40, "choice": "random"}],
-                                 "safety.filter": safety})
-    grid = run(crowded, seed=1, overrides={"safety.index": "grid"})
-    brute = run(crowded, seed=1, overrides={"safety.index": "brute"})
-    pd.testing.assert_frame_equal(grid.timeseries, brute.timeseries, check_exact=True)
-    pd.testing.assert_frame_equal(grid.events, brute.events, check_exact=True)
-    assert grid.summary == brute.summary and grid.summary["deliveries"] >= 1
 
 
 def test_paper_uses_the_published_filter_and_overlap_is_one_setting_away(paper):

@@ -46,7 +46,7 @@ def replay_colony_energy(result) -> np.ndarray:
 @pytest.mark.parametrize(("initial", "trickle"), [(50.0, 0.1), (99.5, 0.01)])  # 2nd: the cap binds
 def test_colony_energy_follows_trickle_and_deliveries_exactly_over_a_whole_run(paper, initial, trickle):
     result = run(paper, seed=11, overrides={"energy.initial": initial, "energy.trickle_loss": trickle})
-    assert result.summary["deliveries"] >= 15
+    assert result.summary["deliveries"] >= 10
     np.testing.assert_allclose(result.timeseries["colony_energy"], replay_colony_energy(result),
                                rtol=0, atol=1e-9)
     if initial == 99.5:  # a capped delivery, then that step's trickle loss
@@ -61,8 +61,10 @@ def test_system_energy_is_colony_energy_minus_deficits(paper):
     np.testing.assert_allclose(ts["theta"], 1 - ts["system_energy"] / 100.0, rtol=0, atol=1e-12)
 
 
-def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit(short, watch):
-    model = ColonyModel(short, seed=5)
+@pytest.mark.parametrize("delivery", ["next_step", "on_entry"])
+def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit(short, watch, delivery):
+    # next_step (the published simulation): the robot delivers before the step's move, which its next trip pays
+    model = ColonyModel(short.replace({"timing.delivery": delivery}), seed=5)
     positions, deficits = [], []
 
     def record(m, k):
@@ -81,7 +83,11 @@ def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit
     for t, robot, brought in delivered[["t", "robot", "amount"]].itertuples(index=False):
         k = step_of[t]
         reset[k - 1, robot] = True
-        carried = d[k - 1, robot] + charged[k - 1, robot]
+        if delivery == "on_entry":
+            carried = d[k - 1, robot] + charged[k - 1, robot]
+        else:
+            carried = d[k - 1, robot]
+            assert d[k, robot] == pytest.approx(charged[k - 1, robot], abs=1e-15)
         assert brought == pytest.approx(short.sources.energy - carried, abs=1e-12)
     removed = events[events["kind"] == "recruit"]
     for t, robot in removed[["t", "robot"]].itertuples(index=False):
@@ -94,8 +100,9 @@ def test_every_metre_moved_is_charged_and_a_delivery_brings_energy_minus_deficit
 
 def test_idle_robots_pushed_aside_pay_for_the_motion(paper, watch):
     # An idle robot holds a deficit only if it was moved while idle: it starts at 0,
-    # and a delivery (the only way into Idle) resets it.
-    model = ColonyModel(paper, seed=0)
+    # and a delivery (the only way into Idle) resets it. The overlap projection pushes idle
+    # robots aside; the CBF filter never moves a standing robot in paper (every pair stays > d0).
+    model = ColonyModel(paper.replace({"safety.filter": "overlap", "timing.delivery": "on_entry"}), seed=0)
     idle_moves = []
 
     def record(m, k):

@@ -77,7 +77,8 @@ def test_recruited_robots_leave_with_their_deficits_and_never_deliver(paper):
 
 
 def test_several_events_and_the_paper_default(paper):
-    assert [(r["time"], r["count"], r["choice"]) for r in paper.human.recruitments] == [(900.0, 6, "random")]
+    # the published simulation's step 900 of 1800 (1-based): t = 899 dt = 899.4997 s
+    assert [(r["time"], r["count"], r["choice"]) for r in paper.human.recruitments] == [(899.4997, 6, "random")]
     two = [{"time": 300.0, "count": 2, "choice": "random"},
            {"time": 600.0, "count": 3, "choice": "idle_first"}]
     ts = run(paper, seed=1, overrides={"human.recruitments": two}).timeseries

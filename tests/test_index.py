@@ -48,15 +48,18 @@ def assert_identical(scenario, seed):
     return grid
 
 
-def test_same_seed_same_run_whichever_index_paper(short):
-    assert_identical(short, seed=4)
-
-
+@pytest.mark.parametrize("safety", ["cbf", "overlap"])
 @pytest.mark.parametrize("slip", [False, True])
-def test_same_seed_same_run_whichever_index_crowded_swarm(slip):
-    # everybody forages (kappa = c_a): a rush through the nest's edge, pushes, pick-ups at every step
+def test_same_seed_same_run_whichever_index_crowded_swarm(slip, safety):
+    # everybody forages (kappa = c_a): a rush through the nest's edge, pushes or slowed robots, pick-ups
     crowded = load("paper@150", {"time.horizon": 150.0, "time.steps": 151, "mechanism.params.kappa": 1.0,
                                  "human.recruitments": [{"time": 60.0, "count": 40, "choice": "random"}],
-                                 "slips.removed_as_obstacles": slip, "sources.replacement": "new_place"})
+                                 "slips.removed_as_obstacles": slip, "sources.replacement": "new_place",
+                                 "safety.filter": safety})
     result = assert_identical(crowded, seed=1)
-    assert result.summary["deliveries"] >= 3
+    assert result.summary["deliveries"] >= (3 if safety == "overlap" else 2)  # the filter slows the rush
+
+
+@pytest.mark.parametrize("safety", ["cbf", "overlap"])
+def test_same_seed_same_run_whichever_index_paper_either_filter(short, safety):
+    assert_identical(short.replace({"safety.filter": safety}), seed=4)
