@@ -162,10 +162,11 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
                 if j != i and role[j] != ABSENT:
                     found[kept] = j
                     kept += 1
-        else:
+        else:  # the block's robots near enough, then sorted (few: sorting all of them costs more)
             for x in range(spatial.block(grid, grid[2][i], grid[3][i], math.ceil(cells), -1, found)):
                 j = found[x]
-                if j != i:
+                dp = seen[j] - p
+                if j != i and dp.real * dp.real + dp.imag * dp.imag <= within2:
                     found[kept] = j
                     kept += 1
             spatial.insertion_sort(found, kept)
@@ -216,7 +217,7 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
                 margin = max(margin, speed[i] * dt)
     contact2 = 4.0 * radius * radius
     if indexed:
-        cell = max(reach(0.0, gain * gain, contact2, lead) + margin, radius)
+        cell = max(reach(0.0, gain * gain, contact2, lead) + margin, radius) * (1.0 + 1e-9)  # k = 1 standing
         grid = spatial.build(z, role != ABSENT, cell)
         return _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
                       contact2)

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -14,6 +15,7 @@ from scipy.optimize import linprog, minimize, nnls
 
 from colony_abm import layout, load
 from colony_abm.barrier import apply, reach, solve
+from colony_abm.batch import run_experiment
 from colony_abm.errors import ScenarioError
 from colony_abm.scenario import parse_override
 from colony_abm.separation import ABSENT, MOVABLE, OBSTACLE
@@ -213,3 +215,13 @@ def test_bad_safety_and_timing_settings_are_one_line_errors_exit_2(tmp_path, set
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_either_filter_gives_the_same_table_on_every_executor(tmp_path):
+    spec = {"name": "filters", "scenario": "paper", "seed": 5, "replicates": 2,
+            "set": {"time.horizon": 60.0, "time.steps": 61, "recruit.time": 30.0},
+            "factors": {"safety.filter": ["cbf", "overlap"]}}
+    serial = run_experiment(spec, tmp_path / "serial", executor="serial")
+    pooled = run_experiment(spec, tmp_path / "pool", executor="pool", workers=2)
+    pd.testing.assert_frame_equal(pooled, serial)
+    assert sorted(serial["safety.filter"].unique()) == ["cbf", "overlap"]

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import pandas as pd
+import pytest
 
 from colony_abm import run
 
 
-def test_same_seed_gives_identical_tables(short):
+@pytest.mark.parametrize("safety", ["cbf", "overlap"])
+def test_same_seed_gives_identical_tables(short, safety):
+    short = short.replace({"safety.filter": safety})
     a, b = run(short, seed=42), run(short, seed=42)
     pd.testing.assert_frame_equal(a.timeseries, b.timeseries)
     pd.testing.assert_frame_equal(a.events, b.events)
