@@ -42,7 +42,15 @@ Rules:
   the spatial grid; when the answer is longer than |aim u_d| (u = 0 was
   infeasible) the constraints are gathered again for that length. Both paths
   gather the same constraints in the same order (ascending j, then the arena):
-  identical runs.
+  identical runs;
+- standing robots: a robot with u_d = 0 whose right-hand sides are all above
+  -ROUNDING stands still. Through the grid, a standing robot is not solved at
+  all when nobody near it can have moved since its last turn: no robot whose
+  step-start cell is among its 3 x 3 cells moved in this step before its turn,
+  or in the previous step (``restless``), and it was not itself pressed (a
+  right-hand side below -ROUNDING). Any robot nearer than d0 would have had to
+  move there, so the robot's answer is u = 0 either way: skipping it changes
+  the cost, never the run. Idle robots waiting in the nest cost a few lookups.
 
 The 2-D problem is solved exactly by :func:`solve` (incremental: when the
 optimum so far violates the next constraint, the new optimum lies on that
@@ -182,32 +190,47 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
 
 @njit(cache=True)
 def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
-    """Robot i's filtered velocity, and False if its problem was infeasible beyond rounding (module rules)."""
+    """Robot i's filtered velocity; False if its problem was infeasible beyond rounding; whether it was pressed.
+
+    Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
+    """
     p = seen[i]
     amag = abs(a)
     while True:
         m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found)
+        shallow = _shallow(rhs, m)
+        if amag == 0.0 and shallow:
+            return 0.0j, True, False
         u, feasible = solve(a, normals, rhs, m)
         if not feasible:
-            deepest = 0.0
             for k in range(m):
-                deepest = min(deepest, rhs[k])
                 rhs[k] = max(rhs[k], 0.0)
             u, _ = solve(a, normals, rhs, m)
-            return u, deepest > -ROUNDING
+            return u, shallow, not shallow
         length = abs(u)
         if length <= amag * (1.0 + 1e-12) + 1e-15:
-            return u, True
+            return u, True, not shallow
         amag = length  # u = 0 was infeasible: constraints farther out may bind
 
 
 @njit(cache=True)
-def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed):
+def _shallow(rhs, m):
+    """Whether every right-hand side is above -ROUNDING (a standing robot then stands)."""
+    lowest = 0.0
+    for k in range(m):
+        lowest = min(lowest, rhs[k])
+    return lowest > -ROUNDING
+
+
+@njit(cache=True)
+def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed, restless):
     """Move every movable robot by its filtered velocity; return how many problems were infeasible.
 
     ``before`` holds the step's start positions (z on entry); ``want`` the
     wanted displacements; ``lead`` the speed term c in metres per metre of
-    distance (``speed_term`` x v_max).
+    distance (``speed_term`` x v_max). ``restless`` marks on entry the robots
+    that moved or were pressed in the previous step (all, before the first),
+    on return those of this step.
     """
     n = z.size
     margin = 0.0
@@ -220,32 +243,59 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
         cell = max(reach(0.0, gain * gain, contact2, lead) + margin, radius) * (1.0 + 1e-9)  # k = 1 standing
         grid = spatial.build(z, role != ABSENT, cell)
         return _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
-                      contact2)
-    return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2)
+                      contact2, restless)
+    return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
+                  restless)
 
 
 @njit(cache=True)
-def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2):
+def _quiet(grid, hot, i):
+    """Whether none of the 3 x 3 cells around robot i's holds a robot that may have moved (see the rules)."""
+    mask = hot.size - 1
+    for qx in range(grid[2][i] - 1, grid[2][i] + 2):
+        for qy in range(grid[3][i] - 1, grid[3][i] + 2):
+            if hot[spatial.bucket(qx, qy, mask)]:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
+           restless):
     """:func:`apply`'s loop; ``grid`` is None to scan every robot (compiled once for each)."""
     n = z.size
     normals = np.empty(n + 1, dtype=np.complex128)
     rhs = np.empty(n + 1)
     found = np.empty(n, dtype=np.int64)
     seen = z if sequential else before
+    if grid is not None:  # buckets holding a robot that may have moved since the previous step
+        hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
+        for j in range(n):
+            if restless[j] and role[j] != ABSENT:
+                hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
     infeasible = 0
     for i in range(n):
+        pressed = restless[i]
+        restless[i] = False
         if role[i] != MOVABLE:
             continue
         a = want[i] * (aim / dt)
-        u, feasible = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found)
+        if grid is not None and a == 0.0 and not pressed and _quiet(grid, hot, i):
+            continue
+        u, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs,
+                                      found)
         if not feasible:
             infeasible += 1
         length = abs(u)
         if length > speed[i]:
             u *= speed[i] / length
+        restless[i] = deep  # pressed: solve it next step whatever moves
         if u == 0.0:
             continue
+        restless[i] = True
         q = before[i] + u * dt
         r = abs(q)
         z[i] = q * (limit / r) if r > limit else q
+        if grid is not None:
+            hot[spatial.bucket(grid[2][i], grid[3][i], hot.size - 1)] = True
     return infeasible

@@ -64,15 +64,15 @@ def advance(z, before, want, role, deficit, odometer, restless, speed, c):
 
     Returns how many robots the safety step left unresolved (overlap: 1 if
     the projection ran out of sweeps; cbf: the robots whose problem was
-    infeasible). ``restless`` carries the grid projection's knowledge of who
-    moved from one step to the next.
+    infeasible). ``restless`` carries the safety step's knowledge of who
+    moved from one step to the next (either filter's: a run uses one).
     """
     indexed = c[INDEXED] > 0.0
     for i in range(z.size):
         before[i] = z[i]
     if c[CBF] > 0.0:
         unresolved = barrier.apply(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD],
-                                   c[AIM], c[SEQUENTIAL] > 0.0, indexed)
+                                   c[AIM], c[SEQUENTIAL] > 0.0, indexed, restless)
     else:
         unresolved = 1 if _overlap(z, want, role, restless, c, indexed) > int(c[MAX_SWEEPS]) else 0
     for i in range(z.size):

@@ -5,8 +5,9 @@ t = 899.5 s), with any ``--set`` overrides, prints: the fraction of colonies
 that survived (with its Wilson 95 % interval), the time-mean number of active
 robots against the equilibrium n* (and in how many runs the first is at or
 above the second), the time-mean system energy and active robots before and
-after the recruitment, the mean minimum system energy, the mean speed of
-active robots in each half, and the mean trip durations.
+after the recruitment, the mean minimum system energy (with the standard
+errors of these means over runs), the mean speed of active robots in each
+half, and the mean trip durations.
 
 - speed of active robots: each step's distance moved by the robots in Forage
   or Return at the step's end, over dt, averaged over those robot-steps, split
@@ -97,6 +98,12 @@ def measure(seeds: int, overrides: dict) -> dict:
     def mean(key: str) -> float:
         return float(np.nanmean([r[key] for r in rows]))
 
+    def error(key: str) -> float:
+        """The standard error of the mean over runs."""
+        values = np.array([r[key] for r in rows], dtype=float)
+        values = values[~np.isnan(values)]
+        return float(values.std(ddof=1) / np.sqrt(values.size)) if values.size > 1 else float("nan")
+
     survived = sum(bool(r["survived"]) for r in rows)
     low, high = wilson(survived, seeds)
     above = sum(r["mean_n_active"] >= r["mean_n_star"] for r in rows)
@@ -114,6 +121,11 @@ def measure(seeds: int, overrides: dict) -> dict:
         "before_900_mean_n_active": mean("recruitment0_before_mean_n_active"),
         "after_900_mean_n_active": mean("recruitment0_after_mean_n_active"),
         "mean_min_system_energy": mean("min_system_energy"),
+        "se_before_900_mean_system_energy": error("recruitment0_before_mean_system_energy"),
+        "se_before_900_mean_n_active": error("recruitment0_before_mean_n_active"),
+        "se_after_900_mean_system_energy": error("recruitment0_after_mean_system_energy"),
+        "se_after_900_mean_n_active": error("recruitment0_after_mean_n_active"),
+        "se_mean_min_system_energy": error("min_system_energy"),
         "before_900_active_speed": float(speed[0, 0] / (speed[0, 1] * dt)),
         "after_900_active_speed": float(speed[1, 0] / (speed[1, 1] * dt)) if speed[1, 1] else float("nan"),
         "mean_search_s": float(np.mean(search)),

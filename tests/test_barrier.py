@@ -100,10 +100,10 @@ def test_a_robot_approaching_a_standing_robot_head_on_slows_to_a_stop_short_of_c
     role = np.full(2, MOVABLE, dtype=np.int8)
     speed = np.ones(2)
     want = np.array([1.0 * DT + 0j, 0.0])  # robot 0 wants full speed toward robot 1, which stands
-    gaps, speeds = [], []
+    gaps, speeds, restless = [], [], np.ones(2, dtype=bool)
     for _ in range(60):
         before = z.copy()
-        assert apply(z, before, want, role, speed, DT, RADIUS, LIMIT, GAIN, LEAD, 1.0, True, False) == 0
+        assert apply(z, before, want, role, speed, DT, RADIUS, LIMIT, GAIN, LEAD, 1.0, True, False, restless) == 0
         gaps.append(abs(z[1] - z[0]))
         speeds.append(abs(z[0] - before[0]) / DT)
     assert z[1] == 10.0  # the standing robot never moves
@@ -127,7 +127,7 @@ def test_idle_robots_stand_obstacles_never_move_absent_robots_take_no_part():
     role = np.array([MOVABLE, OBSTACLE, MOVABLE, ABSENT], dtype=np.int8)
     want = np.array([0.0, 1.0, -1.0, 0.0], dtype=complex)  # 2 heads for the obstacle; 3 is absent, 0.5 m from 0
     before = z.copy()
-    apply(z, before, want, role, np.ones(4), 1.0, RADIUS, LIMIT, GAIN, LEAD, 1.0, True, False)
+    apply(z, before, want, role, np.ones(4), 1.0, RADIUS, LIMIT, GAIN, LEAD, 1.0, True, False, np.ones(4, bool))
     assert z[0] == 0.0 and z[1] == 1.0 and z[3] == 0.5
     assert 1.0 + D0 <= z[2].real < 2.0 and z[2].imag == 0.0  # slowed by the obstacle, stopped short of d0
 
@@ -142,7 +142,7 @@ def test_robots_starting_in_the_nest_are_feasible_and_stand_still(n):
     before = z.copy()
     role = np.full(n, MOVABLE, dtype=np.int8)
     assert apply(z, before, np.zeros(n, complex), role, np.ones(n), DT, RADIUS, 30 * np.sqrt(n / 12) - RADIUS,
-                 GAIN, LEAD, 1.0, True, True) == 0
+                 GAIN, LEAD, 1.0, True, True, np.ones(n, bool)) == 0
     assert np.array_equal(z, before)
 
 
@@ -151,26 +151,28 @@ def test_a_pair_nearer_than_the_barrier_allows_is_counted_and_gets_no_closer():
     role = np.array([MOVABLE, OBSTACLE, OBSTACLE], dtype=np.int8)
     before = z.copy()
     assert apply(z, before, np.array([0.3, 0, 0], dtype=complex), role, np.ones(3), 1.0, RADIUS, LIMIT,
-                 GAIN, LEAD, 1.0, True, False) == 1
+                 GAIN, LEAD, 1.0, True, False, np.ones(3, bool)) == 1
     assert abs(z[1] - z[0]) >= 0.4 - 1e-12 and abs(z[2] - z[0]) >= 0.4 - 1e-12
 
 
 @settings(max_examples=150, deadline=None)
 @given(n=st.integers(2, 300), spread=st.floats(0.5, 15.0), seed=st.integers(0, 2**32 - 1),
        sequential=st.booleans(), gain=st.sampled_from([0.0, 0.2, 0.5, 1.0]))
-def test_the_grid_and_the_scan_of_all_robots_give_the_same_step_bit_for_bit(n, spread, seed, sequential, gain):
+def test_the_grid_and_the_scan_of_all_robots_give_the_same_steps_bit_for_bit(n, spread, seed, sequential, gain):
+    # five steps: from the second on, the grid skips the standing robots nobody came near
     rng = np.random.default_rng(seed)
     z = spread * (rng.standard_normal(n) + 1j * rng.standard_normal(n)) + 0.7 * LIMIT
     z[rng.random(n) < 0.05] = z[0]  # coincident robots: infeasible problems too
     z[np.abs(z) > LIMIT] *= LIMIT / np.abs(z[np.abs(z) > LIMIT])
     role = rng.choice(np.array([ABSENT, MOVABLE, MOVABLE, MOVABLE, OBSTACLE], dtype=np.int8), size=n)
     speed = rng.uniform(0.3, 2.0, n)
-    angle = rng.uniform(0, 2 * np.pi, n)
-    want = speed * DT * np.exp(1j * angle) * (rng.random(n) < 0.7)
     a, b = z.copy(), z.copy()
+    flags_a, flags_b = np.ones(n, bool), np.ones(n, bool)
     args = (role, speed, DT, RADIUS, LIMIT, gain, LEAD, 1.0, sequential)
-    assert apply(a, z.copy(), want, *args, True) == apply(b, z.copy(), want, *args, False)
-    assert np.array_equal(a, b)
+    for _ in range(5):
+        want = speed * DT * np.exp(1j * rng.uniform(0, 2 * np.pi, n)) * (rng.random(n) < 0.2)
+        assert apply(a, a.copy(), want, *args, True, flags_a) == apply(b, b.copy(), want, *args, False, flags_b)
+        assert np.array_equal(a, b) and np.array_equal(flags_a, flags_b)
     assert np.all(np.abs(a[role == MOVABLE]) <= LIMIT + 1e-12)
 
 
