@@ -47,8 +47,8 @@ def test_one_robot_against_a_large_trickle_is_a_capacity_failure():
 
 
 def test_every_robot_busy_and_still_failing_is_a_capacity_failure():
-    # 12 robots could carry a loss of 0.5 in the long run, but 20 units last 40 s, less than a trip
-    s = kind({**ALWAYS, "energy.trickle_loss": 0.5, "energy.initial": 20.0, "human.recruitments": []})
+    # 12 robots could carry a loss of 0.4 in the long run (K = 11), but 20 units last 50 s, less than a trip
+    s = kind({**ALWAYS, "energy.trickle_loss": 0.4, "energy.initial": 20.0, "human.recruitments": []})
     assert not s["survived"] and s["capacity_limit"] <= 12
     assert s["failure_kind"] == "capacity" and s["descent_mean_idle"] < attribution.IDLE_ROBOTS  # idle at t = 0 only
 

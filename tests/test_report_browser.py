@@ -7,10 +7,16 @@ from synthetic import result_set
 from test_report import TRUE
 
 from colony_abm.report import build_report
+from colony_abm.report.analyses.claims import evaluate
+from colony_abm.report.base import Context
+
+VERDICTS = {"supported", "not supported", "inconclusive"}
 
 
 def test_the_report_opens_offline_with_every_figure_and_the_claims_table(tmp_path):
-    report = build_report(result_set(runs=30, with_timeseries=True, **TRUE), tmp_path / "report")
+    data = result_set(runs=30, with_timeseries=True, **TRUE)
+    claims = evaluate(data, Context())
+    report = build_report(data, tmp_path / "report")
     with page(tmp_path) as p:
         p.route("**/*", lambda route: route.abort() if not route.request.url.startswith(("file:", "data:"))
                 else route.continue_())  # offline: anything from the network would fail
@@ -22,7 +28,9 @@ def test_the_report_opens_offline_with_every_figure_and_the_claims_table(tmp_pat
         assert "The paper's claims, tested" in headers
         verdicts = p.eval_on_selector_all("td.supported, td.not-supported, td.inconclusive",
                                           "els => els.map(e => e.textContent)")
-        assert len(verdicts) == 5
+        # each claim's verdict twice: in the claims table and in the notes that give its rule
+        assert sorted(verdicts) == sorted(claims["verdict"].tolist() * 2)
+        assert set(verdicts) <= VERDICTS
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         p.screenshot(path=str(ARTIFACTS / "report.png"), full_page=False)
     assert (ARTIFACTS / "report.png").stat().st_size > 10_000

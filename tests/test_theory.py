@@ -68,7 +68,7 @@ def test_the_capacity_limit_is_what_always_foraging_robots_need_in_simulation():
     cap = theory.capacity(paper)
     assert cap.limit == theory.capacity_limit(paper) == 2
     assert cap.fresh_limit == 4                      # every trip from scratch: about twice as long
-    assert 50 < cap.trip_time < 80 < 100 < cap.fresh_trip_time < 150
+    assert 40 < cap.trip_time < 80 < 100 < cap.fresh_trip_time < 170  # the CBF slows the way out of the nest
     assert 4.0 < cap.energy_per_trip < 5.0
     assert cap.theta_late == pytest.approx(1 - 0.1 * cap.fresh_trip_time / 100)
 
@@ -102,16 +102,17 @@ def test_with_kappa_0_and_beyond():
     # are fewer than the four needed, and the fourth is drafted only at theta = 0.90 > theta_late
     assert kappa0["negative_feedback"].possible and "n = 3 active" in kappa0["negative_feedback"].reason
     assert kappa0["no_feedback"].possible                    # its one threshold is theta = 1
-    # noise drafts 12 x 0.13 = 1.5 robots by theta_late, fewer than the 4 needed
+    # 6 robots are left; by theta_late = 0.85 noise drafts each idle robot 0.02 times with none active
+    # (6 x 0.02 < 4 missing) and 0.44 times with one active (5 x 0.44 = 2.2 < 3 missing); with two, 4.2
     assert kappa0["positive_feedback_best_response"].possible
-    assert "n = 0 active" in kappa0["positive_feedback_best_response"].reason
-    assert kappa0["positive_feedback_best_response"].stall_count == -1.0  # one robot alone: 0.13 > 0.05
+    assert "n = 0..1 active" in kappa0["positive_feedback_best_response"].reason
+    assert kappa0["positive_feedback_best_response"].stall_count == 0.0  # one robot alone: 0.02 <= 0.05
     noiseless = theory.regimes(paper, {"kappa": 0.0, "sigma": 0.0}, ["positive_feedback_best_response"])[0]
     late = theory.capacity(paper).theta_late
     assert noiseless.possible and noiseless.stall_count == math.floor((1.0 - late) / 0.05)  # = 2
     below = {r.mechanism: r for r in theory.regimes(paper, {"kappa": -0.25})}
     assert below["positive_feedback_best_response"].possible
-    assert below["positive_feedback_best_response"].stall_count == 4.0
+    assert below["positive_feedback_best_response"].stall_count == 5.0  # noise drafts from n = 6 on at theta_late = 0.85
     strong = theory.regimes(paper, {"kappa": 0.0, "lambda": 30.0}, ["negative_feedback"])[0]
     assert not strong.possible  # n*(theta_late) = 4.5: enough robots are drafted in time
 
