@@ -112,7 +112,7 @@ def test_with_kappa_0_and_beyond():
     assert noiseless.possible and noiseless.stall_count == math.floor((1.0 - late) / 0.05)  # = 2
     below = {r.mechanism: r for r in theory.regimes(paper, {"kappa": -0.25})}
     assert below["positive_feedback_best_response"].possible
-    assert below["positive_feedback_best_response"].stall_count == 5.0  # noise drafts from n = 6 on at theta_late = 0.85
+    assert below["positive_feedback_best_response"].stall_count == 5.0  # noise drafts from n = 6 on, by theta_late
     strong = theory.regimes(paper, {"kappa": 0.0, "lambda": 30.0}, ["negative_feedback"])[0]
     assert not strong.possible  # n*(theta_late) = 4.5: enough robots are drafted in time
 
