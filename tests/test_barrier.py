@@ -45,11 +45,11 @@ def objective(u: np.ndarray, a: complex) -> float:
     return float((u[0] - a.real) ** 2 + (u[1] - a.imag) ** 2)
 
 
-def reference(a, normals, rhs):
-    """scipy's SLSQP from the origin and from a, the better of the two feasible answers."""
+def reference(a, normals, rhs, *starts):
+    """scipy's SLSQP from the origin, from a and from any ``starts``: the best of the feasible answers."""
     A = as_matrix(normals)
     best = None
-    for start in ([0.0, 0.0], [a.real, a.imag]):
+    for start in ([0.0, 0.0], [a.real, a.imag], *starts):
         res = minimize(lambda u: objective(u, a), start, jac=lambda u: 2 * (u - [a.real, a.imag]),
                        constraints=[{"type": "ineq", "fun": lambda u: rhs - A @ u, "jac": lambda u: -A}],
                        method="SLSQP", options={"ftol": 1e-15, "maxiter": 500})
@@ -88,7 +88,7 @@ def test_the_solver_says_infeasible_only_when_no_velocity_satisfies_every_constr
     lp = linprog(np.zeros(2), A_ub=as_matrix(normals), b_ub=rhs, bounds=[(None, None)] * 2, method="highs")
     if ok:
         assert lp.status == 0
-        ref = reference(a, normals, rhs)
+        ref = reference(a, normals, rhs, lp.x)  # from a feasible point too: the region may be a sliver
         x = np.array([u.real, u.imag])
         assert objective(x, a) == pytest.approx(ref.fun, rel=1e-8, abs=1e-8)
     else:
