@@ -15,9 +15,14 @@ Failure attribution (one ``failure_kind`` per run, the first rule that applies):
    failure), and the window is the trip time before t_floor, from the first
    recruitment that took someone on (from 0 without one). If it is shorter
    than one step, the window is from that recruitment (or 0) to the failure.
-   ``coordination`` if on average at least ``IDLE_ROBOTS`` = 0.5 robots were
-   idle in the window (idle robots stayed idle while the energy fell
-   through the floor), else ``capacity`` (every present robot was active).
+   ``congestion`` if on average at least K_fresh robots were active in the
+   window (:attr:`colony_abm.theory.Capacity.fresh_limit`: enough to hold the
+   colony even when every trip starts from scratch), so the robots were
+   there but their deliveries stalled: with the CBF filter, a deadlock of
+   robots leaving and entering the nest; else ``coordination`` if on average
+   at least ``IDLE_ROBOTS`` = 0.5 robots were idle in the window (idle robots
+   stayed idle while the energy fell through the floor), else ``capacity``
+   (every present robot was active).
 
 The idle and active counts come from the events (every state change is one,
 whatever ``recording.every``), so the robot-seconds are exact; the energy
@@ -35,7 +40,8 @@ import pandas as pd
 from colony_abm.recording import EVENT_KINDS, STATE_NAMES
 
 IDLE_ROBOTS = 0.5
-KINDS = ("survived", "pre_removal", "capacity", "coordination")
+KINDS = ("survived", "pre_removal", "capacity", "congestion", "coordination")
+FAILURES = KINDS[2:]  # the kinds of a failure after the removal
 
 _DRAFT, _DELIVER_IDLE, _RECRUIT = (EVENT_KINDS.index(k) for k in ("draft", "deliver_idle", "recruit"))
 _IDLE_CODE = STATE_NAMES.index("Idle")
@@ -81,16 +87,18 @@ class Attribution:
 
     kind: str
     descent_mean_idle: float  # mean idle robots in the final descent window (NaN if not reached)
+    descent_mean_active: float = math.nan  # mean active robots in that window
 
 
 def attribute(*, failure_time: float | None, scheduled_removal: bool, first_take: float | None,
               present_at_failure: int, capacity_limit: int, energy: np.ndarray, dt: float,
-              floor: float, trip_time: float, states: Counts) -> Attribution:
+              floor: float, trip_time: float, states: Counts, enough: float = math.inf) -> Attribution:
     """The failure kind by the rules of the module docstring.
 
     ``energy`` is the system energy at steps 0, 1, ... up to the failing
     step; ``first_take`` the time of the first recruitment event (None if
-    none); ``scheduled_removal`` whether the scenario recruits anyone.
+    none); ``scheduled_removal`` whether the scenario recruits anyone;
+    ``enough`` the active robots that hold the colony from scratch (K_fresh).
     """
     if failure_time is None:
         return Attribution("survived", math.nan)
@@ -105,10 +113,14 @@ def attribute(*, failure_time: float | None, scheduled_removal: bool, first_take
     if end - start < dt:
         start, end = origin, failure_time
     if end - start <= 0.0:
-        idle = float(states.idle[np.searchsorted(states.times, failure_time, side="right") - 1])
+        at = np.searchsorted(states.times, failure_time, side="right") - 1
+        idle, active = float(states.idle[at]), float(states.active[at])
     else:
         idle = states.robot_seconds("idle", start, end) / (end - start)
-    return Attribution("coordination" if idle >= IDLE_ROBOTS else "capacity", idle)
+        active = states.robot_seconds("active", start, end) / (end - start)
+    if active >= enough:
+        return Attribution("congestion", idle, active)
+    return Attribution("coordination" if idle >= IDLE_ROBOTS else "capacity", idle, active)
 
 
 def effort_per_energy(robot_energy_spent: float, energy_delivered: float) -> float:

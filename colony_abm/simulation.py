@@ -153,10 +153,12 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
         first_take=float(takes[0]) if takes.size else None,
         present_at_failure=model.n_present, capacity_limit=regime.capacity_limit,
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
-        floor=scenario.energy.trickle_loss * cap.trip_time, trip_time=cap.trip_time, states=states)
+        floor=scenario.energy.trickle_loss * cap.trip_time, trip_time=cap.trip_time, states=states,
+        enough=cap.fresh_limit)
     params = scenario.mechanism.params
     return {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
             "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
+            "descent_mean_active": verdict.descent_mean_active,
             "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
             "capacity_limit": int(regime.capacity_limit)}
 

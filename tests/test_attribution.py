@@ -53,6 +53,25 @@ def test_every_robot_busy_and_still_failing_is_a_capacity_failure():
     assert s["failure_kind"] == "capacity" and s["descent_mean_idle"] < attribution.IDLE_ROBOTS  # idle at t = 0 only
 
 
+def test_robots_working_but_jammed_at_the_nest_is_a_congestion_failure():
+    # lambda = 1000 keeps about 8 robots active; under the CBF filter those leaving and those coming
+    # home deadlock at the nest's edge (no delivery after t = 366 s): enough robots, none delivering
+    s = kind({"mechanism.params": {"kappa": 0.0, "lambda": 1000.0}, "human.recruitments": []}, seed=5)
+    assert not s["survived"] and s["failure_kind"] == "congestion"
+    assert s["descent_mean_active"] >= theory.capacity(colony_abm.load("paper")).fresh_limit
+    assert s["descent_mean_idle"] >= attribution.IDLE_ROBOTS  # idle robots too: not a coordination failure
+
+
+def test_enough_active_robots_outrank_idle_ones():
+    states = _steps([0.0, 100.0], idle=[2, 2], active=[5, 5])
+    args = dict(failure_time=300.0, scheduled_removal=False, first_take=None, present_at_failure=7,
+                capacity_limit=2, energy=np.linspace(50, 0, 301), dt=1.0, floor=5.0, trip_time=50.0,
+                states=states)
+    assert attribute(**args, enough=4).kind == "congestion"
+    assert attribute(**args, enough=6).kind == "coordination"
+    assert attribute(**args).kind == "coordination"  # no K_fresh given: never congestion
+
+
 def _steps(times, idle, active=None) -> Counts:
     idle = np.asarray(idle, dtype=float)
     return Counts(np.asarray(times, dtype=float), idle,

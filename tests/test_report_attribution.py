@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 import colony_abm
+from colony_abm.attribution import KINDS
 from colony_abm.batch.worker import flat
 from colony_abm.cli import main
 from colony_abm.report import build_report
@@ -67,7 +68,7 @@ def test_attribution_counts_every_run_once_and_splits_by_regime(data):
     pooled = section.results["pooled"]
     assert section.results["regime"] == "regime"
     assert pooled["runs"].sum() == len(data.summary)
-    assert (pooled[["survived", "pre_removal", "capacity", "coordination"]].sum(axis=1) == pooled["runs"]).all()
+    assert (pooled[list(KINDS)].sum(axis=1) == pooled["runs"]).all()
     assert "**The rule.**" in section.text and "0.5 robots were idle" in section.text
     by_theory = section.results["by_theory"]
     assert set(by_theory["theory"]) == {"possible", "excluded"} and by_theory["runs"].sum() == len(data.summary)

@@ -1,8 +1,8 @@
 """Why colonies failed: counts of each failure kind per mechanism and robots recruited.
 
 Every run carries ``failure_kind`` (colony_abm.attribution): ``survived``,
-``pre_removal``, ``capacity`` or ``coordination``. The coordination fraction
-is taken among the failures after the removal (capacity + coordination),
+``pre_removal``, ``capacity``, ``congestion`` or ``coordination``. The coordination
+fraction is taken among the failures after the removal (every kind but the first two),
 with its Wilson interval; the theory's verdict (``cascade_possible``) is shown
 beside it, so that a coordination failure where theory excludes one stands out.
 """
@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import pandas as pd
 
-from colony_abm.attribution import IDLE_ROBOTS, KINDS
+from colony_abm.attribution import FAILURES, IDLE_ROBOTS, KINDS
 from colony_abm.report.analyses.regime import REGIME, with_regime
 from colony_abm.report.base import Context, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
@@ -24,12 +24,15 @@ RULE = (
     "anyone, in a scenario that recruits), or by *capacity* (fewer robots present than the capacity "
     "limit: the fewest robots that, always foraging, out-forage the trickle loss, measured by "
     "simulation; docs/theory.md), or else by what happened in the final descent: the trip time before "
-    "the system energy last fell below the floor (the energy that lasts one trip from scratch at the "
-    "trickle loss; from the recruitment on). *Coordination* if on average at least "
-    f"{IDLE_ROBOTS:g} robots were idle in that window (idle robots stayed idle while the energy fell "
-    "through the floor), *capacity* otherwise (every present robot was active). Idle robot-seconds "
+    "the system energy last fell below the floor (the energy that lasts one trip at the trickle loss; "
+    "from the recruitment on). *Congestion* if on average at least as many robots were active in that "
+    "window as hold the colony when every trip starts from scratch (the robots were working but their "
+    "deliveries stalled: a jam at the nest under the CBF filter); else *coordination* if on average at "
+    f"least {IDLE_ROBOTS:g} robots were idle in that window (idle robots stayed idle while the energy "
+    "fell through the floor); *capacity* otherwise (every present robot was active). Robot-seconds "
     "come from the state-change events, so they are exact whatever the recording resolution. "
-    "Coordination fraction = coordination / (capacity + coordination), with a Wilson interval.")
+    "Coordination fraction = coordination / (capacity + congestion + coordination), with a Wilson "
+    "interval.")
 
 
 def attribution_table(summary: pd.DataFrame, by: list[str], level: float = 0.95) -> pd.DataFrame:
@@ -39,7 +42,7 @@ def attribution_table(summary: pd.DataFrame, by: list[str], level: float = 0.95)
     out = counts.assign(runs=counts.sum(axis=1))
     for kind in KINDS[1:]:
         out[f"{kind} fraction"] = out[kind] / out["runs"]
-    failures = out["capacity"] + out["coordination"]
+    failures = out[list(FAILURES)].sum(axis=1)
     out["coordination share"] = (out["coordination"] / failures).where(failures > 0)
     bounds = [wilson(int(c), int(f), level) if f else (float("nan"),) * 2
               for c, f in zip(out["coordination"], failures, strict=True)]
@@ -59,7 +62,7 @@ class Attribution:
     """Failure kinds per mechanism, regime and robots recruited, with the rule stated."""
 
     name: ClassVar[str] = "attribution"
-    title: ClassVar[str] = "Failure attribution: capacity or coordination"
+    title: ClassVar[str] = "Failure attribution: capacity, congestion or coordination"
 
     def applies(self, data: ResultSet) -> bool:
         return "failure_kind" in data.summary
