@@ -145,3 +145,60 @@ def test_a_combination_that_breaks_the_scenario_is_named():
     where = r"\(at recruit.count = 9, robots.count = 6\)"
     with pytest.raises(ScenarioError, match=r"recruits 9 robots .* " + where):
         load_experiment(spec(factors={"recruit.count": [9], "robots.count": [6]}))
+
+
+# ---------------------------------------------------------------- common random numbers
+
+MECHS = {"mechanism": ["negative_feedback", "positive_feedback"], "recruit.count": [0, 3]}
+
+
+def crn(**parts):
+    return load_experiment(spec(factors=dict(MECHS), common_random_numbers=["mechanism"], **parts))
+
+
+def test_without_common_random_numbers_the_seed_is_todays_rule():
+    exp = load_experiment(spec(factors=dict(MECHS)))
+    for r in exp.runs():
+        assert r.seed == run_seed(11, r.key)  # the key, every factor in it: existing stores keep their seeds
+    assert len({r.seed for r in exp.runs()}) == len(exp)
+
+
+def test_common_random_numbers_leave_the_named_factors_out_of_the_seed_not_the_key():
+    runs = list(crn().runs())
+    assert len({r.key for r in runs}) == len(runs)  # keys stay unique for the store
+    by_rest = {}
+    for r in runs:
+        by_rest.setdefault((r.factors["recruit.count"], r.replicate), set()).add(r.seed)
+    assert all(len(s) == 1 for s in by_rest.values())  # the two mechanisms share each seed
+    assert len(by_rest) == 2 * 2  # other factors and replicates still differ
+    first = runs[0]
+    assert first.seed == run_seed(11, run_key({"recruit.count": first.factors["recruit.count"]}, 0))
+
+
+def test_paired_runs_share_source_layout_and_initial_draws():
+    from colony_abm.model import ColonyModel
+
+    exp = crn()
+    nf, pf = [r for r in exp.runs() if r.factors["recruit.count"] == 3 and r.replicate == 1]
+    assert nf.factors["mechanism"] != pf.factors["mechanism"] and nf.seed == pf.seed
+    models = [ColonyModel(exp.scenario(r.factors), seed=r.seed) for r in (nf, pf)]
+    assert np.array_equal(models[0].sources.z, models[1].sources.z)
+    draws = [m.rng.random(50) for m in models]
+    assert np.array_equal(draws[0], draws[1])
+    other = ColonyModel(exp.scenario(nf.factors), seed=next(r for r in exp.runs() if r.replicate == 0).seed)
+    assert not np.array_equal(other.sources.z, models[0].sources.z)
+
+
+def test_common_random_numbers_enter_the_fingerprint_only_when_used():
+    plain = load_experiment(spec(factors=dict(MECHS)))
+    assert crn().fingerprint() != plain.fingerprint()
+    assert load_experiment(spec()).fingerprint() == load_experiment(spec(common_random_numbers=[])).fingerprint()
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    (["mechanisms"], "common_random_numbers: 'mechanisms' is not a factor of the design"),
+    ("mechanism", "common_random_numbers: must be a list of factor names"),
+])
+def test_common_random_numbers_must_name_factors(value, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_experiment(spec(factors=dict(MECHS), common_random_numbers=value))

@@ -20,6 +20,19 @@ An experiment file is TOML (see ``experiments/cascade.toml``)::
     [output]
     timeseries = "none"         # "none", "all", or "decimated" with every = K steps
 
+    common_random_numbers = ["mechanism", "tuning"]   # factors left out of the seed
+
+    [regimes.unreachable]       # levels of a factor `regime` (see regimes.py)
+    "mechanism.params.kappa" = 0.0
+
+    [calibration]               # for a factor `tuning` (see calibration.py)
+    reference = "negative_feedback"
+    seeds = 16
+
+``common_random_numbers`` names factors that do not enter a run's seed
+(see seeds.py): runs differing only in them share layouts and draws.
+Without it every factor enters the seed, as before.
+
 Loading checks everything before any run starts: every design point is
 turned into a scenario through the scenario's validation, so an unknown
 factor, a bad value or an unknown mechanism is one line naming it. Batch runs
@@ -28,6 +41,7 @@ take no arena snapshots (``recording.snapshots`` is emptied).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import tomllib
@@ -36,11 +50,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from colony_abm.batch import design, factors, seeds
+from colony_abm.batch import calibration, design, factors, regimes, seeds
 from colony_abm.errors import ScenarioError
 from colony_abm.scenario import Scenario, load
 
-TOP_KEYS = ("name", "scenario", "seed", "replicates", "set", "design", "factors", "output")
+TOP_KEYS = ("name", "scenario", "seed", "replicates", "set", "design", "factors", "output",
+            "common_random_numbers", "regimes", "calibration")
 TIMESERIES = ("none", "all", "decimated")
 
 
@@ -78,6 +93,9 @@ class Experiment:
     replicates: int
     seed: int
     output: Output = field(default_factory=Output)
+    common: tuple[str, ...] = ()
+    plan: regimes.Plan = field(default_factory=regimes.Plan)
+    calibration: calibration.Settings | None = None
 
     def __len__(self) -> int:
         return design.count_runs(self.points, self.replicates)
@@ -94,17 +112,39 @@ class Experiment:
             for replicate in range(self.replicates):
                 key = seeds.run_key(point, replicate)
                 if key not in skip:
-                    yield Run(index, key, point, replicate, seeds.run_seed(self.seed, key))
+                    seed = seeds.run_seed(self.seed, seeds.seed_key(point, replicate, self.common))
+                    yield Run(index, key, point, replicate, seed)
                 index += 1
 
     def scenario(self, point: Mapping[str, Any]) -> Scenario:
         """The validated scenario of one design point."""
-        return self.base.replace(factors.overrides(self.base, point))
+        return self.base.replace(self.plan.overrides(self.base, point))
+
+    @property
+    def needs_calibration(self) -> bool:
+        """Whether some point is ``tuning = "calibrated"`` and the values are not known yet."""
+        return self.plan.calibration is None and any(
+            p.get(regimes.TUNING) == "calibrated" for p in self.points)
+
+    def with_calibration(self, values: Mapping[str, Any]) -> Experiment:
+        """The experiment with its calibrated values known (from the manifest or a calibration)."""
+        return dataclasses.replace(self, plan=dataclasses.replace(self.plan, calibration=values))
 
     def fingerprint(self) -> str:
-        """A hash of everything that decides the results (to refuse resuming another experiment)."""
+        """A hash of everything that decides the results (to refuse resuming another experiment).
+
+        The calibrated values are not in it (they are computed, and kept in the
+        manifest); the calibration settings are. Settings an experiment does not
+        use are left out, so the fingerprints of older stores do not change.
+        """
         data = {"base": self.base.to_dict(), "points": self.points, "replicates": self.replicates,
                 "seed": self.seed, "output": [self.output.timeseries, self.output.every]}
+        if self.common:
+            data["common_random_numbers"] = list(self.common)
+        if self.plan.regimes:
+            data["regimes"] = self.plan.regimes
+        if self.calibration is not None:
+            data["calibration"] = dataclasses.asdict(self.calibration)
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=repr).encode()).hexdigest()
 
 
@@ -145,10 +185,33 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
         raise ScenarioError(f"design.{bad[0]}: unknown key (known: kind, count)")
     factor_specs = _flatten(_table("factors", data.get("factors", {})))
     points = design.points(spec.get("kind", "grid"), factor_specs, spec.get("count"), root_seed)
+    plan = regimes.Plan(regimes.parse(data.get("regimes", {}), factor_specs))
+    regimes.check_levels(plan.regimes, _levels(points, regimes.REGIME), _levels(points, regimes.TUNING))
+    common = _common(data.get("common_random_numbers", []), factor_specs)
+    tuned = any(p.get(regimes.TUNING) == "calibrated" for p in points)
+    settings = calibration.settings(_table("calibration", data.get("calibration", {}))) if tuned else None
+    if not tuned and "calibration" in data:
+        raise ScenarioError("calibration: only with a factor tuning that has the level \"calibrated\"")
     experiment = Experiment(str(data.get("name", where)), base, spec.get("kind", "grid"), points,
-                            replicates, root_seed, _output(_table("output", data.get("output", {}))))
+                            replicates, root_seed, _output(_table("output", data.get("output", {}))),
+                            common, plan, settings)
     _validate_points(experiment)
     return experiment
+
+
+def _levels(points: list[dict[str, Any]], name: str) -> list[Any]:
+    return list(dict.fromkeys(p[name] for p in points if name in p))
+
+
+def _common(value: Any, factor_specs: Mapping[str, Any]) -> tuple[str, ...]:
+    """The factors left out of the seed: a list of factor names of the design."""
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ScenarioError(f"common_random_numbers: must be a list of factor names, got {value!r}")
+    for name in value:
+        if name not in factor_specs:
+            raise ScenarioError(f"common_random_numbers: {name!r} is not a factor of the design "
+                                f"(factors: {', '.join(factor_specs) or 'none'})")
+    return tuple(value)
 
 
 def _natural(name: str, value: Any, allow_zero: bool) -> int:

@@ -22,7 +22,7 @@ from typing import Any
 
 import pandas as pd
 
-from colony_abm.batch import executors, progress
+from colony_abm.batch import calibration, executors, progress
 from colony_abm.batch.chunking import Chunking, round_trip
 from colony_abm.batch.experiment import Experiment, Run, load_experiment
 from colony_abm.batch.store import Store
@@ -84,10 +84,12 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         store.part_size = part_size
         ran = 0
         try:
+            exp = _calibrated(exp, store, found.executor)
             skip = store.finished_keys()
             latency = 0.0 if chunk_size else round_trip(found.executor)
             chunking = Chunking(len(exp) - len(skip), found.workers, latency, chunk_size)
-            chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), chunking.sizes()))
+            batches = _batched(exp.runs(skip), chunking.sizes())
+            chunks = (Chunk(exp.base, exp.output, runs, exp.plan) for runs in batches)
             with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
                 for result in _stream(found.executor, chunks, found.workers * IN_FLIGHT_PER_WORKER):
                     chunking.observe(len(result), result.seconds)
@@ -97,6 +99,17 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         finally:
             store.close()  # whatever happened, what came back is written
     return Outcome(store, len(exp), ran, store.failed)
+
+
+def _calibrated(exp: Experiment, store: Store, executor: Executor) -> Experiment:
+    """The experiment with its calibrated values: the manifest's (a resumed job), or computed once now."""
+    if not exp.needs_calibration:
+        return exp
+    values = store.manifest.get("calibration")
+    if values is None:
+        values = calibration.calibrate(exp, executor)
+        store.record("calibration", values)
+    return exp.with_calibration(values)
 
 
 def _backend(executor: str | Executor, workers: int | None, scheduler: str | None,

@@ -18,13 +18,21 @@ position (``spawn(n)``), a run keeps its seed when replicates are added,
 when factor levels are added, and when the runs are reordered; it changes
 when its own factor values, its replicate index or the root seed change
 (adding a new factor changes every key, since a key names all the factors).
+
+Common random numbers: an experiment may name factors that do not enter the
+seed (``common_random_numbers = ["mechanism", "tuning"]``). The key still
+names every factor (it stays unique), but the seed is computed from the
+*seed key*, the key without those factors, so runs that differ only in them
+share their seed: the same source layout and the same stream of draws from
+the start. With no such factors the seed key is the key (today's rule, so
+existing stores keep their seeds).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import numpy as np
@@ -37,6 +45,11 @@ def run_key(factors: Mapping[str, Any], replicate: int) -> str:
     named = {name: factors[name] for name in sorted(factors)}
     named[REPLICATE] = int(replicate)
     return json.dumps(named, separators=(",", ":"), sort_keys=False, ensure_ascii=True)
+
+
+def seed_key(factors: Mapping[str, Any], replicate: int, common: Collection[str] = ()) -> str:
+    """The key the seed is computed from: the run key without the ``common`` factors."""
+    return run_key({k: v for k, v in factors.items() if k not in common}, replicate)
 
 
 def key_words(key: str) -> tuple[int, ...]:

@@ -33,6 +33,7 @@ from typing import Any
 
 import pandas as pd
 
+from colony_abm.batch import regimes
 from colony_abm.batch.experiment import Experiment
 from colony_abm.batch.worker import IDENTITY, ChunkResult
 from colony_abm.errors import ScenarioError
@@ -102,8 +103,17 @@ class Store:
                           "replicates": experiment.replicates, "seed": experiment.seed,
                           "versions": versions(), "base_scenario": experiment.base.to_dict(),
                           "wall_seconds": 0.0, "parts": []}
+        if experiment.common:
+            store.manifest["common_random_numbers"] = list(experiment.common)
+        if experiment.plan.regimes:
+            store.manifest["regimes"] = regimes.provenance(experiment.plan.regimes, _mechanisms(experiment))
         store._write_manifest()
         return store
+
+    def record(self, name: str, value: Any) -> None:
+        """Add a top-level entry to the manifest (such as ``calibration``) and write it at once."""
+        self.manifest[name] = value
+        self._write_manifest()
 
     def _lock(self) -> None:
         """Hold an exclusive lock on the folder while writing: one writer at a time.
@@ -236,6 +246,15 @@ class Store:
         self.manifest["failed"] = sum(p["failed"] for p in self.manifest["parts"])
         text = json.dumps(self.manifest, indent=1) + "\n"
         _atomic(self.folder / MANIFEST, lambda tmp: tmp.write_text(text))
+
+
+def _mechanisms(experiment: Experiment) -> list[str]:
+    """The mechanism names the experiment's points run (its ``mechanism`` levels, or the base's)."""
+    names = []
+    for point in experiment.points:
+        level = point.get("mechanism", experiment.base.mechanism.name)
+        names.append(level["name"] if isinstance(level, dict) else level)
+    return list(dict.fromkeys(names))
 
 
 def open_store(folder: str | Path) -> Store:

@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from colony_abm.batch import design, factors
+from colony_abm.batch import design
 from colony_abm.batch.experiment import Output, Run
+from colony_abm.batch.regimes import Plan
 from colony_abm.scenario import Scenario
 from colony_abm.simulation import run as simulate
 
@@ -28,11 +29,12 @@ IDENTITY = ("run", "key", "replicate", "seed")
 
 @dataclass(frozen=True)
 class Chunk:
-    """Runs to do with their shared base scenario and output rule."""
+    """Runs to do with their shared base scenario, output rule and plan (regimes, calibration)."""
 
     base: Scenario
     output: Output
     runs: list[Run]
+    plan: Plan = field(default_factory=Plan)
 
 
 @dataclass
@@ -78,7 +80,7 @@ def _identity(run: Run) -> dict[str, Any]:
 def _scenario(chunk: Chunk, run: Run, cache: dict[str, Scenario]) -> Scenario:
     point = json.dumps(run.factors, sort_keys=True)
     if point not in cache:
-        scenario = chunk.base.replace(factors.overrides(chunk.base, run.factors))
+        scenario = chunk.base.replace(chunk.plan.overrides(chunk.base, run.factors))
         keep = chunk.output.keeps_timeseries()
         cache[point] = scenario if scenario.recording.timeseries == keep else scenario.replace(
             {"recording.timeseries": keep})

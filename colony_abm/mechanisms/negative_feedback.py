@@ -42,6 +42,8 @@ class NegativeFeedback(Decentralised):
     name: ClassVar[str] = "negative_feedback"
     aliases: ClassVar[dict[str, str]] = {"lambda": "lam"}
     feedback: ClassVar[str] = "negative"
+    calibration_parameter: ClassVar[str] = "kappa"  # the bias: when it responds, not how
+    calibration_range: ClassVar[tuple[float, float]] = (-0.75, 0.95)
 
     def marginal_utility(self, n: float, theta: float, cost: float | None = None) -> float:
         """pi(n, theta): the gain of foraging over idling with n others foraging."""

@@ -25,6 +25,8 @@ class NoFeedback(Decentralised):
 
     name: ClassVar[str] = "no_feedback"
     feedback: ClassVar[str] = "none"
+    calibration_parameter: ClassVar[str] = "kappa"  # the bias: when it responds, not how
+    calibration_range: ClassVar[tuple[float, float]] = (-0.75, 0.95)
 
     def marginal_utility(self, n: float, theta: float, cost: float | None = None) -> float:
         """pi(theta) = -c_a + kappa + theta, the same for every n."""

@@ -58,6 +58,8 @@ class _PositiveGame(Decentralised):
     sigma: float = 0.05
 
     feedback: ClassVar[str] = "positive"
+    calibration_parameter: ClassVar[str] = "kappa"  # the bias: when it responds, not how
+    calibration_range: ClassVar[tuple[float, float]] = (-0.75, 0.95)
 
     def marginal_utility(self, n: float, theta: float, cost: float | None = None) -> float:
         """pi+(n, theta) = -c_a + kappa + theta + gamma n."""

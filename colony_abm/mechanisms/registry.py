@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -87,3 +88,13 @@ def describe() -> list[tuple[str, str, str]]:
 for _cls in (NegativeFeedback, MonotoneUtility, PositiveFeedback, PositiveFeedbackBestResponse,
              NoFeedback, ResponseThreshold, CentralisedMILP):
     register(_cls)
+
+
+def parameters(name: str) -> tuple[str, ...]:
+    """The parameter names mechanism ``name`` accepts in ``mechanism.params`` (aliases included)."""
+    cls = _lookup(name)
+    aliases: Mapping[str, str] = getattr(cls, "aliases", {})
+    reverse = {v: k for k, v in aliases.items()}
+    hidden = set(getattr(cls, "hidden", ())) | {"solve_log", "function"}
+    fields = [f.name for f in dataclasses.fields(cls) if f.name not in hidden]
+    return tuple(dict.fromkeys([reverse.get(f, f) for f in fields] + fields))

@@ -5,6 +5,10 @@ Robot i has its own threshold T_i on the colony's energy signal s = 1 - theta
 thresholds are fixed for the run: given as a list, or drawn once, uniformly
 in [low, high], from the run's generator. There is no game and no feedback
 from n: the spread of the thresholds alone staggers the response.
+
+``shift`` moves every threshold by the same amount (T_i + shift): the
+parameter calibration tunes, since it changes *when* the population
+responds and keeps the spread that is the mechanism's nature.
 """
 
 from __future__ import annotations
@@ -25,11 +29,14 @@ class ResponseThreshold(Decentralised):
     low: float = 0.3
     high: float = 0.7
     thresholds: tuple = ()
+    shift: float = 0.0
 
     name: ClassVar[str] = "response_threshold"
     feedback: ClassVar[str] = "thresholds"
     uniform: ClassVar[bool] = False
     robot_attributes: ClassVar[tuple[str, ...]] = ("threshold",)
+    calibration_parameter: ClassVar[str] = "shift"
+    calibration_range: ClassVar[tuple[float, float]] = (-0.6, 0.6)
 
     def __post_init__(self) -> None:
         if not self.low <= self.high:
@@ -41,8 +48,8 @@ class ResponseThreshold(Decentralised):
             if len(self.thresholds) != robots:
                 raise ScenarioError(f"mechanism.params.thresholds: needs one per robot ({robots}), "
                                     f"got {len(self.thresholds)}")
-            return {"threshold": np.asarray(self.thresholds, dtype=np.float64)}
-        return {"threshold": rng.uniform(self.low, self.high, size=robots)}
+            return {"threshold": np.asarray(self.thresholds, dtype=np.float64) + self.shift}
+        return {"threshold": rng.uniform(self.low, self.high, size=robots) + self.shift}
 
     def probabilities(self, decision: Decision) -> np.ndarray:
         """1 where the observed signal 1 - theta is below the robot's threshold, else 0."""
@@ -52,7 +59,7 @@ class ResponseThreshold(Decentralised):
     def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         """The fraction of a uniform threshold population that responds at theta."""
         span = self.high - self.low
-        s = 1.0 - theta
+        s = 1.0 - theta - self.shift
         if span <= 0:
             return 1.0 if s < self.low else 0.0
         return float(np.clip((self.high - s) / span, 0.0, 1.0))

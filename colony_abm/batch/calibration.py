@@ -1,0 +1,242 @@
+"""Calibration: each mechanism tuned to keep the reference mechanism's baseline effort.
+
+The target (issue 11, item 4): with no removal, a calibrated mechanism keeps
+the same time-mean number of active robots (``mean_n_active``) as the
+reference (negative feedback by default), within ``tolerance`` (5 %), on
+common random numbers. Each mechanism declares the one parameter that is
+tuned, ``calibration_parameter``, and the range searched,
+``calibration_range`` (class attributes); it shifts *when* a mechanism
+responds, never *how* (its feedback): kappa for the games (the benefit of
+foraging, which moves their threshold on theta), ``shift`` for the response
+thresholds, kappa for the central authority's target.
+
+The rule, per regime and mechanism: the scenario is the experiment's for
+(regime, mechanism, tuning = default), with the other factors at the first
+design point's values and no recruitment. Every evaluation runs the same
+``seeds`` seeds (derived from the root seed, distinct from the runs'). The
+mean of ``mean_n_active`` over them, less the baseline, is evaluated on a grid
+of ``grid`` values over the range; of the brackets where it changes sign, the
+one nearest the default value is halved up to ``steps`` times (bisection,
+robust to a curve that is noisy or not monotone elsewhere), stopping once
+both its ends are within the tolerance. The default value itself is
+evaluated too. The value kept is, of the values evaluated within the
+tolerance, the one nearest the default (the smallest change that reaches the
+target); if none is, the one closest to the baseline, with ``reached`` false.
+All mechanisms' evaluations of a step are submitted together, so the
+executor's workers share them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from colony_abm.batch import regimes, seeds
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms import registry
+from colony_abm.scenario import Scenario
+
+# Mechanisms whose module another branch owns declare their parameter here until it moves into the class.
+DECLARED = {"centralised": ("kappa", (-0.75, 0.95))}
+MEASURE = "mean_n_active"
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How calibration searches: reference mechanism, seeds, tolerance, grid size, bisection steps."""
+
+    reference: str = "negative_feedback"
+    seeds: int = 16
+    tolerance: float = 0.05
+    grid: int = 7
+    steps: int = 6
+
+
+def settings(table: Mapping[str, Any]) -> Settings:
+    """The ``[calibration]`` table; raise ScenarioError on bad input."""
+    known = [f.name for f in dataclasses.fields(Settings)]
+    for key in table:
+        if key not in known:
+            raise ScenarioError(f"calibration.{key}: unknown key (known: {', '.join(known)})")
+    out = Settings(**table)
+    registry.get(out.reference)
+    for name, low in (("seeds", 2), ("grid", 2), ("steps", 0)):
+        value = getattr(out, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ScenarioError(f"calibration.{name}: must be an integer >= {low}, got {value!r}")
+    if not (isinstance(out.tolerance, int | float) and 0 < out.tolerance < 1):
+        raise ScenarioError(f"calibration.tolerance: must be in (0, 1), got {out.tolerance!r}")
+    return out
+
+
+def parameter(mechanism: str) -> tuple[str, tuple[float, float]]:
+    """The calibration parameter a mechanism declares and the range searched."""
+    cls = registry.get(mechanism)
+    if hasattr(cls, "calibration_parameter"):
+        return cls.calibration_parameter, tuple(cls.calibration_range)
+    if mechanism in DECLARED:
+        return DECLARED[mechanism]
+    raise ScenarioError(f"tuning: mechanism {mechanism} declares no calibration_parameter")
+
+
+def default_value(scenario: Scenario, name: str) -> float:
+    """The value the scenario's mechanism gives parameter ``name`` (its own default if unset)."""
+    mech = scenario.mechanism
+    if name in mech.params:
+        return float(mech.params[name])
+    instance = registry.build(mech.name, mech.params)
+    aliases = getattr(type(instance), "aliases", {})
+    return float(getattr(instance, aliases.get(name, name)))
+
+
+def seed_list(root_seed: int, count: int) -> list[int]:
+    """The calibration's common seeds: distinct from every run's (their key is not a run key)."""
+    return [seeds.run_seed(root_seed, json.dumps({"calibration": i})) for i in range(count)]
+
+
+def tasks(experiment: Any) -> dict[tuple[str, str], Scenario]:
+    """(regime, mechanism) -> the no-removal scenario calibration runs, for every calibrated cell."""
+    out: dict[tuple[str, str], Scenario] = {}
+    first = experiment.points[0]
+    for point in experiment.points:
+        if point.get(regimes.TUNING) != "calibrated":
+            continue
+        cell = {**first, **{k: point[k] for k in (regimes.REGIME, "mechanism") if k in point},
+                regimes.TUNING: "default"}
+        scenario = experiment.scenario(cell).replace({"human.recruitments": [],
+                                                      "recording.timeseries": False})
+        out.setdefault((point.get(regimes.REGIME, regimes.NO_REGIME), scenario.mechanism.name), scenario)
+    return out
+
+
+def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, dict[str, dict[str, Any]]]:
+    """{regime: {mechanism: {"parameter", "value", "default", "baseline", "achieved", "reached"}}}."""
+    opts: Settings = experiment.calibration or Settings()
+    cells = tasks(experiment)
+    seed_values = seed_list(experiment.seed, opts.seeds)
+    references = {}
+    for regime in dict.fromkeys(r for r, _ in cells):
+        base = next(s for (r, _), s in cells.items() if r == regime)
+        own = regimes.reached(experiment.plan.regimes.get(regime, {}), opts.reference)
+        references[regime] = cells.get((regime, opts.reference)) or base.replace(
+            {"mechanism.name": opts.reference, "mechanism.params": own})
+    run = _Evaluator(executor, seed_values)
+    baselines = dict(zip(references, run.many(list(references.values())), strict=True))
+    searches = {cell: _Search(cell, scenario, baselines[cell[0]], opts) for cell, scenario in cells.items()
+                if cell[1] != opts.reference}
+    grid = [(s, v) for s in searches.values() for v in s.grid_values()]
+    for (search, value), mean in zip(grid, run.many([s.at(v) for s, v in grid]), strict=True):
+        search.observe(value, mean)
+    for _ in range(opts.steps):
+        pending = [(s, s.next_value()) for s in searches.values()]
+        pending = [(s, v) for s, v in pending if v is not None]
+        if not pending:
+            break
+        for (search, value), mean in zip(pending, run.many([s.at(v) for s, v in pending]), strict=True):
+            search.observe(value, mean)
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for (regime, mechanism), scenario in cells.items():
+        if mechanism == opts.reference:
+            name, _ = parameter(mechanism)
+            value = default_value(scenario, name)
+            record = _record(name, value, value, baselines[regime], baselines[regime], opts)
+        else:
+            record = searches[(regime, mechanism)].result()
+        out.setdefault(regime, {})[mechanism] = record
+    return out
+
+
+def _record(name: str, value: float, default: float, baseline: float, achieved: float,
+            opts: Settings) -> dict[str, Any]:
+    reached = baseline > 0 and abs(achieved - baseline) <= opts.tolerance * baseline
+    return {"parameter": name, "value": float(value), "default": float(default),
+            "baseline": float(baseline), "achieved": float(achieved), "reached": bool(reached),
+            "seeds": opts.seeds, "measure": MEASURE}
+
+
+class _Search:
+    """One mechanism's search in one regime: a grid, then bisection of the chosen bracket."""
+
+    def __init__(self, cell: tuple[str, str], scenario: Scenario, baseline: float, opts: Settings) -> None:
+        self.name, (self.low, self.high) = parameter(cell[1])
+        self.scenario, self.baseline, self.opts = scenario, baseline, opts
+        self.default = default_value(scenario, self.name)
+        self.seen: dict[float, float] = {}
+        self.bracket: tuple[float, float] | None = None
+
+    def grid_values(self) -> list[float]:
+        """The grid over the range, and the default value itself."""
+        grid = [float(v) for v in np.linspace(self.low, self.high, self.opts.grid)]
+        return sorted(set(grid) | {self.default})
+
+    def at(self, value: float) -> Scenario:
+        params = {**self.scenario.mechanism.params, self.name: value}
+        return self.scenario.replace({"mechanism.params": params})
+
+    def observe(self, value: float, mean: float) -> None:
+        self.seen[value] = mean - self.baseline
+        if self.bracket is None and len(self.seen) == len(self.grid_values()):
+            self.bracket = self._first_bracket()
+        elif self.bracket is not None:
+            low, high = self.bracket
+            self.bracket = (low, value) if _sign(self.seen[low]) != _sign(self.seen[value]) else (value, high)
+
+    def _first_bracket(self) -> tuple[float, float] | None:
+        xs = sorted(self.seen)
+        pairs = [(a, b) for a, b in itertools.pairwise(xs)
+                 if _sign(self.seen[a]) != _sign(self.seen[b])]
+        return min(pairs, key=lambda ab: abs((ab[0] + ab[1]) / 2 - self.default), default=None)
+
+    def next_value(self) -> float | None:
+        if self.bracket is None or self._close_enough():
+            return None
+        return (self.bracket[0] + self.bracket[1]) / 2
+
+    def _close_enough(self) -> bool:
+        """Bisection stops once the bracket's ends are both within the tolerance."""
+        low, high = self.bracket
+        return max(abs(self.seen[low]), abs(self.seen[high])) <= self.opts.tolerance * self.baseline
+
+    def result(self) -> dict[str, Any]:
+        """The value nearest the default among those within the tolerance, else the closest to the target."""
+        within = [v for v, d in self.seen.items() if abs(d) <= self.opts.tolerance * self.baseline]
+        if within:
+            value = min(within, key=lambda v: abs(v - self.default))
+        else:
+            value = min(self.seen, key=lambda v: abs(self.seen[v]))
+        return _record(self.name, value, self.default, self.baseline, self.baseline + self.seen[value],
+                       self.opts)
+
+
+def _sign(x: float) -> bool:
+    return x > 0
+
+
+class _Evaluator:
+    """Means of ``mean_n_active`` over the common seeds, one task per scenario, on an executor."""
+
+    def __init__(self, executor: Executor | None, seed_values: Sequence[int]) -> None:
+        self.executor, self.seeds = executor, list(seed_values)
+
+    def many(self, scenarios: Sequence[Scenario]) -> list[float]:
+        jobs = [(s, self.seeds) for s in scenarios]
+        if self.executor is None:
+            return [mean_measure(job) for job in jobs]
+        return [f.result() for f in [self.executor.submit(mean_measure, job) for job in jobs]]
+
+
+def mean_measure(job: tuple[Scenario, Sequence[int]]) -> float:
+    """The mean of ``mean_n_active`` over the seeds (a run that fails early counts as it ran)."""
+    from colony_abm.simulation import run
+
+    scenario, seed_values = job
+    values = [run(scenario, seed=s).summary[MEASURE] for s in seed_values]
+    return float(np.mean(values)) if values else math.nan
