@@ -1,12 +1,14 @@
 """The main job: the feedback comparison (the cascade experiment) and its report.
 
-``colony-abm compare`` runs ``experiments/cascade.toml`` (every mechanism,
-0 to N - 1 robots recruited, three choice policies) at a default size that
-finishes in minutes on a 2-core machine, keeps a decimated copy of the time
-series for the energy figure, then writes the report with the recipe
-``analysis/cascade.toml`` and prints where it is. ``--full`` runs the file's
-own replicate count (400 a cell: failure probabilities within about 5
-points). An interrupted job resumes with ``--resume``.
+``colony-abm compare`` runs ``experiments/cascade.toml`` (docs/experiment.md:
+three regimes x six mechanisms x two tunings x seven removal counts x two
+choices, on common random numbers) at a default size that finishes within 15
+minutes on a 2-core machine: first the calibration (each mechanism tuned to
+negative feedback's baseline effort, in each regime; kept in the store's
+manifest), then the runs, keeping a decimated copy of the time series for the
+energy figure, then the report with the recipe ``analysis/cascade.toml``.
+``--full`` runs the file's own replicate count (200 a cell). An interrupted
+job resumes with ``--resume`` (the calibration is not redone).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from typing import Any
 
 from colony_abm.errors import ScenarioError
 
-DEFAULT_REPLICATES = 24
+DEFAULT_REPLICATES = 20  # 504 cells: 10,080 runs, plus about 3,100 calibration runs
 KEEP_EVERY = 30  # time-series steps kept for the energy figure (every 30 s)
 
 
@@ -30,7 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     size = p.add_mutually_exclusive_group()
     size.add_argument("--replicates", type=int, default=None,
                       help=f"replicates per cell (default {DEFAULT_REPLICATES})")
-    size.add_argument("--full", action="store_true", help="the full size: the file's replicates (400 a cell)")
+    size.add_argument("--full", action="store_true", help="the full size: the file's replicates (200 a cell)")
     p.add_argument("--out", type=Path, default=None,
                    help="result folder (default results/compare-quick, or results/compare-full)")
     p.add_argument("--recipe", type=Path, default=Path("analysis/cascade.toml"),

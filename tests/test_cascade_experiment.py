@@ -1,4 +1,4 @@
-"""experiments/cascade.toml: the cascading-failure experiment is well formed and big enough."""
+"""experiments/cascade.toml: the cascade experiment can show a cascade where theory allows one."""
 
 from __future__ import annotations
 
@@ -6,45 +6,70 @@ import math
 import tomllib
 from pathlib import Path
 
-import pytest
-
 from colony_abm.batch import load_experiment
-from colony_abm.mechanisms import registry
+from colony_abm.compare import DEFAULT_REPLICATES, experiment_spec
 
 CASCADE = Path(__file__).parent.parent / "experiments" / "cascade.toml"
 MECHANISMS = ["negative_feedback", "positive_feedback", "positive_feedback_best_response", "no_feedback",
               "response_threshold", "centralised"]
+CELLS = 3 * 6 * 2 * 7 * 2
 
 
 def raw() -> dict:
     return tomllib.loads(CASCADE.read_text())
 
 
-def test_it_crosses_the_six_mechanisms_with_every_recruitment_count_and_choice():
-    data = raw()
-    assert data["factors"]["mechanism"] == MECHANISMS
-    assert data["factors"]["recruit.count"] == {"from": 0, "to": 11}
-    assert data["factors"]["recruit.choice"] == ["random", "foragers_first", "idle_first"]
-    assert data["scenario"] == "paper" and data["output"]["timeseries"] == "none"
+def test_it_crosses_regimes_mechanisms_tunings_counts_and_choices():
+    factors = raw()["factors"]
+    assert factors["regime"] == ["paper", "unreachable", "gamma"]
+    assert factors["mechanism"] == MECHANISMS  # each positive-feedback variant on its own
+    assert factors["tuning"] == ["default", "calibrated"]
+    assert factors["recruit.choice"] == ["random", "foragers_first"]
 
 
-def test_a_failure_probability_is_known_within_about_5_points():
-    half_width = 1.96 * math.sqrt(0.25 / raw()["replicates"])  # 95 %, worst case p = 1/2
-    assert half_width <= 0.05
+def test_removal_counts_span_half_the_colony_and_the_capacity_limit():
+    counts = raw()["factors"]["recruit.count"]
+    robots = load_experiment(CASCADE).base.robots.count
+    assert 0 in counts  # the no-removal controls
+    assert robots // 2 in counts
+    assert {8, 9, 10, 11} <= set(counts) and max(counts) == robots - 1
 
 
-def test_everything_but_the_mechanisms_validates_today():
-    data = raw()
-    data["factors"]["mechanism"] = ["negative_feedback"]
-    exp = load_experiment(data, base_dir=CASCADE.parent)
-    assert len(exp) == 12 * 3 * 400
-    counts = sorted({p["recruit.count"] for p in exp.points})
-    assert counts == list(range(exp.base.robots.count))  # 0 to N - 1
-
-
-@pytest.mark.skipif(not set(MECHANISMS) <= set(registry.names()),
-                    reason="waits for the mechanisms to be registered: "
-                           f"{', '.join(sorted(set(MECHANISMS) - set(registry.names())))}")
-def test_the_whole_experiment_validates_and_counts_its_runs():
+def test_the_regimes_are_where_theory_allows_and_excludes_a_cascade():
     exp = load_experiment(CASCADE)
-    assert exp.name == "cascade" and len(exp) == 6 * 12 * 3 * 400 == 86_400
+    for mechanism in ("negative_feedback", "positive_feedback", "positive_feedback_best_response"):
+        paper = exp.scenario({"regime": "paper", "mechanism": mechanism}).mechanism.params
+        assert paper.get("kappa", 0.25) == 0.25  # c_a - kappa = 0.75: forage dominance reached before failure
+        unreachable = exp.scenario({"regime": "unreachable", "mechanism": mechanism}).mechanism.params
+        assert 1.0 - unreachable["kappa"] >= 1.0  # c_a - kappa >= 1 > theta before failure
+    gamma = exp.scenario({"regime": "gamma", "mechanism": "positive_feedback_best_response"}).mechanism.params
+    assert gamma["kappa"] == 0.0 and gamma["gamma"] * (exp.base.robots.count - 1) >= 1.0  # gamma n spans theta
+    assert exp.scenario({"regime": "gamma", "mechanism": "negative_feedback"}).mechanism.params == {"kappa": 0.0}
+
+
+def test_the_post_removal_window_exceeds_the_coast_time():
+    exp = load_experiment(CASCADE)
+    removal = exp.base.human.recruitments[0]["time"]
+    coast = 95.0 / exp.base.energy.trickle_loss  # a mechanism keeping ~95 units, no robot foraging
+    assert exp.base.time.horizon - removal > coast
+
+
+def test_runs_differing_only_in_mechanism_or_tuning_share_their_seed():
+    exp = load_experiment(CASCADE)
+    assert exp.common == ("mechanism", "tuning")
+    seeds: dict[tuple, set[int]] = {}
+    for run in exp.runs():
+        if run.replicate:
+            continue
+        rest = (run.factors["regime"], run.factors["recruit.count"], run.factors["recruit.choice"])
+        seeds.setdefault(rest, set()).add(run.seed)
+    assert all(len(s) == 1 for s in seeds.values()) and len(seeds) == 3 * 7 * 2
+
+
+def test_the_sizes_and_their_precision():
+    exp = load_experiment(CASCADE)
+    assert len(exp) == CELLS * raw()["replicates"] == 100_800
+    assert 1.96 * math.sqrt(0.25 / raw()["replicates"]) < 0.07  # a cell's failure probability, worst case
+    quick = load_experiment(experiment_spec(CASCADE, DEFAULT_REPLICATES), base_dir=CASCADE.parent)
+    assert len(quick) == CELLS * DEFAULT_REPLICATES <= 12_000  # with calibration, under 15,000 runs
+    assert quick.needs_calibration

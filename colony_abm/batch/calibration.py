@@ -54,10 +54,10 @@ class Settings:
     """How calibration searches: reference mechanism, seeds, tolerance, grid size, bisection steps."""
 
     reference: str = "negative_feedback"
-    seeds: int = 16
+    seeds: int = 24
     tolerance: float = 0.05
-    grid: int = 7
-    steps: int = 6
+    grid: int = 5
+    steps: int = 5
 
 
 def settings(table: Mapping[str, Any]) -> Settings:
@@ -118,7 +118,10 @@ def tasks(experiment: Any) -> dict[tuple[str, str], Scenario]:
 
 
 def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, dict[str, dict[str, Any]]]:
-    """{regime: {mechanism: {"parameter", "value", "default", "baseline", "achieved", "reached"}}}."""
+    """{regime: {mechanism: {"parameter", "value", "default", "baseline", "achieved", "reached", ...}}}.
+
+    ``evaluations`` counts the parameter values tried (each on ``seeds`` runs).
+    """
     opts: Settings = experiment.calibration or Settings()
     cells = tasks(experiment)
     seed_values = seed_list(experiment.seed, opts.seeds)
@@ -147,7 +150,7 @@ def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, di
         if mechanism == opts.reference:
             name, _ = parameter(mechanism)
             value = default_value(scenario, name)
-            record = _record(name, value, value, baselines[regime], baselines[regime], opts)
+            record = _record(name, value, value, baselines[regime], baselines[regime], opts, 1)
         else:
             record = searches[(regime, mechanism)].result()
         out.setdefault(regime, {})[mechanism] = record
@@ -155,11 +158,11 @@ def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, di
 
 
 def _record(name: str, value: float, default: float, baseline: float, achieved: float,
-            opts: Settings) -> dict[str, Any]:
+            opts: Settings, evaluations: int) -> dict[str, Any]:
     reached = baseline > 0 and abs(achieved - baseline) <= opts.tolerance * baseline
     return {"parameter": name, "value": float(value), "default": float(default),
             "baseline": float(baseline), "achieved": float(achieved), "reached": bool(reached),
-            "seeds": opts.seeds, "measure": MEASURE}
+            "seeds": opts.seeds, "evaluations": evaluations, "measure": MEASURE}
 
 
 class _Search:
@@ -213,7 +216,7 @@ class _Search:
         else:
             value = min(self.seen, key=lambda v: abs(self.seen[v]))
         return _record(self.name, value, self.default, self.baseline, self.baseline + self.seen[value],
-                       self.opts)
+                       self.opts, len(self.seen))
 
 
 def _sign(x: float) -> bool:

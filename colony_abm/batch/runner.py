@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import tempfile
+import time
 import warnings
 from collections.abc import Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
@@ -107,7 +108,9 @@ def _calibrated(exp: Experiment, store: Store, executor: Executor) -> Experiment
         return exp
     values = store.manifest.get("calibration")
     if values is None:
+        start = time.perf_counter()
         values = calibration.calibrate(exp, executor)
+        store.record("calibration_seconds", round(time.perf_counter() - start, 3))
         store.record("calibration", values)
     return exp.with_calibration(values)
 
