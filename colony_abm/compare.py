@@ -20,7 +20,7 @@ from typing import Any
 
 from colony_abm.errors import ScenarioError
 
-DEFAULT_REPLICATES = 20  # 504 cells: 10,080 runs, plus about 3,100 calibration runs
+DEFAULT_REPLICATES = 20  # 504 cells: 10,080 runs, plus 3,000 to 5,112 calibration runs
 KEEP_EVERY = 30  # time-series steps kept for the energy figure (every 30 s)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pandas as pd
 import pytest
 
 from colony_abm.batch import calibration, load_experiment
@@ -80,15 +81,16 @@ def test_calibration_runs_once_before_the_runs_and_a_resumed_job_reuses_it(tmp_p
     tuned = summary[(summary["tuning"] == "calibrated") & (summary["mechanism"] == "positive_feedback")]
     assert len(tuned) == 2
     # Forget the last part, then resume: the manifest's values are used, never recomputed.
-    parts = sorted((out / "summary").glob("part-*.parquet"))
-    parts[-1].unlink()
+    last = sorted((out / "summary").glob("part-*.parquet"))[-1]
+    lost = len(pd.read_parquet(last))
+    last.unlink()
 
     def refuse(*args, **kwargs):
         raise AssertionError("calibration recomputed on resume")
 
     monkeypatch.setattr(calibration, "calibrate", refuse)
     again = execute(data, out, executor="serial", show_progress=False, resume=True)
-    assert again.ran == 8 and open_store(out).manifest["calibration"] == json.loads(json.dumps(values))
+    assert again.ran == lost > 0 and open_store(out).manifest["calibration"] == json.loads(json.dumps(values))
 
 
 @pytest.mark.parametrize(("table", "message"), [
@@ -101,3 +103,10 @@ def test_bad_calibration_settings_are_one_line(table, message):
     with pytest.raises(ScenarioError) as info:
         load_experiment(spec(calibration=table))
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_two_levels_of_one_calibrated_mechanism_are_refused():
+    levels = ["positive_feedback", {"name": "positive_feedback", "params": {"gamma": 0.1}}]
+    factors = {"mechanism": levels, "tuning": ["calibrated"]}
+    with pytest.raises(ScenarioError, match=r"factors\.mechanism: positive_feedback appears in two levels"):
+        load_experiment(spec(factors=factors))

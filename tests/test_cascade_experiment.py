@@ -71,5 +71,5 @@ def test_the_sizes_and_their_precision():
     assert len(exp) == CELLS * raw()["replicates"] == 100_800
     assert 1.96 * math.sqrt(0.25 / raw()["replicates"]) < 0.07  # a cell's failure probability, worst case
     quick = load_experiment(experiment_spec(CASCADE, DEFAULT_REPLICATES), base_dir=CASCADE.parent)
-    assert len(quick) == CELLS * DEFAULT_REPLICATES <= 12_000  # with calibration, under 15,000 runs
+    assert len(quick) == CELLS * DEFAULT_REPLICATES <= 10_080  # with at most 5,112 calibration runs, about 15,000
     assert quick.needs_calibration

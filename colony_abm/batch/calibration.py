@@ -57,7 +57,7 @@ class Settings:
     seeds: int = 24
     tolerance: float = 0.05
     grid: int = 5
-    steps: int = 5
+    steps: int = 8
 
 
 def settings(table: Mapping[str, Any]) -> Settings:
@@ -75,6 +75,16 @@ def settings(table: Mapping[str, Any]) -> Settings:
     if not (isinstance(out.tolerance, int | float) and 0 < out.tolerance < 1):
         raise ScenarioError(f"calibration.tolerance: must be in (0, 1), got {out.tolerance!r}")
     return out
+
+
+def check_mechanisms(levels: Sequence[Any]) -> None:
+    """Calibrated values are keyed by mechanism name: two levels may not share one."""
+    names = [level["name"] if isinstance(level, Mapping) else level for level in levels]
+    for name in names:
+        if names.count(name) > 1:
+            raise ScenarioError(f"factors.mechanism: {name} appears in two levels; calibration keys its "
+                                "values by mechanism name, so give each calibrated mechanism one level")
+        parameter(name)
 
 
 def parameter(mechanism: str) -> tuple[str, tuple[float, float]]:

@@ -190,6 +190,8 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
     common = _common(data.get("common_random_numbers", []), factor_specs)
     tuned = any(p.get(regimes.TUNING) == "calibrated" for p in points)
     settings = calibration.settings(_table("calibration", data.get("calibration", {}))) if tuned else None
+    if tuned:
+        calibration.check_mechanisms(_levels(points, "mechanism") or [base.mechanism.name])
     if not tuned and "calibration" in data:
         raise ScenarioError("calibration: only with a factor tuning that has the level \"calibrated\"")
     experiment = Experiment(str(data.get("name", where)), base, spec.get("kind", "grid"), points,
@@ -200,7 +202,9 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
 
 
 def _levels(points: list[dict[str, Any]], name: str) -> list[Any]:
-    return list(dict.fromkeys(p[name] for p in points if name in p))
+    """The distinct values factor ``name`` takes, in order (tables compared as JSON)."""
+    seen = {json.dumps(p[name], sort_keys=True): p[name] for p in points if name in p}
+    return list(seen.values())
 
 
 def _common(value: Any, factor_specs: Mapping[str, Any]) -> tuple[str, ...]:
