@@ -157,6 +157,9 @@ def crn(**parts):
 
 
 def test_without_common_random_numbers_the_seed_is_todays_rule():
+    run = list(load_experiment(spec()).runs())[3]
+    assert run.key == '{"recruit.count":0,"robots.count":12,"replicate":1}'
+    assert run.seed == 4956030914872004219  # what the seed rule gave before common random numbers existed
     exp = load_experiment(spec(factors=dict(MECHS)))
     for r in exp.runs():
         assert r.seed == run_seed(11, r.key)  # the key, every factor in it: existing stores keep their seeds
