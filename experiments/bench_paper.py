@@ -1,20 +1,20 @@
 """Benchmark: wall time of one `paper` replicate, data recording on, on one core.
 
 Each repetition builds the model, runs 1800 s (1800 steps, the human at
-t = 900 s) and turns the records into the two DataFrames, exactly what
+t = 899.5 s) and turns the records into the two DataFrames, exactly what
 ``colony_abm.run("paper", seed=...)`` does. The compiled kernels are
 warmed up first (their one-off compilation is reported separately). Prints
 the median, quartiles and extremes; ``--json PATH`` also writes them.
 
 ``--set KEY=VALUE`` changes the scenario (repeatable, as for ``colony-abm
-run``). ``--against KEY=VALUE`` (repeatable) adds a second variant, the
+run``). ``--compare KEY=VALUE`` (repeatable) adds a second variant, the
 scenario with those settings as well: the two are then timed side by side,
 replicate by replicate in alternation (same seeds, same minutes of the
 host), and the ratio of their medians is reported.
 
     python experiments/bench_paper.py --repeats 50
     python experiments/bench_paper.py --repeats 30 --set mechanism.name=centralised \
-        --set mechanism.params.solver=milp --against mechanism.params.solver=assignment
+        --set mechanism.params.solver=milp --compare mechanism.params.solver=assignment
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50)
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--against", action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--compare", action="append", default=[], metavar="KEY=VALUE",
                         help="a second variant, timed in alternation with the first")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
@@ -57,8 +57,8 @@ def main(argv: list[str] | None = None) -> int:
 
     base = dict(parse_override(item) for item in args.overrides)
     variants = {"base": colony_abm.load("paper", base)}
-    if args.against:
-        variants["against"] = colony_abm.load("paper", base | dict(parse_override(i) for i in args.against))
+    if args.compare:
+        variants["compare"] = colony_abm.load("paper", base | dict(parse_override(i) for i in args.compare))
     for scenario in variants.values():
         colony_abm.run(scenario, seed=0)
     warmup = time.perf_counter() - start
@@ -70,11 +70,11 @@ def main(argv: list[str] | None = None) -> int:
             times[name].append((time.perf_counter() - t0) * 1000)
     report: dict[str, Any] = {"benchmark": "paper replicate, recording on, one core", "repeats": args.repeats,
                               "set": args.overrides}
-    if args.against:
-        report |= {"against": args.against, "base": summary(times["base"]),
-                   "variant": summary(times["against"]),
+    if args.compare:
+        report |= {"compare": args.compare, "base": summary(times["base"]),
+                   "variant": summary(times["compare"]),
                    "ratio_of_medians": round(statistics.median(times["base"])
-                                             / statistics.median(times["against"]), 2)}
+                                             / statistics.median(times["compare"]), 2)}
     else:
         report |= summary(times["base"])
         report |= {"budget_ms": BUDGET_MS, "within_budget": statistics.median(times["base"]) <= BUDGET_MS}
