@@ -45,7 +45,9 @@ from colony_abm.mechanisms import registry
 from colony_abm.scenario import Scenario
 
 # Mechanisms whose module another branch owns declare their parameter here until it moves into the class.
-DECLARED = {"centralised": ("kappa", (-0.75, 0.95))}
+# Centralised's range reaches kappa = c_a = 1, where its target is every robot present: it keeps
+# few robots busy (each sent to a known source), so with the CBF filter it needs kappa near 1.
+DECLARED = {"centralised": ("kappa", (-0.75, 1.0))}
 MEASURE = "mean_n_active"
 
 
