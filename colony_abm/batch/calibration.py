@@ -44,10 +44,6 @@ from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
 from colony_abm.scenario import Scenario
 
-# Mechanisms whose module another branch owns declare their parameter here until it moves into the class.
-# Centralised's range reaches kappa = c_a = 1, where its target is every robot present: it keeps
-# few robots busy (each sent to a known source), so with the CBF filter it needs kappa near 1.
-DECLARED = {"centralised": ("kappa", (-0.75, 1.0))}
 MEASURE = "mean_n_active"
 
 
@@ -94,8 +90,6 @@ def parameter(mechanism: str) -> tuple[str, tuple[float, float]]:
     cls = registry.get(mechanism)
     if hasattr(cls, "calibration_parameter"):
         return cls.calibration_parameter, tuple(cls.calibration_range)
-    if mechanism in DECLARED:
-        return DECLARED[mechanism]
     raise ScenarioError(f"tuning: mechanism {mechanism} declares no calibration_parameter")
 
 

@@ -76,6 +76,10 @@ class CentralisedMILP(Centralised):
 
     name: ClassVar[str] = "centralised"
     aliases: ClassVar[dict[str, str]] = {"lambda": "lam"}
+    # Up to kappa = c_a = 1, where its target is every robot present: it keeps few robots busy (each
+    # sent to a known source), so with the CBF filter it needs kappa near 1 to match negative feedback.
+    calibration_parameter: ClassVar[str] = "kappa"
+    calibration_range: ClassVar[tuple[float, float]] = (-0.75, 1.0)
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
