@@ -9,10 +9,10 @@ Failure attribution (one ``failure_kind`` per run, the first rule that applies):
    limit K (:func:`colony_abm.theory.capacity_limit`): even all of them
    could not out-forage the loss;
 4. otherwise the *final descent* decides. Its floor is the energy that lasts
-   one trip at the trickle loss, E_floor = loss * trip time (so
+   one trip from scratch at the trickle loss, E_floor = loss * T_fresh (so
    theta_late = 1 - E_floor / J_max); t_floor is the last step at which the
    system energy was at or above E_floor (it stayed below until the
-   failure), and the window is the trip time before t_floor, from the first
+   failure), and the window is the T_fresh before t_floor, from the first
    recruitment that took someone on (from 0 without one). If it is shorter
    than one step, the window is from that recruitment (or 0) to the failure.
    ``congestion`` if on average at least K_fresh robots were active in the

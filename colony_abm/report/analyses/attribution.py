@@ -24,7 +24,7 @@ RULE = (
     "anyone, in a scenario that recruits), or by *capacity* (fewer robots present than the capacity "
     "limit: the fewest robots that, always foraging, out-forage the trickle loss, measured by "
     "simulation; docs/theory.md), or else by what happened in the final descent: the trip time before "
-    "the system energy last fell below the floor (the energy that lasts one trip at the trickle loss; "
+    "the system energy last fell below the floor (the energy that lasts one trip from scratch at the trickle loss; "
     "from the recruitment on). *Congestion* if on average at least as many robots were active in that "
     "window as hold the colony when every trip starts from scratch (the robots were working but their "
     "deliveries stalled: a jam at the nest under the CBF filter); else *coordination* if on average at "
