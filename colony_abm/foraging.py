@@ -1,4 +1,4 @@
-"""Where each active robot wants to go this step (MODEL.md section 3).
+"""Where each active robot wants to go this step (docs/model.md, Robots).
 
 Forage, in order:
 

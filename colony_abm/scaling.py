@@ -14,7 +14,7 @@ With N0 robots in the base scenario and s = N / N0:
   energy per robot and theta (a fraction of capacity) are the base's;
 - a remembered location is as noisy at the annulus's inner edge as in the
   base: the noise is a fraction of a source's distance from the centre
-  (MODEL.md), so that fraction shrinks by base inner radius / scaled inner
+  (docs/model.md), so that fraction shrinks by base inner radius / scaled inner
   radius;
 - a robot stays the same robot: body, speed, sensing horizon, cost per metre,
   and a source's energy do not change.
