@@ -118,7 +118,7 @@ def forage_dominance(mechanism: Any, n_present: int) -> float:
         return _monotone_dominance(mechanism, n_present)
     if isinstance(mechanism, ResponseThreshold):
         lowest = min(mechanism.thresholds) if mechanism.thresholds else mechanism.low
-        return 1.0 - lowest
+        return 1.0 - (lowest + mechanism.shift)  # every threshold moves by the shift
     if isinstance(mechanism, CentralisedMILP):
         if mechanism.lam <= 0:
             return -math.inf

@@ -141,3 +141,11 @@ def test_the_game_command_for_one_mechanism_ends_with_its_cascade_line(tmp_path,
 def test_the_game_command_needs_a_mechanism_or_cascade(capsys):
     assert main(["game"]) == 2
     assert "--cascade" in capsys.readouterr().err
+
+
+def test_response_thresholds_shifted_below_the_late_signal_can_leave_robots_idle():
+    paper = load("paper")
+    (shifted,) = theory.regimes(paper, {"shift": -0.3375}, ["response_threshold"])
+    assert shifted.possible and shifted.dominance_theta == pytest.approx(1 - (0.3 - 0.3375))
+    (default,) = theory.regimes(paper, {}, ["response_threshold"])
+    assert not default.possible and default.dominance_theta == pytest.approx(0.7)

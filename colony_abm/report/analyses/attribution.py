@@ -23,7 +23,7 @@ RULE = (
     "**The rule.** A run *survived*, or failed *pre_removal* (before the first recruitment that took "
     "anyone, in a scenario that recruits), or by *capacity* (fewer robots present than the capacity "
     "limit: the fewest robots that, always foraging, out-forage the trickle loss, measured by "
-    "simulation; docs/theory.md), or else by what happened in the final descent: the trip time before "
+    "simulation; docs/theory.md), or else by what happened in the final descent: one trip from scratch before "
     "the system energy last fell below the floor (the energy that lasts one trip from scratch at the trickle loss; "
     "from the recruitment on). *Congestion* if on average at least as many robots were active in that "
     "window as hold the colony when every trip starts from scratch (the robots were working but their "
