@@ -3,9 +3,12 @@
 Exit status: 0 when every run finished, 1 when some runs raised (the line
 says how many; their tracebacks are in OUT/errors/), 2 for bad input (an
 unknown factor, an empty grid, a bad sample count, an unreachable scheduler,
-an output folder holding another experiment), always before any run starts,
-and 3 when the batch was stopped (interrupted, or a worker process died):
-what finished is stored and ``--resume`` completes it.
+an output folder holding another experiment, a corrupt store), always before
+any run starts; 3 when the batch broke off in a way a resume completes (a
+worker process died, the disk filled up): what finished is stored and
+``--resume`` completes it; 130 (SIGINT, Ctrl-C) or 143 (SIGTERM) when it was
+asked to stop: the runs finished so far, those of the chunks in flight
+included, are stored, and ``--resume`` completes it.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from colony_abm import interrupts
 from colony_abm.errors import ColonyError, ScenarioError
 
 EXIT_RUNS_FAILED = 1
@@ -55,10 +59,14 @@ def execute(args: argparse.Namespace) -> int:
             name = found.name
     except ColonyError:
         raise
-    except (Exception, KeyboardInterrupt) as exc:  # the executor broke (a worker died) or the user stopped it
-        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
-        print(f"colony-abm: batch stopped ({reason}); the runs finished so far are in {args.out}/, "
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: the finished runs are stored
+        name = interrupts.Interrupted(interrupts.signum_of(exc)).name
+        print(f"colony-abm: batch interrupted ({name}); the runs finished so far are in {args.out}/, "
               f"--resume completes it", file=sys.stderr)
+        return interrupts.exit_status(exc)
+    except Exception as exc:  # the executor broke (a worker died): what came back is stored
+        print(f"colony-abm: batch stopped ({type(exc).__name__}: {exc}); the runs finished so far are in "
+              f"{args.out}/, --resume completes it", file=sys.stderr)
         return EXIT_STOPPED
     done = outcome.store.done
     print(f"{outcome.store.manifest['experiment']}: {done} of {outcome.total} runs recorded "

@@ -2,7 +2,8 @@
 
 Bad input (an unknown key, a wrong type, a value out of range, an unknown
 preset) is reported as one line naming the field, with exit status 2, before
-anything is written.
+anything is written. Ctrl-C (SIGINT) and SIGTERM end any command with one
+line and status 130 or 143, never a traceback. See docs/reliability.md.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from colony_abm import batch_command, compare, report_command
+from colony_abm import batch_command, compare, interrupts, report_command
 from colony_abm.errors import ColonyError, ScenarioError
 from colony_abm.viz import commands as viz_commands
 
@@ -50,7 +51,17 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    args = _parser().parse_args(argv)
+    try:
+        with interrupts.trapped():
+            args = _parser().parse_args(argv)
+            return _dispatch(args)
+    except KeyboardInterrupt as exc:
+        print(f"colony-abm: interrupted ({interrupts.Interrupted(interrupts.signum_of(exc)).name})",
+              file=sys.stderr)
+        return interrupts.exit_status(exc)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     try:
         if hasattr(args, "handler"):
             return args.handler(args)

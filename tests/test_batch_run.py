@@ -207,7 +207,8 @@ def test_a_stopped_batch_keeps_what_finished_and_says_how_to_resume(tmp_path, ca
                     '[factors]\nmechanism = [{name = "test_exploding", params = {at = 2.0}}, '
                     '{name = "test_exploding", params = {interrupt = true}}]\n')
     out = tmp_path / "out"
-    assert main(["batch", str(path), "--out", str(out), "--workers", "1"]) == 3
-    assert "batch stopped (interrupted)" in capsys.readouterr().err
+    assert main(["batch", str(path), "--out", str(out), "--workers", "1"]) == 130
+    err = capsys.readouterr().err
+    assert "batch interrupted (SIGINT)" in err and "--resume completes it" in err and err.count("\n") == 1
     done = open_store(out).summary()
     assert 0 < len(done) < 6 and (done["mechanism"].str.contains('"at": 2.0')).all()

@@ -15,15 +15,21 @@ the platform has it (a clean single-threaded server process that has already
 imported colony_abm forks each worker: cheap starts, nothing inherited from
 the parent's threads), else ``spawn``. The server preloads only colony_abm's
 worker module, never the caller's ``__main__``.
+
+Lifetime: the forkserver and every pool worker die with the batch parent,
+however it ends (:mod:`colony_abm.batch.lifeline`); on SIGINT or SIGTERM the
+parent asks its workers to stop (:func:`ask_to_stop`) and collects the
+partial chunks they hand back.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,6 +37,7 @@ from colony_abm.errors import ColonyError
 
 KINDS = ("serial", "pool", "dask")
 WORKER_MODULE = "colony_abm.batch.worker"
+LIFELINE_MODULE = "colony_abm.batch.lifeline"
 
 
 class SchedulerError(ColonyError, ConnectionError):
@@ -68,9 +75,12 @@ def cores() -> int:
 
 def local_context() -> multiprocessing.context.BaseContext:
     """The pool's start method: forkserver (preloading the worker module) where available, else spawn."""
+    from colony_abm.batch import lifeline
+
+    os.environ[lifeline.ENV_VAR] = str(os.getpid())  # read by the forkserver when it starts
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload([WORKER_MODULE])
+        context.set_forkserver_preload([LIFELINE_MODULE, WORKER_MODULE])
         return context
     return multiprocessing.get_context("spawn")
 
@@ -85,11 +95,26 @@ def backend(kind: str = "pool", workers: int | None = None, scheduler: str | Non
         yield Backend(SerialExecutor(), 1, "serial")
     elif kind == "pool":
         n = workers or cores()
-        with ProcessPoolExecutor(max_workers=n, mp_context=local_context()) as pool:
+        from colony_abm.batch import lifeline
+
+        with ProcessPoolExecutor(max_workers=n, mp_context=local_context(),
+                                 initializer=lifeline.init_worker, initargs=(os.getpid(),)) as pool:
             yield Backend(pool, n, f"local pool of {n}")
     else:
         with _dask(scheduler, dask_local, connect_timeout) as found:
             yield found
+
+
+def ask_to_stop(executor: Executor) -> None:
+    """Ask a local pool's workers to stop: each hands back the runs of its chunk finished so far.
+
+    Other executors are left to finish their chunks in flight (a serial run
+    was already stopped by the signal itself).
+    """
+    processes = getattr(executor, "_processes", None) or {}  # ProcessPoolExecutor's pid -> process
+    for pid in list(processes):
+        with suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signal.SIGINT)
 
 
 @contextmanager

@@ -7,6 +7,11 @@ round trip first), with a bounded number of chunks in flight (so 100,000
 runs never become 100,000 futures). Each finished chunk's rows go to the store, which
 writes them as Parquet parts. Results do not depend on the executor, the
 chunking or the completion order: each run's seed comes from its key.
+
+Stopping: SIGINT and SIGTERM raise :class:`~colony_abm.interrupts.Interrupted`
+in the parent. It asks the workers to stop, collects for at most
+:data:`GRACE_SECONDS` the chunks in flight (each with the runs it finished),
+writes them, and re-raises; ``--resume`` does the rest.
 """
 
 from __future__ import annotations
@@ -27,8 +32,10 @@ from colony_abm.batch.chunking import Chunking, round_trip
 from colony_abm.batch.experiment import Experiment, Run, load_experiment
 from colony_abm.batch.store import Store
 from colony_abm.batch.worker import Chunk, ChunkResult, run_chunk
+from colony_abm.interrupts import Interrupted, deferred, trapped
 
 IN_FLIGHT_PER_WORKER = 3
+GRACE_SECONDS = 10.0  # how long a stopped batch waits for the chunks in flight
 
 
 class BatchWarning(UserWarning):
@@ -79,7 +86,7 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
             chunk_size: int | None = None) -> Outcome:
     """Validate, connect, then run every run the store does not hold yet."""
     exp = load_experiment(experiment)
-    with _backend(executor, workers, scheduler, dask_local) as found:
+    with trapped(), _backend(executor, workers, scheduler, dask_local) as found:
         store = Store.prepare(out, exp, resume)
         store.part_size = part_size
         ran = 0
@@ -88,12 +95,22 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
             latency = 0.0 if chunk_size else round_trip(found.executor)
             chunking = Chunking(len(exp) - len(skip), found.workers, latency, chunk_size)
             chunks = (Chunk(exp.base, exp.output, runs) for runs in _batched(exp.runs(skip), chunking.sizes()))
+            flow = _Flow(found.executor, found.workers * IN_FLIGHT_PER_WORKER)
             with progress.bar(len(exp), len(skip), exp.name, show_progress) as bar:
-                for result in _stream(found.executor, chunks, found.workers * IN_FLIGHT_PER_WORKER):
-                    chunking.observe(len(result), result.seconds)
-                    store.add(result)
-                    ran += len(result)
-                    bar.update(len(result))
+                try:
+                    for result in flow.stream(chunks):
+                        chunking.observe(len(result), result.seconds)
+                        with deferred():  # a chunk's rows go into the buffer whole
+                            store.add(result)
+                            ran += len(result)
+                        bar.update(len(result))
+                        if result.stopped:
+                            raise Interrupted(result.stopped)
+                except KeyboardInterrupt:
+                    for result in flow.drain(GRACE_SECONDS):  # the finished runs of the chunks in flight
+                        store.add(result)
+                        ran += len(result)
+                    raise
         finally:
             store.close()  # whatever happened, what came back is written
     return Outcome(store, len(exp), ran, store.failed)
@@ -116,14 +133,37 @@ def _batched(runs: Iterable[Run], sizes: Iterator[int]) -> Iterator[list[Run]]:
         yield chunk
 
 
-def _stream(executor: Executor, chunks: Iterable[Chunk], limit: int) -> Iterator[ChunkResult]:
-    """Results of the chunks as they finish, with at most ``limit`` chunks in flight."""
-    pending: set[Future] = set()
-    for chunk in chunks:
-        pending.add(executor.submit(run_chunk, chunk))
-        if len(pending) >= limit:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            yield from (f.result() for f in done)
-    while pending:
-        done, pending = wait(pending, return_when=FIRST_COMPLETED)
-        yield from (f.result() for f in done)
+class _Flow:
+    """Chunks out to an executor with at most ``limit`` in flight; their results as they finish."""
+
+    def __init__(self, executor: Executor, limit: int) -> None:
+        self.executor = executor
+        self.limit = limit
+        self.pending: set[Future] = set()
+        self.ready: list[Future] = []  # finished, not yet handed out
+
+    def stream(self, chunks: Iterable[Chunk]) -> Iterator[ChunkResult]:
+        """Submit every chunk, yielding results as they come back."""
+        for chunk in chunks:
+            self.pending.add(self.executor.submit(run_chunk, chunk))
+            if len(self.pending) >= self.limit:
+                yield from self._finished(FIRST_COMPLETED)
+        while self.pending:
+            yield from self._finished(FIRST_COMPLETED)
+
+    def _finished(self, when: str, timeout: float | None = None) -> Iterator[ChunkResult]:
+        """Wait for a chunk; the finished ones are kept in ``ready`` until handed out."""
+        done, self.pending = wait(self.pending, timeout=timeout, return_when=when)
+        self.ready.extend(done)
+        while self.ready:
+            yield self.ready.pop().result()
+
+    def drain(self, grace: float) -> Iterator[ChunkResult]:
+        """Stop the workers and give what the chunks in flight finished within ``grace`` seconds."""
+        executors.ask_to_stop(self.executor)
+        done, self.pending = wait(self.pending, timeout=grace)
+        for future in self.pending:
+            future.cancel()
+        for future in [*self.ready, *done]:
+            if not future.cancelled() and future.exception() is None:
+                yield future.result()

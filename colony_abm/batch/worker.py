@@ -4,6 +4,9 @@ A worker never writes anything: it returns, for each run, one flat summary
 row (the run's identity, its factor values and ``simulation.summarise``'s
 outcome), optionally its timeseries, or, if the run raised, an error row
 with the key and the traceback. Only the parent writes the store.
+
+A chunk stopped by SIGINT or SIGTERM (see :mod:`colony_abm.batch.lifeline`)
+returns the runs it finished, with ``stopped`` set to the signal's number.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from colony_abm.batch import design, factors
+from colony_abm.batch import design, factors, lifeline
 from colony_abm.batch.experiment import Output, Run
 from colony_abm.scenario import Scenario
 from colony_abm.simulation import run as simulate
@@ -43,16 +46,34 @@ class ChunkResult:
     errors: list[dict[str, Any]] = field(default_factory=list)
     timeseries: list[pd.DataFrame] = field(default_factory=list)
     seconds: float = 0.0  # the worker's wall time over the chunk's runs (for chunk sizing)
+    stopped: int = 0  # the signal that stopped the chunk before its end (0: it ran whole)
 
     def __len__(self) -> int:
         return len(self.rows) + len(self.errors)
 
 
 def run_chunk(chunk: Chunk) -> ChunkResult:
-    """Run every run of ``chunk``; a run that raises is recorded and the rest go on."""
-    result = ChunkResult()
-    scenarios: dict[str, Scenario] = {}
+    """Run every run of ``chunk``; a run that raises is recorded and the rest go on.
+
+    A stop signal (Ctrl-C) ends the chunk early: the runs finished so far come back.
+    """
+    result = ChunkResult(stopped=lifeline.stop_signal())
+    if result.stopped:
+        return result
     start = time.perf_counter()
+    try:
+        with lifeline.busy():
+            _run_all(chunk, result)
+    except KeyboardInterrupt as exc:
+        result.stopped = getattr(exc, "signum", 2)  # 2: SIGINT
+        if chunk.output.keeps_timeseries() and len(result.timeseries) < len(result.rows):
+            result.rows.pop()  # stopped between a row and its timeseries: the run is redone on resume
+    result.seconds = time.perf_counter() - start
+    return result
+
+
+def _run_all(chunk: Chunk, result: ChunkResult) -> None:
+    scenarios: dict[str, Scenario] = {}
     for run in chunk.runs:
         identity = _identity(run)
         try:
@@ -62,11 +83,11 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
             result.errors.append({**identity, "error": f"{type(exc).__name__}: {exc}",
                                   "traceback": traceback.format_exc()})
             continue
-        result.rows.append({**identity, **flat(outcome.summary)})
-        if chunk.output.keeps_timeseries():
-            result.timeseries.append(_timeseries(run, outcome.timeseries, chunk.output))
-    result.seconds = time.perf_counter() - start
-    return result
+        row = {**identity, **flat(outcome.summary)}
+        series = _timeseries(run, outcome.timeseries, chunk.output) if chunk.output.keeps_timeseries() else None
+        result.rows.append(row)
+        if series is not None:
+            result.timeseries.append(series)
 
 
 def _identity(run: Run) -> dict[str, Any]:
