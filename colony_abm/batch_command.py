@@ -17,8 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from colony_abm import interrupts
-from colony_abm.errors import ColonyError, ScenarioError
+from colony_abm import cli_checks, interrupts, safe_io
+from colony_abm.errors import ColonyError
 
 EXIT_RUNS_FAILED = 1
 EXIT_STOPPED = 3
@@ -48,9 +48,9 @@ def execute(args: argparse.Namespace) -> int:
     """Run the batch the arguments describe; return the exit status."""
     from colony_abm.batch import executors, load_experiment, runner
 
-    _check(args)
+    cli_checks.batch_args(args)
     experiment = load_experiment(args.experiment)
-    kind = "dask" if args.scheduler or args.dask_local else ("serial" if args.workers == 1 else "pool")
+    kind = "dask" if args.scheduler is not None or args.dask_local else ("serial" if args.workers == 1 else "pool")
     try:
         with executors.backend(kind, args.workers, args.scheduler, args.dask_local,
                                args.connect_timeout) as found:
@@ -64,8 +64,9 @@ def execute(args: argparse.Namespace) -> int:
         print(f"colony-abm: batch interrupted ({name}); the runs finished so far are in {args.out}/, "
               f"--resume completes it", file=sys.stderr)
         return interrupts.exit_status(exc)
-    except Exception as exc:  # the executor broke (a worker died): what came back is stored
-        print(f"colony-abm: batch stopped ({type(exc).__name__}: {exc}); the runs finished so far are in "
+    except Exception as exc:  # the executor broke (a worker died) or the disk filled: what came back is stored
+        reason = safe_io.describe_os_error(exc) if isinstance(exc, OSError) else f"{type(exc).__name__}: {exc}"
+        print(f"colony-abm: batch stopped ({_one_line(reason)}); the runs finished so far are in "
               f"{args.out}/, --resume completes it", file=sys.stderr)
         return EXIT_STOPPED
     done = outcome.store.done
@@ -78,12 +79,6 @@ def execute(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check(args: argparse.Namespace) -> None:
-    for flag, value in (("--workers", args.workers), ("--dask-local", args.dask_local),
-                        ("--part-size", args.part_size)):
-        if value is not None and value < 1:
-            raise ScenarioError(f"{flag}: must be a positive integer, got {value}")
-    if args.workers is not None and (args.scheduler or args.dask_local):
-        raise ScenarioError("--workers: not with --scheduler or --dask-local (Dask decides its workers)")
-    if args.connect_timeout <= 0:
-        raise ScenarioError(f"--connect-timeout: must be > 0, got {args.connect_timeout}")
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())[:300]

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from colony_abm import batch_command, compare, interrupts, report_command
+from colony_abm import batch_command, compare, interrupts, limits, report_command, safe_io
 from colony_abm.errors import ColonyError, ScenarioError
 from colony_abm.viz import commands as viz_commands
 
@@ -33,6 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario value, e.g. --set arena.radius=40 (repeatable)")
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
+    run.add_argument("--force", action="store_true", help="replace a non-empty --out folder whole")
     sub.add_parser("presets", help="list the scenario presets")
     sub.add_parser("mechanisms", help="list the allocation mechanisms")
     batch_command.add_parser(sub)
@@ -77,7 +78,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.command == "game":
             return _game(args)
     except ColonyError as exc:
-        print(f"colony-abm: error: {exc}", file=sys.stderr)
+        print(f"colony-abm: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # a full disk, a folder that vanished: nothing half-written is left
+        print(f"colony-abm: error: {_one_line(safe_io.describe_os_error(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return 0  # pragma: no cover - argparse requires a command
 
@@ -90,8 +94,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ScenarioError(f"--seed: must be a non-negative integer, got {args.seed}")
     out = args.out or Path("results") / f"run-{scenario.name}-seed{args.seed}"
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"--out: {out} exists and is not a folder")
+    safe_io.check_out_folder(out, "--out", force=args.force)
 
     from colony_abm.mechanisms import registry
     from colony_abm.simulation import run
@@ -99,7 +102,8 @@ def _run(args: argparse.Namespace) -> int:
     for note in registry.build(scenario.mechanism.name, scenario.mechanism.params).notes():
         print(f"note: {note}", file=sys.stderr)
     result = run(scenario, seed=args.seed)
-    result.write(out, figures=not args.no_figures)
+    with safe_io.staged_folder(out, force=args.force) as staging:
+        result.write(staging, figures=not args.no_figures)
     s = result.summary
     verdict = "survived" if s["survived"] else f"failed at t = {s['failure_time']:.1f} s"
     print(f"{scenario.name}, seed {args.seed}: colony {verdict}; {s['deliveries']} deliveries, "
@@ -125,15 +129,19 @@ def _game(args: argparse.Namespace) -> int:
 
     if args.robots < 1:
         raise ScenarioError(f"--robots: must be a positive integer, got {args.robots}")
+    limits.GAME_ROBOTS.check("--robots", args.robots)
     params = {}
     for item in args.overrides:
         key, value = parse_override(item)
         params[key.removeprefix("mechanism.params.")] = value
     mechanism = registry.build(args.mechanism, params)
+    out = args.out or Path("results") / f"game-{args.mechanism}"
+    safe_io.check_creatable(out, "--out")
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out: {out} exists and is not a folder")
     from colony_abm import game
 
     analysis = game.analyse(mechanism, args.robots)
-    out = args.out or Path("results") / f"game-{args.mechanism}"
     from matplotlib.figure import Figure
 
     from colony_abm import figures
@@ -143,9 +151,13 @@ def _game(args: argparse.Namespace) -> int:
     fig = Figure(figsize=(6.4, 4.6))
     ax = fig.subplots()
     game.draw_marginal_utility(ax, mechanism, args.robots)
-    figures.save(fig, out / "marginal_utility.png")
+    safe_io.atomic_write(out / "marginal_utility.png", lambda tmp: figures.save(fig, tmp))
     print(f"wrote {out}/marginal_utility.png")
     return 0
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":  # pragma: no cover

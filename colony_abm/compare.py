@@ -12,13 +12,14 @@ points). An interrupted job resumes with ``--resume``.
 from __future__ import annotations
 
 import argparse
-import tomllib
 from pathlib import Path
 from typing import Any
 
+from colony_abm import cli_checks, safe_io
 from colony_abm.errors import ScenarioError
 
 DEFAULT_REPLICATES = 24
+DEFAULT_RECIPE = Path("analysis/cascade.toml")  # used when present; another --recipe must exist
 KEEP_EVERY = 30  # time-series steps kept for the energy figure (every 30 s)
 
 
@@ -33,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     size.add_argument("--full", action="store_true", help="the full size: the file's replicates (400 a cell)")
     p.add_argument("--out", type=Path, default=None,
                    help="result folder (default results/compare-quick, or results/compare-full)")
-    p.add_argument("--recipe", type=Path, default=Path("analysis/cascade.toml"),
+    p.add_argument("--recipe", type=Path, default=DEFAULT_RECIPE,
                    help="report recipe (default analysis/cascade.toml)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     where = p.add_mutually_exclusive_group()
@@ -46,9 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def experiment_spec(path: Path, replicates: int | None) -> dict[str, Any]:
     """The experiment of ``path``, resized to ``replicates`` (None: as written), keeping a decimated series."""
-    if not path.is_file():
-        raise ScenarioError(f"--experiment: no such file {path}")
-    spec = tomllib.loads(path.read_text())
+    spec = safe_io.read_toml(path, "--experiment")
     if replicates is not None:
         if replicates < 1:
             raise ScenarioError(f"--replicates: must be a positive integer, got {replicates}")
@@ -68,10 +67,11 @@ def run(args: argparse.Namespace) -> int:
     from colony_abm.report import build_report, load_results
     from colony_abm.report.recipe import load_recipe
 
+    cli_checks.compare_args(args)
     replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
     spec = experiment_spec(args.experiment, replicates)
     out = args.out or Path("results") / ("compare-full" if args.full else "compare-quick")
-    recipe = load_recipe(args.recipe if args.recipe.is_file() else None)
+    recipe = load_recipe(args.recipe if args.recipe.is_file() or args.recipe != DEFAULT_RECIPE else None)
     outcome = execute(spec, out, workers=args.workers, scheduler=args.scheduler,
                       dask_local=args.dask_local, resume=args.resume)
     page = build_report(load_results(out), out / "report", recipe)

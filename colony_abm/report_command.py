@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from colony_abm import safe_io
 from colony_abm.errors import ScenarioError
+
+REPORT_PAGE = "report.html"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -20,16 +23,34 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build the report; print where it is."""
-    from colony_abm.report import build_report, load_results
+    from colony_abm.report import load_results
     from colony_abm.report.recipe import load_recipe
 
     if not args.results.is_dir():
         raise ScenarioError(f"RESULTS_DIR: no such folder {args.results}")
+    out = args.out or args.results / "report"
+    _check_out(out)
     recipe = load_recipe(args.recipe)
     data = load_results(args.results)
     if data.summary.empty:
         raise ScenarioError(f"RESULTS_DIR: {args.results} holds no finished run yet")
-    page = build_report(data, args.out or args.results / "report", recipe)
+    page = write_report(data, out, recipe)
     print(f"report: {page}")
     print(f"markdown: {page.with_suffix('.md')}")
     return 0
+
+
+def _check_out(out: Path) -> None:
+    """The report folder: new, empty, or an earlier report (which is replaced whole); nothing else."""
+    safe_io.check_out_folder(out, "--out", force=True)
+    if out.is_dir() and any(out.iterdir()) and not (out / REPORT_PAGE).is_file():
+        raise ScenarioError(f"--out: {out} is not empty and holds no report ({REPORT_PAGE})")
+
+
+def write_report(data, out: Path, recipe) -> Path:
+    """Build the report in a temporary folder and rename it to ``out`` (replacing an older one whole)."""
+    from colony_abm.report import build_report
+
+    with safe_io.staged_folder(out, force=True) as staging:
+        page = build_report(data, staging, recipe)
+    return out / page.relative_to(staging)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
-import math
 import tomllib
 import types
 import typing
@@ -27,7 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from colony_abm import layout
+from colony_abm import layout, limits, safe_io
 from colony_abm.errors import ScenarioError
 
 RECRUIT_CHOICES = ("random", "foragers_first", "idle_first", "ids")
@@ -253,8 +252,7 @@ def _kind(value: Any) -> str:
 
 def _check_value(where: str, value: Any, hint: Any, meta: Mapping[str, Any]) -> Any:
     value = _check_type(where, value, hint)
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ScenarioError(f"{where}: must be finite, got {value}")
+    _check_numbers(where, value)
     if meta.get("gt") is not None and not value > meta["gt"]:
         raise ScenarioError(f"{where}: must be > {meta['gt']}, got {value}")
     if meta.get("ge") is not None and not value >= meta["ge"]:
@@ -264,6 +262,29 @@ def _check_value(where: str, value: Any, hint: Any, meta: Mapping[str, Any]) -> 
     if meta.get("choices") and value not in meta["choices"]:
         raise ScenarioError(f"{where}: must be one of {', '.join(meta['choices'])}, got {value!r}")
     return value
+
+
+def _check_numbers(where: str, value: Any) -> None:
+    """Every float in ``value``, list elements and table values included, finite and of sane size."""
+    if isinstance(value, float):
+        limits.check_number(where, value)
+    elif isinstance(value, list | tuple):
+        for i, item in enumerate(value):
+            _check_numbers(f"{where}[{i}]", item)
+    elif isinstance(value, Mapping):
+        for key, item in value.items():
+            _check_numbers(f"{where}.{key}", item)
+
+
+def _check_name(name: Any) -> None:
+    """A scenario's name names output folders: one plain path component."""
+    if not isinstance(name, str):
+        raise ScenarioError(f"name: must be a string, got {_kind(name)} {name!r}")
+    bad = not name or name in (".", "..") or len(name) > 100 or any(
+        c in name for c in "/\\\0") or not name.isprintable()
+    if bad:
+        raise ScenarioError(f"name: must be one path component (no / or \\, not . or .., at most 100 "
+                            f"printable characters), got {name!r}")
 
 
 def _check_type(where: str, value: Any, hint: Any) -> Any:
@@ -302,6 +323,9 @@ def _check_type(where: str, value: Any, hint: Any) -> Any:
 
 def _check_whole(s: Scenario) -> None:
     """Rules that tie several fields together."""
+    _check_name(s.name)
+    limits.check_run_size(s.time.steps, s.robots.count)
+    limits.SNAPSHOTS.check("recording.snapshots", len(s.recording.snapshots))
     if s.arena.nest_radius >= s.arena.radius:
         raise ScenarioError(
             f"arena.nest_radius: must be < arena.radius ({s.arena.radius}), got {s.arena.nest_radius}")
@@ -429,10 +453,7 @@ def _read(source: str | Path) -> dict[str, Any]:
         raw = (resources.files("colony_abm") / "presets" / f"{text}.toml").read_text()
         where = f"preset {text}"
     elif text.endswith(".toml") or Path(text).exists():
-        path = Path(text)
-        if not path.is_file():
-            raise ScenarioError(f"scenario: no such file {text}")
-        raw = path.read_text()
+        raw = safe_io.read_text(text, "scenario")
         where = text
     else:
         raise ScenarioError(

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from colony_abm import limits
 from colony_abm.batch import seeds
 from colony_abm.errors import ScenarioError
 
@@ -47,6 +48,7 @@ def points(kind: str, factors: Mapping[str, Any], count: Any, root_seed: int) ->
 def _count(count: Any) -> int:
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ScenarioError(f"design.count: must be a positive integer, got {count!r}")
+    limits.POINTS.check("design.count", count)
     return count
 
 
@@ -56,6 +58,7 @@ def _count(count: Any) -> int:
 def _grid(factors: Mapping[str, Any]) -> list[Point]:
     names = list(factors)
     axes = [_levels(name, factors[name]) for name in names]
+    limits.check_product("factors (the grid's points)", [len(a) for a in axes], limits.POINTS)
     return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*axes)]
 
 
@@ -65,6 +68,7 @@ def _levels(name: str, spec: Any) -> list[Any]:
         levels = _range(where, spec)
     elif isinstance(spec, list):
         levels = list(spec)
+        limits.LEVELS.check(where, len(levels))
     else:
         raise ScenarioError(f"{where}: must be a list of levels or a range {{from, to}}, got {spec!r}")
     if not levels:
@@ -80,9 +84,11 @@ def _range(where: str, spec: Mapping[str, Any]) -> list[Any]:
     for label, value in (("from", start), ("to", stop), ("step", step)):
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"{where}.{label}: must be a number, got {value!r}")
+        limits.check_number(f"{where}.{label}", float(value))
     if step <= 0:
         raise ScenarioError(f"{where}.step: must be > 0, got {step}")
     n = math.floor((stop - start) / step + 1e-9) + 1
+    limits.LEVELS.check(where, n)
     values = [start + i * step for i in range(max(n, 0))]
     return [int(v) for v in values] if all(isinstance(v, int) for v in (start, step)) else values
 
@@ -144,6 +150,7 @@ def _axis(name: str, spec: Any):
     for label, value in (("low", low), ("high", high)):
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"{where}.{label}: must be a number, got {value!r}")
+        limits.check_number(f"{where}.{label}", float(value))
     if not high > low:
         raise ScenarioError(f"{where}: high must be > low, got low = {low}, high = {high}")
     integer = spec.get("integer", False)

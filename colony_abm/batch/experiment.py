@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tomllib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from colony_abm import limits, safe_io
 from colony_abm.batch import design, factors, seeds
 from colony_abm.errors import ScenarioError
 from colony_abm.scenario import Scenario, load
@@ -116,12 +116,7 @@ def load_experiment(source: str | Path | Mapping[str, Any] | Experiment,
     if isinstance(source, Mapping):
         return _build(source, Path(base_dir or "."), "experiment")
     path = Path(source)
-    if not path.is_file():
-        raise ScenarioError(f"experiment: no such file {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = safe_io.read_toml(path, "experiment")
     data.setdefault("name", path.stem)
     try:
         return _build(data, path.parent, str(path))
@@ -144,7 +139,11 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
     if bad:
         raise ScenarioError(f"design.{bad[0]}: unknown key (known: kind, count)")
     factor_specs = _flatten(_table("factors", data.get("factors", {})))
+    both = sorted(set(fixed) & set(factor_specs))
+    if both:
+        raise ScenarioError(f"set.{both[0]}: also a factor; fix it in [set] or vary it in [factors], not both")
     points = design.points(spec.get("kind", "grid"), factor_specs, spec.get("count"), root_seed)
+    limits.RUNS.check("runs (design points x replicates)", len(points) * replicates)
     experiment = Experiment(str(data.get("name", where)), base, spec.get("kind", "grid"), points,
                             replicates, root_seed, _output(_table("output", data.get("output", {}))))
     _validate_points(experiment)

@@ -17,6 +17,12 @@ committed parts (summary and errors), which are the truth; the manifest is
 rewritten from them. So a parent killed at any instant leaves a store that
 ``--resume`` completes with no run lost and none duplicated.
 
+Never following a symlink: the folder, its table folders and every entry
+touched must be real folders and files; a symlink is refused (one line,
+exit 2), so ``--resume`` never deletes or overwrites anything outside the
+store. A manifest that is not the store's JSON, or a committed part that is
+not a readable Parquet file with the identity columns, is refused the same way.
+
 Memory is bounded: the parent holds the keys already finished and at most
 ``part_size`` rows (or ``max_timeseries_rows`` timeseries rows) before they
 are written.
@@ -33,6 +39,7 @@ from typing import Any
 
 import pandas as pd
 
+from colony_abm import safe_io
 from colony_abm.batch.experiment import Experiment
 from colony_abm.batch.worker import IDENTITY, ChunkResult
 from colony_abm.errors import ScenarioError
@@ -66,24 +73,43 @@ class Store:
         """An existing store, to read: it sees the committed parts and touches nothing."""
         store = cls(folder)
         path = store.folder / MANIFEST
+        store._refuse_links()
         if not path.is_file():
             raise ScenarioError(f"--out: {store.folder} holds no experiment (no {MANIFEST})")
-        store.manifest = json.loads(path.read_text())
+        store.manifest = _manifest(path)
         return store
+
+    def _refuse_links(self) -> None:
+        """Refuse a store whose folder, table folders or entries are symlinks."""
+        safe_io.refuse_symlink(self.folder, "--out")
+        for name in (*TABLES, MANIFEST, LOCK):
+            safe_io.refuse_symlink(self.folder / name, "--out")
+        for table in TABLES:
+            folder = self.folder / table
+            if folder.is_dir():
+                for entry in folder.iterdir():
+                    safe_io.refuse_symlink(entry, "--out")
 
     @classmethod
     def prepare(cls, folder: str | Path, experiment: Experiment, resume: bool) -> Store:
         """The store to write ``experiment`` into; refuse to mix two experiments or runs."""
         folder = Path(folder)
+        safe_io.check_creatable(folder, "--out")
         if folder.exists() and not folder.is_dir():
             raise ScenarioError(f"--out: {folder} exists and is not a folder")
+        if folder.is_dir():
+            cls(folder)._refuse_links()
         if (folder / MANIFEST).is_file():
             if not resume:
                 raise ScenarioError(
                     f"--out: {folder} already holds an experiment; add --resume to complete it")
             store = cls(folder)
             store._lock()
-            store.manifest = json.loads((folder / MANIFEST).read_text())
+            try:
+                store.manifest = _manifest(folder / MANIFEST)
+            except ScenarioError:
+                store._release()
+                raise
             if store.manifest.get("fingerprint") != experiment.fingerprint():
                 store._release()
                 raise ScenarioError(f"--resume: {folder} holds a different experiment "
@@ -135,12 +161,15 @@ class Store:
 
     def _tidy(self) -> None:
         committed = {p.name for p in (self.folder / "summary").glob("part-*.parquet")}
+        for path in self.folder.iterdir():
+            if path.name.endswith(TMP) and path.is_file():
+                path.unlink()  # a manifest write cut short
         for table in TABLES:
             folder = self.folder / table
             folder.mkdir(exist_ok=True)
             for path in folder.iterdir():
                 if path.name.endswith(TMP) or (table != "summary" and path.name not in committed):
-                    path.unlink()
+                    path.unlink()  # never a link's target: _refuse_links ran first
         self.manifest["parts"] = [self._describe(name) for name in sorted(committed)]
         self._write_manifest()
 
@@ -162,12 +191,12 @@ class Store:
         keys: set[str] = set()
         for table in ("summary", "errors"):
             for path in self._parts(table):
-                keys.update(pd.read_parquet(path, columns=["key"])["key"].tolist())
+                keys.update(_read_part(path, ["key"])["key"].tolist())
         return keys
 
     def table(self, name: str) -> pd.DataFrame:
         """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
-        frames = [pd.read_parquet(p) for p in self._parts(name)]
+        frames = [_read_part(p) for p in self._parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))
@@ -243,12 +272,39 @@ def open_store(folder: str | Path) -> Store:
     return Store.open(folder)
 
 
+def _manifest(path: Path) -> dict[str, Any]:
+    """The store's manifest, checked for the keys a store needs."""
+    data = safe_io.read_json(path, "--out")
+    parts = data.get("parts")
+    if data.get("format") != FORMAT or not isinstance(parts, list) or not all(
+            isinstance(p, dict) and isinstance(p.get("part"), str) for p in parts):
+        raise ScenarioError(f"--out: {path} is not a colony_abm store manifest (format {FORMAT})")
+    return data
+
+
+def _read_part(path: Path, columns: list[str] | None = None) -> pd.DataFrame:
+    """A committed part, or one line naming it if it is truncated, empty or not the store's."""
+    try:
+        frame = pd.read_parquet(path, columns=columns)
+    except Exception as exc:  # pyarrow raises several kinds for a broken file
+        raise ScenarioError(f"--out: {path} is not a readable Parquet part ({type(exc).__name__}); "
+                            f"move it away and --resume redoes its runs") from None
+    missing = [c for c in (columns or IDENTITY[:2]) if c not in frame.columns]
+    if missing:
+        raise ScenarioError(f"--out: {path} is not a part of this store (no column {missing[0]!r})")
+    return frame
+
+
 def _rows(path: Path) -> int:
     if not path.is_file():
         return 0
     import pyarrow.parquet as pq
 
-    return pq.ParquetFile(path).metadata.num_rows
+    try:
+        return pq.ParquetFile(path).metadata.num_rows
+    except Exception as exc:  # a truncated or foreign file
+        raise ScenarioError(f"--out: {path} is not a readable Parquet part ({type(exc).__name__}); "
+                            f"move it away and --resume redoes its runs") from None
 
 
 def _write(frame: pd.DataFrame, path: Path) -> None:
@@ -256,9 +312,19 @@ def _write(frame: pd.DataFrame, path: Path) -> None:
 
 
 def _atomic(path: Path, write) -> None:
-    """Write through a temporary file, flushed to disk, then move it into place."""
+    """Write through a temporary file, flushed to disk, then move it into place.
+
+    A stale temporary file (or a symlink planted under its name) is removed
+    first, never written through; a failed write removes the temporary file.
+    """
     tmp = path.with_name(path.name + TMP)
-    write(tmp)
-    with open(tmp, "rb") as handle:
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    safe_io.refuse_symlink(path, "--out")
+    tmp.unlink(missing_ok=True)
+    try:
+        write(tmp)
+        with open(tmp, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

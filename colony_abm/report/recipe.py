@@ -12,7 +12,6 @@ The project's recipes live in the top-level ``analysis/`` folder: copy one and e
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,19 +29,28 @@ class Recipe:
     options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
+def _check_types(data: dict[str, Any]) -> None:
+    """The recipe's values of the right types: title text, analyses a list of names, options tables."""
+    if not isinstance(data.get("title", ""), str):
+        raise ScenarioError(f"recipe.title: must be a string, got {data['title']!r}")
+    names = data.get("analyses", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(f"recipe.analyses: must be a list of analysis names, got {names!r}")
+    options = data.get("options", {})
+    if not isinstance(options, dict) or not all(isinstance(v, dict) for v in options.values()):
+        raise ScenarioError(f"recipe.options: must be a table of tables ([options.NAME]), got {options!r}")
+
+
 def load_recipe(path: str | Path | None) -> Recipe:
     """The recipe in ``path``, or the default (every analysis, in the registry's order)."""
     from colony_abm.report.analyses import DEFAULT_ORDER, REGISTRY
 
     if path is None:
         return Recipe(analyses=tuple(DEFAULT_ORDER))
-    p = Path(path)
-    if not p.is_file():
-        raise ScenarioError(f"--recipe: no such file {p}")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"--recipe: {p} is not valid TOML: {exc}") from None
+    from colony_abm import safe_io
+
+    data = safe_io.read_toml(Path(path), "--recipe")
+    _check_types(data)
     unknown = set(data) - {"title", "analyses", "seed", "options"}
     if unknown:
         raise ScenarioError(f"recipe.{sorted(unknown)[0]}: unknown key (known: title, analyses, seed, options)")

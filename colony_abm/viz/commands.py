@@ -9,11 +9,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
 
+from colony_abm import safe_io
 from colony_abm.errors import ScenarioError
+
+MAX_FPS = 240.0
+MAX_DPI = 600.0  # 7200 x 3600 pixels a frame
+MAX_FRAMES = 10_000
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -54,6 +60,11 @@ def _scenario(args: argparse.Namespace):
     return scenario, overrides
 
 
+def _check_range(flag: str, value: float, high: float) -> None:
+    if not math.isfinite(value) or not 0 < value <= high:
+        raise ScenarioError(f"{flag}: must be a number in (0, {high:g}], got {value}")
+
+
 def run_viz(args: argparse.Namespace) -> int:
     """Serve the live page with solara (replaces this process; Ctrl-C stops it)."""
     _, overrides = _scenario(args)
@@ -81,16 +92,19 @@ def run_animate(args: argparse.Namespace) -> int:
 
     scenario, _ = _scenario(args)
     check_output(args.out)
+    _check_range("--fps", args.fps, MAX_FPS)
+    _check_range("--dpi", args.dpi, MAX_DPI)
+    if args.frames > MAX_FRAMES:
+        raise ScenarioError(f"--frames: must be at most {MAX_FRAMES}, got {args.frames}")
     steps = frame_steps(scenario.time.steps, args.frames)
-    if args.fps <= 0 or args.dpi <= 0:
-        raise ScenarioError(f"--fps and --dpi: must be > 0, got {args.fps} and {args.dpi}")
     if not args.out.parent.is_dir():
         raise ScenarioError(f"--out: folder {args.out.parent} does not exist")
+    safe_io.check_out_file(args.out)
 
     from tqdm import tqdm
 
     with tqdm(total=len(steps), desc="rendering", unit="frame", disable=None) as bar:
-        render(scenario, args.out, seed=args.seed, frames=args.frames, fps=args.fps, dpi=args.dpi,
-               progress=bar.update)
+        safe_io.atomic_write(args.out, lambda tmp: render(scenario, tmp, seed=args.seed, frames=args.frames,
+                                                           fps=args.fps, dpi=args.dpi, progress=bar.update))
     print(f"wrote {args.out}")
     return 0
