@@ -117,12 +117,48 @@ def ask_to_stop(executor: Executor) -> None:
             os.kill(pid, signal.SIGINT)
 
 
+def _probe(address: str, timeout: float) -> None:
+    """Check within ``timeout`` seconds, handshake included, that ``address`` is a Dask scheduler.
+
+    Dask's own connect can wait past its timeout on a listener that accepts
+    and never answers; this deadline covers the whole exchange.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> object:
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def bounded() -> object:
+        return await asyncio.wait_for(identity(), timeout)
+
+    try:
+        reply = asyncio.run(bounded())
+    except TimeoutError:
+        raise SchedulerError(f"--scheduler: no Dask scheduler answered at {address} within {timeout:g} s") from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise SchedulerError(f"--scheduler: cannot reach the Dask scheduler at {address} "
+                             f"({type(exc).__name__})") from None
+    except Exception as exc:  # the listener spoke another protocol
+        raise SchedulerError(f"--scheduler: {address} is not a Dask scheduler ({type(exc).__name__})") from None
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        raise SchedulerError(f"--scheduler: {address} answered, but is not a Dask scheduler")
+
+
 @contextmanager
 def _dask(scheduler: str | None, dask_local: int | None, timeout: float) -> Iterator[Backend]:
     import dask
     from distributed import Client, LocalCluster
 
     cluster = None
+    if scheduler is not None:
+        _probe(scheduler, timeout)
     if scheduler is None:
         # No dashboard, so no use for the worker's statistical profiler: it samples the stack of
         # the running task every 10 ms, taking the GIL from a pure-Python simulation for nothing.

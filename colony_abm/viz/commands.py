@@ -75,13 +75,19 @@ def run_viz(args: argparse.Namespace) -> int:
         import solara  # noqa: F401
     except ImportError as exc:
         raise ScenarioError(f"viz needs the viz extra (pip install 'colony_abm[viz]'): {exc}") from None
+    from colony_abm.viz import serving
     from colony_abm.viz.app import ENV_VAR
 
+    serving.check_port_free(args.host, args.port)
+    if not serving.is_loopback(args.host):
+        print(f"colony-abm viz: warning: --host {args.host} serves the page beyond this machine; "
+              f"it has no authentication", file=sys.stderr, flush=True)
     settings = {"scenario": str(args.scenario), "overrides": overrides, "seed": args.seed}
     os.environ[ENV_VAR] = json.dumps(settings)
+    os.environ.update(serving.OFFLINE_ENV)
     print(f"colony-abm viz: serving http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
     command = [sys.executable, "-m", "solara", "run", "colony_abm.viz.app", "--production",
-               "--no-open", "--host", args.host, "--port", str(args.port)]
+               "--no-open", "--no-check-version", "--host", args.host, "--port", str(args.port)]
     os.execv(sys.executable, command)
     return 0  # pragma: no cover - execv does not return
 
