@@ -68,10 +68,10 @@ def run(args: argparse.Namespace) -> int:
     from colony_abm.report.recipe import load_recipe
 
     cli_checks.compare_args(args)
+    recipe = load_recipe(args.recipe if args.recipe.is_file() or args.recipe != DEFAULT_RECIPE else None)
     replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
     spec = experiment_spec(args.experiment, replicates)
     out = args.out or Path("results") / ("compare-full" if args.full else "compare-quick")
-    recipe = load_recipe(args.recipe if args.recipe.is_file() or args.recipe != DEFAULT_RECIPE else None)
     outcome = execute(spec, out, workers=args.workers, scheduler=args.scheduler,
                       dask_local=args.dask_local, resume=args.resume)
     page = build_report(load_results(out), out / "report", recipe)
