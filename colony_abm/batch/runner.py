@@ -111,6 +111,9 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
                         store.add(result)
                         ran += len(result)
                     raise
+                except BaseException:
+                    flow.cancel()  # a broken pool or a full disk: start nothing more
+                    raise
         finally:
             store.close()  # whatever happened, what came back is written
     return Outcome(store, len(exp), ran, store.failed)
@@ -157,6 +160,11 @@ class _Flow:
         self.ready.extend(done)
         while self.ready:
             yield self.ready.pop().result()
+
+    def cancel(self) -> None:
+        """Cancel the chunks not started yet."""
+        for future in self.pending:
+            future.cancel()
 
     def drain(self, grace: float) -> Iterator[ChunkResult]:
         """Stop the workers and give what the chunks in flight finished within ``grace`` seconds."""
