@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,8 +21,16 @@ from colony_abm.viz import commands as viz_commands
 EXIT_BAD_INPUT = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's error contract: one line naming the command, exit status 2."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"colony-abm: error: {self.prog}: {' '.join(message.split())} "
+                                  f"(see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="colony-abm",
         description="Multi-robot task allocation as an ecological agent-based model.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -54,7 +63,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     try:
         with interrupts.trapped():
-            args = _parser().parse_args(argv)
+            try:
+                args = _parser().parse_args(argv)
+            except SystemExit as exc:  # --help, or a flag argparse refused (one line, exit 2)
+                return exc.code if isinstance(exc.code, int) else 0
             return _dispatch(args)
     except KeyboardInterrupt as exc:
         print(f"colony-abm: interrupted ({interrupts.Interrupted(interrupts.signum_of(exc)).name})",

@@ -67,7 +67,10 @@ def run(args: argparse.Namespace) -> int:
     from colony_abm.report import build_report, load_results
     from colony_abm.report.recipe import load_recipe
 
+    from colony_abm.batch import load_experiment
+
     cli_checks.compare_args(args)
+    load_experiment(args.experiment)  # the file valid as written, before it is resized
     recipe = load_recipe(args.recipe if args.recipe.is_file() or args.recipe != DEFAULT_RECIPE else None)
     replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
     spec = experiment_spec(args.experiment, replicates)
