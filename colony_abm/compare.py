@@ -63,15 +63,14 @@ def experiment_spec(path: Path, replicates: int | None) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison, then write and announce its report."""
+    from colony_abm.batch import load_experiment
     from colony_abm.batch.runner import execute
     from colony_abm.report import build_report, load_results
     from colony_abm.report.recipe import load_recipe
 
-    from colony_abm.batch import load_experiment
-
     cli_checks.compare_args(args)
-    load_experiment(args.experiment)  # the file valid as written, before it is resized
     recipe = load_recipe(args.recipe if args.recipe.is_file() or args.recipe != DEFAULT_RECIPE else None)
+    load_experiment(args.experiment)  # the file valid as written, before it is resized
     replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
     spec = experiment_spec(args.experiment, replicates)
     out = args.out or Path("results") / ("compare-full" if args.full else "compare-quick")
