@@ -68,6 +68,8 @@ def test_sigkill_of_the_parent_alone_leaves_no_process_and_resume_gives_the_unin
         proc.send_signal(signal.SIGKILL)  # the parent only
         proc.wait(timeout=30)
         left = survivors(children, ORPHAN_SECONDS)
+        print(f"kill {i + 1}: {recorded(out)} of {total} runs recorded, {len(children)} processes of the "
+              f"batch besides the parent, {len(left)} alive {ORPHAN_SECONDS:g} s after")
         for p in left:
             p.kill()
         assert not left, f"alive {ORPHAN_SECONDS} s after the parent died: {[p.cmdline()[-1][:60] for p in left]}"
