@@ -79,3 +79,11 @@ def compare_args(args: argparse.Namespace) -> None:
     positive_int("--replicates", args.replicates)
     if args.out is not None:
         store_out(args.out)
+
+
+def report_folder(folder: Path, flag: str = "--out") -> None:
+    """A report folder about to be written: neither it nor anything in it a symlink."""
+    safe_io.refuse_symlink(folder, flag)
+    if folder.is_dir():
+        for entry in folder.iterdir():
+            safe_io.refuse_symlink(entry, flag)

@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
     spec = experiment_spec(args.experiment, replicates)
     out = args.out or Path("results") / ("compare-full" if args.full else "compare-quick")
+    cli_checks.report_folder(out / "report")
     outcome = execute(spec, out, workers=args.workers, scheduler=args.scheduler,
                       dask_local=args.dask_local, resume=args.resume)
     page = build_report(load_results(out), out / "report", recipe)

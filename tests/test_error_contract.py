@@ -85,8 +85,13 @@ def _linked_errors(folder, part):
     (folder / "errors").symlink_to(outside, target_is_directory=True)
 
 
+def _linked_report(folder, part):
+    (folder / "report").mkdir()
+    (folder / "report" / "report.html").symlink_to(folder.parent / "victim.html")
+
+
 BROKEN = {"truncated": _truncate, "empty": _empty, "foreign": _foreign, "bad_manifest": _manifest,
-          "list_manifest": _manifest_kind, "linked": _linked_errors}
+          "list_manifest": _manifest_kind, "linked": _linked_errors, "report_link": _linked_report}
 
 CASES = {
     # files that are not UTF-8 TOML, through every command that reads one
@@ -115,6 +120,7 @@ CASES = {
     "resume bad manifest": (["batch", "exp.toml", "--out", "bad_manifest", "--resume"], "manifest.json"),
     "resume linked errors": (["batch", "exp.toml", "--out", "linked", "--resume"], "is a symlink"),
     "report linked errors": (["report", "linked"], "is a symlink"),
+    "compare linked report page": (["compare", "--experiment", "exp.toml", "--out", "report_link"], "is a symlink"),
     # numbers: non-finite or absurd, scalars and list elements
     "snapshots nan": (["run", "paper", "--set", "recording.snapshots=[nan]"], "recording.snapshots[0]"),
     "costs nan": (["run", "paper", "--set", f"robots.costs=[{'1.0, ' * 11}nan]"], "robots.costs[11]"),
