@@ -283,8 +283,10 @@ def bad_flags(draw) -> tuple[str, list[str]]:
                 "--recipe": ["ROOT", "--recipe", "ROOT/bin.toml"]}[flag]
         return command, ["report", *tail]
     if command == "game":
-        flag = draw(st.sampled_from(["--robots", "--set", "mechanism", "--out"]))
+        flag = draw(st.sampled_from(["--robots", "--set", "mechanism", "--out", "--scenario"]))
         tail = {"--robots": ["--robots", draw(st.sampled_from(["0", "-5", "1000000000", "10**9", "x"]))],
+                "--scenario": ["--scenario", draw(st.sampled_from(["ROOT/bin.toml", "no_such", "paper@0",
+                                                                   "paper@1000000000"]))],
                 "--set": ["--set", draw(st.sampled_from(["lambda=nan", "lambda=inf", "nokey=1", "lambda=\"x\"",
                                                          "=3", "lambda"]))],
                 "mechanism": [], "--out": ["--out", "ROOT/a_file"]}[flag]
