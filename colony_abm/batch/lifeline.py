@@ -20,7 +20,9 @@ forkserver); any other importer is left alone.
 Stopping: in a worker, SIGINT and SIGTERM set a flag. While a chunk runs,
 they also raise :class:`~colony_abm.interrupts.Interrupted`, which
 ``run_chunk`` turns into a partial result (the runs finished so far) marked
-stopped. Once the flag is set, later chunks return at once, empty.
+stopped. A stop that lands inside a finaliser (where Python drops it
+silently) is caught at the next run by :func:`check`. Once the flag is set,
+later chunks return at once, empty.
 """
 
 from __future__ import annotations
@@ -80,8 +82,19 @@ def init_worker(batch_parent: int) -> None:
     if os.getppid() != first_parent or not alive(batch_parent):  # it died before the guard was set
         os._exit(1)
     threading.Thread(target=_watch, args=(first_parent, batch_parent), name="lifeline", daemon=True).start()
+    sys.unraisablehook = _quiet_stop(sys.unraisablehook)
     for s in SIGNALS:
         signal.signal(s, _on_stop)
+
+
+def _quiet_stop(default):
+    """An unraisable-exception hook that drops a stop raised inside a finaliser (the flag stays set)."""
+
+    def hook(unraisable) -> None:
+        if not isinstance(unraisable.exc_value, Interrupted):
+            default(unraisable)
+
+    return hook
 
 
 def _watch(first_parent: int, batch_parent: int) -> None:
@@ -99,6 +112,12 @@ def _on_stop(signum: int, frame: FrameType | None) -> None:
 def stop_signal() -> int:
     """The signal that asked this worker to stop, or 0."""
     return _State.stop_signal
+
+
+def check() -> None:
+    """Raise the stop now if one was asked for (a stop raised inside a finaliser is lost otherwise)."""
+    if _State.stop_signal:
+        raise Interrupted(_State.stop_signal)
 
 
 @contextmanager

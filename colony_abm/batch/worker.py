@@ -75,6 +75,7 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
 def _run_all(chunk: Chunk, result: ChunkResult) -> None:
     scenarios: dict[str, Scenario] = {}
     for run in chunk.runs:
+        lifeline.check()
         identity = _identity(run)
         try:
             scenario = _scenario(chunk, run, scenarios)
