@@ -5,12 +5,15 @@ thread while :func:`trapped` is in force, so ``finally`` blocks run (a batch
 writes what came back) and the command ends with one line and the shell's
 status for the signal: 130 for SIGINT, 143 for SIGTERM. Inside
 :func:`deferred` a signal waits until the block ends (a step that must not
-be cut in half, such as adding a chunk's rows to a store's buffer).
+be cut in half, such as adding a chunk's rows to a store's buffer). A
+signal that lands inside a finaliser, where Python would print and drop it,
+is kept and raised at the end of the next deferred block.
 """
 
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -77,6 +80,8 @@ def trapped() -> Iterator[None]:
         yield
         return
     previous = {s: signal.getsignal(s) for s in SIGNALS}
+    hook = sys.unraisablehook
+    sys.unraisablehook = _keep_stop(hook)
     for s in SIGNALS:
         signal.signal(s, _raise)
     try:
@@ -84,3 +89,16 @@ def trapped() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        sys.unraisablehook = hook
+
+
+def _keep_stop(default):
+    """An unraisable-exception hook that keeps a stop raised inside a finaliser for the next deferred() block."""
+
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, Interrupted):
+            _State.pending = _State.pending or unraisable.exc_value.signum
+        else:
+            default(unraisable)
+
+    return hook

@@ -74,3 +74,29 @@ def test_ctrl_c_in_a_real_compare_is_one_line_and_leaves_no_process(tmp_path):
     assert err == "colony-abm: interrupted (SIGINT)\n", err
     _, alive = psutil.wait_procs(children, timeout=5)
     assert not alive
+
+
+def test_a_signal_inside_a_deferred_block_is_raised_at_its_end():
+    import os
+
+    from colony_abm.interrupts import deferred, trapped
+
+    reached = False
+    with trapped(), pytest.raises(Interrupted) as info, deferred():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.05)  # the handler runs here and waits
+        reached = True
+    assert reached and info.value.signum == signal.SIGTERM
+
+
+class _StoppedInAFinaliser:
+    def __del__(self):
+        raise Interrupted(signal.SIGINT)  # as a signal landing in a finaliser would
+
+
+def test_a_stop_dropped_by_a_finaliser_is_kept_for_the_next_deferred_block(capsys):
+    from colony_abm.interrupts import deferred, trapped
+
+    with trapped(), pytest.raises(Interrupted), deferred():
+        _StoppedInAFinaliser()  # collected at once: Python would print "Exception ignored" and drop it
+    assert "Exception ignored" not in capsys.readouterr().err
