@@ -67,8 +67,9 @@ def run(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison, then write and announce its report."""
     from colony_abm.batch import load_experiment
     from colony_abm.batch.runner import execute
-    from colony_abm.report import build_report, load_results
+    from colony_abm.report import load_results
     from colony_abm.report.recipe import load_recipe
+    from colony_abm.report_command import write_report
 
     cli_checks.compare_args(args)
     recipe = load_recipe(args.recipe if args.recipe.is_file() or args.recipe != DEFAULT_RECIPE else None)
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     cli_checks.report_folder(out / "report")
     outcome = execute(spec, out, workers=args.workers, scheduler=args.scheduler,
                       dask_local=args.dask_local, resume=args.resume)
-    page = build_report(load_results(out), out / "report", recipe)
+    page = write_report(load_results(out), out / "report", recipe)  # staged, then renamed into place
     print(f"{outcome.total - outcome.failed} of {outcome.total} runs recorded in {out}/"
           + (f" ({outcome.failed} raised: see {out}/errors/)" if outcome.failed else ""))
     print(f"report: {page}")
