@@ -127,6 +127,8 @@ def _probe(address: str, timeout: float) -> None:
 
     from distributed.comm import connect
 
+    _listening(address, timeout)
+
     async def identity() -> object:
         comm = await connect(address, timeout=timeout)
         try:
@@ -149,6 +151,21 @@ def _probe(address: str, timeout: float) -> None:
         raise SchedulerError(f"--scheduler: {address} is not a Dask scheduler ({type(exc).__name__})") from None
     if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
         raise SchedulerError(f"--scheduler: {address} answered, but is not a Dask scheduler")
+
+
+def _listening(address: str, timeout: float) -> None:
+    """Refuse at once a ``tcp://`` address where nothing listens (Dask's connect retries until its timeout)."""
+    import socket
+
+    scheme, _, rest = address.partition("://")
+    host, _, port = rest.rpartition(":")
+    if scheme != "tcp" or not port.isdigit():
+        return  # another transport, or a malformed address: Dask's own connect says what is wrong
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise SchedulerError(f"--scheduler: cannot reach the Dask scheduler at {address} "
+                             f"({type(exc).__name__})") from None
 
 
 @contextmanager
