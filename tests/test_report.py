@@ -224,3 +224,14 @@ def test_every_factor_of_a_users_experiment_gets_its_own_main_effect_section(tmp
     assert "Wilson 95%" in gamma and "quantile bins" in sections[-1].text
     text = build_report(data, tmp_path).read_text()
     assert "Main effect of mechanism.params.gamma" in text
+
+
+def test_the_calibration_table_says_which_values_reached_the_target():
+    from colony_abm.report.analyses.provenance import calibration_table
+
+    table = calibration_table({"gamma": {
+        "positive_feedback": {"parameter": "kappa", "value": -0.55, "baseline": 2.89, "achieved": 3.04, "reached": True},
+        "positive_feedback_best_response": {"parameter": "kappa", "value": -0.08, "baseline": 2.89, "achieved": 3.2,
+                                            "reached": False},
+        "no_feedback": {"parameter": "kappa", "value": 0.1, "baseline": 2.89, "achieved": 2.9}}})
+    assert table["within tolerance"].tolist() == ["yes", "no", "-"]

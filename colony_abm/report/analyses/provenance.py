@@ -127,6 +127,11 @@ def calibration_table(calibration: dict[str, Any]) -> pd.DataFrame:
     """The manifest's calibration, one row per (regime, mechanism)."""
     rows = [{"regime": regime, "mechanism": mech, "parameter": entry.get("parameter"),
              "calibrated value": entry.get("value"), "target baseline": entry.get("baseline"),
-             "achieved": entry.get("achieved")}
+             "achieved": entry.get("achieved"), "within tolerance": _reached(entry.get("reached"))}
             for regime, by_mech in calibration.items() for mech, entry in (by_mech or {}).items()]
     return pd.DataFrame(rows)
+
+
+def _reached(flag: Any) -> str:
+    """yes / no for the manifest's ``reached`` flag, - where an older manifest has none."""
+    return "-" if flag is None else "yes" if flag else "no"
