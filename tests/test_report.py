@@ -197,7 +197,7 @@ def test_the_provenance_shows_the_mechanisms_parameters_and_the_calibration():
     calibration = next(t for c, t in section.tables if c.startswith("Calibrated"))
     assert calibration.iloc[0].to_dict() == {"regime": "paper", "mechanism": "positive_feedback",
                                              "parameter": "gamma", "calibrated value": 0.031,
-                                             "target baseline": 3.28, "achieved": 3.21}
+                                             "target baseline": 3.28, "achieved": 3.21, "within tolerance": "-"}
 
 
 def test_a_level_given_as_a_table_shows_its_own_parameters():
@@ -230,7 +230,8 @@ def test_the_calibration_table_says_which_values_reached_the_target():
     from colony_abm.report.analyses.provenance import calibration_table
 
     table = calibration_table({"gamma": {
-        "positive_feedback": {"parameter": "kappa", "value": -0.55, "baseline": 2.89, "achieved": 3.04, "reached": True},
+        "positive_feedback": {"parameter": "kappa", "value": -0.55, "baseline": 2.89, "achieved": 3.04,
+                              "reached": True},
         "positive_feedback_best_response": {"parameter": "kappa", "value": -0.08, "baseline": 2.89, "achieved": 3.2,
                                             "reached": False},
         "no_feedback": {"parameter": "kappa", "value": 0.1, "baseline": 2.89, "achieved": 2.9}}})
