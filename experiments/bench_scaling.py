@@ -3,7 +3,9 @@
 Every measurement runs in a fresh process pinned to one core, so its peak
 resident memory (VmHWM) is its own. A timed run builds ``paper@N``
 (:mod:`colony_abm.scaling`), runs it over a fixed simulated time and turns the
-records into DataFrames; the compiled kernels are warmed up first. Each size is
+records into DataFrames; the compiled kernels are warmed up first, and the
+summary's capacity limit (simulated once per world and process, see
+colony_abm.theory.capacity) is computed before the clock starts. Each size is
 timed ``--repeats`` times (seeds 0, 1, ...) and the median is reported; the ratio
 column is the median cost per robot-step over that of the smallest size.
 
@@ -106,11 +108,15 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
            extra: dict | None = None) -> dict:
     """One measurement in this process; returns its record."""
     import colony_abm
+    from colony_abm import theory
     from colony_abm.model import ColonyModel
     from colony_abm.simulation import collect
 
     colony_abm.run(scenario(100, 20.0, workload, 1, extra), seed=0)  # compile (or load) the kernels
     sc = scenario(n, horizon, workload, every, extra)
+    c0 = time.perf_counter()
+    theory.capacity(sc)  # the summary's capacity limit: simulated once per world and process, timed apart
+    capacity_seconds = time.perf_counter() - c0
     model = ColonyModel(sc, seed=seed)
     checks = {"max_overlap": 0.0, "max_radius": 0.0}
     if checked:
@@ -125,7 +131,7 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
         "t_end": model.t_end, "survived": result.survived, "seconds": seconds,
         "us_per_robot_step": seconds / (n * steps) * 1e6, "peak_rss_mb": peak_rss_mb(),
         "events": len(result.events), "deliveries": result.summary["deliveries"],
-        "unresolved_steps": model.unresolved_steps,
+        "unresolved_steps": model.unresolved_steps, "capacity_seconds": capacity_seconds,
     }
     if checked:
         limit = sc.arena.radius - sc.robots.radius
