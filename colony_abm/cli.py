@@ -2,25 +2,35 @@
 
 Bad input (an unknown key, a wrong type, a value out of range, an unknown
 preset) is reported as one line naming the field, with exit status 2, before
-anything is written.
+anything is written. Ctrl-C (SIGINT) and SIGTERM end any command with one
+line and status 130 or 143, never a traceback. See docs/reliability.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 
-from colony_abm import batch_command, compare, report_command
+from colony_abm import batch_command, compare, interrupts, limits, report_command, safe_io
 from colony_abm.errors import ColonyError, ScenarioError
 from colony_abm.viz import commands as viz_commands
 
 EXIT_BAD_INPUT = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's error contract: one line naming the command, exit status 2."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"colony-abm: error: {self.prog}: {' '.join(message.split())} "
+                                  f"(see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="colony-abm",
         description="Multi-robot task allocation as an ecological agent-based model.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -32,6 +42,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario value, e.g. --set arena.radius=40 (repeatable)")
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
+    run.add_argument("--force", action="store_true", help="replace a non-empty --out folder whole")
     sub.add_parser("presets", help="list the scenario presets")
     sub.add_parser("mechanisms", help="list the allocation mechanisms")
     batch_command.add_parser(sub)
@@ -58,7 +69,20 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    args = _parser().parse_args(argv)
+    try:
+        with interrupts.trapped():
+            try:
+                args = _parser().parse_args(argv)
+            except SystemExit as exc:  # --help, or a flag argparse refused (one line, exit 2)
+                return exc.code if isinstance(exc.code, int) else 0
+            return _dispatch(args)
+    except KeyboardInterrupt as exc:
+        print(f"colony-abm: interrupted ({interrupts.Interrupted(interrupts.signum_of(exc)).name})",
+              file=sys.stderr)
+        return interrupts.exit_status(exc)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     try:
         if hasattr(args, "handler"):
             return args.handler(args)
@@ -74,7 +98,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "game":
             return _game(args)
     except ColonyError as exc:
-        print(f"colony-abm: error: {exc}", file=sys.stderr)
+        print(f"colony-abm: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # a full disk, a folder that vanished: nothing half-written is left
+        print(f"colony-abm: error: {_one_line(safe_io.describe_os_error(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return 0  # pragma: no cover - argparse requires a command
 
@@ -87,8 +114,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ScenarioError(f"--seed: must be a non-negative integer, got {args.seed}")
     out = args.out or Path("results") / f"run-{scenario.name}-seed{args.seed}"
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"--out: {out} exists and is not a folder")
+    safe_io.check_out_folder(out, "--out", force=args.force)
 
     from colony_abm.mechanisms import registry
     from colony_abm.simulation import run
@@ -96,7 +122,8 @@ def _run(args: argparse.Namespace) -> int:
     for note in registry.build(scenario.mechanism.name, scenario.mechanism.params).notes():
         print(f"note: {note}", file=sys.stderr)
     result = run(scenario, seed=args.seed)
-    result.write(out, figures=not args.no_figures)
+    with safe_io.staged_folder(out, force=args.force) as staging:
+        result.write(staging, figures=not args.no_figures)
     s = result.summary
     verdict = "survived" if s["survived"] else f"failed at t = {s['failure_time']:.1f} s"
     print(f"{scenario.name}, seed {args.seed}: colony {verdict}; {s['deliveries']} deliveries, "
@@ -122,6 +149,7 @@ def _game(args: argparse.Namespace) -> int:
 
     if args.robots < 1:
         raise ScenarioError(f"--robots: must be a positive integer, got {args.robots}")
+    limits.GAME_ROBOTS.check("--robots", args.robots)
     params, scenario = _game_inputs(args)
     if args.mechanism is None:
         if not args.cascade:
@@ -134,10 +162,13 @@ def _game(args: argparse.Namespace) -> int:
     if args.cascade:
         print(cascade)
         return 0
+    out = args.out or Path("results") / f"game-{args.mechanism}"
+    safe_io.check_creatable(out, "--out")
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out: {out} exists and is not a folder")
     from colony_abm import game
 
     analysis = game.analyse(mechanism, args.robots)
-    out = args.out or Path("results") / f"game-{args.mechanism}"
     from matplotlib.figure import Figure
 
     from colony_abm import figures
@@ -148,7 +179,7 @@ def _game(args: argparse.Namespace) -> int:
     fig = Figure(figsize=(6.4, 4.6))
     ax = fig.subplots()
     game.draw_marginal_utility(ax, mechanism, args.robots)
-    figures.save(fig, out / "marginal_utility.png")
+    safe_io.atomic_write(out / "marginal_utility.png", lambda tmp: figures.save(fig, tmp))
     print(f"wrote {out}/marginal_utility.png")
     return 0
 
@@ -167,6 +198,10 @@ def _game_inputs(args: argparse.Namespace) -> tuple[dict, object]:
             keys[key] = value
     base = load(args.scenario)
     return params, base.replace(factors.overrides(base, keys)) if keys else base
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":  # pragma: no cover
