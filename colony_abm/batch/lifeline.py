@@ -38,6 +38,7 @@ from contextlib import contextmanager
 from types import FrameType
 
 from colony_abm.interrupts import SIGNALS, Interrupted
+from colony_abm.safe_io import alive
 
 ENV_VAR = "COLONY_ABM_LIFELINE"  # the batch parent's pid, set before the forkserver starts
 POLL_SECONDS = 0.25
@@ -58,21 +59,6 @@ def parent_death_signal() -> bool:
         return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
     except (OSError, AttributeError):
         return False
-
-
-def alive(pid: int) -> bool:
-    """Whether process ``pid`` exists (a zombie counts as gone)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return True
 
 
 def init_worker(batch_parent: int) -> None:
