@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import settings
 
 from colony_abm import load
 from colony_abm.model import ColonyModel
 from colony_abm.processes import SAMPLE, At
+
+# Under CI (CI=true) hypothesis draws the same examples every run, so a submission's CI is the run
+# a developer can repeat with CI=true; elsewhere it explores new examples each time.
+settings.register_profile("ci", derandomize=True, database=None)
+if os.environ.get("CI") == "true":
+    settings.load_profile("ci")
 
 
 @pytest.fixture(scope="session")

@@ -45,11 +45,11 @@ def objective(u: np.ndarray, a: complex) -> float:
     return float((u[0] - a.real) ** 2 + (u[1] - a.imag) ** 2)
 
 
-def reference(a, normals, rhs, *starts):
-    """scipy's SLSQP from the origin, from a and from any ``starts``: the best of the feasible answers."""
+def reference(a, normals, rhs):
+    """scipy's SLSQP from the origin and from a, the better of the two feasible answers."""
     A = as_matrix(normals)
     best = None
-    for start in ([0.0, 0.0], [a.real, a.imag], *starts):
+    for start in ([0.0, 0.0], [a.real, a.imag]):
         res = minimize(lambda u: objective(u, a), start, jac=lambda u: 2 * (u - [a.real, a.imag]),
                        constraints=[{"type": "ineq", "fun": lambda u: rhs - A @ u, "jac": lambda u: -A}],
                        method="SLSQP", options={"ftol": 1e-15, "maxiter": 500})
@@ -58,20 +58,11 @@ def reference(a, normals, rhs, *starts):
     return best
 
 
-@settings(max_examples=3000, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 12))
-def test_the_solver_is_exact_on_random_feasible_problems(seed, m):
-    a, normals, rhs = problem(seed, m, feasible=True)
-    u, ok = solve(a, normals, rhs, m)
-    assert ok
+def assert_optimal(a, normals, rhs, u) -> None:
+    """u is feasible and optimal outright: a - u is a nonnegative combination of the active normals (KKT)."""
     A, x = as_matrix(normals), np.array([u.real, u.imag])
     scale = np.abs(normals) * (abs(a) + 1) + np.abs(rhs)
     assert np.all(A @ x - rhs <= 1e-9 * scale)  # feasible
-    ours, ref = objective(x, a), reference(a, normals, rhs)
-    assert ref is not None
-    assert ours <= ref.fun + 1e-9 * (1 + ref.fun)  # never worse than the general solver
-    assert ours == pytest.approx(ref.fun, rel=1e-8, abs=1e-8)
-    # and optimal outright: a - u is a nonnegative combination of the active normals (KKT)
     active = A @ x - rhs >= -1e-7 * scale
     if active.any():
         _, residual = nnls(A[active].T, np.array([a.real, a.imag]) - x)
@@ -80,17 +71,29 @@ def test_the_solver_is_exact_on_random_feasible_problems(seed, m):
         assert u == a
 
 
+@settings(max_examples=3000, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 12))
+def test_the_solver_is_exact_on_random_feasible_problems(seed, m):
+    a, normals, rhs = problem(seed, m, feasible=True)
+    u, ok = solve(a, normals, rhs, m)
+    assert ok
+    x = np.array([u.real, u.imag])
+    ours, ref = objective(x, a), reference(a, normals, rhs)
+    assert ref is not None
+    assert ours <= ref.fun + 1e-9 * (1 + ref.fun)  # never worse than the general solver
+    assert ours == pytest.approx(ref.fun, rel=1e-8, abs=1e-8)
+    assert_optimal(a, normals, rhs, u)
+
+
 @settings(max_examples=1000, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 8))
 def test_the_solver_says_infeasible_only_when_no_velocity_satisfies_every_constraint(seed, m):
     a, normals, rhs = problem(seed, m, feasible=False)
     u, ok = solve(a, normals, rhs, m)
     lp = linprog(np.zeros(2), A_ub=as_matrix(normals), b_ub=rhs, bounds=[(None, None)] * 2, method="highs")
-    if ok:
+    if ok:  # feasible, and then its answer optimal: by KKT, since a general solver can miss a sliver of a region
         assert lp.status == 0
-        ref = reference(a, normals, rhs, lp.x)  # from a feasible point too: the region may be a sliver
-        x = np.array([u.real, u.imag])
-        assert objective(x, a) == pytest.approx(ref.fun, rel=1e-8, abs=1e-8)
+        assert_optimal(a, normals, rhs, u)
     else:
         assert lp.status == 2  # infeasible
 
