@@ -99,11 +99,23 @@ def _wait_for(url: str, proc: subprocess.Popen, log: Path) -> None:
 
 
 def _status(page, prefix: str) -> str:
-    return page.locator(".colony-status", has_text=prefix).first.inner_text()
+    """The status line starting with ``prefix``; "" while the page is re-rendering it.
+
+    A wait on the page is bounded by its caller's own deadline, not by playwright's 30 s
+    for one locator: the card is redrawn after a recruitment, and a busy machine may take long.
+    """
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        return page.locator(".colony-status", has_text=prefix).first.inner_text(timeout=5_000)
+    except PlaywrightTimeout:
+        return ""
 
 
 def _time(page) -> float:
-    return float(re.match(r"t = ([\d.]+) s", _status(page, "t =")).group(1))
+    """The clock the page shows (-1 while it is re-rendering)."""
+    shown = re.match(r"t = ([\d.]+) s", _status(page, "t ="))
+    return float(shown.group(1)) if shown else -1.0
 
 
 def _wait_until(page, condition, timeout_s: float, what: str, shot: Path) -> None:
