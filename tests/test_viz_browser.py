@@ -189,7 +189,11 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
             _wait_until(page, lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s", timeout_shot)
             page.screenshot(path=str(tmp_path / "viz_playing.png"))
             assert _status(page, "robots present") == "robots present: 12"
+            # Recruit while paused: a click that changes state while Mesa's play thread changes it in
+            # every render pass can loop until reacton gives up ("Too many renders"; issue 18)
+            _stop_playing(page, timeout_shot)
             page.get_by_role("button", name="Recruit 6 now").click()
+            page.get_by_role("button", name="▶").click()
             # the browser may show the server's steps late, but once taken, 6 robots stay taken
             _wait_until(page, lambda: _status(page, "robots present") == "robots present: 6", 120,
                         "the robots present to drop from 12 to 6", timeout_shot)
