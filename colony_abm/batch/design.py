@@ -10,6 +10,10 @@
   levels (each level an equal share of the axis). The scrambling comes from
   the experiment's root seed. Sobol points are a prefix sequence: raising
   ``count`` keeps the earlier points (and so their keys and seeds).
+- ``saltelli`` / ``morris``: the sensitivity designs of
+  :mod:`colony_abm.batch.sampling` (Sobol' indices, Morris elementary
+  effects), mapped to factor values as ``lhs`` and ``sobol`` are; ``count``
+  is the number of base points (a power of 2) or of trajectories.
 
 Every factor's values have one kind: numbers (floats if any level is a
 float), booleans, or text (strings, and tables and lists, which the summary
@@ -27,22 +31,29 @@ from typing import Any
 import numpy as np
 
 from colony_abm import limits
-from colony_abm.batch import seeds
+from colony_abm.batch import sampling, seeds
 from colony_abm.errors import ScenarioError
 
-KINDS = ("grid", "lhs", "sobol")
+KINDS = ("grid", "lhs", "sobol", *sampling.KINDS)
 Point = dict[str, Any]
 
 
-def points(kind: str, factors: Mapping[str, Any], count: Any, root_seed: int) -> list[Point]:
-    """The design's points, in a fixed order; raise ScenarioError on a bad design."""
+def points(kind: str, factors: Mapping[str, Any], count: Any, root_seed: int,
+           options: Mapping[str, Any] | None = None) -> list[Point]:
+    """The design's points, in a fixed order; raise ScenarioError on a bad design.
+
+    ``options`` are the design's other keys (``levels`` of a Morris design).
+    """
     if kind not in KINDS:
         raise ScenarioError(f"design.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
     if kind == "grid":
         if count is not None:
             raise ScenarioError("design.count: only for a sampled design (lhs or sobol), not a grid")
         return _grid(factors)
-    return _sample(kind, factors, _count(count), root_seed)
+    count = _count(count)
+    if kind in sampling.KINDS:
+        return _sensitivity(kind, factors, count, root_seed, options or {})
+    return _sample(kind, factors, count, root_seed)
 
 
 def _count(count: Any) -> int:
@@ -120,7 +131,20 @@ def _sample(kind: str, factors: Mapping[str, Any], count: int, root_seed: int) -
         raise ScenarioError(f"factors: a {kind} design needs at least one factor")
     names = list(factors)
     maps = [_axis(name, factors[name]) for name in names]
-    unit = _unit_cube(kind, len(names), count, root_seed)
+    return _mapped(names, maps, _unit_cube(kind, len(names), count, root_seed))
+
+
+def _sensitivity(kind: str, factors: Mapping[str, Any], count: int, root_seed: int,
+                 options: Mapping[str, Any]) -> list[Point]:
+    levels = sampling.check(kind, factors, count, options)
+    names = list(factors)
+    maps = [_axis(name, factors[name]) for name in names]
+    spec = sampling.Spec(kind, count, tuple(names), root_seed, levels)
+    limits.POINTS.check("design points (a sensitivity design's)", spec.points)
+    return _mapped(names, maps, spec.unit())
+
+
+def _mapped(names: list[str], maps: list, unit: np.ndarray) -> list[Point]:
     return [{name: f(u) for name, f, u in zip(names, maps, row, strict=True)} for row in unit]
 
 

@@ -11,7 +11,9 @@ An experiment file is TOML (see ``experiments/cascade.toml``)::
     "time.horizon" = 600.0
 
     [design]
-    kind = "grid"               # "grid", "lhs" or "sobol" (then count = N points)
+    kind = "grid"               # "grid", "lhs" or "sobol" (then count = N points),
+                                # "saltelli" or "morris" (see sampling.py; levels = 4,
+                                # outputs = ["failed", "min_system_energy", ...] to analyse)
 
     [factors]                   # factor name -> levels (see design.py and factors.py)
     "arena.radius" = [20.0, 30.0, 40.0]
@@ -50,13 +52,15 @@ from pathlib import Path
 from typing import Any
 
 from colony_abm import limits, safe_io
-from colony_abm.batch import calibration, design, factors, regimes, seeds
+from colony_abm.batch import calibration, design, factors, outputs, regimes, sampling, seeds
 from colony_abm.errors import ScenarioError
 from colony_abm.scenario import Scenario, load
 
 TOP_KEYS = ("name", "scenario", "seed", "replicates", "set", "design", "factors", "output",
             "common_random_numbers", "regimes", "calibration")
 TIMESERIES = ("none", "all", "decimated")
+DESIGN_KEYS = ("kind", "count", "levels", "outputs")
+DEFAULT_OUTPUTS = (outputs.FAILED, "min_system_energy", "forage_robot_seconds", "mean_n_active")
 
 
 @dataclass(frozen=True)
@@ -96,6 +100,7 @@ class Experiment:
     common: tuple[str, ...] = ()
     plan: regimes.Plan = field(default_factory=regimes.Plan)
     calibration: calibration.Settings | None = None
+    sensitivity: sampling.Spec | None = None  # a saltelli or morris design: what regenerates its sample
 
     def __len__(self) -> int:
         return design.count_runs(self.points, self.replicates)
@@ -175,14 +180,15 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
     base = base.replace(factors.overrides(base, fixed)) if fixed else base
     base = base.replace({"recording.snapshots": []})
     spec = _table("design", data.get("design", {}))
-    bad = [k for k in spec if k not in ("kind", "count")]
+    bad = [k for k in spec if k not in DESIGN_KEYS]
     if bad:
-        raise ScenarioError(f"design.{bad[0]}: unknown key (known: kind, count)")
+        raise ScenarioError(f"design.{bad[0]}: unknown key (known: {', '.join(DESIGN_KEYS)})")
     factor_specs = _flatten(_table("factors", data.get("factors", {})))
     both = sorted(set(fixed) & set(factor_specs))
     if both:
         raise ScenarioError(f"set.{both[0]}: also a factor; fix it in [set] or vary it in [factors], not both")
-    points = design.points(spec.get("kind", "grid"), factor_specs, spec.get("count"), root_seed)
+    options = {k: spec[k] for k in ("levels",) if k in spec}
+    points = design.points(spec.get("kind", "grid"), factor_specs, spec.get("count"), root_seed, options)
     limits.RUNS.check("runs (design points x replicates)", len(points) * replicates)
     plan = regimes.Plan(regimes.parse(data.get("regimes", {}), factor_specs))
     regimes.check_levels(plan.regimes, _levels(points, regimes.REGIME), _levels(points, regimes.TUNING))
@@ -197,7 +203,21 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
                             replicates, root_seed, _output(_table("output", data.get("output", {}))),
                             common, plan, settings)
     _validate_points(experiment)
-    return experiment
+    return _with_sensitivity(experiment, spec, factor_specs)
+
+
+def _with_sensitivity(experiment: Experiment, spec: Mapping[str, Any], factor_specs: Mapping[str, Any]) -> Experiment:
+    """A saltelli or morris experiment with its sampling spec and checked outputs."""
+    kind = experiment.design_kind
+    if kind not in sampling.KINDS:
+        if "outputs" in spec:
+            raise ScenarioError(f"design.outputs: only for a sensitivity design (saltelli or morris), got {kind!r}")
+        return experiment
+    events = len(experiment.scenario(experiment.points[0]).human.recruitments)
+    names = sampling.outputs(list(spec.get("outputs", DEFAULT_OUTPUTS)), outputs.known(experiment.base, events))
+    found = sampling.Spec(kind, spec["count"], tuple(factor_specs), experiment.seed,
+                          spec.get("levels", sampling.DEFAULT_LEVELS), names)
+    return dataclasses.replace(experiment, sensitivity=found)
 
 
 def _levels(points: list[dict[str, Any]], name: str) -> list[Any]:

@@ -131,6 +131,8 @@ class Store:
                           "wall_seconds": 0.0, "parts": []}
         if experiment.common:
             store.manifest["common_random_numbers"] = list(experiment.common)
+        if getattr(experiment, "sensitivity", None) is not None:
+            store.manifest["sensitivity"] = experiment.sensitivity.to_dict()
         if experiment.plan.regimes:
             store.manifest["regimes"] = regimes.provenance(experiment.plan.regimes, _mechanisms(experiment))
         store._write_manifest()
