@@ -13,7 +13,8 @@ fraction of its replicates that failed.
 - :func:`morris_effects`: per factor, mu (mean elementary effect), mu* (mean
   of its absolute value), sigma (its standard deviation) and a bootstrap
   interval of mu*, as SALib's ``analyze.morris``. Effects are per unit of the
-  factor's range (the design is on the unit cube), so factors compare.
+  factor's range (the design is on the unit cube), so factors compare. The
+  interval of mu* is clipped at 0 (mu* is never negative).
 
 Why SALib: it is the reference implementation that modellers cite, its
 estimators are tested against analytic cases, and its sampling and analysis
@@ -24,6 +25,7 @@ The bootstrap draws come from a seed (``default_rng(SeedSequence(seed))``).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -63,8 +65,10 @@ def sobol_indices(names: Sequence[str], y: np.ndarray, resamples: int = 200, lev
                             f"(at least two base points), got {y.size}")
     if np.ptp(y) == 0:
         return _constant(names, ("S1", "ST"))
-    found = sobol.analyze(sampling.problem(d), y, calc_second_order=False, num_resamples=resamples,
-                          conf_level=level, seed=_generator(seed))
+    with warnings.catch_warnings():  # a bootstrap resample of few points may be constant: its index is 0
+        warnings.filterwarnings("ignore", message="Constant values encountered")
+        found = sobol.analyze(sampling.problem(d), y, calc_second_order=False, num_resamples=resamples,
+                              conf_level=level, seed=_generator(seed))
     table = pd.DataFrame({"factor": list(names)})
     for index in ("S1", "ST"):
         table[index] = found[index]
@@ -89,7 +93,7 @@ def morris_effects(names: Sequence[str], unit: np.ndarray, y: np.ndarray, levels
     conf = np.asarray(found["mu_star_conf"], dtype=float)
     return pd.DataFrame({"factor": list(names), "mu": np.asarray(found["mu"], dtype=float),
                          "mu*": np.asarray(found["mu_star"], dtype=float),
-                         "mu* low": np.asarray(found["mu_star"], dtype=float) - conf,
+                         "mu* low": np.maximum(0.0, np.asarray(found["mu_star"], dtype=float) - conf),
                          "mu* high": np.asarray(found["mu_star"], dtype=float) + conf,
                          "sigma": np.asarray(found["sigma"], dtype=float)})
 

@@ -11,11 +11,13 @@ from colony_abm.report.analyses.hysteresis import Hysteresis
 from colony_abm.report.analyses.notes import Notes
 from colony_abm.report.analyses.phase import PhaseDiagram
 from colony_abm.report.analyses.provenance import Provenance
+from colony_abm.report.analyses.regions import FailureRegions
+from colony_abm.report.analyses.sensitivity import Sensitivity
 from colony_abm.report.analyses.survival import Survival
 
 REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
-                                       EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Claims,
-                                       Notes)}
+                                       EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Sensitivity,
+                                       FailureRegions, Claims, Notes)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
