@@ -16,6 +16,7 @@ from pathlib import Path
 
 from colony_abm import batch_command, compare, interrupts, limits, report_command, safe_io
 from colony_abm.errors import ColonyError, ScenarioError
+from colony_abm.tune import command as tune_command
 from colony_abm.viz import commands as viz_commands
 
 EXIT_BAD_INPUT = 2
@@ -48,6 +49,7 @@ def _parser() -> argparse.ArgumentParser:
     batch_command.add_parser(sub)
     report_command.add_parser(sub)
     compare.add_parser(sub)
+    tune_command.add_parser(sub)
     game = sub.add_parser("game", help="analyse a mechanism's game: bounds, n*, p tables, figure, "
                                        "whether a cascade is possible")
     game.add_argument("mechanism", nargs="?", default=None,
