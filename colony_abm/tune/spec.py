@@ -102,7 +102,8 @@ class Tuning:
 
     @property
     def factor_names(self) -> list[str]:
-        return [TRIAL, ROLE, *self.parameters]
+        """The searched parameters (each run's row also names its ``trial`` and ``role``)."""
+        return list(self.parameters)
 
     def __len__(self) -> int:
         return self.trials * self.replicates + (2 * self.confirm if self.confirm else 0)

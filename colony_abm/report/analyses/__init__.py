@@ -14,10 +14,11 @@ from colony_abm.report.analyses.provenance import Provenance
 from colony_abm.report.analyses.regions import FailureRegions
 from colony_abm.report.analyses.sensitivity import Sensitivity
 from colony_abm.report.analyses.survival import Survival
+from colony_abm.report.analyses.tuning import TuningResult
 
 REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
                                        EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Sensitivity,
-                                       FailureRegions, Claims, Notes)}
+                                       FailureRegions, TuningResult, Claims, Notes)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
