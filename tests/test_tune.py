@@ -117,3 +117,24 @@ def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, text, mes
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and pytest.importorskip("re").search(message, err[0]), err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_command_tunes_the_colony_and_its_report_has_the_section(tmp_path, capsys):
+    from colony_abm.cli import main
+
+    path = tmp_path / "colony.toml"
+    path.write_text('seed = 1\nreplicates = 2\nbudget = 6\nconfirm = 2\n[set]\n"time.horizon" = 200.0\n'
+                    '"time.steps" = 201\n"recruit.time" = 100.0\n[parameters]\n'
+                    '"mechanism.params.lambda" = { low = 0.5, high = 8.0 }\n[objective]\n'
+                    'minimize = "forage_robot_seconds"\nconstraints = [{ output = "survived", at_least = 0.5 }]\n')
+    assert main(["tune", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "colony: best of 5 trials" in out and "mechanism.params.lambda = " in out
+    record = pd.read_parquet(tmp_path / "out" / "summary")
+    assert len(record) == 3 * 2 + 2 * 2 and set(record["role"]) == {"reference", "search", "confirm best",
+                                                                       "confirm reference"}
+    recipe = tmp_path / "recipe.toml"
+    recipe.write_text('analyses = ["tuning"]\n')
+    assert main(["report", str(tmp_path / "out"), "--recipe", str(recipe)]) == 0
+    assert "Tuning: the best parameters" in (tmp_path / "out" / "report" / "report.md").read_text()
+    assert main(["tune", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 2  # no --resume
