@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 from colony_abm import interrupts
 from colony_abm.batch import outputs
@@ -34,17 +35,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def execute(args: argparse.Namespace) -> int:
     """Run the tuning the arguments describe; return the exit status."""
-    from colony_abm.batch import executors
-
     _check_workers(args.workers)
     tuning = load_tuning(args.tuning)
-    kind = "serial" if args.workers == 1 else "pool"
     try:
-        with interrupts.trapped(), executors.backend(kind, args.workers) as found:
-            from colony_abm.tune.evaluate import ColonyEvaluator
-
-            trials = tune(tuning, args.out, ColonyEvaluator(tuning.base, found.executor, found.workers),
-                          resume=args.resume)
+        with interrupts.trapped():
+            trials = tune(tuning, args.out, workers=args.workers, resume=args.resume)
     except KeyboardInterrupt as exc:
         name = interrupts.Interrupted(interrupts.signum_of(exc)).name
         print(f"colony-abm: tune interrupted ({name}); the trials finished are in {args.out}/, "
@@ -62,13 +57,24 @@ def _check_workers(workers: int | None) -> None:
         raise ScenarioError(f"--workers: must be a positive integer, got {workers}")
 
 
-def tune(tuning: Tuning | str | Path, out: str | Path, evaluate: Evaluate, *, resume: bool = False,
-         show_progress: bool | None = None) -> list[Trial]:
-    """Search (or, with ``resume``, continue searching) into the store ``out``; return every trial."""
+def tune(tuning: Tuning | str | Path | Mapping[str, Any], out: str | Path, evaluate: Evaluate | None = None, *,
+         workers: int | None = 1, resume: bool = False, show_progress: bool | None = None) -> list[Trial]:
+    """Search (or, with ``resume``, continue searching) into the store ``out``; return every trial.
+
+    ``evaluate`` answers a trial's runs; by default the colony is simulated, in
+    this process (``workers = 1``) or on a pool of ``workers`` processes (None: all cores).
+    """
     from colony_abm.batch import progress
     from colony_abm.batch.store import Store
 
     tuning = tuning if isinstance(tuning, Tuning) else load_tuning(tuning)
+    if evaluate is None:
+        from colony_abm.batch import executors
+        from colony_abm.tune.evaluate import ColonyEvaluator
+
+        with executors.backend("serial" if workers == 1 else "pool", workers) as found:
+            return tune(tuning, out, ColonyEvaluator(tuning.base, found.executor, found.workers), resume=resume,
+                        show_progress=show_progress)
     store = Store.prepare(out, tuning, resume)
     try:
         if "tuning" not in store.manifest:
