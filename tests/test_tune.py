@@ -129,7 +129,8 @@ def test_the_command_tunes_the_colony_and_its_report_has_the_section(tmp_path, c
                     'minimize = "forage_robot_seconds"\nconstraints = [{ output = "survived", at_least = 0.5 }]\n')
     assert main(["tune", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
     out = capsys.readouterr().out
-    assert "colony: best of 5 trials" in out and "mechanism.params.lambda = " in out
+    assert "colony: best of 3 trials" in out and "mechanism.params.lambda = " in out
+    assert "on 2 fresh replicates" in out
     record = pd.read_parquet(tmp_path / "out" / "summary")
     assert len(record) == 3 * 2 + 2 * 2 and set(record["role"]) == {"reference", "search", "confirm best",
                                                                        "confirm reference"}

@@ -96,12 +96,18 @@ def _reporter(bar, tuning: Tuning) -> Callable[[Trial, Trial | None], None]:
 
 
 def summary_line(tuning: Tuning, trials: list[Trial]) -> str:
-    """One line: the best parameters, their value, against the reference's."""
+    """One line: the best parameters and their value against the reference's (and the confirmation's)."""
     found = best(trials, tuning.minimize)
     what = outputs.label(tuning.objective)
+    searched = trials[: tuning.trials]
     if found is None:
-        return f"{tuning.name}: no trial of {len(trials)} met {', '.join(c.text() for c in tuning.constraints)}"
+        return (f"{tuning.name}: no trial of {len(searched)} met "
+                f"{', '.join(c.text() for c in tuning.constraints)}")
     params = ", ".join(f"{k} = {v:.4g}" for k, v in found.params.items())
-    reference = trials[0]
-    return (f"{tuning.name}: best of {len(trials)} trials is trial {found.number}: {params}; {what} "
-            f"{found.value:.4g} (reference {reference.value:.4g})")
+    line = (f"{tuning.name}: best of {len(searched)} trials is trial {found.number}: {params}; {what} "
+            f"{found.value:.4g} (reference {searched[0].value:.4g})")
+    confirmed = trials[tuning.trials:]
+    if len(confirmed) == 2:
+        line += (f"; on {tuning.confirm} fresh replicates {confirmed[0].value:.4g} against the reference's "
+                 f"{confirmed[1].value:.4g}")
+    return line
