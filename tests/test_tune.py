@@ -139,3 +139,9 @@ def test_the_command_tunes_the_colony_and_its_report_has_the_section(tmp_path, c
     assert main(["report", str(tmp_path / "out"), "--recipe", str(recipe)]) == 0
     assert "Tuning: the best parameters" in (tmp_path / "out" / "report" / "report.md").read_text()
     assert main(["tune", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 2  # no --resume
+
+
+def test_the_progress_line_shows_the_runs_and_the_best_so_far(tmp_path, capsys):
+    tune(tuning_file(tmp_path, budget=100), tmp_path / "out", synthetic_tune.evaluate, show_progress=True)
+    err = capsys.readouterr().err
+    assert "100/100" in err and "trial 4: 1.654; none feasible yet" in err

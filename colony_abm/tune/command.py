@@ -79,7 +79,7 @@ def tune(tuning: Tuning | str | Path | Mapping[str, Any], out: str | Path, evalu
     try:
         if "tuning" not in store.manifest:
             store.record("tuning", tuning.to_dict())
-        with progress.bar(len(tuning), store.done, tuning.name, show_progress) as bar:
+        with progress.bar(len(tuning), 0, tuning.name, show_progress) as bar:  # replayed trials count in
             search = Search(tuning, store, evaluate, _reporter(bar, tuning))
             return search.run()
     finally:
