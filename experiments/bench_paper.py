@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.perf_counter()
     import colony_abm
-    from colony_abm.scenario import parse_override
+    from colony_abm.config import parse_override
 
     base = dict(parse_override(item) for item in args.overrides)
     variants = {"base": colony_abm.load("paper", base)}

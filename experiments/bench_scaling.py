@@ -2,10 +2,10 @@
 
 Every measurement runs in a fresh process pinned to one core, so its peak
 resident memory (VmHWM) is its own. A timed run builds ``paper@N``
-(:mod:`colony_abm.scaling`), runs it over a fixed simulated time and turns the
+(:mod:`colony_abm.config.scaling`), runs it over a fixed simulated time and turns the
 records into DataFrames; the compiled kernels are warmed up first, and the
 summary's capacity limit (simulated once per world and process, see
-colony_abm.theory.capacity) is computed before the clock starts. Each size is
+colony_abm.theory.regimes.capacity) is computed before the clock starts. Each size is
 timed ``--repeats`` times (seeds 0, 1, ...) and the median is reported; the ratio
 column is the median cost per robot-step over that of the smallest size.
 
@@ -108,9 +108,9 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
            extra: dict | None = None) -> dict:
     """One measurement in this process; returns its record."""
     import colony_abm
-    from colony_abm import theory
-    from colony_abm.model import ColonyModel
-    from colony_abm.simulation import collect
+    from colony_abm.core.model import ColonyModel
+    from colony_abm.runs.simulation import collect
+    from colony_abm.theory import regimes as theory
 
     colony_abm.run(scenario(100, 20.0, workload, 1, extra), seed=0)  # compile (or load) the kernels
     sc = scenario(n, horizon, workload, every, extra)
@@ -143,8 +143,8 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
 def _watch_invariants(model, checks: dict) -> None:
     import numpy as np
 
-    from colony_abm.processes import SAMPLE, At
-    from colony_abm.separation import MOVABLE, max_overlap_indexed
+    from colony_abm.core.processes import SAMPLE, At
+    from colony_abm.core.separation import MOVABLE, max_overlap_indexed
 
     def process():
         for k in range(model.n_steps):
@@ -189,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.repeats < 1 or min(args.sizes) < 1:
         parser.error("--repeats and --sizes must be positive integers")
-    from colony_abm.scenario import parse_override
+    from colony_abm.config import parse_override
 
     extra = dict(parse_override(item) for item in args.overrides)
     horizon = args.horizon or (300.0 if args.workload == "paper" else 1800.0)

@@ -22,7 +22,7 @@ from matplotlib.animation import PillowWriter
 from matplotlib.figure import Figure
 
 from colony_abm import load
-from colony_abm.model import ColonyModel
+from colony_abm.core.model import ColonyModel
 from colony_abm.viz import animation
 from colony_abm.viz.controls import ViewedColony
 from colony_abm.viz.page import arena_figure, plots_figure

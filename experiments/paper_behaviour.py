@@ -33,13 +33,13 @@ import numpy as np
 from tqdm import tqdm
 
 import colony_abm
+from colony_abm.config import parse_override
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.processes import SAMPLE, At
+from colony_abm.core.switching import State
 from colony_abm.errors import ScenarioError
-from colony_abm.model import ColonyModel
-from colony_abm.processes import SAMPLE, At
-from colony_abm.scenario import parse_override
-from colony_abm.simulation import collect
+from colony_abm.runs.simulation import collect
 from colony_abm.stats.proportions import wilson
-from colony_abm.switching import State
 
 ACTIVE = (int(State.FORAGE), int(State.RETURN))
 
@@ -84,7 +84,7 @@ def measure(seeds: int, overrides: dict) -> dict:
     """The figures over ``seeds`` runs of `paper` with ``overrides``."""
     scenario = colony_abm.load("paper", overrides)
     rows, speed, search, home = [], np.zeros((2, 2)), [], []
-    cut = scenario.human.recruitments[0]["time"] if scenario.human.recruitments else np.inf
+    cut = scenario.human.recruitments[0].time if scenario.human.recruitments else np.inf
     for s in tqdm(range(seeds), desc="paper", disable=None):
         model = ColonyModel(scenario, seed=s)
         _watch_speeds(model, model.time_of(model.step_at(cut)), speed)

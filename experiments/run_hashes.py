@@ -25,8 +25,8 @@ import pandas as pd
 from tqdm import tqdm
 
 import colony_abm
+from colony_abm.config import parse_override
 from colony_abm.mechanisms import registry
-from colony_abm.scenario import parse_override
 
 SEEDS = range(6)
 

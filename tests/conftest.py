@@ -8,8 +8,8 @@ import pytest
 from hypothesis import settings
 
 from colony_abm import load
-from colony_abm.model import ColonyModel
-from colony_abm.processes import SAMPLE, At
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.processes import SAMPLE, At
 
 # Under CI (CI=true) hypothesis draws the same examples every run, so a submission's CI is the run
 # a developer can repeat with CI=true; elsewhere it explores new examples each time.

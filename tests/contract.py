@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 
 
 def snapshot(root: Path) -> dict[str, int]:

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from colony_abm.cli import main
-from colony_abm.model import ColonyModel
+from colony_abm.commands.main import main
+from colony_abm.core.model import ColonyModel
 from colony_abm.viz import animation
 from colony_abm.viz.animation import AnimationError, frame_steps, record
 
@@ -66,7 +66,7 @@ def test_the_overlay_gives_time_and_energy(short):
 
 
 def test_the_animation_draws_with_the_snapshot_figures_functions():
-    from colony_abm import figures
+    from colony_abm.runs import figures
 
     assert animation.draw_arena is figures.draw_arena
     assert animation.draw_energy is figures.draw_energy

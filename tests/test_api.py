@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 
 import colony_abm
-from colony_abm.figures import write_run_figures
+from colony_abm.runs.figures import write_run_figures
 
 
 def test_run_returns_the_two_tables_and_the_summary(short):

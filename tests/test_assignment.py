@@ -17,8 +17,7 @@ import pytest
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import build
 from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment, total_cost
-from colony_abm.mechanisms.base import MechanismError
-from colony_abm.mechanisms.centralised import ColonyView
+from colony_abm.mechanisms.contract import ColonyView, MechanismError
 
 Instance = tuple[np.ndarray, np.ndarray, np.ndarray, int]
 INSTANCES_PER_KIND = 200

@@ -1,4 +1,4 @@
-"""Failure attribution and effort per run: the rule of colony_abm.attribution on constructed runs."""
+"""Failure attribution and effort per run: the rule of colony_abm.theory.attribution on constructed runs."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import pandas as pd
 import pytest
 
 import colony_abm
-from colony_abm import attribution, theory
-from colony_abm.attribution import Counts, attribute
+from colony_abm.theory import attribution
+from colony_abm.theory import regimes as theory
+from colony_abm.theory.attribution import Counts, attribute
 
 NEVER = {"mechanism.name": "no_feedback", "mechanism.params": {"kappa": 0.0}}    # forages only at theta > 1
 ALWAYS = {"mechanism.name": "no_feedback", "mechanism.params": {"kappa": 3.0}}   # forages at every theta
@@ -139,7 +140,7 @@ def test_attribution_does_not_depend_on_the_recording_resolution(overrides):
 
 def test_the_theory_columns_are_the_regime_of_the_runs_mechanism():
     s = kind({"mechanism.params.kappa": 0.0})
-    regime = theory.regimes(colony_abm.scenario.load("paper"), {"kappa": 0.0}, ["negative_feedback"])[0]
+    regime = theory.regimes(colony_abm.load("paper"), {"kappa": 0.0}, ["negative_feedback"])[0]
     assert (s["cascade_possible"], s["dominance_theta"], s["capacity_limit"]) == (
         regime.possible, regime.dominance_theta, regime.capacity_limit)
 

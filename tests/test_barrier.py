@@ -13,12 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog, minimize, nnls
 
-from colony_abm import layout, load
-from colony_abm.barrier import apply, reach, solve
+from colony_abm import load
 from colony_abm.batch import run_experiment
+from colony_abm.config import parse_override
+from colony_abm.core import layout
+from colony_abm.core.barrier import apply, reach, solve
+from colony_abm.core.separation import ABSENT, MOVABLE, OBSTACLE
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import parse_override
-from colony_abm.separation import ABSENT, MOVABLE, OBSTACLE
 
 RADIUS, LIMIT, GAIN, LEAD, DT = 0.25, 29.75, 0.5, 0.5, 1800 / 1799
 D0 = (LEAD + np.sqrt(LEAD**2 + 16 * RADIUS**2)) / 2  # where the pair barrier d^2 - 4 r^2 - lead d is 0
@@ -186,7 +187,7 @@ def test_paper_uses_the_published_filter_and_overlap_is_one_setting_away(paper):
 
 
 def test_the_filter_slows_active_robots_but_never_lets_a_pair_touch(short, watch):
-    from colony_abm.model import ColonyModel
+    from colony_abm.core.model import ColonyModel
 
     model = ColonyModel(short, seed=2)
     nearest = []
@@ -215,7 +216,7 @@ def test_the_filter_slows_active_robots_but_never_lets_a_pair_touch(short, watch
 def test_bad_safety_and_timing_settings_are_one_line_errors_exit_2(tmp_path, setting, message):
     with pytest.raises(ScenarioError, match=re.escape(message)):
         load("paper", dict([parse_override(setting)]))
-    proc = subprocess.run([sys.executable, "-m", "colony_abm.cli", "run", "paper", "--set", setting,
+    proc = subprocess.run([sys.executable, "-m", "colony_abm.commands.main", "run", "paper", "--set", setting,
                            "--out", str(tmp_path / "never")], capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

@@ -14,7 +14,7 @@ GOOD = ('seed = 1\nreplicates = 1\n[set]\n"time.horizon" = 30.0\n"time.steps" = 
 def batch(tmp_path, text: str, *extra: str) -> subprocess.CompletedProcess:
     path = tmp_path / "exp.toml"
     path.write_text(text)
-    return subprocess.run([sys.executable, "-m", "colony_abm.cli", "batch", str(path), "--out",
+    return subprocess.run([sys.executable, "-m", "colony_abm.commands.main", "batch", str(path), "--out",
                            str(tmp_path / "out"), *extra], capture_output=True, text=True, check=False,
                           timeout=120)
 
@@ -59,7 +59,7 @@ def test_on_a_terminal_a_progress_bar_shows_the_rate_and_the_eta(tmp_path):
     path.write_text(GOOD + '[factors]\n"robots.count" = [6, 8, 10]\n')
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a 100-column terminal
-    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.cli", "batch", str(path), "--out",
+    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.commands.main", "batch", str(path), "--out",
                              str(tmp_path / "out"), "--workers", "1"], stdin=slave, stdout=slave,
                             stderr=slave)
     os.close(slave)

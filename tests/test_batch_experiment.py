@@ -10,6 +10,7 @@ import pytest
 from colony_abm import run
 from colony_abm.batch import load_experiment
 from colony_abm.batch.seeds import run_key, run_seed
+from colony_abm.config import Recruitment
 from colony_abm.errors import ScenarioError
 
 SHORT = {"time.horizon": 60.0, "time.steps": 61, "recruit.time": 30.0}
@@ -63,7 +64,7 @@ def test_recruit_shorthands_build_the_single_recruitment_and_count_zero_takes_no
     counts = [p["recruit.count"] for p in exp.points]
     assert counts == [0, 1, 2, 3, 4, 5]
     events = exp.scenario(exp.points[0]).human.recruitments
-    assert events == [{"time": 30.0, "count": 0, "choice": "foragers_first", "ids": []}]
+    assert events == [Recruitment(time=30.0, count=0, choice="foragers_first", ids=[])]
     result = run(exp.scenario(exp.points[0]), seed=1)
     assert result.summary["recruited"] == 0 and result.summary["recruitment0_time"] == 30.0
 
@@ -179,7 +180,7 @@ def test_common_random_numbers_leave_the_named_factors_out_of_the_seed_not_the_k
 
 
 def test_paired_runs_share_source_layout_and_initial_draws():
-    from colony_abm.model import ColonyModel
+    from colony_abm.core.model import ColonyModel
 
     exp = crn()
     nf, pf = [r for r in exp.runs() if r.factors["recruit.count"] == 3 and r.replicate == 1]

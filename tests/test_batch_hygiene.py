@@ -27,7 +27,7 @@ ORPHAN_SECONDS = 5.0
 
 
 def start(path, out, *extra: str) -> subprocess.Popen:
-    command = [sys.executable, "-m", "colony_abm.cli", "batch", str(path), "--out", str(out),
+    command = [sys.executable, "-m", "colony_abm.commands.main", "batch", str(path), "--out", str(out),
                "--workers", "2", "--part-size", "5", *extra]
     return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
 

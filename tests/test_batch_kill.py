@@ -34,7 +34,7 @@ def recorded(out) -> int:
 
 
 def start(path, out, resume: bool) -> subprocess.Popen:
-    command = [sys.executable, "-m", "colony_abm.cli", "batch", str(path), "--out", str(out),
+    command = [sys.executable, "-m", "colony_abm.commands.main", "batch", str(path), "--out", str(out),
                "--workers", "2", "--part-size", "5"] + (["--resume"] if resume else [])
     return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             start_new_session=True)  # its own process group: the parent and its workers

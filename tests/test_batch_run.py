@@ -19,7 +19,7 @@ from colony_abm.batch import (
     open_store,
     run_experiment,
 )
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import Decentralised, registry
 

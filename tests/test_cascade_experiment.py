@@ -7,7 +7,7 @@ import tomllib
 from pathlib import Path
 
 from colony_abm.batch import load_experiment
-from colony_abm.compare import DEFAULT_REPLICATES, experiment_spec
+from colony_abm.commands.compare import DEFAULT_REPLICATES, experiment_spec
 
 CASCADE = Path(__file__).parent.parent / "experiments" / "cascade.toml"
 MECHANISMS = ["negative_feedback", "positive_feedback", "positive_feedback_best_response", "no_feedback",
@@ -49,7 +49,7 @@ def test_the_regimes_are_where_theory_allows_and_excludes_a_cascade():
 
 def test_the_post_removal_window_exceeds_the_coast_time():
     exp = load_experiment(CASCADE)
-    removal = exp.base.human.recruitments[0]["time"]
+    removal = exp.base.human.recruitments[0].time
     coast = 95.0 / exp.base.energy.trickle_loss  # a mechanism keeping ~95 units, no robot foraging
     assert exp.base.time.horizon - removal > coast
 

@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 
 SHORT = ["--set", "time.horizon=120", "--set", "time.steps=121", "--set", "recording.snapshots=[50, 61]",
          "--set", 'human.recruitments=[{time = 60.0, count = 6, choice = "random"}]']
@@ -49,7 +49,7 @@ def test_the_user_is_told_when_the_parameters_break_an_assumption(tmp_path, caps
 ])
 def test_bad_input_is_one_line_exit_2_no_traceback_no_output_folder(tmp_path, args, field):
     out = tmp_path / "never"
-    proc = subprocess.run([sys.executable, "-m", "colony_abm.cli", "run", *args, "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "colony_abm.commands.main", "run", *args, "--out", str(out)],
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

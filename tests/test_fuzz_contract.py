@@ -22,7 +22,7 @@ from contract import refused
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from colony_abm import scenario as sc
+from colony_abm.config import schema as sc
 
 CASES: Counter = Counter()
 EXAMPLES = 300

@@ -6,11 +6,11 @@ import math
 
 import pytest
 
-from colony_abm import game
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import NegativeFeedback, build
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback
+from colony_abm.theory import game
 
 
 def test_analysis_of_the_paper_game():

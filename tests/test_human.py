@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from colony_abm import run
-from colony_abm.human import choose
-from colony_abm.switching import State
+from colony_abm.core.human import choose
+from colony_abm.core.switching import State
 
 IDLE, F, R, X = State.IDLE, State.FORAGE, State.RETURN, State.REMOVED
 STATE = np.array([IDLE, F, R, IDLE, X, F, IDLE, R], dtype=np.int8)
@@ -78,7 +78,7 @@ def test_recruited_robots_leave_with_their_deficits_and_never_deliver(paper):
 
 def test_several_events_and_the_paper_default(paper):
     # the published simulation's step 900 of 1800 (1-based): t = 899 dt = 899.4997 s
-    assert [(r["time"], r["count"], r["choice"]) for r in paper.human.recruitments] == [(899.4997, 6, "random")]
+    assert [(r.time, r.count, r.choice) for r in paper.human.recruitments] == [(899.4997, 6, "random")]
     two = [{"time": 300.0, "count": 2, "choice": "random"},
            {"time": 600.0, "count": 3, "choice": "idle_first"}]
     ts = run(paper, seed=1, overrides={"human.recruitments": two}).timeseries

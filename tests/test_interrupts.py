@@ -10,8 +10,8 @@ import time
 import psutil
 import pytest
 
-from colony_abm.cli import main
-from colony_abm.interrupts import Interrupted
+from colony_abm.commands.main import main
+from colony_abm.runtime.interrupts import Interrupted
 
 QUICK = ["--set", "time.horizon=30.0", "--set", "time.steps=31"]
 
@@ -25,15 +25,15 @@ def term(*args, **kwargs):
 
 
 COMMANDS = {
-    "run": (["run", "paper", *QUICK, "--out", "OUT"], "colony_abm.simulation.run"),
-    "game": (["game", "negative_feedback", "--out", "OUT"], "colony_abm.game.analyse"),
+    "run": (["run", "paper", *QUICK, "--out", "OUT"], "colony_abm.runs.simulation.run"),
+    "game": (["game", "negative_feedback", "--out", "OUT"], "colony_abm.theory.game.analyse"),
     "animate": (["animate", "paper", *QUICK, "--out", "OUT.gif", "--frames", "3"],
                 "colony_abm.viz.animation.render"),
     "compare": (["compare", "--experiment", "EXP", "--replicates", "1", "--out", "OUT", "--workers", "1"],
                 "colony_abm.batch.runner.execute"),
     "report": (["report", "OUT"], "colony_abm.report.load_results"),
-    "presets": (["presets"], "colony_abm.scenario.presets"),
-    "viz": (["viz", "paper", "--port", "18767"], "colony_abm.viz.commands.os.execv"),
+    "presets": (["presets"], "colony_abm.config.loading.presets"),
+    "viz": (["viz", "paper", "--port", "18767"], "colony_abm.commands.viz.os.execv"),
 }
 
 
@@ -58,7 +58,7 @@ def test_a_stop_in_any_command_is_one_line_and_its_status(command, raiser, statu
 def test_ctrl_c_in_a_real_compare_is_one_line_and_leaves_no_process(tmp_path):
     (tmp_path / "exp.toml").write_text('replicates = 400\n[set]\n"time.steps" = 601\n"time.horizon" = 600.0\n'
                                        '[factors]\n"recruit.count" = [0, 2, 4, 6]\n')
-    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.cli", "compare", "--experiment",
+    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.commands.main", "compare", "--experiment",
                              str(tmp_path / "exp.toml"), "--replicates", "400", "--workers", "2",
                              "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
@@ -79,7 +79,7 @@ def test_ctrl_c_in_a_real_compare_is_one_line_and_leaves_no_process(tmp_path):
 def test_a_signal_inside_a_deferred_block_is_raised_at_its_end():
     import os
 
-    from colony_abm.interrupts import deferred, trapped
+    from colony_abm.runtime.interrupts import deferred, trapped
 
     reached = False
     with trapped(), pytest.raises(Interrupted) as info, deferred():
@@ -95,7 +95,7 @@ class _StoppedInAFinaliser:
 
 
 def test_a_stop_dropped_by_a_finaliser_is_kept_for_the_next_deferred_block(capsys):
-    from colony_abm.interrupts import deferred, trapped
+    from colony_abm.runtime.interrupts import deferred, trapped
 
     with trapped(), pytest.raises(Interrupted), deferred():
         _StoppedInAFinaliser()  # collected at once: Python would print "Exception ignored" and drop it

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from colony_abm import load
-from colony_abm.foraging import plan
-from colony_abm.model import ColonyModel
-from colony_abm.recording import Recorder
-from colony_abm.separation import MOVABLE, max_overlap_indexed
-from colony_abm.simulation import collect
-from colony_abm.switching import State
+from colony_abm.core.foraging import plan
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.recording import Recorder
+from colony_abm.core.separation import MOVABLE, max_overlap_indexed
+from colony_abm.core.switching import State
+from colony_abm.runs.simulation import collect
 
 
 def books(model, result):

@@ -6,9 +6,9 @@ import time
 
 import pytest
 
-from colony_abm import limits
+from colony_abm.config import load
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import load
+from colony_abm.runtime import limits
 
 
 def test_a_refusal_names_the_limit_and_how_to_raise_it():

@@ -10,14 +10,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from colony_abm import run
+from colony_abm import check_mechanism, run
 from colony_abm.mechanisms import (
     Decentralised,
     Decision,
     MechanismError,
     NegativeFeedback,
     build,
-    check_mechanism,
     checked_assignment,
     checked_probabilities,
     names,

@@ -7,7 +7,7 @@ import pytest
 import simpy
 
 from colony_abm import run
-from colony_abm.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At
+from colony_abm.core.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At
 
 
 def test_at_lands_exactly_on_the_requested_instant():
@@ -88,3 +88,23 @@ def test_the_run_ends_at_the_exact_step_the_colony_fails(paper):
     assert result.timeseries["system_energy"].iloc[-2] > 0.0
     last = result.events.iloc[-1]
     assert last["kind"] == "failure" and last["t"] == pytest.approx(11.0)
+
+
+def test_the_phases_come_after_simpys_own_priorities_in_their_documented_order():
+    from simpy.events import NORMAL, URGENT
+
+    from colony_abm.core.processes import Phase
+
+    assert min(Phase) > max(URGENT, NORMAL)
+    assert [p.name for p in sorted(Phase)] == ["FAILURE", "RECRUIT", "TICK", "DELIVERY", "RESTORE", "TRICKLE",
+                                               "SAMPLE", "STEP_END"]
+
+
+def test_an_event_fires_once():
+    from colony_abm.core.processes import fire
+
+    env = simpy.Environment()
+    event = env.event()
+    fire(env, event, RECRUIT)
+    with pytest.raises(RuntimeError, match="already been triggered"):
+        fire(env, event, RECRUIT)

@@ -12,7 +12,7 @@ import pytest
 from scipy.stats import spearmanr
 
 from colony_abm import run
-from colony_abm.model import ColonyModel
+from colony_abm.core.model import ColonyModel
 
 RISING = {"energy.initial": 100.0, "human.recruitments": []}  # theta climbs from 0 by the trickle loss
 

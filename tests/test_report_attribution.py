@@ -6,15 +6,15 @@ import pandas as pd
 import pytest
 
 import colony_abm
-from colony_abm.attribution import KINDS
 from colony_abm.batch.worker import flat
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 from colony_abm.report import build_report
 from colony_abm.report.analyses.attribution import Attribution, attribution_table
 from colony_abm.report.analyses.effort import Effort
 from colony_abm.report.analyses.phase import PhaseDiagram
 from colony_abm.report.base import Context
 from colony_abm.report.data import ResultSet
+from colony_abm.theory.attribution import KINDS
 
 MECHS = ("negative_feedback", "positive_feedback_best_response")
 KAPPAS = (0.25, 0.0)

@@ -17,9 +17,9 @@ import pandas as pd
 import pytest
 from contract import refused
 
-from colony_abm import safe_io
 from colony_abm.batch import open_store, run_experiment
-from colony_abm.cli import main
+from colony_abm.commands.main import main
+from colony_abm.runtime import safe_io
 
 QUICK = ["--set", "time.horizon=60.0", "--set", "time.steps=61"]
 EXPERIMENT = ('name = "full"\nseed = 3\nreplicates = 10\n[set]\n"time.horizon" = 120.0\n"time.steps" = 121\n'
@@ -85,7 +85,7 @@ def test_a_full_disk_during_run_leaves_nothing_and_a_rerun_with_room_is_identica
 
 
 def test_a_simulated_enospc_during_run_is_one_line_and_leaves_nothing(tmp_path, capsys, monkeypatch):
-    from colony_abm import figures
+    from colony_abm.runs import figures
 
     def full(fig, path):
         path.write_bytes(b"half a png")

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from colony_abm import layout, load
+from colony_abm import load
+from colony_abm.config.scaling import scaled, split_name
+from colony_abm.core import layout
 from colony_abm.errors import ScenarioError
-from colony_abm.scaling import scaled, scaled_paper, split_name
 
 
 def densities(s):
@@ -21,7 +22,7 @@ def densities(s):
         "robots per arena m2": n / area, "robots per nest m2": n / nest,
         "sources per robot": s.sources.count / n, "capacity per robot": s.energy.capacity / n,
         "initial per robot": s.energy.initial / n, "trickle per robot": s.energy.trickle_loss / n,
-        "recruited fraction": s.human.recruitments[0]["count"] / n,
+        "recruited fraction": s.human.recruitments[0].count / n,
         "sources per annulus m2": s.sources.count / annulus,
         "noise at the inner edge": s.sources.memory_noise * s.source_inner_radius,
     }
@@ -29,11 +30,11 @@ def densities(s):
 
 @pytest.mark.parametrize("n", [12, 100, 1000, 10_000])
 def test_scaled_paper_keeps_the_paper_densities(paper, n):
-    base, big = densities(paper), densities(scaled_paper(n))
+    base, big = densities(paper), densities(load(f"paper@{n}"))
     for key in base:
         tolerance = 0.1 if key == "sources per annulus m2" else 1e-9  # the annulus keeps its 5 m gap
         assert big[key] == pytest.approx(base[key], rel=tolerance), key
-    s = scaled_paper(n)
+    s = load(f"paper@{n}")
     assert s.source_inner_radius - s.arena.nest_radius == pytest.approx(5.0)
     assert (s.robots.radius, s.robots.max_speed, s.robots.sensing_horizon, s.sources.energy) == (
         paper.robots.radius, paper.robots.max_speed, paper.robots.sensing_horizon, paper.sources.energy)
@@ -66,10 +67,10 @@ def test_the_paper_s_twelve_robots_start_on_its_one_ring(paper):
 
 @pytest.mark.parametrize("n", [12, 40, 500, 10_000])
 def test_many_robots_start_in_the_nest_a_body_width_apart(n):
-    s = scaled_paper(n)
+    s = load(f"paper@{n}")
     z = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
     assert np.abs(z).max() <= s.arena.nest_radius - 2 * s.robots.radius + 1e-12
-    from colony_abm.separation import MOVABLE, max_overlap_indexed
+    from colony_abm.core.separation import MOVABLE, max_overlap_indexed
 
     role = np.full(n, MOVABLE, dtype=np.int8)
     assert max_overlap_indexed(z, role, 2 * s.robots.radius) <= 1e-9  # >= 4 r apart

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from colony_abm import load
+from colony_abm.config import parse_override, presets
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import parse_override, presets
 
 
 def test_the_paper_preset_has_the_published_simulations_values(paper):

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.switching import State
 from colony_abm.errors import ScenarioError
-from colony_abm.model import ColonyModel
-from colony_abm.simulation import collect
-from colony_abm.switching import State
+from colony_abm.runs.simulation import collect
 
 
 def _stepped(scenario, seed: int) -> ColonyModel:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from colony_abm import run
+from colony_abm.core.switching import GRAPH, State, check
 from colony_abm.errors import TransitionError
-from colony_abm.switching import GRAPH, State, check
 
 
 def test_the_graph_has_exactly_the_papers_transitions_plus_the_human():

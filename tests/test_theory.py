@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from colony_abm import theory
-from colony_abm.cli import main
+from colony_abm.commands.main import main
+from colony_abm.config import load
+from colony_abm.core.model import ColonyModel
 from colony_abm.mechanisms import build, names
-from colony_abm.mechanisms.base import Decentralised
+from colony_abm.mechanisms.contract import Decentralised
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
-from colony_abm.model import ColonyModel
-from colony_abm.scenario import load
+from colony_abm.theory import regimes as theory
 
 UNIFORM = [n for n in names() if issubclass(type(build(n, {})), Decentralised) and type(build(n, {})).uniform]
 

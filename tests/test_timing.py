@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from colony_abm import model as model_module
-from colony_abm.model import ColonyModel
-from colony_abm.switching import State
+from colony_abm.core import model as model_module
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.switching import State
 
 
 def steps_of(model, kind):

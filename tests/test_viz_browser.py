@@ -68,7 +68,7 @@ def server(tmp_path):
     """
     port = _free_port()
     log = (tmp_path / "server.log").open("w")
-    command = [sys.executable, "-m", "colony_abm.cli", "viz", "paper", "--port", str(port),
+    command = [sys.executable, "-m", "colony_abm.commands.main", "viz", "paper", "--port", str(port),
                "--set", "human.recruitments=[]"]
     proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 
 
 @pytest.mark.parametrize(("args", "field"), [
@@ -23,7 +23,8 @@ def test_bad_input_is_one_line_and_exit_2(capsys, args, field):
 def test_the_viz_settings_reach_the_page(monkeypatch):
     import json
 
-    from colony_abm.viz import app, commands
+    from colony_abm.commands import viz as commands
+    from colony_abm.viz import app
 
     monkeypatch.setenv(app.ENV_VAR, "{}")  # restored after the test; run_viz sets it
     launched = {}

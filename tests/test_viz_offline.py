@@ -19,7 +19,7 @@ import urllib.request
 
 import pytest
 
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 from colony_abm.viz import serving
 
 pytest.importorskip("solara")
@@ -66,7 +66,7 @@ def test_the_viewer_opens_no_connection_except_on_loopback(tmp_path):
     port = free_port()
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
            "COLONY_ABM_NET_LOG": str(log)}
-    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.cli", "viz", "paper", "--port", str(port)],
+    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.commands.main", "viz", "paper", "--port", str(port)],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline, page = time.monotonic() + 120, None
@@ -89,7 +89,7 @@ def test_the_viewer_opens_no_connection_except_on_loopback(tmp_path):
 
 def test_starting_it_turns_solaras_version_check_and_telemetry_off(monkeypatch):
     launched = {}
-    monkeypatch.setattr("colony_abm.viz.commands.os.execv", lambda path, argv: launched.update(argv=argv))
+    monkeypatch.setattr("colony_abm.commands.viz.os.execv", lambda path, argv: launched.update(argv=argv))
     monkeypatch.delenv("SOLARA_TELEMETRY_MIXPANEL_ENABLE", raising=False)
     assert main(["viz", "paper", "--port", str(free_port())]) == 0
     assert "--no-check-version" in launched["argv"]
@@ -97,7 +97,7 @@ def test_starting_it_turns_solaras_version_check_and_telemetry_off(monkeypatch):
 
 
 def test_a_port_in_use_is_one_line_and_exit_2_before_solara_starts(capsys, monkeypatch):
-    monkeypatch.setattr("colony_abm.viz.commands.os.execv", lambda *a: pytest.fail("solara was started"))
+    monkeypatch.setattr("colony_abm.commands.viz.os.execv", lambda *a: pytest.fail("solara was started"))
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
@@ -108,7 +108,7 @@ def test_a_port_in_use_is_one_line_and_exit_2_before_solara_starts(capsys, monke
 
 
 def test_a_host_beyond_loopback_is_warned_about(capsys, monkeypatch):
-    monkeypatch.setattr("colony_abm.viz.commands.os.execv", lambda path, argv: None)
+    monkeypatch.setattr("colony_abm.commands.viz.os.execv", lambda path, argv: None)
     assert main(["viz", "paper", "--host", "0.0.0.0", "--port", str(free_port())]) == 0
     assert "warning: --host 0.0.0.0" in capsys.readouterr().err
     assert serving.is_loopback("127.0.0.2") and serving.is_loopback("::1") and serving.is_loopback("localhost")

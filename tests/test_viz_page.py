@@ -11,9 +11,9 @@ import ipywidgets
 import pytest
 import solara
 
-from colony_abm import figures
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
+from colony_abm.runs import figures
 from colony_abm.viz import page
 from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params, numeric_parameters
 from colony_abm.viz.page import ColonyPage

@@ -40,9 +40,9 @@ from typing import Any
 import numpy as np
 
 from colony_abm.batch import regimes, seeds
+from colony_abm.config import Scenario
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
-from colony_abm.scenario import Scenario
 
 MEASURE = "mean_n_active"
 
@@ -145,8 +145,7 @@ def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, di
     for (search, value), mean in zip(grid, run.many([s.at(v) for s, v in grid]), strict=True):
         search.observe(value, mean)
     for _ in range(opts.steps):
-        pending = [(s, s.next_value()) for s in searches.values()]
-        pending = [(s, v) for s, v in pending if v is not None]
+        pending = [(s, v) for s in searches.values() if (v := s.next_value()) is not None]
         if not pending:
             break
         for (search, value), mean in zip(pending, run.many([s.at(v) for s, v in pending]), strict=True):
@@ -211,6 +210,8 @@ class _Search:
 
     def _close_enough(self) -> bool:
         """Bisection stops once the bracket's ends are both within the tolerance."""
+        if self.bracket is None:
+            return False
         low, high = self.bracket
         return max(abs(self.seen[low]), abs(self.seen[high])) <= self.opts.tolerance * self.baseline
 
@@ -244,7 +245,7 @@ class _Evaluator:
 
 def mean_measure(job: tuple[Scenario, Sequence[int]]) -> float:
     """The mean of ``mean_n_active`` over the seeds (a run that fails early counts as it ran)."""
-    from colony_abm.simulation import run
+    from colony_abm.runs.simulation import run
 
     scenario, seed_values = job
     values = [run(scenario, seed=s).summary[MEASURE] for s in seed_values]

@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from colony_abm import limits
 from colony_abm.batch import seeds
 from colony_abm.errors import ScenarioError
+from colony_abm.runtime import limits
 
 KINDS = ("grid", "lhs", "sobol")
 Point = dict[str, Any]

@@ -49,10 +49,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from colony_abm import limits, safe_io
 from colony_abm.batch import calibration, design, factors, regimes, seeds
+from colony_abm.config import Scenario, load, shipped
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import Scenario, load
+from colony_abm.runtime import limits, safe_io
 
 TOP_KEYS = ("name", "scenario", "seed", "replicates", "set", "design", "factors", "output",
             "common_random_numbers", "regimes", "calibration")
@@ -150,12 +150,13 @@ class Experiment:
 
 def load_experiment(source: str | Path | Mapping[str, Any] | Experiment,
                     base_dir: str | Path | None = None) -> Experiment:
-    """An experiment from a TOML path or a mapping; raise ScenarioError on bad input."""
+    """An experiment from a TOML path, a shipped experiment's name (``cascade``) or a mapping;
+    raise ScenarioError on bad input."""
     if isinstance(source, Experiment):
         return source
     if isinstance(source, Mapping):
         return _build(source, Path(base_dir or "."), "experiment")
-    path = Path(source)
+    path = shipped.resolve("experiments", source, "experiment")
     data = safe_io.read_toml(path, "experiment")
     data.setdefault("name", path.stem)
     try:

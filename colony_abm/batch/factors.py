@@ -23,8 +23,8 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+from colony_abm.config import Recruitment, Scenario
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import Recruitment, Scenario
 
 RECRUIT_PREFIX = "recruit."
 RECRUIT_FIELDS = tuple(f.name for f in dataclasses.fields(Recruitment))
@@ -61,7 +61,7 @@ def _recruitment(base: Scenario, event: Mapping[str, Any]) -> dict[str, Any]:
         raise ScenarioError(
             f"recruit.{next(iter(event))}: builds a single recruitment, but the base scenario has "
             f"{len(existing)}; vary human.recruitments instead")
-    start = dict(existing[0]) if existing else dataclasses.asdict(Recruitment())
+    start = dataclasses.asdict(existing[0] if existing else Recruitment())
     start.update(event)
     return start
 

@@ -18,7 +18,7 @@ and finds :data:`ENV_VAR` naming its own parent (and that it is a
 forkserver); any other importer is left alone.
 
 Stopping: in a worker, SIGINT and SIGTERM set a flag. While a chunk runs,
-they also raise :class:`~colony_abm.interrupts.Interrupted`, which
+they also raise :class:`~colony_abm.runtime.interrupts.Interrupted`, which
 ``run_chunk`` turns into a partial result (the runs finished so far) marked
 stopped. A stop that lands inside a finaliser (where Python drops it
 silently) is caught at the next run by :func:`check`. Once the flag is set,
@@ -37,8 +37,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-from colony_abm.interrupts import SIGNALS, Interrupted
-from colony_abm.safe_io import alive
+from colony_abm.runtime.interrupts import SIGNALS, Interrupted
+from colony_abm.runtime.safe_io import alive
 
 ENV_VAR = "COLONY_ABM_LIFELINE"  # the batch parent's pid, set before the forkserver starts
 POLL_SECONDS = 0.25

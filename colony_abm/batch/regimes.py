@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from colony_abm.batch import factors
+from colony_abm.config import Scenario
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
-from colony_abm.scenario import Scenario
 
 REGIME = "regime"
 TUNING = "tuning"
@@ -70,6 +70,8 @@ class Plan:
 
     def _record(self, regime: str | None, mechanism: str) -> Mapping[str, Any]:
         key = NO_REGIME if regime is None else regime
+        if self.calibration is None:
+            raise ScenarioError(f"tuning: {mechanism} is calibrated, but no calibration was run")
         try:
             return self.calibration[key][mechanism]
         except KeyError:

@@ -8,7 +8,7 @@ runs never become 100,000 futures). Each finished chunk's rows go to the store, 
 writes them as Parquet parts. Results do not depend on the executor, the
 chunking or the completion order: each run's seed comes from its key.
 
-Stopping: SIGINT and SIGTERM raise :class:`~colony_abm.interrupts.Interrupted`
+Stopping: SIGINT and SIGTERM raise :class:`~colony_abm.runtime.interrupts.Interrupted`
 in the parent. It asks the workers to stop, collects for at most
 :data:`GRACE_SECONDS` the chunks in flight (each with the runs it finished),
 writes them, and re-raises; ``--resume`` does the rest.
@@ -33,7 +33,7 @@ from colony_abm.batch.chunking import Chunking, round_trip
 from colony_abm.batch.experiment import Experiment, Run, load_experiment
 from colony_abm.batch.store import Store
 from colony_abm.batch.worker import Chunk, ChunkResult, run_chunk
-from colony_abm.interrupts import Interrupted, deferred, trapped
+from colony_abm.runtime.interrupts import Interrupted, deferred, trapped
 
 IN_FLIGHT_PER_WORKER = 3
 GRACE_SECONDS = 10.0  # how long a stopped batch waits for the chunks in flight

@@ -39,12 +39,12 @@ from typing import Any
 
 import pandas as pd
 
-from colony_abm import safe_io
 from colony_abm.batch import regimes
 from colony_abm.batch.experiment import Experiment
 from colony_abm.batch.worker import IDENTITY, ChunkResult
 from colony_abm.errors import ScenarioError
-from colony_abm.simulation import versions
+from colony_abm.runs.simulation import versions
+from colony_abm.runtime import safe_io
 
 FORMAT = 1
 MANIFEST = "manifest.json"

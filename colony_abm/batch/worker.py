@@ -24,8 +24,8 @@ import pandas as pd
 from colony_abm.batch import design, lifeline
 from colony_abm.batch.experiment import Output, Run
 from colony_abm.batch.regimes import Plan
-from colony_abm.scenario import Scenario
-from colony_abm.simulation import run as simulate
+from colony_abm.config import Scenario
+from colony_abm.runs.simulation import run as simulate
 
 IDENTITY = ("run", "key", "replicate", "seed")
 

@@ -49,7 +49,7 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, linear_sum_assignment, milp
 from scipy.sparse import csr_array, eye, hstack, kron
 
-from colony_abm.mechanisms.base import MechanismError
+from colony_abm.mechanisms.contract import MechanismError
 
 SOLVERS = ("assignment", "milp")
 

@@ -35,31 +35,9 @@ import numpy as np
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment
-from colony_abm.mechanisms.base import Centralised
+from colony_abm.mechanisms.contract import Assignment, Centralised, ColonyView
 
-__all__ = ["Assignment", "CentralisedMILP", "ColonyView", "solve_assignment"]
-
-
-@dataclass(frozen=True)
-class ColonyView:
-    """What the central authority knows at a decision epoch."""
-
-    idle: np.ndarray        # indices of idle robots
-    positions: np.ndarray   # complex positions of those robots
-    cost: np.ndarray        # their costs c_a
-    sources: np.ndarray     # complex positions of the sources present
-    n_active: int
-    n_present: int
-    theta: float
-
-
-@dataclass(frozen=True)
-class Assignment:
-    """The robots sent and, for each, the source it is sent to."""
-
-    robots: np.ndarray
-    targets: np.ndarray
-    solve_seconds: float = 0.0
+__all__ = ["CentralisedMILP", "solve_assignment"]
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from colony_abm.mechanisms.base import Decentralised
+from colony_abm.mechanisms.contract import Decentralised
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-from colony_abm.mechanisms.base import Decentralised
+from colony_abm.mechanisms.contract import Decentralised
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-from colony_abm.mechanisms.base import Decentralised
+from colony_abm.mechanisms.contract import Decentralised
 
 
 def normal_cdf(x: float) -> float:

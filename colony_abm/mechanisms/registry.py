@@ -3,22 +3,23 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
+from colony_abm.config.fields import build_section
 from colony_abm.errors import ScenarioError
-from colony_abm.mechanisms.base import Mechanism
 from colony_abm.mechanisms.centralised import CentralisedMILP
+from colony_abm.mechanisms.contract import Mechanism
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
 from colony_abm.mechanisms.response_threshold import ResponseThreshold
 from colony_abm.mechanisms.utilities import MonotoneUtility
 
-_REGISTRY: dict[str, type] = {}
+_REGISTRY: dict[str, Any] = {}  # name -> mechanism class
 
 
-def register(cls: type) -> type:
+def register(cls: Any) -> Any:
     """Register a mechanism class under its ``name`` (usable as a decorator)."""
     if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
         raise ValueError(f"a mechanism named {cls.name!r} is already registered")
@@ -42,8 +43,6 @@ def build(name: str, params: Mapping[str, Any], **switches: Any) -> Mechanism:
     ``switches`` are framework-level settings (such as the published
     simulation's slips) passed to mechanisms that declare them as fields.
     """
-    from colony_abm.scenario import build_section
-
     cls = _lookup(name)
     aliases: Mapping[str, str] = getattr(cls, "aliases", {})
     reverse = {v: k for k, v in aliases.items()}
@@ -64,13 +63,13 @@ def validate(name: str, params: Mapping[str, Any]) -> None:
     build(name, params)
 
 
-def _lookup(name: str) -> Callable[..., Mechanism]:
+def _lookup(name: str) -> Any:
     if name not in _REGISTRY:
         raise ScenarioError(f"mechanism.name: unknown mechanism {name!r} (known: {', '.join(names())})")
     return _REGISTRY[name]
 
 
-def get(name: str) -> type:
+def get(name: str) -> Any:
     """The mechanism class registered as ``name``."""
     return _lookup(name)
 

@@ -19,7 +19,7 @@ from typing import ClassVar
 import numpy as np
 
 from colony_abm.errors import ScenarioError
-from colony_abm.mechanisms.base import Decentralised, Decision
+from colony_abm.mechanisms.contract import Decentralised, Decision
 
 
 @dataclass(frozen=True)

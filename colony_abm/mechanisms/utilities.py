@@ -27,7 +27,7 @@ from typing import ClassVar
 from scipy.optimize import brentq
 
 from colony_abm.errors import ScenarioError
-from colony_abm.mechanisms.base import Decentralised
+from colony_abm.mechanisms.contract import Decentralised
 
 FORMS: dict[str, tuple[Callable[[float], float], float]] = {
     # form: (f, f at infinity)

@@ -48,6 +48,13 @@ class ResultSet:
     def has_timeseries(self) -> bool:
         return self.timeseries is not None and len(self.timeseries) > 0
 
+    @property
+    def series(self) -> pd.DataFrame:
+        """The time series rows; an analysis asks only once ``has_timeseries`` holds."""
+        if self.timeseries is None:
+            raise ValueError("this result set keeps no time series")
+        return self.timeseries
+
     def varies(self, role: str) -> bool:
         """Whether the runs differ in ``role``."""
         return role in self.summary and self.summary[role].nunique() > 1

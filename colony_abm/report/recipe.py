@@ -7,7 +7,8 @@
     [options.claims]
     survive = 0.8                  # claim 1: survival fraction that counts as surviving
 
-The project's recipes live in the top-level ``analysis/`` folder: copy one and edit it.
+The shipped recipes live in ``colony_abm/config/recipes/`` (linked from the top-level ``analysis/``
+folder) and are named by their stem (``--recipe cascade``): copy one and edit it.
 """
 
 from __future__ import annotations
@@ -42,14 +43,16 @@ def _check_types(data: dict[str, Any]) -> None:
 
 
 def load_recipe(path: str | Path | None) -> Recipe:
-    """The recipe in ``path``, or the default (every analysis, in the registry's order)."""
+    """The recipe in ``path`` (or shipped under that name: ``cascade``), or the default (every analysis,
+    in the registry's order)."""
     from colony_abm.report.analyses import DEFAULT_ORDER, REGISTRY
 
     if path is None:
         return Recipe(analyses=tuple(DEFAULT_ORDER))
-    from colony_abm import safe_io
+    from colony_abm.config import shipped
+    from colony_abm.runtime import safe_io
 
-    data = safe_io.read_toml(Path(path), "--recipe")
+    data = safe_io.read_toml(shipped.resolve("recipes", path, "--recipe"), "--recipe")
     _check_types(data)
     unknown = set(data) - {"title", "analyses", "seed", "options"}
     if unknown:

@@ -4,9 +4,9 @@
 - :mod:`colony_abm.viz.page`: the Solara components of the page;
 - :mod:`colony_abm.viz.app`: the module ``solara run`` serves;
 - :mod:`colony_abm.viz.animation`: a run rendered to GIF or MP4;
-- :mod:`colony_abm.viz.commands`: the ``viz`` and ``animate`` subcommands.
+- :mod:`colony_abm.commands.viz`: the ``viz`` and ``animate`` subcommands.
 
-Every picture is drawn by :mod:`colony_abm.figures`, the code that draws
+Every picture is drawn by :mod:`colony_abm.runs.figures`, the code that draws
 the snapshot PNGs: nothing is drawn twice. This package imports nothing
 heavy at its top, so the command line stays fast.
 """

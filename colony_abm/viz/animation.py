@@ -19,11 +19,11 @@ from matplotlib.animation import AbstractMovieWriter, FFMpegWriter, PillowWriter
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from colony_abm.config import Scenario
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.recording import Snapshot
 from colony_abm.errors import ColonyError
-from colony_abm.figures import draw_arena, draw_energy, draw_robots
-from colony_abm.model import ColonyModel
-from colony_abm.recording import Snapshot
-from colony_abm.scenario import Scenario
+from colony_abm.runs.figures import draw_arena, draw_energy, draw_robots
 
 FORMATS = (".gif", ".mp4")
 FIGSIZE = (12.0, 6.0)
@@ -126,5 +126,6 @@ def overlay(ts: pd.DataFrame, scenario: Scenario) -> str:
 
 def _writer(out: Path, fps: float) -> AbstractMovieWriter:
     if out.suffix.lower() == ".mp4":
-        return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
-    return PillowWriter(fps=fps)
+        # matplotlib's stubs say int; both writers take a float rate (--fps 12.5) as they are
+        return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])  # type: ignore[arg-type]
+    return PillowWriter(fps=fps)  # type: ignore[arg-type]

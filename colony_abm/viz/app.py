@@ -12,7 +12,7 @@ import os
 
 import solara
 
-from colony_abm.scenario import load
+from colony_abm.config import load
 from colony_abm.viz.page import ColonyPage
 
 ENV_VAR = "COLONY_ABM_VIZ"

@@ -17,11 +17,11 @@ from typing import Any
 
 import pandas as pd
 
+from colony_abm.config import Scenario
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.recording import Snapshot
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
-from colony_abm.model import ColonyModel
-from colony_abm.recording import Snapshot
-from colony_abm.scenario import Scenario
 
 
 class ViewedColony(ColonyModel):
@@ -96,7 +96,7 @@ def numeric_parameters(name: str) -> dict[str, float]:
 
 def model_params(scenario: Scenario, seed: int = 0) -> dict[str, Any]:
     """SolaraViz ``model_params``: the fixed scenario, then one input per control."""
-    floor = max(1, sum(r["count"] for r in scenario.human.recruitments))
+    floor = max(1, sum(r.count for r in scenario.human.recruitments))
     n = scenario.robots.count
     out: dict[str, Any] = {
         "scenario": scenario,

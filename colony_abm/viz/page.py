@@ -2,7 +2,7 @@
 
 SolaraViz supplies play / pause / step / reset and the model parameters
 (:mod:`colony_abm.viz.controls`); this module adds what it draws, each
-with the function that draws the snapshot PNGs (:mod:`colony_abm.figures`),
+with the function that draws the snapshot PNGs (:mod:`colony_abm.runs.figures`),
 a card with the colony's state now and a card that recruits robots now.
 The time shown is SimPy's clock; Mesa's "Step:" in its Information card
 is its count of ``step()`` calls (a Step press makes "render interval" of them).
@@ -15,8 +15,8 @@ from matplotlib.figure import Figure
 from mesa.visualization import SolaraViz
 from mesa.visualization.utils import force_update, update_counter
 
-from colony_abm.figures import draw_arena, draw_energy, draw_robots
-from colony_abm.scenario import RECRUIT_CHOICES, Scenario
+from colony_abm.config import RECRUIT_CHOICES, Scenario
+from colony_abm.runs.figures import draw_arena, draw_energy, draw_robots
 from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params
 
 PLAY_INTERVAL_MS = 50  # a pause between steps while playing, so that a slow browser keeps up
@@ -28,7 +28,7 @@ DPI = 80
 
 
 def arena_figure(model: ViewedColony) -> Figure:
-    """The arena now, drawn by :func:`colony_abm.figures.draw_arena`."""
+    """The arena now, drawn by :func:`colony_abm.runs.figures.draw_arena`."""
     snap, _, _ = model.view()
     fig = Figure(figsize=ARENA_SIZE, dpi=DPI)
     fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95)
@@ -143,7 +143,7 @@ def ColonyPage(scenario: Scenario, seed: int = 0):
     """The whole page for ``scenario``: SolaraViz with the colony's views and cards."""
     params = solara.use_memo(lambda: model_params(scenario, seed), [])
     first = solara.use_memo(lambda: ViewedColony(**initial_kwargs(params)), [])
-    model = solara.use_reactive(first)
+    model: solara.Reactive[ViewedColony] = solara.use_reactive(first)
     with solara.Sidebar():
         StatusCard(model)
         RecruitCard(model)

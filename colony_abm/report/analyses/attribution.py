@@ -1,6 +1,6 @@
 """Why colonies failed: counts of each failure kind per mechanism and robots recruited.
 
-Every run carries ``failure_kind`` (colony_abm.attribution): ``survived``,
+Every run carries ``failure_kind`` (colony_abm.theory.attribution): ``survived``,
 ``pre_removal``, ``capacity``, ``congestion`` or ``coordination``. The coordination
 fraction is taken among the failures after the removal (every kind but the first two),
 with its Wilson interval; the theory's verdict (``cascade_possible``) is shown
@@ -13,11 +13,11 @@ from typing import ClassVar
 
 import pandas as pd
 
-from colony_abm.attribution import FAILURES, IDLE_ROBOTS, KINDS
 from colony_abm.report.analyses.regime import REGIME, with_regime
 from colony_abm.report.base import Context, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
 from colony_abm.stats.proportions import wilson
+from colony_abm.theory.attribution import FAILURES, IDLE_ROBOTS, KINDS
 
 RULE = (
     "**The rule.** A run *survived*, or failed *pre_removal* (before the first recruitment that took "

@@ -65,7 +65,7 @@ class EffectSizes:
                 seed = context.seed + 100 * i + 10_000 * j
                 rows.append(_row("difference in P(fail)", slice_, mech, failed[this].to_numpy(),
                                  failed[ref].to_numpy(), seed))
-                if not has_recruit:
+                if extra is None:  # no recruitment in these runs
                     continue
                 e = part["recruitment0_after_mean_system_energy"]
                 rows.append(_row("difference in mean system energy after recruitment", slice_, mech,

@@ -52,11 +52,11 @@ class EnergyOverTime:
     title: ClassVar[str] = "System energy over time"
 
     def applies(self, data: ResultSet) -> bool:
-        return data.has_timeseries and "system_energy" in data.timeseries
+        return data.has_timeseries and "system_energy" in data.series
 
     def run(self, data: ResultSet, context: Context) -> Section:
         s = data.summary
-        ts = data.timeseries[data.timeseries["key"].isin(s["key"])]
+        ts = data.series[data.series["key"].isin(s["key"])]
         slices = sorted(s[SLICE].unique())
         fig, axes = plt.subplots(len(slices), 1, figsize=(7.5, 4.0 * len(slices)), squeeze=False)
         rows, curves = [], {}

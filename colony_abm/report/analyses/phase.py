@@ -3,7 +3,7 @@
 The regime parameter is the recipe's ``[options.phase] parameter``, else a
 ``regime`` column, else the theory's ``dominance_theta``
 (colony_abm.report.analyses.regime). The theory's boundaries, from the runs'
-own columns (colony_abm.theory, the same as ``colony-abm game --cascade``):
+own columns (colony_abm.theory.regimes, the same as ``colony-abm game --cascade``):
 
 - the capacity limit K: beyond N - K robots recruited, fewer than K remain,
   and every failure is a capacity failure (a dashed vertical line);

@@ -1,0 +1,75 @@
+"""The ``colony-abm`` command.
+
+Bad input (an unknown key, a wrong type, a value out of range, an unknown
+preset) is reported as one line naming the field, with exit status 2, before
+anything is written. Ctrl-C (SIGINT) and SIGTERM end any command with one
+line and status 130 or 143, never a traceback. See docs/reliability.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import typing
+from collections.abc import Sequence
+
+import colony_abm
+from colony_abm.commands import batch, compare, game, listing, report, run, viz
+from colony_abm.errors import ColonyError
+from colony_abm.runtime import interrupts, safe_io
+
+EXIT_BAD_INPUT = 2
+COMMANDS = (run, listing, batch, report, compare, game, viz)  # each adds its parsers with a handler
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's error contract: one line naming the command, exit status 2."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"colony-abm: error: {self.prog}: {' '.join(message.split())} "
+                                  f"(see {self.prog} --help)\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="colony-abm",
+        description="Multi-robot task allocation as an ecological agent-based model.")
+    parser.add_argument("--version", action="version", version=f"colony-abm {colony_abm.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    try:
+        with interrupts.trapped():
+            try:
+                args = _parser().parse_args(argv)
+            except SystemExit as exc:  # --help, or a flag argparse refused (one line, exit 2)
+                return exc.code if isinstance(exc.code, int) else 0
+            return _dispatch(args)
+    except KeyboardInterrupt as exc:
+        print(f"colony-abm: interrupted ({interrupts.Interrupted(interrupts.signum_of(exc)).name})",
+              file=sys.stderr)
+        return interrupts.exit_status(exc)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    try:
+        return args.handler(args)
+    except ColonyError as exc:
+        print(f"colony-abm: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # a full disk, a folder that vanished: nothing half-written is left
+        print(f"colony-abm: error: {_one_line(safe_io.describe_os_error(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

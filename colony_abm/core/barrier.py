@@ -1,0 +1,301 @@
+"""The safety filter of the published simulation: a control-barrier-function velocity projection.
+
+Each movable robot i replaces its desired velocity u_d (its wanted
+displacement / dt) by the velocity u nearest to ``aim`` x u_d, that is
+minimising |u - aim u_d|^2, subject to one linear constraint per other robot j
+present (d = |p_j - p_i|, contact = r_i + r_j, c = ``speed_term`` x v_max)
+
+    2 (p_j - p_i) . u <= g^2 (d^2 - contact^2 - c d)
+
+and one for the arena (L = R - r_i): 2 p_i . u <= g (L^2 - |p_i|^2). Then |u| is
+capped at the robot's own maximum speed and the robot moves by u dt; a robot
+that this leaves beyond L (sliding along the edge at full speed overshoots a
+discrete barrier by up to |u|^2 dt^2 / 2L, about 2 cm in ``paper``) is put back
+on that circle. The published values: g = 0.5, c = d v_max / 2, aim = 1 (the
+published code's linear term aims at 2 u_d).
+
+Rules:
+
+- order ``index``: robots are filtered one at a time in index order, each
+  seeing the positions already updated for the robots before it (as the
+  published code does); ``simultaneous``: every robot sees the step's start;
+- ``OBSTACLE`` robots constrain the others but never move, ``ABSENT`` ones
+  take no part; idle robots are filtered too (with u_d = 0): they stand still
+  unless a neighbour is already nearer than its barrier allows;
+- barrier: h = d^2 - contact^2 - c d is >= 0 beyond d0 (0.81 m in ``paper``).
+  With every pair at d >= d0, u = 0 is feasible and each move keeps every pair
+  at d >= d0 when g^2 dt <= 1 (``index``) or 2 g^2 dt <= 1 (``simultaneous``);
+  robots start 4 r = 1 m apart, so ``paper`` never has an overlap;
+- infeasible problems: a robot's problem can be infeasible only when some
+  right-hand side is negative (a pair already nearer than d0, e.g. put there
+  by the arena's wall). Then every negative right-hand side is raised to 0
+  ("get no closer to that neighbour, no farther out"), which u = 0 satisfies:
+  a pair the filter cannot separate never gets closer. Such robot-steps are
+  counted (:func:`apply` returns how many), unless every right-hand side is
+  above -ROUNDING: a jam of robots pressed together at exactly d0 (the
+  feasible set shrunk to u = 0, lost to rounding) stands still uncounted;
+- skipped neighbours: a constraint can be active only if some u with
+  |u| <= |aim u_d| violates it, i.e. g^2 h < 2 d |aim u_d|: when u = 0 is
+  feasible the answer lies in that disc (a projection onto a convex set holding
+  0 never lengthens a vector). Farther robots (beyond :func:`reach`, 8.5 m at
+  full speed in ``paper``, 0.81 m standing still) are left out, found through
+  the spatial grid; when the answer is longer than |aim u_d| (u = 0 was
+  infeasible) the constraints are gathered again for that length. Both paths
+  gather the same constraints in the same order (ascending j, then the arena):
+  identical runs;
+- standing robots: a robot with u_d = 0 whose right-hand sides are all above
+  -ROUNDING stands still. Through the grid, a standing robot is not solved at
+  all when nobody near it can have moved since its last turn: no robot whose
+  step-start cell is among its 3 x 3 cells moved in this step before its turn,
+  or in the previous step (``restless``), and it was not itself pressed (a
+  right-hand side below -ROUNDING). Any robot nearer than d0 would have had to
+  move there, so the robot's answer is u = 0 either way: skipping it changes
+  the cost, never the run. Idle robots waiting in the nest cost a few lookups.
+
+The 2-D problem is solved exactly by :func:`solve` (incremental: when the
+optimum so far violates the next constraint, the new optimum lies on that
+constraint's line, a 1-D problem bounded by the earlier constraints).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from colony_abm.core import spatial
+from colony_abm.core.separation import ABSENT, MOVABLE
+
+EPS = 1e-12  # relative tolerance of the solver's feasibility tests
+ROUNDING = 1e-9  # a right-hand side above -ROUNDING is negative by rounding alone (a pair ~2 nm inside d0)
+
+
+@njit(cache=True, inline="always")
+def _dot(p: complex, q: complex) -> float:
+    return p.real * q.real + p.imag * q.imag
+
+
+@njit(cache=True)
+def solve(a, normals, rhs, m):
+    """Minimise |u - a|^2 subject to normals[k] . u <= rhs[k], k < m; return (u, feasible).
+
+    Exact up to rounding; infeasible problems return (a, False).
+    """
+    u = a
+    size = abs(a) + 1.0
+    for k in range(m):
+        n = normals[k]
+        scale = EPS * (abs(n) * size + abs(rhs[k]))
+        if _dot(n, u) <= rhs[k] + scale:
+            continue
+        nn = _dot(n, n)
+        if nn == 0.0:
+            return a, False
+        # the optimum of constraints 0..k lies on line k: p0 + t w, t in [lo, hi]
+        p0 = a - ((_dot(n, a) - rhs[k]) / nn) * n
+        w = complex(-n.imag, n.real) / math.sqrt(nn)
+        lo, hi = -np.inf, np.inf
+        for q in range(k):
+            s = _dot(normals[q], w)
+            r = rhs[q] - _dot(normals[q], p0)
+            if abs(s) <= EPS * abs(normals[q]):  # parallel to line k
+                if r < -EPS * (abs(normals[q]) * size + abs(rhs[q])):
+                    return a, False
+                continue
+            if s > 0.0:
+                hi = min(hi, r / s)
+            else:
+                lo = max(lo, r / s)
+        if lo > hi:
+            if lo - hi > EPS * (size + abs(lo) + abs(hi)):
+                return a, False
+            t = 0.5 * (lo + hi)
+        else:
+            t = min(max(0.0, lo), hi)
+        u = p0 + t * w
+    return u, True
+
+
+@njit(cache=True)
+def reach(amag, gain2, contact2, lead):
+    """The distance beyond which a pair constraint holds for every |u| <= ``amag``.
+
+    The positive root of gain2 (D^2 - contact2 - lead D) = 2 D amag (infinite when
+    gain2 = 0 and amag > 0: then every robot constrains a moving one).
+    """
+    if gain2 == 0.0:
+        return 0.0 if amag == 0.0 else np.inf
+    b = gain2 * lead + 2.0 * amag
+    return (b + math.sqrt(b * b + 4.0 * gain2 * gain2 * contact2)) / (2.0 * gain2)
+
+
+@njit(cache=True, inline="always")
+def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m):
+    """File robot q's constraint on the robot at p if it can bind; return the new count."""
+    dp = q - p
+    d2 = dp.real * dp.real + dp.imag * dp.imag
+    if d2 > within2:
+        return m
+    d = math.sqrt(d2)
+    b = gain2 * (d2 - contact2 - lead * d)
+    if b >= 2.0 * d * amag:
+        return m
+    normals[m] = 2.0 * dp
+    rhs[m] = b
+    return m + 1
+
+
+@njit(cache=True)
+def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
+    """The constraints on robot i (at ``p``) that can bind for |u| <= ``amag``; return their count.
+
+    ``grid`` is the step's grid of the present robots (None: scan them all);
+    ``seen`` their positions now, at most ``margin`` from where the grid has them.
+    """
+    gain2 = gain * gain
+    far = reach(amag, gain2, contact2, lead)
+    within2 = far * far * (1.0 + 1e-9) + 1e-12
+    m = 0
+    n = seen.size
+    if grid is None:
+        for j in range(n):
+            if j != i and role[j] != ABSENT:
+                m = _pair(p, seen[j], amag, within2, gain2, contact2, lead, normals, rhs, m)
+    else:
+        cells = (far + margin) * grid[4]  # the block's half-width, in cells
+        kept = 0
+        if not (2.0 * cells + 3.0) ** 2 <= n:  # more cells than robots (or infinitely many): scan them all
+            for j in range(n):
+                if j != i and role[j] != ABSENT:
+                    found[kept] = j
+                    kept += 1
+        else:  # the block's robots near enough, then sorted (few: sorting all of them costs more)
+            for x in range(spatial.block(grid, grid[2][i], grid[3][i], math.ceil(cells), -1, found)):
+                j = found[x]
+                dp = seen[j] - p
+                if j != i and dp.real * dp.real + dp.imag * dp.imag <= within2:
+                    found[kept] = j
+                    kept += 1
+            spatial.insertion_sort(found, kept)
+        for x in range(kept):
+            m = _pair(p, seen[found[x]], amag, within2, gain2, contact2, lead, normals, rhs, m)
+    b = gain * (limit * limit - (p.real * p.real + p.imag * p.imag))
+    if b < 2.0 * abs(p) * amag:
+        normals[m] = 2.0 * p
+        rhs[m] = b
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
+    """Robot i's filtered velocity; False if its problem was infeasible beyond rounding; whether it was pressed.
+
+    Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
+    """
+    p = seen[i]
+    amag = abs(a)
+    while True:
+        m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found)
+        shallow = _shallow(rhs, m)
+        if amag == 0.0 and shallow:
+            return 0.0j, True, False
+        u, feasible = solve(a, normals, rhs, m)
+        if not feasible:
+            for k in range(m):
+                rhs[k] = max(rhs[k], 0.0)
+            u, _ = solve(a, normals, rhs, m)
+            return u, shallow, not shallow
+        length = abs(u)
+        if length <= amag * (1.0 + 1e-12) + 1e-15:
+            return u, True, not shallow
+        amag = length  # u = 0 was infeasible: constraints farther out may bind
+
+
+@njit(cache=True)
+def _shallow(rhs, m):
+    """Whether every right-hand side is above -ROUNDING (a standing robot then stands)."""
+    lowest = 0.0
+    for k in range(m):
+        lowest = min(lowest, rhs[k])
+    return lowest > -ROUNDING
+
+
+@njit(cache=True)
+def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed, restless):
+    """Move every movable robot by its filtered velocity; return how many problems were infeasible.
+
+    ``before`` holds the step's start positions (z on entry); ``want`` the
+    wanted displacements; ``lead`` the speed term c in metres per metre of
+    distance (``speed_term`` x v_max). ``restless`` marks on entry the robots
+    that moved or were pressed in the previous step (all, before the first),
+    on return those of this step.
+    """
+    n = z.size
+    margin = 0.0
+    if sequential:
+        for i in range(n):
+            if role[i] == MOVABLE:
+                margin = max(margin, speed[i] * dt)
+    contact2 = 4.0 * radius * radius
+    if indexed:
+        cell = max(reach(0.0, gain * gain, contact2, lead) + margin, radius) * (1.0 + 1e-9)  # k = 1 standing
+        grid = spatial.build(z, role != ABSENT, cell)
+        return _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
+                      contact2, restless)
+    return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
+                  restless)
+
+
+@njit(cache=True)
+def _quiet(grid, hot, i):
+    """Whether none of the 3 x 3 cells around robot i's holds a robot that may have moved (see the rules)."""
+    mask = hot.size - 1
+    for qx in range(grid[2][i] - 1, grid[2][i] + 2):
+        for qy in range(grid[3][i] - 1, grid[3][i] + 2):
+            if hot[spatial.bucket(qx, qy, mask)]:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
+           restless):
+    """:func:`apply`'s loop; ``grid`` is None to scan every robot (compiled once for each)."""
+    n = z.size
+    normals = np.empty(n + 1, dtype=np.complex128)
+    rhs = np.empty(n + 1)
+    found = np.empty(n, dtype=np.int64)
+    seen = z if sequential else before
+    if grid is not None:  # buckets holding a robot that may have moved since the previous step
+        hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
+        for j in range(n):
+            if restless[j] and role[j] != ABSENT:
+                hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
+    infeasible = 0
+    for i in range(n):
+        pressed = restless[i]
+        restless[i] = False
+        if role[i] != MOVABLE:
+            continue
+        a = want[i] * (aim / dt)
+        if grid is not None and a == 0.0 and not pressed and _quiet(grid, hot, i):
+            continue
+        u, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs,
+                                      found)
+        if not feasible:
+            infeasible += 1
+        length = abs(u)
+        if length > speed[i]:
+            u *= speed[i] / length
+        restless[i] = deep  # pressed: solve it next step whatever moves
+        if u == 0.0:
+            continue
+        restless[i] = True
+        q = before[i] + u * dt
+        r = abs(q)
+        z[i] = q * (limit / r) if r > limit else q
+        if grid is not None:
+            hot[spatial.bucket(grid[2][i], grid[3][i], hot.size - 1)] = True
+    return infeasible

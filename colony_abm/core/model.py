@@ -1,0 +1,436 @@
+"""The colony as a Mesa model: robots, arena, energy store and one random generator.
+
+:class:`ColonyModel` composes the pieces that each live in their own module
+(energy rule, sources, foraging behaviour, safety step, mechanism, human) and
+exposes the phases of a step that :mod:`colony_abm.core.processes` schedules.
+Time belongs to ``self.env`` (SimPy); Mesa's step counter is never used.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mesa
+import numpy as np
+import simpy
+
+from colony_abm.config import RECRUIT_CHOICES, Recruitment, Scenario, recruitments
+from colony_abm.core import foraging, human, kinematics, layout, processes
+from colony_abm.core.energy import Colony
+from colony_abm.core.recording import EventLog, Recorder, Snapshot
+from colony_abm.core.robots import Robot, Swarm
+from colony_abm.core.separation import roles
+from colony_abm.core.sources import SourceField
+from colony_abm.core.switching import State
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms import (
+    Decision,
+    checked_assignment,
+    checked_probabilities,
+    checked_probability,
+    registry,
+)
+from colony_abm.mechanisms.contract import ColonyView
+
+IDLE, FORAGE, RETURN, REMOVED = (int(s) for s in State)
+FLOAT64 = np.dtype(np.float64)
+
+
+class ColonyModel(mesa.Model):
+    """One run of the colony maintenance problem.
+
+    All randomness comes from ``self.rng``, a ``numpy.random.Generator``
+    built from ``SeedSequence(seed)``; nothing is seeded globally.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | np.random.SeedSequence = 0) -> None:
+        sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        super().__init__(rng=np.random.default_rng(sequence))
+        self.scenario = scenario
+        self.seed = sequence.entropy
+        self.env = simpy.Environment()
+        self.n_steps = scenario.time.steps
+        self.dt = scenario.time.dt
+        self._setup_world()
+        self.log = EventLog()
+        self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
+                                 self.mechanism.equilibria)
+        self.snapshots: list[Snapshot] = []
+        self.energy_trace = [math.nan] * self.n_steps  # system energy after each step (all steps kept)
+        self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
+        self.recruitments = recruitments(scenario)
+        self.failed = self.env.event()
+        self.failure_time: float | None = None
+        self.last_p = math.nan
+        self.unresolved_steps = 0
+        self._deliveries: dict[int, simpy.Process] = {}
+        self._arrival: dict[int, simpy.Event] = {}
+        processes.start(self)
+
+    # ------------------------------------------------------------ set-up
+
+    def _setup_world(self) -> None:
+        s = self.scenario
+        n = s.robots.count
+        self.swarm = Swarm(n)
+        self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
+        self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
+        self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
+        self.robot_list = [Robot(self, i) for i in range(n)]
+        self.colony = Colony(s.energy.capacity, s.energy.initial, s.energy.trickle_loss)
+        self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
+        self.mechanism = registry.build(s.mechanism.name, s.mechanism.params,
+                                        log_of_negative=s.slips.log_of_negative)
+        self._setup_robot_attributes()
+        self.edge = s.arena.radius - s.robots.radius
+        self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
+        self._constants = kinematics.constants(s, self.dt)
+        timing = s.timing
+        self._draft_later = timing.draft_moves == "next_step"
+        self._signal_at_start = timing.redecision == "step_start"
+        self._late_delivery = timing.delivery == "next_step"
+        self._signal = (0, 0.0)  # (n, theta) broadcast at the current step's start
+        sw = self.swarm  # the compiled step's arguments: arrays changed in place only, so bound once
+        self._step_arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, self.sources.z,
+                             self._constants)
+
+    def _setup_robot_attributes(self) -> None:
+        """Per-robot cost and speed (and the mechanism's own attributes); fixes the decision path.
+
+        Each is given (``costs``, ``speeds``), drawn uniformly within its spread, or
+        the same for all; the generator is drawn from only when a spread is set.
+        """
+        s, mech, n = self.scenario, self.mechanism, self.scenario.robots.count
+        base = float(getattr(mech, "cost", 1.0))
+        self.swarm.cost[:] = self._per_robot(s.robots.costs, base, s.robots.cost_spread)
+        self.swarm.max_speed[:] = self._per_robot(s.robots.speeds, s.robots.max_speed, s.robots.speed_spread)
+        self.attributes = mech.robot_values(n, self.rng)
+        obs = s.observation
+        self.noisy = obs.theta_noise > 0 or obs.n_noise > 0
+        self.centralised = mech.kind == "centralised"
+        homogeneous = bool(np.all(self.swarm.cost == base))
+        # One probability per step serves every idle robot when they all know the same.
+        self.uniform = mech.uniform and not self.noisy and homogeneous and not self.centralised
+        self._next_epoch = 0.0
+        self.solve_seconds: list[float] = []
+
+    def _per_robot(self, given: list, base: float, spread: float) -> np.ndarray | float:
+        """A per-robot attribute: the values given, uniform in base +- spread, or base for all."""
+        if given:
+            return np.asarray(given, dtype=np.float64)
+        if spread > 0:
+            return self.rng.uniform(base - spread, base + spread, self.scenario.robots.count)
+        return base
+
+    def time_of(self, k: int) -> float:
+        """t_k = k * dt."""
+        return k * self.dt
+
+    def step_at(self, t: float) -> int:
+        """The first step at or after time ``t``."""
+        return max(0, math.ceil(t / self.dt - 1e-9))
+
+    # ------------------------------------------------------------ running
+
+    def run(self) -> None:
+        """Run to the horizon, or to the colony's failure."""
+        end = self.env.timeout(self.time_of(self.n_steps - 1) - self.env.now + 1e-9 * self.dt)
+        self.env.run(until=self.env.any_of([end, self.failed]))
+        self._close_failed_step()
+        self.running = False
+
+    def step(self) -> None:
+        """Advance by one step under SimPy: run every event of the next step instant.
+
+        After the k-th call the model has completed step k (t = k dt, its
+        timeseries row written); the first call also completes the initial
+        row at t = 0. Stepping to the horizon gives exactly the run that
+        :meth:`run` gives. At the horizon or on the colony's failure
+        ``self.running`` becomes False and further calls do nothing. Mesa
+        counts the calls in ``self.steps``: a count, never the clock.
+        """
+        if not self.running:
+            return
+        k = min(self.current_step + 1, self.n_steps - 1)
+        end = processes.At(self.env, self.time_of(k), processes.STEP_END)
+        self.env.run(until=self.env.any_of([end, self.failed]))
+        self._close_failed_step()
+        if self.failure_time is not None or k >= self.n_steps - 1:
+            self.running = False
+
+    @property
+    def current_step(self) -> int:
+        """The last step whose instant has been run (0 for a fresh model, which is about to run it)."""
+        return self.step_at(self.env.now)
+
+    def _close_failed_step(self) -> None:
+        if self.failure_time is not None and self.recorder.last_time < self.failure_time:
+            self.sample(self.step_at(self.failure_time), keep=True)  # the failing step's row
+
+    @property
+    def t_end(self) -> float:
+        """When the run ended: the failure time, or the horizon."""
+        return self.failure_time if self.failure_time is not None else self.time_of(self.n_steps - 1)
+
+    @property
+    def role(self) -> np.ndarray:
+        """Each robot's part in the separation step (separation.MOVABLE, ABSENT or OBSTACLE)."""
+        return self.swarm.role
+
+    @property
+    def n_present(self) -> int:
+        """Robots still in the system."""
+        c = self.counts
+        return c[IDLE] + c[FORAGE] + c[RETURN]
+
+    @property
+    def n_active(self) -> int:
+        """Robots in Forage or Return."""
+        return self.counts[FORAGE] + self.counts[RETURN]
+
+    def theta(self) -> float:
+        """The urgency signal theta = 1 - s, as every robot observes it."""
+        return self.colony.theta(self.deficit_total)
+
+    # ------------------------------------------------------------ phases
+
+    def tick(self) -> None:
+        """Decisions of the idle robots, then one kinematic step and its events.
+
+        The drafted robots switch to Forage before the step's move, or after it
+        when ``timing.draft_moves`` is ``next_step`` (they then stand still in it).
+        """
+        swarm = self.swarm
+        self.rng.random(None, FLOAT64, swarm.uniforms)  # decisions, then the random walk (positional: faster)
+        if self._signal_at_start:
+            self._signal = (self.n_active, self.theta())
+        drafts = self._decide(swarm.decision_draws)
+        if drafts and not self._draft_later:
+            self._draft(drafts)
+        unresolved, self.deficit_total, raised = kinematics.step(*self._step_arrays)
+        if unresolved:
+            self.unresolved_steps += 1
+        if drafts and self._draft_later:
+            self._draft(drafts)
+        if raised:
+            self._handle_events()
+        self.check_failure()
+
+    def _draft(self, drafts: list[tuple[int, complex | None]]) -> None:
+        """Send the drafted robots foraging (toward a target, when the authority gave one)."""
+        for i, target in drafts:
+            self.switch(i, State.FORAGE, "draft")
+            if target is not None:
+                self.swarm.memory[i] = target
+                self.swarm.has_memory[i] = True
+
+    def _handle_events(self) -> None:
+        event = self.swarm.event
+        for i in np.flatnonzero(event):
+            if event[i] == foraging.PICKUP:
+                self._pick_up(int(i), int(self.swarm.event_source[i]))
+            else:
+                processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
+
+    def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
+        """Which idle robots start foraging (or whom the authority sends where), in index order."""
+        if self.centralised:
+            return self._assign()
+        if self.uniform:
+            c = self.counts
+            n_idle, active = c[IDLE], c[FORAGE] + c[RETURN]
+            chance = checked_probability(self.mechanism, active, self.colony.theta(self.deficit_total),
+                                         n_idle + active)
+            self.last_p = chance
+            if chance > 0.0 and n_idle:
+                # Plain Python on the 12-element arrays: the same robots as a mask, in index order.
+                return [(i, None) for i, (state, x) in enumerate(zip(self.swarm.state.tolist(), u.tolist(),
+                                                                     strict=True)) if state == IDLE and x < chance]
+            return []
+        idle = np.flatnonzero(self.swarm.state == IDLE)
+        if idle.size == 0:
+            self.last_p = math.nan
+            return []
+        p = checked_probabilities(self.mechanism, self.decision(idle, self.n_active))
+        self.last_p = float(p.mean())
+        return [(int(i), None) for i in idle[u[idle] < p]]
+
+    def decision(self, robots: np.ndarray, n_others: int, theta: float | None = None) -> Decision:
+        """What ``robots`` know: n and theta (now, unless given) as each observes them, their own attributes."""
+        k = robots.size
+        n = np.full(k, float(n_others))
+        thetas = np.full(k, self.theta() if theta is None else theta)
+        obs = self.scenario.observation
+        if self.noisy:
+            eps = self.rng.standard_normal((2, k))
+            thetas += obs.theta_noise * eps[0]
+            n = np.maximum(n + obs.n_noise * eps[1], 0.0)
+        attrs = {name: values[robots] for name, values in self.attributes.items()}
+        return Decision(robots, n, thetas, self.n_present, self.swarm.cost[robots], attrs)
+
+    def _assign(self) -> list[tuple[int, complex | None]]:
+        """A centralised mechanism's decision epoch: the robots it sends, each with its source."""
+        self.last_p = math.nan
+        if self.env.now + 1e-9 < self._next_epoch:
+            return []
+        mechanism: Any = self.mechanism  # centralised: epoch and assign
+        self._next_epoch = self.env.now + mechanism.epoch
+        idle = np.flatnonzero(self.swarm.state == IDLE)
+        present = np.isfinite(self.sources.z)
+        view = ColonyView(idle, self.swarm.z[idle], self.swarm.cost[idle], self.sources.z[present],
+                          self.n_active, self.n_present, self.theta())
+        plan = mechanism.assign(view)
+        chosen = checked_assignment(self.mechanism, plan.robots, idle)
+        self.solve_seconds.append(plan.solve_seconds)
+        self.last_p = chosen.size / idle.size if idle.size else math.nan
+        return [(int(i), target) for i, target in zip(plan.robots, plan.targets, strict=True)]
+
+    def _pick_up(self, i: int, j: int) -> None:
+        s = self.scenario
+        src = self.sources.z[j]
+        self.switch(i, State.RETURN, "pickup")
+        noise = self.rng.standard_normal(2) * (s.sources.memory_noise * abs(src))
+        remembered = src + complex(noise[0], noise[1])
+        if abs(remembered) > self.edge:
+            remembered *= self.edge / abs(remembered)
+        self.swarm.memory[i] = remembered
+        self.swarm.has_memory[i] = True
+        self._replace_source(j)
+        arrival = self.env.event()
+        self._arrival[i] = arrival
+        self._deliveries[i] = self.env.process(processes.delivery(self, self.robot_list[i], arrival))
+
+    def _replace_source(self, j: int) -> None:
+        s = self.scenario.sources
+        if s.replacement == "same_place" and s.replacement_delay == 0.0:
+            return
+        self.sources.take(j)
+        if s.replacement_delay == 0.0:
+            self.restore_source(j)
+        else:
+            self.env.process(processes.restore_source(self, j, self.env.now + s.replacement_delay))
+
+    def restore_source(self, j: int) -> None:
+        """Source j reappears, at its place or a new one in its slice."""
+        new_place = self.scenario.sources.replacement == "new_place"
+        self.sources.restore(j, self.rng if new_place else None)
+
+    def deliver(self, robot: Robot) -> None:
+        """Robot delivers its source: J gains energy - deficit; then it re-decides or idles.
+
+        A delivery in the step after the robot entered the nest (``timing.delivery
+        = "next_step"``) comes before that step's move, as in the published
+        simulation: the move is charged to the robot's next trip.
+        """
+        i = robot.index
+        swarm = self.swarm
+        fresh = self._moved_this_step(i) if self._late_delivery else 0.0
+        spent = swarm.deficit[i] - fresh
+        brought = self.scenario.sources.energy - spent
+        self.colony.deliver(brought)
+        self.deficit_total -= spent
+        swarm.deficit[i] = fresh
+        self._deliveries.pop(i, None)
+        self.log.event(self.env.now, i, "delivery", amount=brought)
+        if self._keeps_foraging(i):
+            self.switch(i, State.FORAGE, "deliver_forage")
+        else:
+            self.switch(i, State.IDLE, "deliver_idle")
+            swarm.has_memory[i] = False
+        self.check_failure()
+
+    def _moved_this_step(self, i: int) -> float:
+        """The deficit robot i's move of this step added."""
+        return self.scenario.robots.cost_per_metre * abs(self.swarm.z[i] - self.swarm.points[3][i])
+
+    def _keeps_foraging(self, i: int) -> bool:
+        """The post-delivery decision: the robot decides alone, not counting itself.
+
+        It sees n and theta as broadcast at the step's start (``timing.redecision
+        = "step_start"``, the published simulation) or as they are after its delivery.
+        """
+        if self.scenario.robots.after_delivery == "idle" or self.centralised:
+            return False
+        n, theta = self._signal if self._signal_at_start else (self.n_active, self.theta())
+        others = n - 1 + (1 if self.scenario.slips.double_count else 0)
+        if self.uniform:
+            p = checked_probability(self.mechanism, others, theta, self.n_present)
+        else:
+            p = float(checked_probabilities(self.mechanism, self.decision(np.array([i]), others, theta))[0])
+        return bool(self.rng.random() < p)
+
+    def trickle(self) -> None:
+        """The trickle loss of one step."""
+        self.colony.trickle(self.dt)
+        self.check_failure()
+
+    def recruit(self, event: Recruitment) -> None:
+        """The human takes robots away; they leave with what they carry."""
+        chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids)
+        for i in chosen:
+            i = int(i)
+            carried = float(self.swarm.deficit[i])
+            pending = self._deliveries.pop(i, None)
+            if pending is not None:
+                pending.interrupt("recruited")
+            self.switch(i, State.REMOVED, "recruit", amount=carried)
+            self.deficit_total -= carried
+            self.swarm.deficit[i] = 0.0
+            self.swarm.has_memory[i] = False
+            self.robot_list[i].remove()
+        self.swarm.role[:] = roles(self.swarm.state, REMOVED, self.scenario.slips.removed_as_obstacles)
+        self.check_failure()
+
+    def recruit_now(self, count: int, choice: str = "random", ids: list[int] | None = None) -> Recruitment:
+        """Schedule a recruitment of ``count`` robots at the next step, before its decisions.
+
+        It goes through SimPy like a scenario's recruitments (priority RECRUIT)
+        and is added to ``self.recruitments``; returns the scheduled event.
+        """
+        if not self.running:
+            raise ScenarioError("recruit_now: the run has ended")
+        if count < 0:
+            raise ScenarioError(f"recruit_now: count must be >= 0, got {count}")
+        if choice not in RECRUIT_CHOICES:
+            raise ScenarioError(f"recruit_now: choice must be one of {', '.join(RECRUIT_CHOICES)}, "
+                                f"got {choice!r}")
+        event = Recruitment(self.time_of(self.current_step + 1), int(count), choice, list(ids or []))
+        self.recruitments.append(event)
+        self.recruitments.sort(key=lambda r: r.time)
+        self.env.process(processes.recruit(self, event))
+        return event
+
+    def switch(self, i: int, to: State, cause: str, amount: float = math.nan) -> None:
+        """Robot i changes state through the switching graph; the counts follow."""
+        src = self.swarm.state[i]
+        self.robot_list[i].switch(to, cause, amount)
+        self.counts[src] -= 1
+        self.counts[to] += 1
+
+    def check_failure(self) -> None:
+        """Fire the failure event the moment the system energy is <= 0."""
+        energy = self.colony.level - self.deficit_total
+        if energy <= 0.0 and self.failure_time is None:
+            self.failure_time = self.env.now
+            self.log.event(self.env.now, -1, "failure", amount=energy)
+            processes.fire(self.env, self.failed, processes.FAILURE)
+
+    def sample(self, k: int, keep: bool = False) -> None:
+        """Write timeseries row k if the recorder keeps it (or ``keep``); take a snapshot if due."""
+        self.energy_trace[k] = self.colony.level - self.deficit_total  # every step, for attribution
+        if k in self._snapshot_steps:
+            self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
+        if not (keep or self.recorder.keeps(k)):
+            return
+        idle, forage, back, _ = self.counts  # in State order
+        # the rest of the row (system energy, theta, sums, n*) is derived by the recorder, per column
+        self.recorder.write(k, (self.env.now, self.colony.level, self.deficit_total, idle, forage, back,
+                                self.last_p))
+
+    def snapshot(self, requested: float | None = None) -> Snapshot:
+        """A copy of the arena now (``requested``: the time a scenario asked for)."""
+        sw = self.swarm
+        now = self.env.now
+        return Snapshot(now if requested is None else requested, now, sw.xy.copy(), sw.state.copy(),
+                        sw.memory.copy(), sw.has_memory.copy(), self.sources.z.copy())

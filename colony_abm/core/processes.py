@@ -1,0 +1,167 @@
+"""SimPy owns time: the processes of a run, and the order of same-instant events.
+
+The clock is the SimPy environment's ``now``, in seconds. Step k happens at
+t_k = k * dt. Several things happen at one instant; their order is fixed by
+the event priority (smaller first), never by creation order:
+
+    FAILURE < RECRUIT < TICK < DELIVERY < RESTORE < TRICKLE < SAMPLE
+
+(:class:`Phase`, numbered after SimPy's own URGENT and NORMAL, so that no
+phase shares a priority with an event SimPy schedules itself)
+
+so a recruitment due at a step happens before that step's decisions, the
+deliveries of robots that reached the nest come right after the tick that
+moved them, and the sample row sees the whole step. The failure event fires
+before anything else still pending, so the run ends at the exact step (and
+phase) where the system energy reached zero.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import TYPE_CHECKING
+
+import simpy
+from simpy.events import NORMAL, Event, EventPriority
+
+if TYPE_CHECKING:
+    from collections.abc import Generator
+
+    from colony_abm.config import Recruitment
+    from colony_abm.core.model import ColonyModel
+    from colony_abm.core.robots import Robot
+
+
+
+class Phase(enum.IntEnum):
+    """The order of the events of one instant (smaller first), after SimPy's URGENT and NORMAL."""
+
+    FAILURE = NORMAL + 1
+    RECRUIT = enum.auto()
+    TICK = enum.auto()
+    DELIVERY = enum.auto()
+    RESTORE = enum.auto()
+    TRICKLE = enum.auto()
+    SAMPLE = enum.auto()
+    STEP_END = enum.auto()  # after everything of an instant: where ColonyModel.step() stops
+
+
+FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE, STEP_END = Phase
+
+
+class Alarm(Event):
+    """One process's alarm clock: set it for an instant, wait for it, set it again.
+
+    ``alarm.at(t, priority)`` schedules the alarm so that ``env.now`` becomes
+    exactly ``t`` (a plain ``t - now`` delay can be off by one ulp), so that
+    events of one step share one instant and are ordered by priority alone.
+    A process that waits for one instant after another (every step's tick,
+    trickle and sample) yields the same alarm each time, re-armed once it
+    has rung, instead of a new event per step. Only its owner may wait on it.
+    """
+
+    def __init__(self, env: simpy.Environment) -> None:
+        # Event.__init__ inlined, as simpy.Timeout does.
+        self.env = env
+        self.callbacks = None  # type: ignore[assignment]  # not set: as far as SimPy can tell, processed
+        self._ok = True
+        self._value = None
+
+    def at(self, t: float, priority: int) -> Alarm:
+        """Set the alarm for the absolute time ``t`` with ``priority``; return it, to be yielded."""
+        if self.callbacks is not None:
+            raise RuntimeError("Alarm.at: the alarm is already set and has not rung yet")
+        self.callbacks = []
+        env = self.env
+        now = env.now
+        delay = t - now
+        if now + delay != t:
+            delay = _exact_delay(now, t)
+        env.schedule(self, EventPriority(priority), delay)
+        return self
+
+
+class At(Alarm):
+    """A one-off event that fires at the absolute time ``t`` with ``priority`` (see :class:`Alarm`)."""
+
+    def __init__(self, env: simpy.Environment, t: float, priority: int) -> None:
+        super().__init__(env)
+        self.at(t, priority)
+
+
+def _exact_delay(now: float, t: float) -> float:
+    """The delay d >= 0 with now + d == t exactly (or as close as floats allow)."""
+    delay = max(t - now, 0.0)
+    while now + delay < t:
+        delay = math.nextafter(delay, math.inf)
+    while delay > 0.0 and now + delay > t:
+        delay = math.nextafter(delay, -math.inf)
+    return delay
+
+
+def fire(env: simpy.Environment, event: Event, priority: Phase) -> None:
+    """Trigger ``event`` now, processed after pending events of smaller priority; an event fires once.
+
+    Like SimPy's ``succeed`` (which refuses a second trigger), with the priority chosen.
+    """
+    if event.triggered:
+        raise RuntimeError(f"{event} has already been triggered")
+    event._ok = True
+    event._value = None
+    env.schedule(event, EventPriority(priority))
+
+
+def start(model: ColonyModel) -> None:
+    """Register every process of a run with the model's environment."""
+    env = model.env
+    env.process(clock(model))
+    env.process(trickle(model))
+    env.process(sampler(model))
+    for recruitment in model.recruitments:
+        env.process(recruit(model, recruitment))
+
+
+def clock(model: ColonyModel) -> Generator[Event, None, None]:
+    """The kinematic tick of every step after t = 0."""
+    alarm, dt = Alarm(model.env), model.dt
+    for k in range(1, model.n_steps):
+        yield alarm.at(k * dt, TICK)  # k * dt: model.time_of(k), inlined
+        model.tick()
+
+
+def trickle(model: ColonyModel) -> Generator[Event, None, None]:
+    """The colony's trickle loss, every step, always."""
+    alarm, dt = Alarm(model.env), model.dt
+    for k in range(1, model.n_steps):
+        yield alarm.at(k * dt, TRICKLE)
+        model.trickle()
+
+
+def sampler(model: ColonyModel) -> Generator[Event, None, None]:
+    """One timeseries row per step, t = 0 included, after the step's events."""
+    alarm, dt = Alarm(model.env), model.dt
+    for k in range(model.n_steps):
+        yield alarm.at(k * dt, SAMPLE)
+        model.sample(k)
+
+
+def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, None]:
+    """The human takes robots away at the first step at or after ``event.time``."""
+    yield At(model.env, model.time_of(model.step_at(event.time)), RECRUIT)
+    model.recruit(event)
+
+
+def delivery(model: ColonyModel, robot: Robot, arrival: Event) -> Generator[Event, None, None]:
+    """A loaded robot delivers when it reaches the nest (unless the human takes it first)."""
+    try:
+        yield arrival
+    except simpy.Interrupt:
+        return
+    model.deliver(robot)
+
+
+def restore_source(model: ColonyModel, j: int, t: float) -> Generator[Event, None, None]:
+    """A picked-up source reappears at the first step at or after ``t``."""
+    yield At(model.env, model.time_of(model.step_at(t)), RESTORE)
+    model.restore_source(j)

@@ -1,0 +1,174 @@
+"""Typed records of a run: one timeseries row per step, one event row per event.
+
+The timeseries is preallocated column arrays (its cost does not grow with
+the run beyond the rows kept); events are appended as tuples of a fixed
+shape and become a tidy DataFrame at the end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from colony_abm.core.energy import urgency
+from colony_abm.core.switching import State
+
+TIMESERIES_COLUMNS = (
+    "t", "colony_energy", "robot_deficit", "system_energy", "theta", "n_present",
+    "n_active", "n_idle", "n_forage", "n_return", "n_star", "p",
+)
+# What a step writes; the other columns follow from these (see Recorder.frame).
+RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage", "n_return", "p")
+_INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
+
+EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
+               "recruit", "failure")
+STATE_NAMES = [s.label for s in State] + ["-"]
+_KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
+# Built once: a categorical made with a ready dtype skips validating its categories.
+KIND_DTYPE = pd.CategoricalDtype(EVENT_KINDS)
+STATE_DTYPE = pd.CategoricalDtype(STATE_NAMES)
+
+
+class Event(NamedTuple):
+    """One row of ``events.parquet``."""
+
+    t: float
+    robot: int
+    kind: str
+    from_state: int
+    to_state: int
+    amount: float
+
+
+class EventLog:
+    """Events in the order they happened."""
+
+    def __init__(self) -> None:
+        self.rows: list[Event] = []
+
+    def event(self, t: float, robot: int, kind: str, src: int = -1, dst: int = -1,
+              amount: float = float("nan")) -> None:
+        """Append one event; ``src``/``dst`` are states (-1 when not a transition)."""
+        self.rows.append(Event(float(t), int(robot), kind, int(src), int(dst), float(amount)))
+
+    def frame(self) -> pd.DataFrame:
+        """The events as a tidy DataFrame with categorical kinds and state names."""
+        cols = list(zip(*self.rows, strict=True)) or [()] * len(Event._fields)
+        kinds = np.array([_KIND_CODE[k] for k in cols[2]], dtype=np.int8)
+        return pd.DataFrame({
+            "t": np.array(cols[0], dtype=np.float64),
+            "robot": np.array(cols[1], dtype=np.int32),
+            "kind": pd.Categorical.from_codes(kinds, dtype=KIND_DTYPE),
+            "from_state": _state_names(cols[3]),
+            "to_state": _state_names(cols[4]),
+            "amount": np.array(cols[5], dtype=np.float64),
+        })
+
+
+def _state_names(codes: tuple[int, ...]) -> pd.Categorical:
+    """States as categorical names; -1 (not a transition) becomes '-'."""
+    values = np.array(codes, dtype=np.int8)
+    values[values < 0] = len(STATE_NAMES) - 1
+    return pd.Categorical.from_codes(values, dtype=STATE_DTYPE)
+
+
+class Recorder:
+    """The timeseries, preallocated for the rows it keeps.
+
+    With ``every = k`` it keeps the rows of steps 0, k, 2k, ... and of the last
+    step (and any row written with ``keep``, such as the failing step's), so its
+    memory is (steps / k + 2) rows whatever the number of robots. Rows are
+    appended as tuples and copied into :attr:`data` in batches of ``BATCH``
+    (or when it is read): one array assignment per batch, not one per row.
+
+    A step writes only :data:`RECORDED_COLUMNS`; :meth:`frame` derives the rest
+    for the whole column at once, with the same operations a step would use:
+    system energy = J - deficits, theta by :func:`colony_abm.core.energy.urgency`,
+    the counts' sums, and n* from ``equilibria(theta, n_present)`` (a
+    mechanism's :meth:`equilibria`).
+    """
+
+    BATCH = 256
+
+    def __init__(self, steps: int, every: int = 1, capacity: float = 1.0,
+                 equilibria: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> None:
+        self.steps = steps
+        self.every = every
+        self.capacity = capacity
+        self.equilibria = equilibria
+        self._data = np.zeros((-(-steps // every) + 2, len(RECORDED_COLUMNS)))
+        self._pending: list[tuple] = []
+        self.rows = 0
+        self._n_star = np.full(self._data.shape[0], np.nan)  # derived once per row: frame() may run often
+        self._derived = 0
+
+    def keeps(self, k: int) -> bool:
+        """Whether row ``k`` is one the recorder keeps."""
+        return k % self.every == 0 or k == self.steps - 1
+
+    def write(self, k: int, values: tuple) -> None:
+        """Store the row of step ``k`` (values in RECORDED_COLUMNS order) after those kept so far."""
+        self._pending.append(values)
+        self.rows += 1
+        if len(self._pending) == self.BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Copy the pending rows into the array."""
+        if self._pending:
+            self._data[self.rows - len(self._pending): self.rows] = self._pending
+            self._pending.clear()
+
+    @property
+    def data(self) -> np.ndarray:
+        """The preallocated rows (of RECORDED_COLUMNS), those written so far first."""
+        self._flush()
+        return self._data
+
+    @property
+    def last_time(self) -> float:
+        """The time of the last row written (-inf before any)."""
+        if self._pending:
+            return float(self._pending[-1][0])
+        return float(self._data[self.rows - 1, 0]) if self.rows else -np.inf
+
+    def frame(self) -> pd.DataFrame:
+        """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers)."""
+        rows = self.data[: self.rows]
+        col = {name: rows[:, j] for j, name in enumerate(RECORDED_COLUMNS)}
+        col["system_energy"] = col["colony_energy"] - col["robot_deficit"]
+        col["theta"] = urgency(col["colony_energy"], col["robot_deficit"], self.capacity)
+        col["n_active"] = col["n_forage"] + col["n_return"]
+        col["n_present"] = col["n_idle"] + col["n_active"]
+        new = slice(self._derived, self.rows)
+        if self.equilibria is not None and self._derived < self.rows:
+            counts = col["n_present"][new].astype(np.int64)
+            self._n_star[new] = self.equilibria(col["theta"][new], counts)
+        self._derived = self.rows
+        col["n_star"] = self._n_star[: self.rows]
+        return pd.DataFrame({
+            name: col[name].astype(np.int32) if name in _INT_COLUMNS else col[name]
+            for name in TIMESERIES_COLUMNS
+        })
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The arena at one instant, for the snapshot figures.
+
+    ``requested`` is the time the scenario asked for; ``t`` is the time of
+    the first step at or after it.
+    """
+
+    requested: float
+    t: float
+    xy: np.ndarray
+    state: np.ndarray
+    memory: np.ndarray
+    has_memory: np.ndarray
+    sources: np.ndarray

@@ -1,0 +1,214 @@
+"""Running one replicate and what it gives back: two tidy tables and a summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import pandas as pd
+from scipy.stats import spearmanr
+
+from colony_abm.config import Scenario, load
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, Snapshot
+from colony_abm.core.switching import ACTIVE
+from colony_abm.theory import attribution
+from colony_abm.theory import regimes as theory
+
+ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
+
+TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
+_TRANSITION_CODES = [EVENT_KINDS.index(kind) for kind in TRANSITION_KINDS]
+_ACTIVE_CODES = [STATE_NAMES.index(name) for name in ACTIVE_NAMES]
+VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
+             "matplotlib", "seaborn")
+
+
+@dataclass
+class RunResult:
+    """One run: the resolved scenario, its seed, the tables and the outcome."""
+
+    scenario: Scenario
+    seed: int
+    timeseries: pd.DataFrame
+    events: pd.DataFrame
+    summary: dict[str, Any]
+    snapshots: list[Snapshot] = field(default_factory=list)
+
+    @property
+    def survived(self) -> bool:
+        """Whether the colony lasted to the horizon."""
+        return bool(self.summary["survived"])
+
+    def write(self, out: str | Path, figures: bool = True) -> Path:
+        """Write the tables, ``run.json`` and (optionally) the figures into ``out``."""
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        self.timeseries.to_parquet(folder / "timeseries.parquet", index=False)
+        self.events.to_parquet(folder / "events.parquet", index=False)
+        manifest = {
+            "scenario": self.scenario.to_dict(),
+            "seed": self.seed,
+            "versions": versions(),
+            "outcome": self.summary,
+        }
+        (folder / "run.json").write_text(json.dumps(_plain(manifest), indent=2) + "\n")
+        if figures:
+            from colony_abm.runs import figures as fig
+
+            fig.write_run_figures(self, folder)
+        return folder
+
+
+def run(scenario: str | Path | Scenario | dict = "paper", seed: int = 0,
+        overrides: dict[str, Any] | None = None) -> RunResult:
+    """Simulate one replicate of ``scenario`` with ``seed``.
+
+    ``scenario`` is a preset name, a TOML path, a mapping or a Scenario;
+    ``overrides`` are dotted keys such as ``{"arena.radius": 40}``.
+    """
+    resolved = load(scenario, overrides)
+    model = ColonyModel(resolved, seed=seed)
+    model.run()
+    return collect(model)
+
+
+def collect(model: ColonyModel) -> RunResult:
+    """The result of a finished model run."""
+    timeseries = model.recorder.frame()
+    events = model.log.frame()
+    summary = summarise(model, timeseries, events)
+    if not model.scenario.recording.timeseries:
+        timeseries = timeseries.iloc[0:0]
+    return RunResult(model.scenario, int(cast(int, model.seed)), timeseries, events, summary,
+                     model.snapshots)
+
+
+def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dict[str, Any]:
+    """The outcome of a run: survival, energy and allocation figures.
+
+    ``failure_time`` is None for a colony that survived; ``recruited`` counts
+    the robots the human took and ``recruited_active`` those of them that were
+    foraging or returning. For recruitment i, ``recruitment{i}_time`` is the
+    step at which it happened, and the ``before``/``after`` figures split the
+    run there (after includes that step).
+    """
+    # NumPy on the categorical codes, not pandas row selections: a batch calls this for every run.
+    kinds = events["kind"].array.codes
+    amount = events["amount"].to_numpy()
+    is_delivery = kinds == EVENT_KINDS.index("delivery")
+    is_recruit = kinds == EVENT_KINDS.index("recruit")
+    t = ts["t"].to_numpy()
+    columns = {name: ts[name].to_numpy(dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
+    out: dict[str, Any] = {
+        "survived": model.failure_time is None,
+        "t_end": float(model.t_end),
+        "failure_time": model.failure_time,
+        "deliveries": int(is_delivery.sum()),
+        "energy_delivered": float(amount[is_delivery].sum()),
+        "robot_energy_spent": float(model.scenario.robots.cost_per_metre * model.swarm.distance.sum()),
+        "switches": int(np.isin(kinds, _TRANSITION_CODES).sum()),
+        "min_system_energy": _min(columns["system_energy"]),
+        "mean_system_energy": _mean(columns["system_energy"]),
+        "mean_n_active": _mean(columns["n_active"]),
+        "mean_n_star": _mean(columns["n_star"]),
+        "separation_unresolved_steps": int(model.unresolved_steps),
+        "recruited": int(is_recruit.sum()),
+        "recruited_active": int(np.isin(events["from_state"].array.codes[is_recruit], _ACTIVE_CODES).sum()),
+        "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
+    }
+    states = attribution.counts(events, model.scenario.robots.count)
+    out.update(_theory_columns(model, events, is_recruit, states))
+    out["forage_robot_seconds"] = states.robot_seconds("active", 0.0, model.t_end)
+    out["effort_per_energy"] = attribution.effort_per_energy(out["robot_energy_spent"], out["energy_delivered"])
+    for i, rec in enumerate(model.recruitments):
+        cut = model.time_of(model.step_at(rec.time))
+        out[f"recruitment{i}_time"] = float(cut)
+        out[f"recruitment{i}_after_forage_robot_seconds"] = states.robot_seconds("active", cut, model.t_end)
+        for label, rows in (("before", t < cut), ("after", t >= cut)):
+            energy = columns["system_energy"][rows]
+            out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(energy)
+            out[f"recruitment{i}_{label}_min_system_energy"] = _min(energy)
+            out[f"recruitment{i}_{label}_mean_n_active"] = _mean(columns["n_active"][rows])
+            out[f"recruitment{i}_{label}_mean_n_star"] = _mean(columns["n_star"][rows])
+    return out
+
+
+def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.ndarray,
+                    states: attribution.Counts) -> dict[str, Any]:
+    """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism."""
+    scenario = model.scenario
+    regime = theory.regime_for(scenario)
+    cap = theory.capacity(scenario)
+    takes = events["t"].to_numpy()[is_recruit]
+    last = model.step_at(model.t_end)
+    verdict = attribution.attribute(
+        failure_time=model.failure_time,
+        scheduled_removal=any(r.count > 0 for r in model.recruitments),
+        first_take=float(takes[0]) if takes.size else None,
+        present_at_failure=model.n_present, capacity_limit=regime.capacity_limit,
+        energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
+        floor=scenario.energy.trickle_loss * cap.fresh_trip_time, trip_time=cap.fresh_trip_time, states=states,
+        enough=cap.fresh_limit)
+    params = scenario.mechanism.params
+    return {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
+            "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
+            "descent_mean_active": verdict.descent_mean_active,
+            "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
+            "capacity_limit": int(regime.capacity_limit)}
+
+
+def cost_start_correlation(cost: np.ndarray, events: pd.DataFrame) -> float:
+    """Spearman correlation of each robot's cost with when it first started foraging (Remark 4).
+
+    A robot that never foraged ranks last. NaN when all robots cost the same.
+    """
+    if np.ptp(cost) == 0:
+        return math.nan
+    drafts = events[events["kind"] == "draft"]
+    first = drafts.groupby("robot")["t"].min()
+    start = np.full(cost.size, np.inf)
+    start[first.index.to_numpy()] = first.to_numpy()
+    return float(spearmanr(cost, np.where(np.isinf(start), np.nanmax(np.r_[start[np.isfinite(start)], 0]) + 1,
+                                          start))[0])
+
+
+def _mean(values: np.ndarray) -> float:
+    """The mean of the non-NaN values (NaN if none), as pandas' mean."""
+    values = values[~np.isnan(values)]
+    return float(values.mean()) if values.size else math.nan
+
+
+def _min(values: np.ndarray) -> float:
+    values = values[~np.isnan(values)]
+    return float(values.min()) if values.size else math.nan
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and of the packages a run depends on."""
+    out = {"python": platform.python_version()}
+    for name in VERSIONED:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as strict JSON data: NumPy scalars unwrapped, NaN and infinities as null."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -1,0 +1,101 @@
+"""The package's architecture: no import circle, and the folders are its layers.
+
+Every import counts, those inside functions included (an import moved into a
+function hides a circle, it does not remove one); only imports under
+``if TYPE_CHECKING:`` are left out, since they never run.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "colony_abm"
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def _type_checking_lines(tree: ast.Module) -> set[int]:
+    lines: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for child in node.body:
+                lines.update(range(child.lineno, (child.end_lineno or child.lineno) + 1))
+    return lines
+
+
+def _resolve(importer: str, node: ast.ImportFrom) -> str:
+    if not node.level:
+        return node.module or ""
+    is_package = MODULES[importer].name == "__init__.py"
+    base = importer.split(".")[: len(importer.split(".")) - node.level + (1 if is_package else 0)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def imports_of(name: str) -> set[str]:
+    """The colony_abm modules that module ``name`` imports (a name imported from a package that
+    is itself a module counts as that module)."""
+    tree = ast.parse(MODULES[name].read_text())
+    skip = _type_checking_lines(tree)
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if getattr(node, "lineno", None) in skip:
+            continue
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            source = _resolve(name, node)
+            for alias in node.names:  # a submodule by name, else a name the package itself defines
+                sub = f"{source}.{alias.name}"
+                found.add(sub if sub in MODULES else source)
+    return {m for m in found if m in MODULES and m != name}
+
+
+def import_graph() -> nx.DiGraph:
+    graph = nx.DiGraph()
+    for name in MODULES:
+        graph.add_node(name)
+        graph.add_edges_from((name, target) for target in imports_of(name))
+    return graph
+
+
+def test_no_module_imports_itself_through_others():
+    cycles = list(nx.simple_cycles(import_graph()))
+    assert cycles == [], "import circles: " + "; ".join(" -> ".join([*c, c[0]]) for c in cycles[:5])
+
+
+def test_the_graph_sees_imports_inside_functions():
+    # run() imports the figures only when it writes them: that import must still count
+    assert "colony_abm.runs.figures" in imports_of("colony_abm.runs.simulation")
+
+
+LAYERS = [  # a package may import its own layer and those below it, never one above
+    {"colony_abm.errors", "colony_abm.runtime"},
+    {"colony_abm.config", "colony_abm.mechanisms", "colony_abm.core"},
+    {"colony_abm.theory"},
+    {"colony_abm.runs"},
+    {"colony_abm.batch", "colony_abm.stats", "colony_abm.viz", "colony_abm.report"},
+    {"colony_abm.commands"},
+]
+
+
+def _layer(module: str) -> int:
+    for depth, packages in enumerate(LAYERS):
+        if any(module == p or module.startswith(p + ".") for p in packages):
+            return depth
+    raise AssertionError(f"{module} belongs to no layer: add its package to LAYERS")
+
+
+@pytest.mark.parametrize("name", sorted(m for m in MODULES if m != "colony_abm"))
+def test_a_module_imports_nothing_from_a_layer_above_its_own(name):
+    above = sorted(t for t in imports_of(name) if t != "colony_abm" and _layer(t) > _layer(name))
+    assert above == [], f"{name} (layer {_layer(name)}) imports {above}"
