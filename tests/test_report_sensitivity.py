@@ -12,7 +12,7 @@ from test_prim import PLANTED, planted
 from test_sensitivity import FACTORS, analytic, ishigami
 
 from colony_abm.batch import design, sampling
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 from colony_abm.errors import ScenarioError
 from colony_abm.report.analyses.regions import FailureRegions
 from colony_abm.report.analyses.sensitivity import Sensitivity

@@ -109,7 +109,7 @@ def test_bad_tuning_files_are_one_line(tmp_path, extra, message):
     (synthetic_tune.TEXT.format(budget=400).replace("high = 0.7", "high = -0.7"), "high > low"),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, text, message):
-    from colony_abm.cli import main
+    from colony_abm.commands.main import main
 
     path = tmp_path / "bad.toml"
     path.write_text(text)
@@ -120,7 +120,7 @@ def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, text, mes
 
 
 def test_the_command_tunes_the_colony_and_its_report_has_the_section(tmp_path, capsys):
-    from colony_abm.cli import main
+    from colony_abm.commands.main import main
 
     path = tmp_path / "colony.toml"
     path.write_text('seed = 1\nreplicates = 2\nbudget = 6\nconfirm = 2\n[set]\n"time.horizon" = 200.0\n'

@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from colony_abm import limits
 from colony_abm.batch import sampling, seeds
 from colony_abm.errors import ScenarioError
+from colony_abm.runtime import limits
 
 KINDS = ("grid", "lhs", "sobol", *sampling.KINDS)
 Point = dict[str, Any]

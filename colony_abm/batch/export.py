@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from colony_abm import safe_io
 from colony_abm.batch.store import open_store
 from colony_abm.errors import ScenarioError
+from colony_abm.runtime import safe_io
 
 IDENTITY = ("run", "key", "t")
 RUN_COORDS = ("key", "replicate", "seed")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from colony_abm.scenario import Scenario
+from colony_abm.config import Scenario
 
 FAILED, SURVIVED = "failed", "survived"
 RUN_OUTPUTS = ("min_system_energy", "mean_system_energy", "forage_robot_seconds", "mean_n_active",

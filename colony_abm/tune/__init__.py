@@ -5,7 +5,7 @@ time into the store, ``evaluate`` runs a trial's colony runs, ``command`` is
 ``colony-abm tune``.
 """
 
-from colony_abm.tune.command import tune
+from colony_abm.tune.run import tune
 from colony_abm.tune.search import Trial, best
 from colony_abm.tune.spec import Tuning, load_tuning
 

@@ -6,7 +6,7 @@ from concurrent.futures import Executor
 
 from colony_abm.batch.experiment import Output, Run
 from colony_abm.batch.worker import Chunk, ChunkResult, run_chunk
-from colony_abm.scenario import Scenario
+from colony_abm.config import Scenario
 
 
 class ColonyEvaluator:

@@ -244,6 +244,6 @@ def _sampler(root_seed: int, number: int):
 
 
 def _deferred():
-    from colony_abm.interrupts import deferred
+    from colony_abm.runtime.interrupts import deferred
 
     return deferred()

@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from colony_abm import safe_io
-from colony_abm.batch import factors, outputs, regimes
+from colony_abm.batch import factors, outputs, regimes, sampling
+from colony_abm.config import Scenario, load
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import Scenario, load
+from colony_abm.runtime import safe_io
 
 TOP_KEYS = ("name", "scenario", "seed", "replicates", "budget", "confirm", "set", "parameters", "objective")
 TRIAL = "trial"
@@ -93,7 +93,7 @@ class Tuning:
     design_kind: str = "tune"
     common: tuple[str, ...] = ()
     plan: regimes.Plan = field(default_factory=regimes.Plan)
-    sensitivity: None = None
+    sensitivity: sampling.Spec | None = None  # a tuning is no sensitivity design
 
     @property
     def trials(self) -> int:
@@ -238,7 +238,7 @@ def _value(base: Scenario, name: str) -> Any:
     """The base scenario's value of a dotted key (``recruit.*`` from its single recruitment)."""
     if name.startswith(factors.RECRUIT_PREFIX):
         events = base.human.recruitments
-        return events[0][name.removeprefix(factors.RECRUIT_PREFIX)] if events else None
+        return getattr(events[0], name.removeprefix(factors.RECRUIT_PREFIX)) if events else None
     value: Any = base.to_dict()
     for part in name.split("."):
         value = value.get(part) if isinstance(value, Mapping) else None

@@ -89,7 +89,7 @@ class FailureRegions:
 
     def _figure(self, boxes: list[Box], limits: pd.DataFrame) -> Figure:
         fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
-        colours = plt.get_cmap("tab10").colors
+        colours = [plt.get_cmap("tab10")(i) for i in range(10)]
         for i, box in enumerate(boxes):
             t = box.trajectory
             axes[0].plot(t["coverage"], t["density"], marker=".", ms=3, lw=0.8, color=colours[i % 10],
