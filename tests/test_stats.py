@@ -95,6 +95,15 @@ def test_bootstrap_is_reproducible_by_seed_and_covers_the_truth():
     assert upper - lower == pytest.approx(2 * 1.96 * np.sqrt(2 / 200), rel=0.15)
 
 
+def test_bootstrap_of_an_empty_sample_is_no_estimate_and_no_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = bootstrap_ci((np.array([]), np.array([1.0, 2.0])), mean_difference, seed=0)
+    assert all(np.isnan(x) for x in out)
+
+
 # --- Firth's penalised logistic regression -------------------------------------------------------
 
 def _separated():

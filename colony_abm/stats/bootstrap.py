@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -12,9 +13,12 @@ def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable[..., float
     """(estimate, lower, upper) of ``statistic(*samples)``, each sample resampled independently.
 
     The generator is ``default_rng(SeedSequence(seed))``: the same seed gives the same interval.
+    An empty sample has no estimate: all three are NaN.
     """
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     arrays = [np.asarray(s, dtype=np.float64) for s in samples]
+    if any(a.size == 0 for a in arrays):
+        return math.nan, math.nan, math.nan
     estimate = float(statistic(*arrays))
     draws = np.empty(resamples)
     for b in range(resamples):
