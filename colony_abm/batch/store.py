@@ -35,11 +35,11 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import pandas as pd
 
-from colony_abm.batch import regimes
+from colony_abm.batch import regimes, sampling
 from colony_abm.batch.experiment import Experiment
 from colony_abm.batch.worker import IDENTITY, ChunkResult
 from colony_abm.errors import ScenarioError
@@ -51,6 +51,41 @@ MANIFEST = "manifest.json"
 TABLES = ("summary", "errors", "timeseries")
 TMP = ".tmp"
 LOCK = ".lock"
+
+
+class Recorded(Protocol):
+    """What a store records of the work it holds: an Experiment, or a tuning (colony_abm.tune)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def design_kind(self) -> str: ...
+
+    @property
+    def replicates(self) -> int: ...
+
+    @property
+    def seed(self) -> int: ...
+
+    @property
+    def common(self) -> tuple[str, ...]: ...
+
+    @property
+    def plan(self) -> regimes.Plan: ...
+
+    @property
+    def sensitivity(self) -> sampling.Spec | None: ...
+
+    @property
+    def base(self) -> Any: ...
+
+    @property
+    def factor_names(self) -> list[str]: ...
+
+    def fingerprint(self) -> str: ...
+
+    def __len__(self) -> int: ...
 
 
 class Store:
@@ -92,7 +127,7 @@ class Store:
                     safe_io.refuse_symlink(entry, "--out")
 
     @classmethod
-    def prepare(cls, folder: str | Path, experiment: Experiment, resume: bool) -> Store:
+    def prepare(cls, folder: str | Path, experiment: Recorded, resume: bool) -> Store:
         """The store to write ``experiment`` into; refuse to mix two experiments or runs."""
         folder = Path(folder)
         safe_io.check_creatable(folder, "--out")
@@ -131,7 +166,9 @@ class Store:
                           "wall_seconds": 0.0, "parts": []}
         if experiment.common:
             store.manifest["common_random_numbers"] = list(experiment.common)
-        if experiment.plan.regimes:
+        if experiment.sensitivity is not None:
+            store.manifest["sensitivity"] = experiment.sensitivity.to_dict()
+        if isinstance(experiment, Experiment) and experiment.plan.regimes:
             store.manifest["regimes"] = regimes.provenance(experiment.plan.regimes, _mechanisms(experiment))
         store._write_manifest()
         return store
