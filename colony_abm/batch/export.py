@@ -35,12 +35,13 @@ from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
 
 IDENTITY = ("run", "key", "t")
+INSTALL = "pip install 'colony_abm[export]'"
 RUN_COORDS = ("key", "replicate", "seed")
 
 
 def to_dataset(folder: str | Path):
     """The store's time series as an ``xarray.Dataset`` with dimensions (run, time)."""
-    import xarray as xr
+    xr = _xarray()
 
     store = open_store(folder)
     series = store.timeseries()
@@ -93,3 +94,12 @@ def to_netcdf(folder: str | Path, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     safe_io.atomic_write(path, lambda tmp: dataset.to_netcdf(tmp, engine="netcdf4", format="NETCDF4"), "--netcdf")
     return path
+
+
+def _xarray() -> Any:
+    """xarray, an optional dependency (the ``export`` extra, with netCDF4)."""
+    try:
+        import xarray
+    except ImportError:
+        raise ScenarioError(f"export: needs xarray and netCDF4 ({INSTALL})") from None
+    return xarray
