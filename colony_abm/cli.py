@@ -35,14 +35,18 @@ def _parser() -> argparse.ArgumentParser:
         description="Multi-robot task allocation as an ecological agent-based model.")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate one replicate and write its tables and figures")
-    run.add_argument("scenario", help="a preset name (e.g. paper) or a scenario TOML file")
-    run.add_argument("--seed", type=int, default=0, help="root seed of the run (default 0)")
+    run.add_argument("scenario", nargs="?", default=None,
+                     help="a preset name (e.g. paper) or a scenario TOML file")
+    run.add_argument("--seed", type=int, default=None, help="root seed of the run (default 0)")
     run.add_argument("--out", type=Path, default=None,
                      help="output folder (default results/run-SCENARIO-seedN)")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario value, e.g. --set arena.radius=40 (repeatable)")
     run.add_argument("--no-figures", action="store_true", help="write the tables only")
     run.add_argument("--force", action="store_true", help="replace a non-empty --out folder whole")
+    run.add_argument("--from-store", type=Path, default=None, metavar="RESULTS",
+                     help="replay a run of a batch folder instead (with --run; see docs/viewer.md)")
+    run.add_argument("--run", default=None, metavar="KEY", help="with --from-store: a run number or key")
     sub.add_parser("presets", help="list the scenario presets")
     sub.add_parser("mechanisms", help="list the allocation mechanisms")
     batch_command.add_parser(sub)
@@ -109,6 +113,15 @@ def _dispatch(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from colony_abm.scenario import load, parse_override
 
+    if args.from_store is not None or args.run is not None:
+        from colony_abm import replay_command
+
+        if args.from_store is None:
+            raise ScenarioError("--run: only with --from-store RESULTS")
+        return replay_command.run_from_store(args)
+    if args.scenario is None:
+        raise ScenarioError("run: give a SCENARIO (a preset or a TOML file), or --from-store RESULTS --run KEY")
+    args.seed = 0 if args.seed is None else args.seed
     overrides = dict(parse_override(item) for item in args.overrides)
     scenario = load(args.scenario, overrides)
     if args.seed < 0:

@@ -127,6 +127,7 @@ class Store:
                           "fingerprint": experiment.fingerprint(), "runs": len(experiment),
                           "factors": experiment.factor_names, "design": experiment.design_kind,
                           "replicates": experiment.replicates, "seed": experiment.seed,
+                          "output": {"timeseries": experiment.output.timeseries, "every": experiment.output.every},
                           "versions": versions(), "base_scenario": experiment.base.to_dict(),
                           "wall_seconds": 0.0, "parts": []}
         if experiment.common:
@@ -207,6 +208,15 @@ class Store:
     def table(self, name: str) -> pd.DataFrame:
         """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
         frames = [_read_part(p) for p in self._parts(name)]
+        frames = [f for f in frames if len(f)]
+        if not frames:
+            return pd.DataFrame(columns=list(IDENTITY))
+        sort = ["run", "t"] if name == "timeseries" else ["run"]
+        return pd.concat(frames, ignore_index=True).sort_values(sort, kind="stable").reset_index(drop=True)
+
+    def rows(self, name: str, key: str) -> pd.DataFrame:
+        """The committed rows of table ``name`` for the run ``key`` (a Parquet filter: nothing else is read)."""
+        frames = [pd.read_parquet(p, filters=[("key", "==", key)]) for p in self._parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))

@@ -87,7 +87,7 @@ def _run_all(chunk: Chunk, result: ChunkResult) -> None:
                                   "traceback": traceback.format_exc()})
             continue
         row = {**identity, **flat(outcome.summary)}
-        series = _timeseries(run, outcome.timeseries, chunk.output) if chunk.output.keeps_timeseries() else None
+        series = kept_timeseries(run, outcome.timeseries, chunk.output) if chunk.output.keeps_timeseries() else None
         result.rows.append(row)
         if series is not None:
             result.timeseries.append(series)
@@ -119,8 +119,8 @@ def flat(summary: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _timeseries(run: Run, ts: pd.DataFrame, output: Output) -> pd.DataFrame:
-    """The run's timeseries (every ``output.every``-th step, and the last one), keyed."""
+def kept_timeseries(run: Run, ts: pd.DataFrame, output: Output) -> pd.DataFrame:
+    """The run's timeseries as the store keeps it (every ``output.every``-th step, and the last one), keyed."""
     if output.timeseries == "decimated" and output.every > 1:
         keep = np.zeros(len(ts), dtype=bool)
         keep[:: output.every] = True
