@@ -162,3 +162,35 @@ def test_the_time_plots_zoom_out_in_steps_to_the_horizon():
 
 def test_n_cannot_go_below_the_robots_the_scenario_recruits(paper):
     assert model_params(paper)["N"]["min"] == 6
+
+
+def test_clicks_while_playing_return_at_once_and_time_keeps_moving(paper):
+    # Issue 18's stall: a click rendered in its own thread while the play thread marked a new pass
+    # during each of them, until reacton gave up ("Too many renders"), 17 s later (colony_abm.viz.pacing)
+    import time
+
+    endless = paper.replace({"human.recruitments": []})
+
+    @solara.component
+    def App():
+        with solara.AppLayout():
+            ColonyPage(endless)
+
+    _, rc = solara.render(App(), handle_error=False)
+    rc.find(v.Slider, label="robots to take (k)").widget.v_model = 0
+    click(rc, "▶")
+    try:
+        slowest = 0.0
+        for delay in [0.05, 0.11, 0.17, 0.23, 0.29] * 4:  # into the play thread's sleep and its renders
+            time.sleep(delay)
+            start = time.perf_counter()
+            click(rc, "Recruit 0 now")
+            slowest = max(slowest, time.perf_counter() - start)
+        before = float(line(rc, "t =").split()[2])
+        time.sleep(1.5)
+        assert float(line(rc, "t =").split()[2]) > before
+        assert slowest < 5.0
+    finally:
+        click(rc, "❚❚")
+        time.sleep(0.3)
+        rc.close()

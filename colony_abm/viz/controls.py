@@ -22,6 +22,7 @@ from colony_abm.mechanisms import registry
 from colony_abm.model import ColonyModel
 from colony_abm.recording import Snapshot
 from colony_abm.scenario import Scenario
+from colony_abm.viz import pacing
 
 
 class ViewedColony(ColonyModel):
@@ -33,13 +34,19 @@ class ViewedColony(ColonyModel):
     """
 
     def __init__(self, scenario: Scenario, N: int | None = None, seed: int | str = 0,
-                 mechanism: str | None = None, **kwargs: float) -> None:
+                 mechanism: str | None = None, render_lock: pacing.RenderLock | None = None,
+                 **kwargs: float) -> None:
         # Mesa's parameter check accepts extra keywords only under the name "kwargs".
         self.lock = threading.RLock()
+        self.render_lock = render_lock
         super().__init__(scenario.replace(overrides(scenario, N, mechanism, kwargs)), seed=_seed(seed))
 
     def step(self) -> None:
-        """One step (see :meth:`ColonyModel.step`), under the lock."""
+        """One step (see :meth:`ColonyModel.step`), under the lock, once no other thread renders the page.
+
+        See :mod:`colony_abm.viz.pacing`: without the wait, a click while playing can stall the page.
+        """
+        pacing.wait_for_render(self.render_lock)
         with self.lock:
             super().step()
 
@@ -94,12 +101,13 @@ def numeric_parameters(name: str) -> dict[str, float]:
             and math.isfinite(getattr(mechanism, f.name))}
 
 
-def model_params(scenario: Scenario, seed: int = 0) -> dict[str, Any]:
-    """SolaraViz ``model_params``: the fixed scenario, then one input per control."""
+def model_params(scenario: Scenario, seed: int = 0, render_lock: pacing.RenderLock | None = None) -> dict[str, Any]:
+    """SolaraViz ``model_params``: the fixed scenario (and page's render lock), then one input per control."""
     floor = max(1, sum(r["count"] for r in scenario.human.recruitments))
     n = scenario.robots.count
     out: dict[str, Any] = {
         "scenario": scenario,
+        "render_lock": render_lock,
         "N": {"type": "SliderInt", "label": "robots N", "value": n, "min": floor,
               "max": max(48, 2 * n), "step": 1},
         "seed": {"type": "InputText", "label": "seed", "value": str(seed)},

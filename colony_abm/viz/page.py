@@ -17,6 +17,7 @@ from mesa.visualization.utils import force_update, update_counter
 
 from colony_abm.figures import draw_arena, draw_energy, draw_robots
 from colony_abm.scenario import RECRUIT_CHOICES, Scenario
+from colony_abm.viz import pacing
 from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params
 
 PLAY_INTERVAL_MS = 50  # a pause between steps while playing, so that a slow browser keeps up
@@ -141,7 +142,8 @@ def RecruitCard(model: solara.Reactive[ViewedColony]):
 @solara.component
 def ColonyPage(scenario: Scenario, seed: int = 0):
     """The whole page for ``scenario``: SolaraViz with the colony's views and cards."""
-    params = solara.use_memo(lambda: model_params(scenario, seed), [])
+    lock = pacing.render_lock()
+    params = solara.use_memo(lambda: model_params(scenario, seed, lock), [])
     first = solara.use_memo(lambda: ViewedColony(**initial_kwargs(params)), [])
     model = solara.use_reactive(first)
     with solara.Sidebar():
