@@ -25,7 +25,8 @@ def test_the_viz_settings_reach_the_page(monkeypatch):
 
     from colony_abm.viz import app, commands
 
-    monkeypatch.setenv(app.ENV_VAR, "{}")  # restored after the test; run_viz sets it
+    for name in (app.ENV_VAR, "PYTHONWARNINGS", "SOLARA_CHECK_HOOKS"):  # restored after the test; run_viz sets them
+        monkeypatch.setenv(name, "")
     launched = {}
     monkeypatch.setattr(commands.os, "execv", lambda path, argv: launched.update(argv=argv))
     assert main(["viz", "paper", "--port", "8899", "--seed", "3", "--set", "robots.count=20"]) == 0

@@ -91,9 +91,15 @@ def test_starting_it_turns_solaras_version_check_and_telemetry_off(monkeypatch):
     launched = {}
     monkeypatch.setattr("colony_abm.viz.commands.os.execv", lambda path, argv: launched.update(argv=argv))
     monkeypatch.delenv("SOLARA_TELEMETRY_MIXPANEL_ENABLE", raising=False)
+    monkeypatch.delenv("SOLARA_CHECK_HOOKS", raising=False)
+    monkeypatch.setenv("PYTHONWARNINGS", "error::DeprecationWarning")
     assert main(["viz", "paper", "--port", str(free_port())]) == 0
     assert "--no-check-version" in launched["argv"]
     assert os.environ["SOLARA_TELEMETRY_MIXPANEL_ENABLE"] == "False"
+    # and quiet: no check of Mesa's hooks, no cookie warning on each page load; the user's filters kept
+    assert os.environ["SOLARA_CHECK_HOOKS"] == "off"
+    assert os.environ["PYTHONWARNINGS"] == (
+        "error::DeprecationWarning,ignore:Cookies with samesite=none require https:UserWarning")
 
 
 def test_a_port_in_use_is_one_line_and_exit_2_before_solara_starts(capsys, monkeypatch):

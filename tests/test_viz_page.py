@@ -15,7 +15,14 @@ from colony_abm import figures
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
 from colony_abm.viz import page
-from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params, numeric_parameters
+from colony_abm.viz.controls import (
+    Choices,
+    ViewedColony,
+    initial_kwargs,
+    model_params,
+    numeric_parameters,
+    slider_range,
+)
 from colony_abm.viz.page import ColonyPage
 
 
@@ -41,6 +48,13 @@ def line(rc, start: str) -> str:
     return next(s for s in status(rc) if s.startswith(start))
 
 
+def slider(rc, prefix: str):
+    """The one slider whose label (which shows its value) starts with ``prefix``."""
+    found = [s for s in rc.find(v.Slider) if s.widget.label.startswith(prefix)]
+    assert len(found) == 1, [s.widget.label for s in rc.find(v.Slider)]
+    return found[0].widget
+
+
 def click(rc, label: str) -> None:
     rc.find(v.Btn, children=[label]).assert_single()
     rc.find(v.Btn, children=[label]).widget.click()
@@ -51,8 +65,10 @@ def test_the_page_has_the_controls_the_views_and_the_cards(rendered):
     assert {"Reset", "▶", "Step", "Recruit 6 now"} <= labels
     assert len(rendered.find(ipywidgets.Image)) == 2  # the arena; energy and robots
     sliders = {s.widget.label for s in rendered.find(v.Slider)}
-    assert {"robots N", "cost (negative_feedback)", "kappa (negative_feedback)",
-            "lambda (negative_feedback)", "robots to take (k)"} <= sliders
+    # each slider says its value; only the chosen mechanism's parameters are listed
+    assert {"robots N = 12", "cost = 1", "kappa = 0.25", "lambda = 5.5", "robots to take k = 6"} <= sliders
+    assert not [label for label in sliders if label.startswith(("gamma", "sigma", "shift"))]
+    assert not rendered.find(v.Tab)  # no "Page 0" tab
     assert line(rendered, "t =") == "t = 0.0 s of 300 s (not started)"
     assert line(rendered, "robots present") == "robots present: 12"
 
@@ -67,7 +83,7 @@ def test_step_advances_the_simpy_clock_by_one_step(rendered):
 
 
 def test_recruit_takes_k_robots_at_the_next_step(rendered):
-    rendered.find(v.Slider, label="robots to take (k)").widget.v_model = 4
+    slider(rendered, "robots to take k").v_model = 4
     click(rendered, "Step")
     click(rendered, "Recruit 4 now")
     message = rendered.find(v.Html, class_="colony-recruit-message").widget.children[0]
@@ -79,7 +95,7 @@ def test_recruit_takes_k_robots_at_the_next_step(rendered):
 
 def test_reset_builds_a_new_model_from_the_parameters(rendered):
     click(rendered, "Step")
-    rendered.find(v.Slider, label="robots N").widget.v_model = 20
+    slider(rendered, "robots N").v_model = 20
     click(rendered, "Reset")
     assert line(rendered, "t =") == "t = 0.0 s of 300 s (not started)"
     assert line(rendered, "robots present") == "robots present: 20"
@@ -88,7 +104,8 @@ def test_reset_builds_a_new_model_from_the_parameters(rendered):
 def test_mechanism_parameters_reach_the_model(rendered):
     click(rendered, "Step")
     before = line(rendered, "active")
-    rendered.find(v.Slider, label="lambda (negative_feedback)").widget.v_model = 20.0
+    slider(rendered, "lambda").v_model = 20.0
+    assert slider(rendered, "lambda").label == "lambda = 20"
     click(rendered, "Reset")
     click(rendered, "Step")
     assert line(rendered, "active") != before  # a larger lambda, a larger n*
@@ -106,7 +123,7 @@ def test_a_run_that_ends_says_so_and_stops_the_buttons(paper):
     _, rc = solara.render(App(), handle_error=False)
     for _ in range(6):
         click(rc, "Step")
-    assert line(rc, "the colony") == "the colony failed at t = 11.0 s"
+    assert line(rc, "the colony") == "the colony failed at t = 11.00 s"
     assert rc.find(v.Btn, children=["Step"]).widget.disabled
     assert rc.find(v.Btn, children=["Recruit 6 now"]).widget.disabled
     rc.close()
@@ -137,13 +154,27 @@ def test_the_page_draws_with_the_snapshot_figures_functions():
 
 @pytest.mark.parametrize("name", registry.names())
 def test_every_registered_mechanism_gets_its_numeric_parameters_as_inputs(paper, name):
-    params = model_params(paper)
-    assert name in params["mechanism"]["values"]
-    for param, value in numeric_parameters(name).items():
-        spec = params[f"{name}.{param}"]
-        assert spec["min"] <= value <= spec["max"]
-    model = ViewedColony(**{**initial_kwargs(params), "mechanism": name})
+    choices = Choices.of(paper)
+    assert set(choices.params[name]) == set(numeric_parameters(name))
+    for value in choices.params[name].values():
+        low, high, _ = slider_range(value)
+        assert low <= value <= high
+    choices.mechanism = name
+    model = ViewedColony(**initial_kwargs(model_params(paper, choices=choices)))
     assert model.scenario.mechanism.name == name
+
+
+def test_choosing_a_mechanism_lists_its_parameters_only_and_reset_runs_it(rendered):
+    rendered.find(v.Select, label="mechanism").widget.v_model = "response_threshold"
+    labels = {s.widget.label.split(" = ")[0] for s in rendered.find(v.Slider)}
+    assert labels - {"Play Interval (ms)", "Render Interval (steps)", "robots N", "robots to take k"} == {
+        "low", "high", "shift"}
+    assert line(rendered, "mechanism") == "mechanism: negative_feedback (cost=1, kappa=0.25, lambda=5.5)"
+    slider(rendered, "shift").v_model = 0.1
+    click(rendered, "Reset")
+    click(rendered, "Step")
+    assert line(rendered, "t =") == "t = 2.0 s of 300 s"
+    assert line(rendered, "mechanism") == "mechanism: response_threshold (high=0.7, low=0.3, shift=0.1)"
 
 
 def test_the_page_model_takes_the_inputs_and_rejects_a_bad_seed(paper):
@@ -161,7 +192,7 @@ def test_the_time_plots_zoom_out_in_steps_to_the_horizon():
 
 
 def test_n_cannot_go_below_the_robots_the_scenario_recruits(paper):
-    assert model_params(paper)["N"]["min"] == 6
+    assert Choices.of(paper).n_range()[0] == 6
 
 
 def test_clicks_while_playing_return_at_once_and_time_keeps_moving(paper):
@@ -177,7 +208,7 @@ def test_clicks_while_playing_return_at_once_and_time_keeps_moving(paper):
             ColonyPage(endless)
 
     _, rc = solara.render(App(), handle_error=False)
-    rc.find(v.Slider, label="robots to take (k)").widget.v_model = 0
+    slider(rc, "robots to take k").v_model = 0
     click(rc, "▶")
     try:
         slowest = 0.0

@@ -70,12 +70,14 @@ def run_viz(args: argparse.Namespace) -> int:
     _, overrides = _scenario(args)
     if not 0 < args.port < 65536:
         raise ScenarioError(f"--port: must be in 1..65535, got {args.port}")
+    from colony_abm.viz import serving
+
+    os.environ.update(serving.quiet_env(dict(os.environ)))  # before solara is imported: it reads them then
     try:
         import mesa.visualization  # noqa: F401
         import solara  # noqa: F401
     except ImportError as exc:
         raise ScenarioError(f"viz needs the viz extra (pip install 'colony_abm[viz]'): {exc}") from None
-    from colony_abm.viz import serving
     from colony_abm.viz.app import ENV_VAR
 
     serving.check_port_free(args.host, args.port)
@@ -84,7 +86,6 @@ def run_viz(args: argparse.Namespace) -> int:
               f"it has no authentication", file=sys.stderr, flush=True)
     settings = {"scenario": str(args.scenario), "overrides": overrides, "seed": args.seed}
     os.environ[ENV_VAR] = json.dumps(settings)
-    os.environ.update(serving.OFFLINE_ENV)
     print(f"colony-abm viz: serving http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
     command = [sys.executable, "-m", "solara", "run", "colony_abm.viz.app", "--production",
                "--no-open", "--no-check-version", "--host", args.host, "--port", str(args.port)]

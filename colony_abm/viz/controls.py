@@ -1,11 +1,13 @@
 """The page's model parameters, and the model Mesa builds from them.
 
-SolaraViz re-creates the model on Reset as ``type(model)(**parameters)``, so
-the parameters the page offers (N, seed, mechanism and each registered
-mechanism's numeric parameters) are keyword arguments of
-:class:`ViewedColony`, which turns them into scenario overrides. A
-mechanism parameter is keyed ``"<mechanism>.<parameter>"``; only those of
-the chosen mechanism are used.
+SolaraViz re-creates the model on Reset as ``type(model)(**parameters)``.
+Its own parameters card holds only the seed; the robot count, the mechanism
+and the chosen mechanism's numeric parameters live in a :class:`Choices`
+object, passed as a fixed parameter, which the page's card edits (so that
+the card lists only the chosen mechanism's parameters, with their values)
+and which :class:`ViewedColony` reads when it is built. A mechanism
+parameter is keyed ``"<mechanism>.<parameter>"`` for a direct call;
+only those of the chosen mechanism are used.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
+from dataclasses import dataclass, field
 from typing import Any
 
 import pandas as pd
@@ -35,10 +38,12 @@ class ViewedColony(ColonyModel):
 
     def __init__(self, scenario: Scenario, N: int | None = None, seed: int | str = 0,
                  mechanism: str | None = None, render_lock: pacing.RenderLock | None = None,
-                 **kwargs: float) -> None:
+                 choices: Choices | None = None, **kwargs: float) -> None:
         # Mesa's parameter check accepts extra keywords only under the name "kwargs".
         self.lock = threading.RLock()
         self.render_lock = render_lock
+        if choices is not None:
+            N, mechanism, kwargs = choices.N, choices.mechanism, choices.keyed()
         super().__init__(scenario.replace(overrides(scenario, N, mechanism, kwargs)), seed=_seed(seed))
 
     def step(self) -> None:
@@ -101,28 +106,55 @@ def numeric_parameters(name: str) -> dict[str, float]:
             and math.isfinite(getattr(mechanism, f.name))}
 
 
-def model_params(scenario: Scenario, seed: int = 0, render_lock: pacing.RenderLock | None = None) -> dict[str, Any]:
-    """SolaraViz ``model_params``: the fixed scenario (and page's render lock), then one input per control."""
-    floor = max(1, sum(r["count"] for r in scenario.human.recruitments))
-    n = scenario.robots.count
-    out: dict[str, Any] = {
+@dataclass
+class Choices:
+    """What the page's card has chosen: robots N, the mechanism, and every mechanism's parameter values.
+
+    A mechanism's values start at its defaults (the scenario's, for the
+    scenario's mechanism) and are kept when another is chosen and back.
+    """
+
+    N: int
+    mechanism: str
+    params: dict[str, dict[str, float]] = field(default_factory=dict)
+    floor: int = 1  # the fewest robots N may be: those the scenario's recruitments take
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> Choices:
+        """The scenario's own values."""
+        params = {}
+        for name in registry.names():
+            values = numeric_parameters(name)
+            if name == scenario.mechanism.name:
+                values.update({k: v for k, v in scenario.mechanism.params.items() if k in values})
+            params[name] = {k: float(v) for k, v in values.items()}
+        floor = max(1, sum(r["count"] for r in scenario.human.recruitments))
+        return cls(scenario.robots.count, scenario.mechanism.name, params, floor)
+
+    def keyed(self) -> dict[str, float]:
+        """The chosen mechanism's values keyed ``"<mechanism>.<parameter>"`` (see :func:`overrides`)."""
+        return {f"{self.mechanism}.{k}": v for k, v in self.params.get(self.mechanism, {}).items()}
+
+    def n_range(self) -> tuple[int, int]:
+        """The robot count slider's range."""
+        return self.floor, max(48, 2 * self.N)
+
+
+def slider_range(value: float) -> tuple[float, float, float]:
+    """A parameter slider's (min, max, step): 0 to a round number about 4 x the default."""
+    top = _nice_ceiling(4.0 * abs(value)) if value else 1.0
+    return 0.0, top, top / 100
+
+
+def model_params(scenario: Scenario, seed: int = 0, render_lock: pacing.RenderLock | None = None,
+                 choices: Choices | None = None) -> dict[str, Any]:
+    """SolaraViz ``model_params``: the fixed scenario, render lock and choices, then the seed's input."""
+    return {
         "scenario": scenario,
         "render_lock": render_lock,
-        "N": {"type": "SliderInt", "label": "robots N", "value": n, "min": floor,
-              "max": max(48, 2 * n), "step": 1},
+        "choices": choices or Choices.of(scenario),
         "seed": {"type": "InputText", "label": "seed", "value": str(seed)},
-        "mechanism": {"type": "Select", "label": "mechanism", "value": scenario.mechanism.name,
-                      "values": registry.names()},
     }
-    for name in registry.names():
-        values = numeric_parameters(name)
-        if name == scenario.mechanism.name:
-            values.update({k: v for k, v in scenario.mechanism.params.items() if k in values})
-        for param, value in values.items():
-            top = _nice_ceiling(4.0 * abs(value)) if value else 1.0
-            out[f"{name}.{param}"] = {"type": "SliderFloat", "label": f"{param} ({name})",
-                                      "value": float(value), "min": 0.0, "max": top, "step": top / 100}
-    return out
 
 
 def initial_kwargs(params: dict[str, Any]) -> dict[str, Any]:

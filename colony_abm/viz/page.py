@@ -10,15 +10,26 @@ is its count of ``step()`` calls (a Step press makes "render interval" of them).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import solara
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from mesa.visualization import SolaraViz
 from mesa.visualization.utils import force_update, update_counter
 
 from colony_abm.figures import draw_arena, draw_energy, draw_robots
+from colony_abm.mechanisms import registry
 from colony_abm.scenario import RECRUIT_CHOICES, Scenario
 from colony_abm.viz import pacing
-from colony_abm.viz.controls import ViewedColony, initial_kwargs, model_params
+from colony_abm.viz.controls import (
+    Choices,
+    ViewedColony,
+    initial_kwargs,
+    model_params,
+    numeric_parameters,
+    slider_range,
+)
 
 PLAY_INTERVAL_MS = 50  # a pause between steps while playing, so that a slow browser keeps up
 RENDER_INTERVAL = 2  # steps per picture while playing (Mesa's slider changes it)
@@ -26,6 +37,7 @@ PLOT_EVERY = 10  # the time plots are redrawn every this many steps (1800 s over
 ARENA_SIZE = (6.2, 6.2)
 PLOTS_SIZE = (7.0, 6.2)
 DPI = 80
+FAILURE_COLOUR = "#8e44ad"
 
 
 def arena_figure(model: ViewedColony) -> Figure:
@@ -37,17 +49,44 @@ def arena_figure(model: ViewedColony) -> Figure:
     return fig
 
 
-def plots_figure(model: ViewedColony) -> Figure:
-    """Energy and robots over time so far, drawn by ``draw_energy`` and ``draw_robots``."""
+@dataclass(frozen=True)
+class Marks:
+    """What a replay knows before it is played: the stored run's recruitments and failure."""
+
+    recruitments: tuple[float, ...] = ()
+    failure_time: float | None = None
+    failure_kind: str | None = None
+
+    def draw(self, ax: Axes) -> None:
+        """The failure instant as a dash-dotted line, labelled with its time and attributed cause."""
+        if self.failure_time is not None:
+            cause = f" ({self.failure_kind})" if self.failure_kind else ""
+            ax.axvline(self.failure_time, color=FAILURE_COLOUR, lw=1.8, ls="-.",
+                       label=f"failure at {self.failure_time:.2f} s{cause}")
+
+
+def plots_figure(model: ViewedColony, marks: Marks | None = None) -> Figure:
+    """Energy and robots over time so far, drawn by ``draw_energy`` and ``draw_robots``.
+
+    With ``marks`` (a replay) the stored recruitments and failure are drawn from
+    the start, and the time axis spans the whole stored run.
+    """
     _, ts, recruits = model.view()
     fig = Figure(figsize=PLOTS_SIZE, dpi=DPI)
     fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95, hspace=0.15)
     energy, robots = fig.subplots(2, 1, sharex=True)
-    draw_energy(energy, ts, recruits)
-    draw_robots(robots, ts, recruits)
+    shown = sorted(set(recruits) | set(marks.recruitments)) if marks else recruits
+    draw_energy(energy, ts, shown)
+    draw_robots(robots, ts, shown)
     energy.set_xlabel("")
     s = model.scenario
-    energy.set_xlim(0.0, time_window(float(ts["t"].iloc[-1]) if len(ts) else 0.0, s.time.horizon))
+    if marks is not None:
+        for ax in (energy, robots):
+            marks.draw(ax)
+        end = marks.failure_time if marks.failure_time is not None else s.time.horizon
+        energy.set_xlim(0.0, min(s.time.horizon, 1.05 * end))
+    else:
+        energy.set_xlim(0.0, time_window(float(ts["t"].iloc[-1]) if len(ts) else 0.0, s.time.horizon))
     energy.set_ylim(min(0.0, *ts["system_energy"]) if len(ts) else 0.0, s.energy.capacity)
     robots.set_ylim(0.0, s.robots.count + 0.5)
     for ax in (energy, robots):
@@ -73,26 +112,36 @@ def ArenaView(model: ViewedColony):
 
 
 @solara.component
-def PlotsView(model: ViewedColony):
+def PlotsView(model: ViewedColony, marks: Marks | None = None):
     """Colony and system energy; robots active against n* and robots present.
 
     Redrawn every PLOT_EVERY steps, and whenever the run ends or robots are
     recruited, so that drawing the history does not slow the arena down.
     """
     update_counter.get()
-    key = (model, model.current_step // PLOT_EVERY, model.running, model.n_present)
-    figure = solara.use_memo(lambda: plots_figure(model), key)
+    key = (model, model.current_step // PLOT_EVERY, model.running, model.n_present, marks)
+    figure = solara.use_memo(lambda: plots_figure(model, marks), key)
     with solara.Div(classes=["colony-plots"]) as view:
         solara.FigureMatplotlib(figure, format="png", dependencies=key)
     return view
 
 
+@solara.component
+def Views(model: ViewedColony, marks: Marks | None = None):
+    """The arena beside the plots (laid out here: SolaraViz's tabs would say "Page 0")."""
+    with solara.Row(classes=["colony-views"], style={"flex-wrap": "wrap"}):
+        ArenaView(model)
+        PlotsView(model, marks)
+
+
 def status_lines(model: ViewedColony) -> list[str]:
     """The colony now, in words (the clock is SimPy's)."""
     _, ts, _ = model.view()
+    m = model.scenario.mechanism
+    mechanism = f"mechanism: {m.name} ({', '.join(f'{k}={v:g}' for k, v in sorted(m.params.items()))})"
     if not len(ts):
         return [f"t = 0.0 s of {model.scenario.time.horizon:g} s (not started)",
-                f"robots present: {model.n_present}"]
+                f"robots present: {model.n_present}", mechanism]
     row = ts.iloc[-1]
     lines = [
         f"t = {row['t']:.1f} s of {model.scenario.time.horizon:g} s",
@@ -100,9 +149,10 @@ def status_lines(model: ViewedColony) -> list[str]:
         f"robots present: {int(row['n_present'])}",
         f"active: {int(row['n_active'])} (Forage {int(row['n_forage'])}, Return {int(row['n_return'])}), "
         f"n* = {row['n_star']:.2f}",
+        mechanism,
     ]
     if model.failure_time is not None:
-        lines.append(f"the colony failed at t = {model.failure_time:.1f} s")
+        lines.append(f"the colony failed at t = {model.failure_time:.2f} s")
     elif not model.running:
         lines.append("the colony survived to the horizon")
     return lines
@@ -131,7 +181,8 @@ def RecruitCard(model: solara.Reactive[ViewedColony]):
         force_update()
 
     with solara.Card("Human: recruit robots now"):
-        solara.SliderInt("robots to take (k)", value=count, min=0, max=model.value.scenario.robots.count)
+        solara.SliderInt(f"robots to take k = {count.value}", value=count, min=0,
+                         max=model.value.scenario.robots.count)
         solara.Select("which robots", value=choice, values=[c for c in RECRUIT_CHOICES if c != "ids"])
         solara.Button(f"Recruit {count.value} now", color="primary", on_click=recruit,
                       disabled=not model.value.running)
@@ -140,15 +191,52 @@ def RecruitCard(model: solara.Reactive[ViewedColony]):
 
 
 @solara.component
+def ChoicesCard(choices: Choices):
+    """Robots N, the mechanism and the chosen mechanism's parameters, each with its value (Reset applies them)."""
+    n = solara.use_reactive(choices.N)
+    mechanism = solara.use_reactive(choices.mechanism)
+    values = solara.use_reactive(choices.params)
+
+    def set_n(value: int) -> None:
+        choices.N = int(value)
+        n.set(int(value))
+
+    def set_mechanism(name: str) -> None:
+        choices.mechanism = name
+        mechanism.set(name)
+
+    def set_param(name: str, value: float) -> None:
+        choices.params = {**choices.params, mechanism.value: {**choices.params[mechanism.value], name: value}}
+        values.set(choices.params)
+
+    low, high = choices.n_range()
+    with solara.Card("Colony and mechanism (Reset applies)"):
+        solara.SliderInt(f"robots N = {n.value}", value=n.value, on_value=set_n, min=low, max=high)
+        solara.Select("mechanism", value=mechanism.value, values=registry.names(), on_value=set_mechanism)
+        for param, value in values.value[mechanism.value].items():
+            low, top, step = slider_range(numeric_parameters(mechanism.value)[param] or value)
+            solara.SliderFloat(f"{param} = {value:g}", value=value, min=low, max=max(top, value), step=step,
+                               on_value=lambda v, p=param: set_param(p, float(v)))
+
+
+@solara.component
 def ColonyPage(scenario: Scenario, seed: int = 0):
     """The whole page for ``scenario``: SolaraViz with the colony's views and cards."""
     lock = pacing.render_lock()
-    params = solara.use_memo(lambda: model_params(scenario, seed, lock), [])
+    choices = solara.use_memo(lambda: Choices.of(scenario), [])
+    params = solara.use_memo(lambda: model_params(scenario, seed, lock, choices), [])
     first = solara.use_memo(lambda: ViewedColony(**initial_kwargs(params)), [])
     model = solara.use_reactive(first)
+    solara.Title(page_title(scenario))
     with solara.Sidebar():
         StatusCard(model)
         RecruitCard(model)
-    SolaraViz(model, components=[ArenaView, PlotsView], model_params=params,
-              name=f"colony_abm: {scenario.name}", play_interval=PLAY_INTERVAL_MS,
-              render_interval=RENDER_INTERVAL)
+        ChoicesCard(choices)
+    SolaraViz(model, components=[], model_params=params, name=page_title(scenario),
+              play_interval=PLAY_INTERVAL_MS, render_interval=RENDER_INTERVAL)
+    Views(model.value)
+
+
+def page_title(scenario: Scenario) -> str:
+    """The browser tab's and the app bar's title: the scenario's name."""
+    return f"colony_abm: {scenario.name}"

@@ -4,7 +4,7 @@ solara is started with its version check off (``--no-check-version``: it
 would ask the package index whether a newer solara exists) and its telemetry
 off (:data:`OFFLINE_ENV`: it would report usage to Mixpanel and look up the
 server's public address), so the page is served with no connection leaving
-the machine. The port is checked free before solara starts, and a host that
+the machine, and quiet (:func:`quiet_env`). The port is checked free before solara starts, and a host that
 is not loopback is warned about: the page has no authentication.
 """
 
@@ -17,6 +17,17 @@ import socket
 from colony_abm.errors import ScenarioError
 
 OFFLINE_ENV = {"SOLARA_TELEMETRY_MIXPANEL_ENABLE": "False"}  # solara.server.settings.Telemetry
+# Quiet in the terminal: solara's check of Mesa's hooks (a warning about Mesa's code, on every
+# start), and its cookie warning (11 lines per page load served over http on 127.0.0.1, where the
+# lax cookie it falls back to is what a local page needs).
+QUIET_ENV = {"SOLARA_CHECK_HOOKS": "off"}
+QUIET_WARNINGS = "ignore:Cookies with samesite=none require https:UserWarning"
+
+
+def quiet_env(environ: dict[str, str]) -> dict[str, str]:
+    """The variables that start solara offline and quiet (the user's own PYTHONWARNINGS are kept)."""
+    warnings = ",".join(w for w in (environ.get("PYTHONWARNINGS"), QUIET_WARNINGS) if w)
+    return {**OFFLINE_ENV, **QUIET_ENV, "PYTHONWARNINGS": warnings}
 
 
 def is_loopback(host: str) -> bool:
