@@ -2,13 +2,16 @@
 
 ``colony-abm viz`` validates its arguments, then starts solara on this module
 with ``COLONY_ABM_VIZ`` set to JSON ``{"scenario": ..., "overrides": {...},
-"seed": ...}``; without it the page shows the ``paper`` preset.
+"seed": ...}``, or ``{"store": FOLDER, "run": KEY or null}`` for a batch
+store (:mod:`colony_abm.viz.replay_page`); without it the page shows the
+``paper`` preset.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import solara
 
@@ -26,5 +29,9 @@ def _settings() -> dict:
 def Page():
     """Solara's entry point."""
     settings = _settings()
+    if settings.get("store"):
+        from colony_abm.viz.replay_page import ReplayPage
+
+        return ReplayPage(Path(settings["store"]), settings.get("run"))
     scenario = load(settings.get("scenario", "paper"), settings.get("overrides") or None)
     return ColonyPage(scenario, int(settings.get("seed", 0)))

@@ -24,12 +24,16 @@ MAX_FRAMES = 10_000
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``viz`` and ``animate`` with the colony-abm command."""
-    viz = sub.add_parser("viz", help="watch a run live in the browser (Mesa's SolaraViz)")
+    viz = sub.add_parser("viz", help="watch a run live in the browser (Mesa's SolaraViz), "
+                                     "or replay the runs of a batch folder")
     viz.add_argument("scenario", nargs="?", default="paper",
-                     help="a preset name or a scenario TOML file (default paper)")
+                     help="a preset name or a scenario TOML file (default paper), "
+                          "or a folder written by colony-abm batch (RESULTS_DIR)")
     viz.add_argument("--port", type=int, default=8765, help="port on localhost (default 8765)")
     viz.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    viz.add_argument("--seed", type=int, default=0, help="seed of the first run shown (default 0)")
+    viz.add_argument("--seed", type=int, default=None, help="seed of the first run shown (default 0)")
+    viz.add_argument("--run", default=None, metavar="KEY",
+                     help="with RESULTS_DIR: the run to replay first (its number or key)")
     _add_overrides(viz)
     viz.set_defaults(handler=run_viz)
 
@@ -55,6 +59,7 @@ def _scenario(args: argparse.Namespace):
 
     overrides = dict(parse_override(item) for item in args.overrides)
     scenario = load(args.scenario, overrides)
+    args.seed = 0 if args.seed is None else args.seed
     if args.seed < 0:
         raise ScenarioError(f"--seed: must be a non-negative integer, got {args.seed}")
     return scenario, overrides
@@ -65,9 +70,29 @@ def _check_range(flag: str, value: float, high: float) -> None:
         raise ScenarioError(f"{flag}: must be a number in (0, {high:g}], got {value}")
 
 
+def _store_settings(args: argparse.Namespace) -> dict:
+    """The page's settings for a batch folder: the store checked readable, the ``--run`` found in it."""
+    from colony_abm.batch import open_store, replay
+
+    if args.overrides or args.seed is not None:
+        raise ScenarioError("viz RESULTS_DIR: the store gives each run's scenario and seed (no --set or --seed)")
+    store = open_store(Path(args.scenario))
+    summary = store.summary()
+    if summary.empty:
+        raise ScenarioError(f"RESULTS_DIR: {args.scenario} holds no finished run yet")
+    run = replay.find(store, args.run, summary).index if args.run is not None else None
+    return {"store": str(Path(args.scenario).resolve()), "run": run}
+
+
 def run_viz(args: argparse.Namespace) -> int:
     """Serve the live page with solara (replaces this process; Ctrl-C stops it)."""
-    _, overrides = _scenario(args)
+    if Path(args.scenario).is_dir():
+        settings = _store_settings(args)
+    elif args.run is not None:
+        raise ScenarioError("--run: only with a RESULTS_DIR (a folder written by colony-abm batch)")
+    else:
+        _, overrides = _scenario(args)
+        settings = {"scenario": str(args.scenario), "overrides": overrides, "seed": args.seed}
     if not 0 < args.port < 65536:
         raise ScenarioError(f"--port: must be in 1..65535, got {args.port}")
     from colony_abm.viz import serving
@@ -84,7 +109,6 @@ def run_viz(args: argparse.Namespace) -> int:
     if not serving.is_loopback(args.host):
         print(f"colony-abm viz: warning: --host {args.host} serves the page beyond this machine; "
               f"it has no authentication", file=sys.stderr, flush=True)
-    settings = {"scenario": str(args.scenario), "overrides": overrides, "seed": args.seed}
     os.environ[ENV_VAR] = json.dumps(settings)
     print(f"colony-abm viz: serving http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
     command = [sys.executable, "-m", "solara", "run", "colony_abm.viz.app", "--production",
