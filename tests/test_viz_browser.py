@@ -36,6 +36,7 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 SERVER_START_S = 120
 VIEWPORT = {"width": 1400, "height": 900}
+WIDE = {"width": 1800, "height": 1000}  # the replay's arena and plots side by side
 
 
 def _require_browser():
@@ -59,17 +60,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture
-def server(tmp_path):
-    """`colony-abm viz paper` on a free loopback port; yields its URL, stops it afterwards.
-
-    The scenario's own recruitment is switched off, so that any robots that
-    leave are those the test's button took.
-    """
+@contextlib.contextmanager
+def _serving(tmp_path: Path, *args: str):
+    """`colony-abm viz ARGS` on a free loopback port; yields its URL, stops it afterwards."""
     port = _free_port()
     log = (tmp_path / "server.log").open("w")
-    command = [sys.executable, "-m", "colony_abm.cli", "viz", "paper", "--port", str(port),
-               "--set", "human.recruitments=[]"]
+    command = [sys.executable, "-m", "colony_abm.cli", "viz", *args, "--port", str(port)]
     proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{port}/"
     try:
@@ -84,6 +80,21 @@ def server(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
         log.close()
+
+
+@pytest.fixture
+def server(tmp_path):
+    """`colony-abm viz paper` with the scenario's own recruitment switched off, so that any robots
+    that leave are those the test's button took."""
+    with _serving(tmp_path, "paper", "--set", "human.recruitments=[]") as url:
+        yield url
+
+
+def _quiet(log: Path) -> None:
+    """The server's terminal shows no upgrade prompt, no cookie or hooks warning."""
+    text = log.read_text()
+    for noise in ("Cookies with samesite", "UserWarning", "New version of Solara", "upgrade"):
+        assert noise not in text, f"the server printed {noise!r}:\n{text}"
 
 
 def _wait_for(url: str, proc: subprocess.Popen, log: Path) -> None:
@@ -189,15 +200,17 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
             _wait_until(page, lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s", timeout_shot)
             page.screenshot(path=str(tmp_path / "viz_playing.png"))
             assert _status(page, "robots present") == "robots present: 12"
-            # Recruit while paused: a click that changes state while Mesa's play thread changes it in
-            # every render pass can loop until reacton gives up ("Too many renders"; issue 18)
-            _stop_playing(page, timeout_shot)
+            # Recruit while playing: the click used to render on while the play thread marked a new pass
+            # in each, until reacton gave up ("Too many renders"; issue 18, colony_abm.viz.pacing)
+            clicked_at = _time(page)
             page.get_by_role("button", name="Recruit 6 now").click()
-            page.get_by_role("button", name="▶").click()
             # the browser may show the server's steps late, but once taken, 6 robots stay taken
             _wait_until(page, lambda: _status(page, "robots present") == "robots present: 6", 120,
                         "the robots present to drop from 12 to 6", timeout_shot)
             recruited_at = _time(page)
+            # and time keeps moving, without a pause or a second press
+            _wait_until(page, lambda: _time(page) >= max(clicked_at, recruited_at) + 20.0 or _ended(page), 60,
+                        "the clock to move on 20 s after the recruitment, still playing", timeout_shot)
             # more history for the screenshot (the colony of 6 may also fail: then the clock stops)
             _wait_until(page, lambda: _time(page) >= recruited_at + 60.0 or _ended(page), 300,
                         "60 s more after the recruitment", timeout_shot)
@@ -208,6 +221,53 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
             browser.close()
     for name in ("viz_playing.png", "viz_recruited.png"):
         _keep(tmp_path / name)
+    _quiet(tmp_path / "server.log")
+
+
+def test_a_failed_run_of_a_store_is_picked_and_replayed_to_its_stored_failure(tmp_path):
+    sync_playwright = _require_browser()
+    from small_store import build
+
+    from colony_abm.batch import open_store
+
+    store = open_store(build(tmp_path / "store"))
+    summary = store.summary()
+    failed = int((~summary["survived"]).sum())
+    chosen = summary[summary["failure_kind"] == "coordination"].iloc[0]
+    shot = tmp_path / "timed_out.png"
+    with _serving(tmp_path, str(store.folder)) as url, sync_playwright() as p:
+        browser = p.chromium.launch_persistent_context(
+            str(tmp_path / "profile"), executable_path=str(CHROMIUM), headless=True,
+            args=CHROMIUM_ARGS, viewport=WIDE)
+        try:
+            page = browser.new_page()
+            start = time.monotonic()
+            page.goto(url)
+            page.locator(".colony-matches", has_text=f"{len(summary)} of {len(summary)} runs match").wait_for(
+                timeout=90_000)
+            page.get_by_role("button", name="failed", exact=True).click()
+            page.locator(".colony-matches", has_text=f"{failed} of {len(summary)} runs match").wait_for(
+                timeout=30_000)
+            time.sleep(0.5)
+            page.screenshot(path=str(tmp_path / "viz_picker.png"))
+            page.get_by_role("button", name=f"run {chosen['run']}", exact=True).click()
+            page.locator(".colony-stored", has_text="check: the replay's summary equals the stored row").wait_for(
+                timeout=30_000)
+            loaded = time.monotonic() - start
+            page.get_by_role("button", name="▶").click()
+            _wait_until(page, lambda: _status(page, "the colony failed") != "", 60,
+                        "the replay to reach its failure", shot)
+            shown = re.match(r"the colony failed at t = ([\d.]+) s", _status(page, "the colony failed"))
+            assert shown and abs(float(shown.group(1)) - chosen["failure_time"]) < 0.005
+            time.sleep(1.0)  # the last picture
+            page.screenshot(path=str(tmp_path / "viz_replay_failure.png"))
+            print(f"store page loaded and run checked in {loaded:.1f} s; failure read {shown.group(1)} s, "
+                  f"stored {chosen['failure_time']!r} s")
+        finally:
+            browser.close()
+    for name in ("viz_picker.png", "viz_replay_failure.png"):
+        _keep(tmp_path / name)
+    _quiet(tmp_path / "server.log")
 
 
 def test_a_missing_browser_fails_where_it_is_required(monkeypatch, tmp_path):

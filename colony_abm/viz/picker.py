@@ -18,6 +18,8 @@ ANY = "any"
 FAILED = "failed"
 SURVIVED = "survived"
 SHOWN = 12  # runs listed at once; narrower filters list the others
+LABEL = {"font-weight": "bold", "display": "block", "margin-top": "6px"}
+WRAP = {"flex-wrap": "wrap", "height": "auto"}
 
 
 def factor_levels(summary: pd.DataFrame, factors: list[str]) -> dict[str, list[str]]:
@@ -81,11 +83,11 @@ def Picker(summary: pd.DataFrame, factors: list[str], chosen: solara.Reactive[in
     outcome = solara.use_reactive(ANY)
     runs = matching(summary, picked.value, outcome.value)
     with solara.Card("Pick a run", classes=["colony-picker"]):
-        solara.Text("outcome", style={"font-weight": "bold"})
-        solara.ToggleButtonsSingle(value=outcome, values=outcomes(summary), dense=True)
+        solara.Text("outcome", style=LABEL)
+        solara.ToggleButtonsSingle(value=outcome, values=outcomes(summary), dense=True, style=WRAP)
         for name, values in levels.items():
-            solara.Text(name, style={"font-weight": "bold"})
-            solara.ToggleButtonsSingle(value=picked.value[name], values=[ANY, *values], dense=True,
+            solara.Text(name, style=LABEL)
+            solara.ToggleButtonsSingle(value=picked.value[name], values=[ANY, *values], dense=True, style=WRAP,
                                        on_value=lambda v, n=name: picked.set({**picked.value, n: v}))
         solara.Text(f"{len(runs)} of {len(summary)} runs match", classes=["colony-matches"],
                     style={"display": "block", "margin": "8px 0"})

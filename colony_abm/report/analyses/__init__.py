@@ -11,11 +11,12 @@ from colony_abm.report.analyses.hysteresis import Hysteresis
 from colony_abm.report.analyses.notes import Notes
 from colony_abm.report.analyses.phase import PhaseDiagram
 from colony_abm.report.analyses.provenance import Provenance
+from colony_abm.report.analyses.replay import Replay
 from colony_abm.report.analyses.survival import Survival
 
 REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
                                        EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Claims,
-                                       Notes)}
+                                       Replay, Notes)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
