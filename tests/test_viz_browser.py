@@ -62,11 +62,11 @@ def _free_port() -> int:
 
 @contextlib.contextmanager
 def _serving(tmp_path: Path, *args: str):
-    """`colony-abm viz ARGS` on a free loopback port; yields its URL, stops it afterwards."""
+    """`colony-abm viz ARGS` in ``tmp_path`` on a free loopback port; yields its URL, stops it afterwards."""
     port = _free_port()
     log = (tmp_path / "server.log").open("w")
     command = [sys.executable, "-m", "colony_abm.cli", "viz", *args, "--port", str(port)]
-    proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, cwd=tmp_path)
     url = f"http://127.0.0.1:{port}/"
     try:
         _wait_for(url, proc, tmp_path / "server.log")
@@ -216,6 +216,7 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
                         "60 s more after the recruitment", timeout_shot)
             _stop_playing(page, timeout_shot)
             time.sleep(1.0)  # let the last picture arrive
+            page.locator(".colony-status").first.scroll_into_view_if_needed()
             page.screenshot(path=str(tmp_path / "viz_recruited.png"))
         finally:
             browser.close()
@@ -230,12 +231,12 @@ def test_a_failed_run_of_a_store_is_picked_and_replayed_to_its_stored_failure(tm
 
     from colony_abm.batch import open_store
 
-    store = open_store(build(tmp_path / "store"))
+    store = open_store(build(tmp_path / "results" / "small-replay"))
     summary = store.summary()
     failed = int((~summary["survived"]).sum())
     chosen = summary[summary["failure_kind"] == "coordination"].iloc[0]
     shot = tmp_path / "timed_out.png"
-    with _serving(tmp_path, str(store.folder)) as url, sync_playwright() as p:
+    with _serving(tmp_path, "results/small-replay") as url, sync_playwright() as p:
         browser = p.chromium.launch_persistent_context(
             str(tmp_path / "profile"), executable_path=str(CHROMIUM), headless=True,
             args=CHROMIUM_ARGS, viewport=WIDE)

@@ -115,6 +115,7 @@ def test_a_jump_gives_the_state_that_stepping_gives(store):
     stored = replay.find(store, 4)
     jumped, _ = model_at(stored, 250.0)
     stepped, _ = model_at(stored, 0.0)
+    assert stepped.scenario == stored.scenario and stepped.seed == stored.seed  # the page runs the stored run
     while stepped.current_step < 250:
         stepped.step()
     assert jumped.snapshot().xy.tolist() == stepped.snapshot().xy.tolist()

@@ -81,7 +81,7 @@ def _store_settings(args: argparse.Namespace) -> dict:
     if summary.empty:
         raise ScenarioError(f"RESULTS_DIR: {args.scenario} holds no finished run yet")
     run = replay.find(store, args.run, summary).index if args.run is not None else None
-    return {"store": str(Path(args.scenario).resolve()), "run": run}
+    return {"store": str(args.scenario), "run": run}  # as given: the page's commands are for this terminal
 
 
 def run_viz(args: argparse.Namespace) -> int:

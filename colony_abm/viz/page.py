@@ -126,10 +126,19 @@ def PlotsView(model: ViewedColony, marks: Marks | None = None):
     return view
 
 
+# The two pictures share the width, each scaled down to its half when the window is narrow.
+VIEWS_CSS = """
+.colony-views { flex-wrap: nowrap; align-items: flex-start; }
+.colony-arena, .colony-plots { flex: 1 1 0; min-width: 0; }
+.colony-arena img, .colony-plots img { max-width: 100%; height: auto; }
+"""
+
+
 @solara.component
 def Views(model: ViewedColony, marks: Marks | None = None):
     """The arena beside the plots (laid out here: SolaraViz's tabs would say "Page 0")."""
-    with solara.Row(classes=["colony-views"], style={"flex-wrap": "wrap"}):
+    solara.Style(VIEWS_CSS)
+    with solara.Row(classes=["colony-views"]):
         ArenaView(model)
         PlotsView(model, marks)
 
@@ -210,7 +219,8 @@ def ChoicesCard(choices: Choices):
         values.set(choices.params)
 
     low, high = choices.n_range()
-    with solara.Card("Colony and mechanism (Reset applies)"):
+    with solara.Card("Colony and mechanism"):
+        solara.Text("Reset starts a run with these", style={"display": "block"})
         solara.SliderInt(f"robots N = {n.value}", value=n.value, on_value=set_n, min=low, max=high)
         solara.Select("mechanism", value=mechanism.value, values=registry.names(), on_value=set_mechanism)
         for param, value in values.value[mechanism.value].items():
