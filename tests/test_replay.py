@@ -119,3 +119,25 @@ def test_the_commands_are_quoted_for_the_shell():
     assert replay.viz_command("my results", '{"a":1,"replicate":0}') == \
         "colony-abm viz 'my results' --run '{\"a\":1,\"replicate\":0}'"
     assert replay.run_command("results/c", 17) == "colony-abm run --from-store results/c --run 17"
+
+
+def test_a_calibrated_store_with_mechanism_levels_replays_row_for_row(tmp_path):
+    # the calibrated values come from the manifest, the mechanism levels from the key, as the worker had them
+    from colony_abm.batch import execute
+
+    spec = {"scenario": "paper", "seed": 3, "replicates": 1,
+            "set": {"time.horizon": 300.0, "time.steps": 301, "recruit.time": 200.0},
+            "factors": {"mechanism": ["negative_feedback", "positive_feedback"],
+                        "tuning": ["default", "calibrated"], "recruit.count": [0, 6]},
+            "common_random_numbers": ["mechanism", "tuning"],
+            "calibration": {"seeds": 4, "grid": 3, "steps": 2}}
+    execute(spec, tmp_path / "store", executor="serial", show_progress=False)
+    store = open_store(tmp_path / "store")
+    record = store.manifest["calibration"]["none"]["positive_feedback"]
+    tuned = []
+    for number in store.summary()["run"]:
+        stored = replay.find(store, int(number))
+        assert replay.differences(stored.row, replay.summary_row(stored, stored.replay())) == []
+        if stored.factors["mechanism"] == "positive_feedback" and stored.factors["tuning"] == "calibrated":
+            tuned.append(stored.scenario.mechanism.params[record["parameter"]])
+    assert tuned == [record["value"]] * 2
