@@ -137,7 +137,10 @@ def plan_of(manifest: dict[str, Any]) -> Plan:
 
 
 def has_timeseries(store: Store) -> bool:
-    """Whether the store kept the runs' timeseries."""
+    """Whether the store keeps the runs' timeseries: its manifest's rule, or (older stores) rows in a part."""
+    rule = store.manifest.get("output")
+    if rule is not None:
+        return Output(rule["timeseries"], int(rule["every"])).keeps_timeseries()
     return any(p.get("timeseries_rows", 0) for p in store.manifest.get("parts", []))
 
 
