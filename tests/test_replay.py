@@ -10,7 +10,7 @@ import pytest
 from small_store import SPEC, build
 
 from colony_abm.batch import load_experiment, open_store, replay
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 from colony_abm.errors import ScenarioError
 
 

@@ -65,7 +65,7 @@ def _serving(tmp_path: Path, *args: str):
     """`colony-abm viz ARGS` in ``tmp_path`` on a free loopback port; yields its URL, stops it afterwards."""
     port = _free_port()
     log = (tmp_path / "server.log").open("w")
-    command = [sys.executable, "-m", "colony_abm.cli", "viz", *args, "--port", str(port)]
+    command = [sys.executable, "-m", "colony_abm.commands.main", "viz", *args, "--port", str(port)]
     proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, cwd=tmp_path)
     url = f"http://127.0.0.1:{port}/"
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from colony_abm.cli import main
+from colony_abm.commands.main import main
 
 
 @pytest.mark.parametrize(("args", "field"), [
@@ -23,7 +23,8 @@ def test_bad_input_is_one_line_and_exit_2(capsys, args, field):
 def test_the_viz_settings_reach_the_page(monkeypatch):
     import json
 
-    from colony_abm.viz import app, commands
+    from colony_abm.commands import viz as commands
+    from colony_abm.viz import app
 
     for name in (app.ENV_VAR, "PYTHONWARNINGS", "SOLARA_CHECK_HOOKS"):  # restored after the test; run_viz sets them
         monkeypatch.setenv(name, "")
@@ -63,7 +64,8 @@ def test_bad_store_input_is_one_line_and_exit_2(capsys, store, tmp_path, args, f
 def test_a_store_and_its_run_reach_the_page(monkeypatch, store):
     import json
 
-    from colony_abm.viz import app, commands
+    from colony_abm.commands import viz as commands
+    from colony_abm.viz import app
 
     for name in (app.ENV_VAR, "PYTHONWARNINGS", "SOLARA_CHECK_HOOKS"):
         monkeypatch.setenv(name, "")

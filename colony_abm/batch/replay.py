@@ -36,10 +36,10 @@ from colony_abm.batch.experiment import Output, Run
 from colony_abm.batch.regimes import Plan
 from colony_abm.batch.store import Store
 from colony_abm.batch.worker import flat, kept_timeseries
+from colony_abm.config import Scenario, load
 from colony_abm.errors import ScenarioError
-from colony_abm.scenario import Scenario, load
-from colony_abm.simulation import RunResult
-from colony_abm.simulation import run as simulate
+from colony_abm.runs.simulation import RunResult
+from colony_abm.runs.simulation import run as simulate
 
 
 @dataclass(frozen=True)

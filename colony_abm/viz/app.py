@@ -15,7 +15,7 @@ from pathlib import Path
 
 import solara
 
-from colony_abm.scenario import load
+from colony_abm.config import load
 from colony_abm.viz.page import ColonyPage
 
 ENV_VAR = "COLONY_ABM_VIZ"

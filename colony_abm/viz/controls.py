@@ -20,11 +20,11 @@ from typing import Any
 
 import pandas as pd
 
+from colony_abm.config import Scenario
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.recording import Snapshot
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
-from colony_abm.model import ColonyModel
-from colony_abm.recording import Snapshot
-from colony_abm.scenario import Scenario
 from colony_abm.viz import pacing
 
 
@@ -128,7 +128,7 @@ class Choices:
             if name == scenario.mechanism.name:
                 values.update({k: v for k, v in scenario.mechanism.params.items() if k in values})
             params[name] = {k: float(v) for k, v in values.items()}
-        floor = max(1, sum(r["count"] for r in scenario.human.recruitments))
+        floor = max(1, sum(r.count for r in scenario.human.recruitments))
         return cls(scenario.robots.count, scenario.mechanism.name, params, floor)
 
     def keyed(self) -> dict[str, float]:

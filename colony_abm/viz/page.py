@@ -2,7 +2,7 @@
 
 SolaraViz supplies play / pause / step / reset and the model parameters
 (:mod:`colony_abm.viz.controls`); this module adds what it draws, each
-with the function that draws the snapshot PNGs (:mod:`colony_abm.figures`),
+with the function that draws the snapshot PNGs (:mod:`colony_abm.runs.figures`),
 a card with the colony's state now and a card that recruits robots now.
 The time shown is SimPy's clock; Mesa's "Step:" in its Information card
 is its count of ``step()`` calls (a Step press makes "render interval" of them).
@@ -18,9 +18,9 @@ from matplotlib.figure import Figure
 from mesa.visualization import SolaraViz
 from mesa.visualization.utils import force_update, update_counter
 
-from colony_abm.figures import draw_arena, draw_energy, draw_robots
+from colony_abm.config import RECRUIT_CHOICES, Scenario
 from colony_abm.mechanisms import registry
-from colony_abm.scenario import RECRUIT_CHOICES, Scenario
+from colony_abm.runs.figures import draw_arena, draw_energy, draw_robots
 from colony_abm.viz import pacing
 from colony_abm.viz.controls import (
     Choices,
@@ -41,7 +41,7 @@ FAILURE_COLOUR = "#8e44ad"
 
 
 def arena_figure(model: ViewedColony) -> Figure:
-    """The arena now, drawn by :func:`colony_abm.figures.draw_arena`."""
+    """The arena now, drawn by :func:`colony_abm.runs.figures.draw_arena`."""
     snap, _, _ = model.view()
     fig = Figure(figsize=ARENA_SIZE, dpi=DPI)
     fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95)
@@ -236,7 +236,7 @@ def ColonyPage(scenario: Scenario, seed: int = 0):
     choices = solara.use_memo(lambda: Choices.of(scenario), [])
     params = solara.use_memo(lambda: model_params(scenario, seed, lock, choices), [])
     first = solara.use_memo(lambda: ViewedColony(**initial_kwargs(params)), [])
-    model = solara.use_reactive(first)
+    model: solara.Reactive[ViewedColony] = solara.use_reactive(first)
     solara.Title(page_title(scenario))
     with solara.Sidebar():
         StatusCard(model)
