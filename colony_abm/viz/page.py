@@ -10,6 +10,7 @@ is its count of ``step()`` calls (a Step press makes "render interval" of them).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import solara
@@ -218,15 +219,18 @@ def ChoicesCard(choices: Choices):
         choices.params = {**choices.params, mechanism.value: {**choices.params[mechanism.value], name: value}}
         values.set(choices.params)
 
-    low, high = choices.n_range()
+    def setter(name: str) -> Callable[[float], None]:
+        return lambda value: set_param(name, float(value))
+
+    fewest, most = choices.n_range()
     with solara.Card("Colony and mechanism"):
         solara.Text("Reset starts a run with these", style={"display": "block"})
-        solara.SliderInt(f"robots N = {n.value}", value=n.value, on_value=set_n, min=low, max=high)
+        solara.SliderInt(f"robots N = {n.value}", value=n.value, on_value=set_n, min=fewest, max=most)
         solara.Select("mechanism", value=mechanism.value, values=registry.names(), on_value=set_mechanism)
         for param, value in values.value[mechanism.value].items():
             low, top, step = slider_range(numeric_parameters(mechanism.value)[param] or value)
             solara.SliderFloat(f"{param} = {value:g}", value=value, min=low, max=max(top, value), step=step,
-                               on_value=lambda v, p=param: set_param(p, float(v)))
+                               on_value=setter(param))
 
 
 @solara.component

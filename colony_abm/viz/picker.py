@@ -74,6 +74,11 @@ def describe(row: Mapping, factors: list[str]) -> str:
     return f"{outcome}; {values}, replicate {row['replicate']}"
 
 
+def _setter(picked: solara.Reactive[dict[str, str]], name: str) -> Callable[[str], None]:
+    """The callback that sets factor ``name``'s chosen level."""
+    return lambda level: picked.set({**picked.value, name: level})
+
+
 @solara.component
 def Picker(summary: pd.DataFrame, factors: list[str], chosen: solara.Reactive[int | None],
            on_pick: Callable[[int], None]):
@@ -88,7 +93,7 @@ def Picker(summary: pd.DataFrame, factors: list[str], chosen: solara.Reactive[in
         for name, values in levels.items():
             solara.Text(name, style=LABEL)
             solara.ToggleButtonsSingle(value=picked.value[name], values=[ANY, *values], dense=True, style=WRAP,
-                                       on_value=lambda v, n=name: picked.set({**picked.value, n: v}))
+                                       on_value=_setter(picked, name))
         solara.Text(f"{len(runs)} of {len(summary)} runs match", classes=["colony-matches"],
                     style={"display": "block", "margin": "8px 0"})
         for _, row in runs.head(SHOWN).iterrows():

@@ -91,7 +91,8 @@ def ReplayView(folder: Path, stored: StoredRun, experiment: str):
     """One stored run: what the store says, the check, play / pause / step, the scrubber, the views."""
     lock = pacing.render_lock()
     check = solara.use_memo(lambda: Check.of(stored), [stored.key])
-    model = solara.use_reactive(solara.use_memo(lambda: model_at(stored, 0.0, lock)[0], [stored.key]))
+    first = solara.use_memo(lambda: model_at(stored, 0.0, lock)[0], [stored.key])
+    model: solara.Reactive[ViewedColony] = solara.use_reactive(first)
     playing = solara.use_reactive(False)
     per_picture = solara.use_reactive(STEPS_PER_PICTURE)
     target = solara.use_reactive(0.0)
