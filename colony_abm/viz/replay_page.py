@@ -31,7 +31,7 @@ from colony_abm.viz.page import Marks, StatusCard, Views
 from colony_abm.viz.picker import Picker
 
 PLAY_SLEEP_S = 0.05
-STEPS_PER_PICTURE = 5
+STEPS_PER_PICTURE = 10
 
 
 @dataclass(frozen=True)
