@@ -1,11 +1,14 @@
 """The live page: Mesa's SolaraViz around the paper's pictures of the colony.
 
-SolaraViz supplies play / pause / step / reset and the model parameters
+SolaraViz supplies play / pause / step / reset and the seed's input
 (:mod:`colony_abm.viz.controls`); this module adds what it draws, each
 with the function that draws the snapshot PNGs (:mod:`colony_abm.runs.figures`),
-a card with the colony's state now and a card that recruits robots now.
-The time shown is SimPy's clock; Mesa's "Step:" in its Information card
-is its count of ``step()`` calls (a Step press makes "render interval" of them).
+laid out side by side by the page itself (SolaraViz's own layout adds a
+"Page 0" tab), a card with the colony's state now, a card that recruits
+robots now, and a card with robots N, the mechanism and only the chosen
+mechanism's parameters, each slider showing its value. The time shown is
+SimPy's clock; Mesa's "Step:" in its Information card is its count of
+``step()`` calls (a Step press makes "render interval" of them).
 """
 
 from __future__ import annotations
