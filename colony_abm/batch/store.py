@@ -162,13 +162,14 @@ class Store:
                           "fingerprint": experiment.fingerprint(), "runs": len(experiment),
                           "factors": experiment.factor_names, "design": experiment.design_kind,
                           "replicates": experiment.replicates, "seed": experiment.seed,
-                          "output": {"timeseries": experiment.output.timeseries, "every": experiment.output.every},
                           "versions": versions(), "base_scenario": experiment.base.to_dict(),
                           "wall_seconds": 0.0, "parts": []}
         if experiment.common:
             store.manifest["common_random_numbers"] = list(experiment.common)
         if experiment.sensitivity is not None:
             store.manifest["sensitivity"] = experiment.sensitivity.to_dict()
+        if isinstance(experiment, Experiment):  # what replay.output_of reads (a tuning keeps no timeseries)
+            store.manifest["output"] = {"timeseries": experiment.output.timeseries, "every": experiment.output.every}
         if isinstance(experiment, Experiment) and experiment.plan.regimes:
             store.manifest["regimes"] = regimes.provenance(experiment.plan.regimes, _mechanisms(experiment))
         store._write_manifest()
