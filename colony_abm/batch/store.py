@@ -168,6 +168,8 @@ class Store:
             store.manifest["common_random_numbers"] = list(experiment.common)
         if experiment.sensitivity is not None:
             store.manifest["sensitivity"] = experiment.sensitivity.to_dict()
+        if isinstance(experiment, Experiment):  # what replay.output_of reads (a tuning keeps no timeseries)
+            store.manifest["output"] = {"timeseries": experiment.output.timeseries, "every": experiment.output.every}
         if isinstance(experiment, Experiment) and experiment.plan.regimes:
             store.manifest["regimes"] = regimes.provenance(experiment.plan.regimes, _mechanisms(experiment))
         store._write_manifest()
@@ -244,6 +246,15 @@ class Store:
     def table(self, name: str) -> pd.DataFrame:
         """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
         frames = [_read_part(p) for p in self._parts(name)]
+        frames = [f for f in frames if len(f)]
+        if not frames:
+            return pd.DataFrame(columns=list(IDENTITY))
+        sort = ["run", "t"] if name == "timeseries" else ["run"]
+        return pd.concat(frames, ignore_index=True).sort_values(sort, kind="stable").reset_index(drop=True)
+
+    def rows(self, name: str, key: str) -> pd.DataFrame:
+        """The committed rows of table ``name`` for the run ``key`` (a Parquet filter: nothing else is read)."""
+        frames = [pd.read_parquet(p, filters=[("key", "==", key)]) for p in self._parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))
