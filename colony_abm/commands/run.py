@@ -25,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from colony_abm.config import load, parse_override
+    from colony_abm.config import build_mechanism, load, parse_override
 
     overrides = dict(parse_override(item) for item in args.overrides)
     scenario = load(args.scenario, overrides)
@@ -34,10 +34,9 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / f"run-{scenario.name}-seed{args.seed}"
     safe_io.check_out_folder(out, "--out", force=args.force)
 
-    from colony_abm.mechanisms import registry
     from colony_abm.runs.simulation import run
 
-    for note in registry.build(scenario.mechanism.name, scenario.mechanism.params).notes():
+    for note in build_mechanism(scenario).notes():
         print(f"note: {note}", file=sys.stderr)
     result = run(scenario, seed=args.seed)
     with safe_io.staged_folder(out, force=args.force) as staging:

@@ -10,7 +10,15 @@
 
 from colony_abm.config.fields import parse_override
 from colony_abm.config.loading import load, presets
-from colony_abm.config.schema import RECRUIT_CHOICES, Recruitment, Scenario, from_mapping, recruitments
+from colony_abm.config.schema import (
+    RECRUIT_CHOICES,
+    Recruitment,
+    Scenario,
+    build_mechanism,
+    from_mapping,
+    recruitments,
+    with_mechanism,
+)
 
-__all__ = ["RECRUIT_CHOICES", "Recruitment", "Scenario", "from_mapping", "load", "parse_override", "presets",
-           "recruitments"]
+__all__ = ["RECRUIT_CHOICES", "Recruitment", "Scenario", "build_mechanism", "from_mapping", "load", "parse_override",
+           "presets", "recruitments", "with_mechanism"]

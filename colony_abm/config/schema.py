@@ -15,6 +15,7 @@ in the ``paper`` preset.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,6 +24,7 @@ from colony_abm.config.fields import build_section, check_type, kind_of, set_dot
 from colony_abm.core import layout
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
+from colony_abm.mechanisms.contract import Mechanism as MechanismType
 from colony_abm.runtime import limits
 
 RECRUIT_CHOICES = ("random", "foragers_first", "idle_first", "ids")
@@ -317,7 +319,41 @@ def _check_per_robot(s: Scenario) -> None:
 
 
 def _check_mechanism(s: Scenario) -> None:
-    registry.validate(s.mechanism.name, s.mechanism.params)
+    build_mechanism(s)
+
+
+def build_mechanism(s: Scenario) -> MechanismType:
+    """The scenario's mechanism instance (built once per mechanism, parameters and slips: see the registry)."""
+    return registry.build(s.mechanism.name, s.mechanism.params, **_switches(s))
+
+
+def with_mechanism(s: Scenario, mechanism: MechanismType) -> Scenario:
+    """``s`` with its mechanism section describing the instance ``mechanism`` (its class and parameters).
+
+    A parameter a scenario cannot hold (a ``function`` given from Python) is not described.
+    """
+    defaults = {f.name: f.default for f in dataclasses.fields(mechanism)}
+    aliases = getattr(mechanism, "aliases", {})
+    params = {key: value for key, value in registry.settings(mechanism, leave_out=tuple(_switches(s))).items()
+              if not _same(value, defaults[aliases.get(key, key)])}
+    overrides: dict[str, Any] = {"mechanism.name": registry.spec_of(mechanism), "mechanism.params": params}
+    if hasattr(mechanism, "log_of_negative"):
+        overrides["slips.log_of_negative"] = mechanism.log_of_negative
+    return s.replace(overrides)
+
+
+def _same(value: Any, default: Any) -> bool:
+    """Whether a parameter keeps its default (NaN keeps a NaN default)."""
+    if default is dataclasses.MISSING:
+        return False
+    if isinstance(value, float) and isinstance(default, float) and math.isnan(value) and math.isnan(default):
+        return True
+    return bool(value == default)
+
+
+def _switches(s: Scenario) -> dict[str, Any]:
+    """The scenario settings a mechanism takes as fields when it declares them (the slips' own)."""
+    return {"log_of_negative": s.slips.log_of_negative}
 
 
 def recruitments(s: Scenario) -> list[Recruitment]:

@@ -9,14 +9,25 @@ Time belongs to ``self.env`` (SimPy); Mesa's step counter is never used.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import mesa
 import numpy as np
 import simpy
 
-from colony_abm.config import RECRUIT_CHOICES, Recruitment, Scenario, recruitments
-from colony_abm.core import foraging, human, kinematics, layout, processes
+from colony_abm.config import (
+    RECRUIT_CHOICES,
+    Recruitment,
+    Scenario,
+    build_mechanism,
+    load,
+    recruitments,
+    with_mechanism,
+)
+from colony_abm.core import foraging, human, kinematics, layout, processes, switching
+from colony_abm.core.datacollection import Records, collecting
 from colony_abm.core.energy import Colony
 from colony_abm.core.recording import EventLog, Recorder, Snapshot
 from colony_abm.core.robots import Robot, Swarm
@@ -26,10 +37,10 @@ from colony_abm.core.switching import State
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import (
     Decision,
+    Mechanism,
     checked_assignment,
     checked_probabilities,
     checked_probability,
-    registry,
 )
 from colony_abm.mechanisms.contract import ColonyView
 
@@ -42,11 +53,31 @@ class ColonyModel(mesa.Model):
 
     All randomness comes from ``self.rng``, a ``numpy.random.Generator``
     built from ``SeedSequence(seed)``; nothing is seeded globally.
+
+    Every argument is a keyword, so ``mesa.batch_run`` can drive it:
+    ``scenario`` is what :func:`colony_abm.config.load` takes (a preset name, a
+    TOML path, ``NAME@N``, a mapping or a Scenario); ``settings`` are dotted
+    scenario keys, as ``--set`` takes them (``ColonyModel(**{"robots.count": 24})``);
+    ``mechanism`` is a mechanism's name (``mechanism.name``) or an instance
+    (``MonotoneUtility(function=f)``), which the scenario then describes.
+    The robots are Mesa agents: ``self.agents`` (all of them are robots) and
+    :attr:`robots`, the robots still in the system. ``self.datacollector`` is
+    the run's own records read as a ``mesa.DataCollector``, or the one given,
+    collected after every step (:mod:`colony_abm.core.datacollection`).
     """
 
-    def __init__(self, scenario: Scenario, seed: int | np.random.SeedSequence = 0) -> None:
+    def __init__(self, scenario: str | Path | Mapping[str, Any] | Scenario = "paper",
+                 seed: int | np.random.SeedSequence = 0, *, mechanism: str | Mechanism | None = None,
+                 datacollector: mesa.DataCollector | None = None, **settings: Any) -> None:
         sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         super().__init__(rng=np.random.default_rng(sequence))
+        if isinstance(mechanism, str):
+            settings = {"mechanism.name": mechanism, **settings}
+        scenario = load(scenario, settings or None)
+        if mechanism is None or isinstance(mechanism, str):
+            self.mechanism: Any = build_mechanism(scenario)
+        else:
+            scenario, self.mechanism = with_mechanism(scenario, mechanism), mechanism
         self.scenario = scenario
         self.seed = sequence.entropy
         self.env = simpy.Environment()
@@ -67,6 +98,9 @@ class ColonyModel(mesa.Model):
         self._deliveries: dict[int, simpy.Process] = {}
         self._arrival: dict[int, simpy.Event] = {}
         processes.start(self)
+        self.datacollector: Any = Records(self) if datacollector is None else datacollector
+        if datacollector is not None:
+            self.env.process(collecting(self, datacollector))
 
     # ------------------------------------------------------------ set-up
 
@@ -77,11 +111,9 @@ class ColonyModel(mesa.Model):
         self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
         self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
-        self.robot_list = [Robot(self, i) for i in range(n)]
+        Robot.create_agents(self, n, list(range(n)))
         self.colony = Colony(s.energy.capacity, s.energy.initial, s.energy.trickle_loss)
         self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
-        self.mechanism = registry.build(s.mechanism.name, s.mechanism.params,
-                                        log_of_negative=s.slips.log_of_negative)
         self._setup_robot_attributes()
         self.edge = s.arena.radius - s.robots.radius
         self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
@@ -299,7 +331,7 @@ class ColonyModel(mesa.Model):
         self._replace_source(j)
         arrival = self.env.event()
         self._arrival[i] = arrival
-        self._deliveries[i] = self.env.process(processes.delivery(self, self.robot_list[i], arrival))
+        self._deliveries[i] = self.env.process(processes.delivery(self, i, arrival))
 
     def _replace_source(self, j: int) -> None:
         s = self.scenario.sources
@@ -316,14 +348,13 @@ class ColonyModel(mesa.Model):
         new_place = self.scenario.sources.replacement == "new_place"
         self.sources.restore(j, self.rng if new_place else None)
 
-    def deliver(self, robot: Robot) -> None:
-        """Robot delivers its source: J gains energy - deficit; then it re-decides or idles.
+    def deliver(self, i: int) -> None:
+        """Robot i delivers its source: J gains energy - deficit; then it re-decides or idles.
 
         A delivery in the step after the robot entered the nest (``timing.delivery
         = "next_step"``) comes before that step's move, as in the published
         simulation: the move is charged to the robot's next trip.
         """
-        i = robot.index
         swarm = self.swarm
         fresh = self._moved_this_step(i) if self._late_delivery else 0.0
         spent = swarm.deficit[i] - fresh
@@ -368,6 +399,9 @@ class ColonyModel(mesa.Model):
     def recruit(self, event: Recruitment) -> None:
         """The human takes robots away; they leave with what they carry."""
         chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids)
+        taken = {int(i) for i in chosen}
+        for robot in self.robots.select(lambda robot: robot.index in taken):
+            robot.remove()  # Mesa's agents are the robots in the system
         for i in chosen:
             i = int(i)
             carried = float(self.swarm.deficit[i])
@@ -378,7 +412,6 @@ class ColonyModel(mesa.Model):
             self.deficit_total -= carried
             self.swarm.deficit[i] = 0.0
             self.swarm.has_memory[i] = False
-            self.robot_list[i].remove()
         self.swarm.role[:] = roles(self.swarm.state, REMOVED, self.scenario.slips.removed_as_obstacles)
         self.check_failure()
 
@@ -401,10 +434,21 @@ class ColonyModel(mesa.Model):
         self.env.process(processes.recruit(self, event))
         return event
 
+    @property
+    def robots(self) -> mesa.agent.AgentSet:
+        """The robots still in the system, as a Mesa AgentSet (a recruited robot leaves it)."""
+        return self.agents_by_type[Robot]
+
     def switch(self, i: int, to: State, cause: str, amount: float = math.nan) -> None:
-        """Robot i changes state through the switching graph; the counts follow."""
-        src = self.swarm.state[i]
-        self.robot_list[i].switch(to, cause, amount)
+        """Robot i changes state by ``cause``; raise TransitionError if the switching graph forbids it.
+
+        The only way a state changes: the transition is recorded as an event
+        (``amount``: the energy it concerns, if any) and the counts follow.
+        """
+        src = State(int(self.swarm.state[i]))
+        switching.check(src, to, cause)
+        self.swarm.state[i] = to
+        self.log.event(self.env.now, i, cause, src, to, amount)
         self.counts[src] -= 1
         self.counts[to] += 1
 

@@ -4,7 +4,7 @@ The clock is the SimPy environment's ``now``, in seconds. Step k happens at
 t_k = k * dt. Several things happen at one instant; their order is fixed by
 the event priority (smaller first), never by creation order:
 
-    FAILURE < RECRUIT < TICK < DELIVERY < RESTORE < TRICKLE < SAMPLE
+    FAILURE < RECRUIT < TICK < DELIVERY < RESTORE < TRICKLE < SAMPLE < COLLECT
 
 (:class:`Phase`, numbered after SimPy's own URGENT and NORMAL, so that no
 phase shares a priority with an event SimPy schedules itself)
@@ -30,7 +30,6 @@ if TYPE_CHECKING:
 
     from colony_abm.config import Recruitment
     from colony_abm.core.model import ColonyModel
-    from colony_abm.core.robots import Robot
 
 
 
@@ -44,10 +43,11 @@ class Phase(enum.IntEnum):
     RESTORE = enum.auto()
     TRICKLE = enum.auto()
     SAMPLE = enum.auto()
+    COLLECT = enum.auto()  # a user's mesa.DataCollector, when given (colony_abm.core.datacollection)
     STEP_END = enum.auto()  # after everything of an instant: where ColonyModel.step() stops
 
 
-FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE, STEP_END = Phase
+FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE, COLLECT, STEP_END = Phase
 
 
 class Alarm(Event):
@@ -152,13 +152,13 @@ def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, No
     model.recruit(event)
 
 
-def delivery(model: ColonyModel, robot: Robot, arrival: Event) -> Generator[Event, None, None]:
-    """A loaded robot delivers when it reaches the nest (unless the human takes it first)."""
+def delivery(model: ColonyModel, i: int, arrival: Event) -> Generator[Event, None, None]:
+    """Loaded robot i delivers when it reaches the nest (unless the human takes it first)."""
     try:
         yield arrival
     except simpy.Interrupt:
         return
-    model.deliver(robot)
+    model.deliver(i)
 
 
 def restore_source(model: ColonyModel, j: int, t: float) -> Generator[Event, None, None]:

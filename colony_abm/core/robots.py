@@ -7,8 +7,9 @@ A :class:`Robot` is a ``mesa.Agent`` whose attributes read and write its own
 row of those arrays. Positions are complex numbers ``x + iy``: one array op
 gives every distance; :attr:`Swarm.xy` is the same memory as an (N, 2) view.
 
-A robot changes state only through :meth:`Robot.switch`, which checks the
-switching graph and records the transition.
+A robot changes state only through :meth:`ColonyModel.switch` (the agent's
+:meth:`Robot.switch` is its door to it), which checks the switching graph and
+records the transition.
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from typing import TYPE_CHECKING
 import mesa
 import numpy as np
 
-from colony_abm.core import switching
 from colony_abm.core.switching import State
 
 if TYPE_CHECKING:
@@ -133,13 +133,5 @@ class Robot(mesa.Agent):
         return np.array([m.real, m.imag])
 
     def switch(self, to: State, cause: str, amount: float = np.nan) -> None:
-        """Change state by ``cause``; raise TransitionError if the graph forbids it.
-
-        The transition is recorded as an event; ``amount`` is the energy it
-        concerns, if any (the deficit a recruited robot carries away).
-        """
-        swarm = self.model.swarm
-        src = State(int(swarm.state[self.index]))
-        switching.check(src, to, cause)
-        swarm.state[self.index] = to
-        self.model.log.event(self.model.env.now, self.index, cause, src, to, amount)
+        """Change state by ``cause`` (through :meth:`ColonyModel.switch`, which checks the graph and records it)."""
+        self.model.switch(self.index, to, cause, amount)

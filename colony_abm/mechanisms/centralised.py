@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -50,7 +50,6 @@ class CentralisedMILP(Centralised):
     epoch: float = 5.0
     time_limit: float = 10.0   # seconds, for the MILP only
     solver: str = "assignment"  # or "milp" (see colony_abm/mechanisms/assignment.py)
-    solve_log: list = field(default_factory=list, compare=False, repr=False)
 
     name: ClassVar[str] = "centralised"
     aliases: ClassVar[dict[str, str]] = {"lambda": "lam"}
@@ -84,5 +83,4 @@ class CentralisedMILP(Centralised):
         chosen, source = solve_assignment(view.positions, view.sources, view.cost, m, self.time_limit,
                                           self.solver)
         seconds = time.perf_counter() - start
-        self.solve_log.append((view.idle.size, view.sources.size, m, seconds))
         return Assignment(view.idle[chosen], view.sources[source], seconds)

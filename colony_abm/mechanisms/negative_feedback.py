@@ -76,9 +76,10 @@ class NegativeFeedback(Decentralised):
         gap = c - self.kappa - theta
         if self.log_of_negative:
             gap = abs(gap)
-        if gap <= 0.0 or self.lam <= 0.0:
+        ratio = gap / self.lam if self.lam > 0.0 else 0.0
+        if gap <= 0.0 or ratio <= 0.0:  # a gap of a few ulps over lambda underflows to 0: dominant too
             return math.inf
-        return -math.log(gap / self.lam) - 1.0
+        return -math.log(ratio) - 1.0
 
     def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         """The mixed-equilibrium probability for an idle robot (see the module docstring)."""
@@ -108,8 +109,9 @@ class NegativeFeedback(Decentralised):
         if self.log_of_negative:
             gap = np.abs(gap)
         n = np.full(gap.shape, np.inf)
-        finite = gap > 0.0 if self.lam > 0.0 else np.zeros(gap.shape, dtype=bool)
-        n[finite] = [-math.log(x) - 1.0 for x in (gap[finite] / self.lam).tolist()]
+        ratio = gap / self.lam if self.lam > 0.0 else np.zeros(gap.shape)
+        finite = (gap > 0.0) & (ratio > 0.0)
+        n[finite] = [-math.log(x) - 1.0 for x in ratio[finite].tolist()]
         return np.minimum(np.asarray(n_present, dtype=np.float64), np.maximum(n, 0.0))
 
     def notes(self) -> list[str]:

@@ -1,8 +1,17 @@
-"""The registry of allocation mechanisms, by name."""
+"""The registry of allocation mechanisms: by name, or as a plug-in ``"package.module:Class"``.
+
+A registered name is looked up here; a name with a colon is a plug-in, imported on
+demand by whichever process asks (a pool or Dask worker imports it the same way, so
+a user's mechanism runs everywhere its module is importable). :func:`build` makes an
+instance from scenario parameters, once per (class, parameters): a frozen mechanism
+is immutable, so validation, the model, the theory and the command's notes share it.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -17,6 +26,8 @@ from colony_abm.mechanisms.response_threshold import ResponseThreshold
 from colony_abm.mechanisms.utilities import MonotoneUtility
 
 _REGISTRY: dict[str, Any] = {}  # name -> mechanism class
+KINDS = ("decentralised", "centralised")
+HIDDEN = frozenset({"function"})  # fields set from Python only, never from a scenario
 
 
 def register(cls: Any) -> Any:
@@ -38,40 +49,50 @@ def names() -> list[str]:
 
 
 def build(name: str, params: Mapping[str, Any], **switches: Any) -> Mechanism:
-    """An instance of mechanism ``name`` from its scenario parameters.
+    """An instance of mechanism ``name`` from its scenario parameters, built once per (class, parameters).
 
     ``switches`` are framework-level settings (such as the published
     simulation's slips) passed to mechanisms that declare them as fields.
     """
     cls = _lookup(name)
-    aliases: Mapping[str, str] = getattr(cls, "aliases", {})
-    reverse = {v: k for k, v in aliases.items()}
-    data = {aliases.get(k, k): v for k, v in params.items()}
-    hidden = set(getattr(cls, "hidden", ())) | {"solve_log", "function"}
-    fields = {k: f for k, f in getattr(cls, "__dataclass_fields__", {}).items() if k not in hidden}
-    for key in data:
-        if key in switches or key not in fields:
-            shown = reverse.get(key, key)
-            known = ", ".join(reverse.get(f, f) for f in fields if f not in switches)
-            raise ScenarioError(f"mechanism.params.{shown}: unknown parameter of {name} (known: {known})")
-    data.update({k: v for k, v in switches.items() if k in fields})
-    return build_section(cls, data, "mechanism.params.")
+    data = _data(cls, name, params, switches)
+    key = _frozen(data)
+    if key is None or not _is_frozen(cls):  # unhashable data, or a mutable mechanism: its own instance
+        return build_section(cls, data, "mechanism.params.")
+    return _built(cls, key)
 
 
-def validate(name: str, params: Mapping[str, Any]) -> None:
+def validate(name: str, params: Mapping[str, Any], **switches: Any) -> None:
     """Raise ScenarioError if ``name`` with ``params`` cannot be built."""
-    build(name, params)
-
-
-def _lookup(name: str) -> Any:
-    if name not in _REGISTRY:
-        raise ScenarioError(f"mechanism.name: unknown mechanism {name!r} (known: {', '.join(names())})")
-    return _REGISTRY[name]
+    build(name, params, **switches)
 
 
 def get(name: str) -> Any:
-    """The mechanism class registered as ``name``."""
+    """The mechanism class registered as ``name``, or the plug-in class ``name`` names."""
     return _lookup(name)
+
+
+def spec_of(mechanism: Any) -> str:
+    """The name a scenario gives ``mechanism``'s class: its registered name, else ``module:Class``."""
+    cls = type(mechanism)
+    return cls.name if _REGISTRY.get(cls.name) is cls else f"{cls.__module__}:{cls.__qualname__}"
+
+
+def settings(mechanism: Any, leave_out: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Every parameter an instance runs with, by the names a scenario gives them (aliases applied)."""
+    cls = type(mechanism)
+    reverse = {v: k for k, v in getattr(cls, "aliases", {}).items()}
+    return {reverse.get(f.name, f.name): getattr(mechanism, f.name) for f in _fields(cls)
+            if f.name not in leave_out}
+
+
+def parameters(name: str) -> tuple[str, ...]:
+    """The parameter names mechanism ``name`` accepts in ``mechanism.params`` (aliases included)."""
+    cls = _lookup(name)
+    aliases: Mapping[str, str] = getattr(cls, "aliases", {})
+    reverse = {v: k for k, v in aliases.items()}
+    fields = [f.name for f in _fields(cls)]
+    return tuple(dict.fromkeys([reverse.get(f, f) for f in fields] + fields))
 
 
 def describe() -> list[tuple[str, str, str]]:
@@ -84,16 +105,89 @@ def describe() -> list[tuple[str, str, str]]:
     return out
 
 
+# ---------------------------------------------------------------- lookup and building
+
+
+def _lookup(name: str) -> Any:
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if ":" in name:
+        return _imported(name)
+    raise ScenarioError(f"mechanism.name: unknown mechanism {name!r} (known: {', '.join(names())}; "
+                        "or a plug-in as package.module:Class)")
+
+
+def _imported(spec: str) -> Any:
+    """The class ``"package.module:Class"`` names, imported now; it must be a mechanism dataclass."""
+    module_name, _, attribute = spec.partition(":")
+    try:
+        found: Any = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ScenarioError(f"mechanism.name: cannot import {module_name!r} for {spec!r} ({exc}); "
+                            "is its folder on PYTHONPATH?") from None
+    for part in attribute.split("."):
+        found = getattr(found, part, None)
+        if found is None:
+            raise ScenarioError(f"mechanism.name: module {module_name!r} has no {attribute!r}")
+    if not (isinstance(found, type) and dataclasses.is_dataclass(found) and getattr(found, "kind", None) in KINDS):
+        raise ScenarioError(f"mechanism.name: {spec!r} is not a mechanism (a dataclass deriving from "
+                            "Decentralised or Centralised)")
+    return found
+
+
+def _fields(cls: Any) -> list[dataclasses.Field]:
+    hidden = HIDDEN | set(getattr(cls, "hidden", ()))
+    return [f for f in dataclasses.fields(cls) if f.name not in hidden]
+
+
+def _data(cls: Any, name: str, params: Mapping[str, Any], switches: Mapping[str, Any]) -> dict[str, Any]:
+    """The fields to build ``cls`` with: parameters by field name, then the switches it declares."""
+    aliases: Mapping[str, str] = getattr(cls, "aliases", {})
+    reverse = {v: k for k, v in aliases.items()}
+    data = {aliases.get(k, k): v for k, v in params.items()}
+    fields = [f.name for f in _fields(cls)]
+    for key in data:
+        if key in switches or key not in fields:
+            shown = reverse.get(key, key)
+            known = ", ".join(reverse.get(f, f) for f in fields if f not in switches)
+            raise ScenarioError(f"mechanism.params.{shown}: unknown parameter of {name} (known: {known})")
+    data.update({k: v for k, v in switches.items() if k in fields})
+    return data
+
+
+def _is_frozen(cls: Any) -> bool:
+    params = getattr(cls, "__dataclass_params__", None)
+    return bool(params is not None and params.frozen)
+
+
+def _frozen(value: Any) -> Any:
+    """A hashable key for plain data, telling 1, 1.0 and True apart; None when it has no such key."""
+    if isinstance(value, Mapping):
+        items = [(k, _frozen(v)) for k, v in sorted(value.items())]
+        return None if any(v is None for _, v in items) else ("table", tuple(items))
+    if isinstance(value, list | tuple):
+        parts = [_frozen(v) for v in value]
+        return None if any(p is None for p in parts) else ("list", tuple(parts))
+    if isinstance(value, bool | int | float | str):
+        return (type(value).__name__, value)
+    return None
+
+
+@functools.lru_cache(maxsize=512)
+def _built(cls: Any, key: Any) -> Any:
+    return build_section(cls, _thawed(key), "mechanism.params.")
+
+
+def _thawed(key: Any) -> Any:
+    """Plain data back from :func:`_frozen`'s key."""
+    kind, value = key
+    if kind == "table":
+        return {k: _thawed(v) for k, v in value}
+    if kind == "list":
+        return [_thawed(v) for v in value]
+    return value
+
+
 for _cls in (NegativeFeedback, MonotoneUtility, PositiveFeedback, PositiveFeedbackBestResponse,
              NoFeedback, ResponseThreshold, CentralisedMILP):
     register(_cls)
-
-
-def parameters(name: str) -> tuple[str, ...]:
-    """The parameter names mechanism ``name`` accepts in ``mechanism.params`` (aliases included)."""
-    cls = _lookup(name)
-    aliases: Mapping[str, str] = getattr(cls, "aliases", {})
-    reverse = {v: k for k, v in aliases.items()}
-    hidden = set(getattr(cls, "hidden", ())) | {"solve_log", "function"}
-    fields = [f.name for f in dataclasses.fields(cls) if f.name not in hidden]
-    return tuple(dict.fromkeys([reverse.get(f, f) for f in fields] + fields))

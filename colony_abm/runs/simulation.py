@@ -18,6 +18,7 @@ from colony_abm.config import Scenario, load
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, Snapshot
 from colony_abm.core.switching import ACTIVE
+from colony_abm.mechanisms.contract import Mechanism
 from colony_abm.theory import attribution
 from colony_abm.theory import regimes as theory
 
@@ -67,14 +68,16 @@ class RunResult:
 
 
 def run(scenario: str | Path | Scenario | dict = "paper", seed: int = 0,
-        overrides: dict[str, Any] | None = None) -> RunResult:
+        overrides: dict[str, Any] | None = None, mechanism: Mechanism | None = None) -> RunResult:
     """Simulate one replicate of ``scenario`` with ``seed``.
 
     ``scenario`` is a preset name, a TOML path, a mapping or a Scenario;
-    ``overrides`` are dotted keys such as ``{"arena.radius": 40}``.
+    ``overrides`` are dotted keys such as ``{"arena.radius": 40}``;
+    ``mechanism`` an instance to run instead of the scenario's (e.g.
+    ``MonotoneUtility(function=my_f)``): the result's scenario describes it.
     """
     resolved = load(scenario, overrides)
-    model = ColonyModel(resolved, seed=seed)
+    model = ColonyModel(resolved, seed=seed, mechanism=mechanism)
     model.run()
     return collect(model)
 
@@ -144,7 +147,7 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
                     states: attribution.Counts) -> dict[str, Any]:
     """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism."""
     scenario = model.scenario
-    regime = theory.regime_for(scenario)
+    regime = theory.regime_for(scenario, model.mechanism)
     cap = theory.capacity(scenario)
     takes = events["t"].to_numpy()[is_recruit]
     last = model.step_at(model.t_end)

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from colony_abm.config import Scenario
+from colony_abm.config import Scenario, build_mechanism
 from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
@@ -406,16 +406,15 @@ def _counts(counts: list[int]) -> str:
     return "n in {" + ", ".join(map(str, counts)) + "}"
 
 
-def regime_for(scenario: Scenario) -> CascadeRegime:
-    """:func:`cascade_regime` of the scenario's own mechanism, cached per (mechanism, scenario)."""
-    return _by_identity(_SEEN_REGIME, scenario, lambda: _regime_for(scenario))
+def regime_for(scenario: Scenario, mechanism: Any = None) -> CascadeRegime:
+    """:func:`cascade_regime` of the scenario's own mechanism (or the instance given, which a run used),
+    cached per (mechanism, scenario)."""
+    if mechanism is not None and mechanism is not build_mechanism(scenario):
+        return _regime_for(scenario, mechanism)
+    return _by_identity(_SEEN_REGIME, scenario, lambda: _regime_for(scenario, build_mechanism(scenario)))
 
 
-def _regime_for(scenario: Scenario) -> CascadeRegime:
-    from colony_abm.mechanisms import registry
-
-    mechanism: Any = registry.build(scenario.mechanism.name, scenario.mechanism.params,
-                                    log_of_negative=scenario.slips.log_of_negative)
+def _regime_for(scenario: Scenario, mechanism: Any) -> CascadeRegime:
     key = json.dumps(scenario.to_dict(), sort_keys=True, default=str)
     try:
         return _regime_cached(mechanism, key)

@@ -10,7 +10,6 @@ listed per regime and mechanism with the baseline they were tuned to reach.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from typing import Any, ClassVar
@@ -95,11 +94,7 @@ def resolved(name: str, params: dict[str, Any]) -> dict[str, Any]:
         mechanism = registry.build(name, params)
     except ScenarioError:
         return dict(params)  # a mechanism this installation does not know: what the level gave
-    cls = type(mechanism)
-    reverse = {v: k for k, v in getattr(cls, "aliases", {}).items()}
-    hidden = set(getattr(cls, "hidden", ())) | {"solve_log", "function"}
-    return {reverse.get(f.name, f.name): getattr(mechanism, f.name) for f in dataclasses.fields(mechanism)
-            if f.name not in hidden}
+    return registry.settings(mechanism)
 
 
 def _params_text(params: dict[str, Any]) -> str:
