@@ -124,16 +124,26 @@ def test_the_fingerprint_changes_with_what_decides_the_results():
     ({"factors": {"arena.radius": [-1.0]}}, "arena.radius: must be > 0"),
     ({"factors": {"mechanism.name": ["no_such"]}}, "unknown mechanism 'no_such'"),
     ({"factors": {"robots.count": [6, "many"]}}, "levels must be of one kind"),
-    ({"design": {"kind": "sobol", "count": 0}}, "design.count: must be a positive integer, got 0"),
-    ({"design": {"kind": "lhs", "count": 2.5}}, "design.count: must be a positive integer, got 2.5"),
-    ({"design": {"kind": "lhs", "count": "ten"}}, "design.count: must be a positive integer"),
-    ({"design": {"kind": "lhs"}}, "design.count: must be a positive integer, got None"),
+    ({"design": {"kind": "sobol", "count": 0}}, "design.count: must be >= 1, got 0"),
+    ({"design": {"kind": "lhs", "count": 2.5}}, "design.count: must be an integer, got float 2.5"),
+    ({"design": {"kind": "lhs", "count": "ten"}}, "design.count: must be an integer, got str 'ten'"),
+    ({"design": {"kind": "lhs"}}, "design.count: a lhs design needs count, the number of points"),
     ({"design": {"kind": "grid", "count": 4}}, "design.count: only for a sampled design"),
     ({"design": {"kind": "random"}}, "design.kind: must be one of grid, lhs, sobol"),
-    ({"replicates": 0}, "replicates: must be a positive integer"),
-    ({"seed": -1}, "seed: must be a non-negative integer"),
+    ({"replicates": 0}, "replicates: must be >= 1, got 0"),
+    ({"seed": -1}, "seed: must be >= 0, got -1"),
     ({"output": {"timeseries": "some"}}, "output.timeseries: must be one of"),
     ({"extra": 1}, "extra: unknown key"),
+    ({"factors": {"robots.count": {"from": 2}}}, "factors.robots.count.to: missing (known here: from, to, step)"),
+    ({"factors": {"robots.count": {"from": 2, "to": "six"}}}, "factors.robots.count.to: must be a number, got str"),
+    ({"factors": {"robots.count": {"from": 2, "to": 6, "step": 0}}}, "factors.robots.count.step: must be > 0, got 0"),
+    ({"design": {"kind": "lhs", "count": 4}, "factors": {"arena.radius": {"low": 20.0, "hi": 40.0}}},
+     "factors.arena.radius.hi: unknown key (known here: low, high, integer)"),
+    ({"design": {"kind": "lhs", "count": 4}, "factors": {"arena.radius": {"low": 20.0, "high": 40.0, "integer": 1}}},
+     "factors.arena.radius.integer: must be true or false, got int 1"),
+    ({"output": {"every": 0, "timeseries": "decimated"}}, "output.every: must be >= 1, got 0"),
+    ({"output": {"every": 5}}, "output.every: only with timeseries = \"decimated\""),
+    ({"design": []}, "design: must be a table, got list"),
 ])
 def test_bad_experiments_are_one_line_naming_the_problem(parts, message):
     with pytest.raises(ScenarioError) as info:
@@ -201,7 +211,8 @@ def test_common_random_numbers_enter_the_fingerprint_only_when_used():
 
 @pytest.mark.parametrize(("value", "message"), [
     (["mechanisms"], "common_random_numbers: 'mechanisms' is not a factor of the design"),
-    ("mechanism", "common_random_numbers: must be a list of factor names"),
+    ("mechanism", "common_random_numbers: must be a list, got str 'mechanism'"),
+    ([3], "common_random_numbers\\[0\\]: must be a string, got int 3"),
 ])
 def test_common_random_numbers_must_name_factors(value, message):
     with pytest.raises(ScenarioError, match=message):

@@ -236,3 +236,33 @@ def test_the_calibration_table_says_which_values_reached_the_target():
                                             "reached": False},
         "no_feedback": {"parameter": "kappa", "value": 0.1, "baseline": 2.89, "achieved": 2.9}}})
     assert table["within tolerance"].tolist() == ["yes", "no", "-"]
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ('title = 3\n', "recipe.title: must be a string, got int 3"),
+    ('analyses = "failure"\n', "recipe.analyses: must be a list, got str 'failure'"),
+    ('analyses = ["failure", 3]\n', r"recipe.analyses\[1\]: must be a string, got int 3"),
+    ('analyses = ["failures"]\n', "recipe.analyses: unknown analysis 'failures'"),
+    ('seed = "x"\n', "recipe.seed: must be an integer, got str 'x'"),
+    ('options = {failure = 3}\n', "recipe.options.failure: must be a table, got int 3"),
+    ('colour = "red"\n', r"recipe.colour: unknown key \(known here: title, analyses, seed, options\)"),
+])
+def test_a_bad_recipe_is_one_line_naming_the_field(tmp_path, text, message):
+    from colony_abm.errors import ScenarioError
+    from colony_abm.report.recipe import load_recipe
+
+    path = tmp_path / "recipe.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match="^" + message):
+        load_recipe(path)
+
+
+def test_a_recipe_without_analyses_runs_every_one_in_the_registrys_order(tmp_path):
+    from colony_abm.report.analyses import DEFAULT_ORDER
+    from colony_abm.report.recipe import load_recipe
+
+    path = tmp_path / "recipe.toml"
+    path.write_text('title = "Mine"\nseed = 4\n[options.claims]\nsurvive = 0.7\n')
+    recipe = load_recipe(path)
+    assert (recipe.title, recipe.analyses, recipe.seed) == ("Mine", tuple(DEFAULT_ORDER), 4)
+    assert recipe.options == {"claims": {"survive": 0.7}}

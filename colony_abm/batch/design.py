@@ -13,7 +13,9 @@
 
 Every factor's values have one kind: numbers (floats if any level is a
 float), booleans, or text (strings, and tables and lists, which the summary
-stores as JSON text).
+stores as JSON text). The ``[design]`` table, a range and a sampled factor are
+sections of the validation engine (:mod:`colony_abm.config.fields`), checked
+field by field.
 """
 
 from __future__ import annotations
@@ -21,12 +23,14 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from colony_abm.batch import seeds
+from colony_abm.config.fields import REQUIRED, Number, build_section, spec
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import limits
 
@@ -34,22 +38,49 @@ KINDS = ("grid", "lhs", "sobol")
 Point = dict[str, Any]
 
 
-def points(kind: str, factors: Mapping[str, Any], count: Any, root_seed: int) -> list[Point]:
-    """The design's points, in a fixed order; raise ScenarioError on a bad design."""
-    if kind not in KINDS:
-        raise ScenarioError(f"design.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
-    if kind == "grid":
-        if count is not None:
-            raise ScenarioError("design.count: only for a sampled design (lhs or sobol), not a grid")
+@dataclass(frozen=True)
+class Design:
+    """The ``[design]`` table: which design, and how many points a sampled one draws."""
+
+    kind: str = spec("grid", choices=KINDS, doc="grid (every combination), lhs or sobol (count points)")
+    count: int = spec(0, ge=1, doc="the points of a sampled design (lhs, sobol); not for a grid")
+
+
+@dataclass(frozen=True)
+class Range:
+    """A grid factor's inclusive range of levels: ``{from = A, to = B}``, optionally ``step``."""
+
+    start: Number = spec(REQUIRED, key="from", doc="the first level")
+    stop: Number = spec(REQUIRED, key="to", doc="the last level, if the steps reach it")
+    step: Number = spec(1, gt=0, doc="the distance between levels")
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A sampled factor's interval: ``{low = A, high = B}``, integers (both ends) with ``integer = true``."""
+
+    low: Number = spec(REQUIRED, doc="the lower end")
+    high: Number = spec(REQUIRED, doc="the upper end (> low)")
+    integer: bool = spec(False, doc="integers from low to high, both included")
+
+
+def from_table(table: Mapping[str, Any]) -> Design:
+    """The ``[design]`` table, checked (a sampled design needs a count, a grid takes none)."""
+    out: Design = build_section(Design, table, "design.")
+    if out.kind == "grid" and "count" in table:
+        raise ScenarioError("design.count: only for a sampled design (lhs or sobol), not a grid")
+    if out.kind != "grid" and "count" not in table:
+        raise ScenarioError(f"design.count: a {out.kind} design needs count, the number of points")
+    if out.kind != "grid":
+        limits.POINTS.check("design.count", out.count)
+    return out
+
+
+def points(which: Design, factors: Mapping[str, Any], root_seed: int) -> list[Point]:
+    """The design's points, in a fixed order; raise ScenarioError on a bad factor."""
+    if which.kind == "grid":
         return _grid(factors)
-    return _sample(kind, factors, _count(count), root_seed)
-
-
-def _count(count: Any) -> int:
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ScenarioError(f"design.count: must be a positive integer, got {count!r}")
-    limits.POINTS.check("design.count", count)
-    return count
+    return _sample(which.kind, factors, which.count, root_seed)
 
 
 # ---------------------------------------------------------------- grid
@@ -76,17 +107,11 @@ def _levels(name: str, spec: Any) -> list[Any]:
     return _one_kind(where, levels)
 
 
-def _range(where: str, spec: Mapping[str, Any]) -> list[Any]:
-    if set(spec) - {"from", "to", "step"} or not {"from", "to"} <= set(spec):
-        raise ScenarioError(
-            f"{where}: a range is {{from = A, to = B}} with an optional step, got {dict(spec)}")
-    start, stop, step = spec["from"], spec["to"], spec.get("step", 1)
+def _range(where: str, table: Mapping[str, Any]) -> list[Any]:
+    r: Range = build_section(Range, table, where + ".")
+    start, stop, step = r.start, r.stop, r.step
     for label, value in (("from", start), ("to", stop), ("step", step)):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ScenarioError(f"{where}.{label}: must be a number, got {value!r}")
-        limits.check_number(f"{where}.{label}", float(value))
-    if step <= 0:
-        raise ScenarioError(f"{where}.step: must be > 0, got {step}")
+        limits.check_number(f"{where}.{label}", float(value))  # an integer too: its levels are counted
     n = math.floor((stop - start) / step + 1e-9) + 1
     limits.LEVELS.check(where, n)
     values = [start + i * step for i in range(max(n, 0))]
@@ -135,27 +160,22 @@ def _unit_cube(kind: str, d: int, count: int, root_seed: int) -> np.ndarray:
         return qmc.Sobol(d, scramble=True, rng=rng).random(count)
 
 
-def _axis(name: str, spec: Any):
+def _axis(name: str, spec: Any) -> Callable[[float], Any]:
     where = f"factors.{name}"
     if isinstance(spec, list):
         levels = _one_kind(where, list(spec))
         if not levels:
             raise ScenarioError(f"{where}: has no levels")
         return lambda u: levels[min(int(u * len(levels)), len(levels) - 1)]
-    keys = set(spec) if isinstance(spec, Mapping) else set()
-    if not isinstance(spec, Mapping) or keys - {"low", "high", "integer"} or not {"low", "high"} <= keys:
+    if not isinstance(spec, Mapping):
         raise ScenarioError(f"{where}: a sampled factor is {{low = A, high = B}} "
                             f"(optional integer = true) or a list, got {spec!r}")
-    low, high = spec["low"], spec["high"]
+    interval: Interval = build_section(Interval, spec, where + ".")
+    low, high, integer = interval.low, interval.high, interval.integer
     for label, value in (("low", low), ("high", high)):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ScenarioError(f"{where}.{label}: must be a number, got {value!r}")
         limits.check_number(f"{where}.{label}", float(value))
     if not high > low:
         raise ScenarioError(f"{where}: high must be > low, got low = {low}, high = {high}")
-    integer = spec.get("integer", False)
-    if not isinstance(integer, bool):
-        raise ScenarioError(f"{where}.integer: must be true or false, got {integer!r}")
     if integer:
         if not (isinstance(low, int) and isinstance(high, int)):
             raise ScenarioError(f"{where}: an integer factor needs integer low and high")

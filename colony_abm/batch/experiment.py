@@ -33,10 +33,12 @@ An experiment file is TOML (see ``experiments/cascade.toml``)::
 (see seeds.py): runs differing only in them share layouts and draws.
 Without it every factor enters the seed, as before.
 
-Loading checks everything before any run starts: every design point is
-turned into a scenario through the scenario's validation, so an unknown
-factor, a bad value or an unknown mechanism is one line naming it. Batch runs
-take no arena snapshots (``recording.snapshots`` is emptied).
+Loading checks everything before any run starts: the file's keys go through
+the validation engine (:class:`ExperimentFile`, :mod:`colony_abm.config.fields`),
+and every design point is turned into a scenario through the scenario's
+validation, so an unknown key or factor, a bad value or an unknown mechanism is
+one line naming it. Batch runs take no arena snapshots (``recording.snapshots``
+is emptied).
 """
 
 from __future__ import annotations
@@ -51,11 +53,10 @@ from typing import Any
 
 from colony_abm.batch import calibration, design, factors, regimes, seeds
 from colony_abm.config import Scenario, load, shipped
+from colony_abm.config.fields import build_section, spec
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import limits, safe_io
 
-TOP_KEYS = ("name", "scenario", "seed", "replicates", "set", "design", "factors", "output",
-            "common_random_numbers", "regimes", "calibration")
 TIMESERIES = ("none", "all", "decimated")
 
 
@@ -74,12 +75,29 @@ class Run:
 class Output:
     """What a run keeps besides its summary row: no timeseries, all of it, or every k-th step."""
 
-    timeseries: str = "none"
-    every: int = 1
+    timeseries: str = spec("none", choices=TIMESERIES, doc="none, all, or decimated (every k-th step)")
+    every: int = spec(1, ge=1, doc="decimated: keep every k-th step (and the last)")
 
     def keeps_timeseries(self) -> bool:
         """Whether runs return timeseries rows at all."""
         return self.timeseries != "none"
+
+
+@dataclass(frozen=True)
+class ExperimentFile:
+    """The keys of an experiment file (the module docstring shows one), each checked by its rule."""
+
+    name: str = spec("experiment", doc="the experiment's name; default: the file's stem")
+    scenario: Any = spec("paper", doc="a preset, a scenario TOML path relative to the file, or a table")
+    seed: int = spec(0, ge=0, doc="the root seed")
+    replicates: int = spec(1, ge=1, doc="runs per design point")
+    set: dict = spec({}, doc="fixed overrides for every run (factor names allowed)")
+    design: dict = spec({}, doc="kind and count (design.Design)")
+    factors: dict = spec({}, doc="factor name -> levels (design.py, factors.py)")
+    output: Output = field(default_factory=Output)
+    common_random_numbers: list[str] = spec([], doc="factors left out of the seed (seeds.py)")
+    regimes: dict = spec({}, doc="the levels of a factor regime (regimes.py)")
+    calibration: dict = spec({}, doc="for a factor tuning (calibration.py)")
 
 
 @dataclass(frozen=True)
@@ -166,36 +184,29 @@ def load_experiment(source: str | Path | Mapping[str, Any] | Experiment,
 
 
 def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
-    unknown = [k for k in data if k not in TOP_KEYS]
-    if unknown:
-        raise ScenarioError(f"{unknown[0]}: unknown key (known: {', '.join(TOP_KEYS)})")
-    root_seed = _natural("seed", data.get("seed", 0), allow_zero=True)
-    replicates = _natural("replicates", data.get("replicates", 1), allow_zero=False)
-    base = _base(data.get("scenario", "paper"), base_dir)
-    fixed = _table("set", data.get("set", {}))
+    given: ExperimentFile = build_section(ExperimentFile, {"name": where, **data}, "")
+    chosen = design.from_table(given.design)
+    _check_output(given.output, data.get("output", {}))
+    base = _base(given.scenario, base_dir)
+    fixed = given.set
     base = base.replace(factors.overrides(base, fixed)) if fixed else base
     base = base.replace({"recording.snapshots": []})
-    spec = _table("design", data.get("design", {}))
-    bad = [k for k in spec if k not in ("kind", "count")]
-    if bad:
-        raise ScenarioError(f"design.{bad[0]}: unknown key (known: kind, count)")
-    factor_specs = _flatten(_table("factors", data.get("factors", {})))
+    factor_specs = _flatten(given.factors)
     both = sorted(set(fixed) & set(factor_specs))
     if both:
         raise ScenarioError(f"set.{both[0]}: also a factor; fix it in [set] or vary it in [factors], not both")
-    points = design.points(spec.get("kind", "grid"), factor_specs, spec.get("count"), root_seed)
-    limits.RUNS.check("runs (design points x replicates)", len(points) * replicates)
-    plan = regimes.Plan(regimes.parse(data.get("regimes", {}), factor_specs))
+    points = design.points(chosen, factor_specs, given.seed)
+    limits.RUNS.check("runs (design points x replicates)", len(points) * given.replicates)
+    plan = regimes.Plan(regimes.parse(given.regimes, factor_specs))
     regimes.check_levels(plan.regimes, _levels(points, regimes.REGIME), _levels(points, regimes.TUNING))
-    common = _common(data.get("common_random_numbers", []), factor_specs)
+    common = _common(given.common_random_numbers, factor_specs)
     tuned = any(p.get(regimes.TUNING) == "calibrated" for p in points)
-    settings = calibration.settings(_table("calibration", data.get("calibration", {}))) if tuned else None
+    settings = calibration.settings(given.calibration) if tuned else None
     if tuned:
         calibration.check_mechanisms(_levels(points, "mechanism") or [base.mechanism.name])
     if not tuned and "calibration" in data:
         raise ScenarioError("calibration: only with a factor tuning that has the level \"calibrated\"")
-    experiment = Experiment(str(data.get("name", where)), base, spec.get("kind", "grid"), points,
-                            replicates, root_seed, _output(_table("output", data.get("output", {}))),
+    experiment = Experiment(given.name, base, chosen.kind, points, given.replicates, given.seed, given.output,
                             common, plan, settings)
     _validate_points(experiment)
     return experiment
@@ -207,29 +218,13 @@ def _levels(points: list[dict[str, Any]], name: str) -> list[Any]:
     return list(seen.values())
 
 
-def _common(value: Any, factor_specs: Mapping[str, Any]) -> tuple[str, ...]:
-    """The factors left out of the seed: a list of factor names of the design."""
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise ScenarioError(f"common_random_numbers: must be a list of factor names, got {value!r}")
+def _common(value: list[str], factor_specs: Mapping[str, Any]) -> tuple[str, ...]:
+    """The factors left out of the seed: factor names of the design."""
     for name in value:
         if name not in factor_specs:
             raise ScenarioError(f"common_random_numbers: {name!r} is not a factor of the design "
                                 f"(factors: {', '.join(factor_specs) or 'none'})")
     return tuple(value)
-
-
-def _natural(name: str, value: Any, allow_zero: bool) -> int:
-    low = 0 if allow_zero else 1
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        kind = "a non-negative" if allow_zero else "a positive"
-        raise ScenarioError(f"{name}: must be {kind} integer, got {value!r}")
-    return value
-
-
-def _table(name: str, value: Any) -> dict[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ScenarioError(f"{name}: must be a table, got {value!r}")
-    return dict(value)
 
 
 def _base(source: Any, base_dir: Path) -> Scenario:
@@ -244,12 +239,12 @@ def _base(source: Any, base_dir: Path) -> Scenario:
 def _flatten(specs: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested factor tables (``[factors.arena] radius = [...]``) become dotted names."""
     out: dict[str, Any] = {}
-    for name, spec in specs.items():
+    for name, given in specs.items():
         full = prefix + name
-        if isinstance(spec, Mapping) and not _is_leaf(spec):
-            out.update(_flatten(spec, full + "."))
+        if isinstance(given, Mapping) and not _is_leaf(given):
+            out.update(_flatten(given, full + "."))
         else:
-            out[full] = spec
+            out[full] = given
     return out
 
 
@@ -257,17 +252,9 @@ def _is_leaf(spec: Mapping[str, Any]) -> bool:
     return bool(set(spec) & {"from", "to", "low", "high"})
 
 
-def _output(spec: Mapping[str, Any]) -> Output:
-    bad = [k for k in spec if k not in ("timeseries", "every")]
-    if bad:
-        raise ScenarioError(f"output.{bad[0]}: unknown key (known: timeseries, every)")
-    kind = spec.get("timeseries", "none")
-    if kind not in TIMESERIES:
-        raise ScenarioError(f"output.timeseries: must be one of {', '.join(TIMESERIES)}, got {kind!r}")
-    every = _natural("output.every", spec.get("every", 1), allow_zero=False)
-    if "every" in spec and kind != "decimated":
+def _check_output(output: Output, table: Mapping[str, Any]) -> None:
+    if "every" in table and output.timeseries != "decimated":
         raise ScenarioError("output.every: only with timeseries = \"decimated\"")
-    return Output(kind, every)
 
 
 def _validate_points(experiment: Experiment) -> None:

@@ -1,11 +1,15 @@
 """The field validation engine: frozen dataclasses built from plain data, every field checked.
 
 A section is a frozen dataclass whose fields carry their own rules (:func:`spec`):
-a range (``gt``, ``ge``, ``le``), a set of ``choices`` and a one-line ``doc``.
-:func:`build_section` builds one from a mapping, rejecting unknown keys, wrong
-types and out-of-range values with a :class:`~colony_abm.errors.ScenarioError`
-whose one-line message names the field by its dotted path. A field typed
-``list[Section]`` holds a list of sections, each built and checked the same way.
+a range (``gt``, ``ge``, ``le``), a set of ``choices``, a one-line ``doc``, and the
+``key`` it is read from when that is not a Python name (``from``); a field whose
+default is :data:`REQUIRED` must be given. :func:`build_section` builds one from a
+mapping, rejecting unknown keys, missing ones, wrong types and out-of-range values
+with a :class:`~colony_abm.errors.ScenarioError` whose one-line message names the
+field by its dotted path. The types it checks: ``bool``, ``int``, ``float``,
+:data:`Number` (an integer or a float, kept as given), ``str``, ``list[T]``,
+``tuple[T, ...]`` and ``dict[str, T]`` (each item checked as a T; a section type
+``T`` is built as a section), and a section itself (a table).
 :func:`parse_override` and :func:`set_dotted` apply ``section.key=value`` strings,
 whose values are TOML literals. Scenarios, experiments, recipes and mechanism
 parameters all go through here.
@@ -25,12 +29,17 @@ from typing import Any
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import limits
 
+REQUIRED: Any = dataclasses.MISSING  # spec(REQUIRED): the key must be given
+Number = int | float  # a number whose kind is kept: an integer stays an integer
+
 
 def spec(default: Any, *, gt: float | None = None, ge: float | None = None,
          le: float | None = None, choices: tuple[str, ...] | None = None,
-         doc: str = "") -> Any:
-    """A dataclass field carrying its own range rule and a one-line description."""
-    meta = {"gt": gt, "ge": ge, "le": le, "choices": choices, "doc": doc}
+         doc: str = "", key: str | None = None) -> Any:
+    """A dataclass field carrying its own range rule, a one-line description and the key it is read from."""
+    meta = {"gt": gt, "ge": ge, "le": le, "choices": choices, "doc": doc, "key": key}
+    if default is REQUIRED:
+        return field(metadata=meta)
     if isinstance(default, list | dict):
         return field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -39,25 +48,33 @@ def spec(default: Any, *, gt: float | None = None, ge: float | None = None,
 def build_section(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Build dataclass ``cls`` from ``data``, naming bad fields as ``prefix + key``."""
     hints = _hints(cls)
-    known = {f.name: f for f in dataclasses.fields(cls)}
+    known = {f.metadata.get("key") or f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in known:
             where = f"{prefix}{key}"
             raise ScenarioError(f"{where}: unknown key (known here: {', '.join(known)})")
     values = {}
-    for name, f in known.items():
-        if name not in data:
+    for key, f in known.items():
+        where = f"{prefix}{key}"
+        if key not in data:
+            if f.default is REQUIRED and f.default_factory is REQUIRED:
+                raise ScenarioError(f"{where}: missing (known here: {', '.join(known)})")
             continue
-        where = f"{prefix}{name}"
-        hint = hints[name]
+        hint = hints[f.name]
         if dataclasses.is_dataclass(hint):
-            sub = data[name]
-            if not isinstance(sub, Mapping):
-                raise ScenarioError(f"{where}: must be a table, got {kind_of(sub)}")
-            values[name] = build_section(typing.cast(type, hint), sub, where + ".")
+            values[f.name] = _section(where, data[key], hint)
         else:
-            values[name] = check_value(where, data[name], hint, f.metadata)
+            values[f.name] = check_value(where, data[key], hint, f.metadata)
     return cls(**values)
+
+
+def _section(where: str, value: Any, section: Any) -> Any:
+    """A sub-section from its table (a section given as itself is rebuilt and checked)."""
+    if isinstance(value, section):
+        value = dataclasses.asdict(value)
+    if not isinstance(value, Mapping):
+        raise ScenarioError(f"{where}: must be a table, got {kind_of(value)}")
+    return build_section(section, value, where + ".")
 
 
 @functools.cache
@@ -106,42 +123,36 @@ def check_type(where: str, value: Any, hint: Any) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"{where}: must be an integer, got {kind_of(value)} {value!r}")
         return value
-    if hint is float:
+    if hint is float or hint == Number:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"{where}: must be a number, got {kind_of(value)} {value!r}")
-        return float(value)
+        return float(value) if hint is float else value
     if hint is str:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: must be a string, got {kind_of(value)} {value!r}")
         return value
-    if hint is tuple:
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if hint in (list, tuple) or origin in (list, tuple):
         if not isinstance(value, list | tuple):
             raise ScenarioError(f"{where}: must be a list, got {kind_of(value)} {value!r}")
-        return tuple(value)
-    if hint is list or typing.get_origin(hint) is list:
-        if not isinstance(value, list | tuple):
-            raise ScenarioError(f"{where}: must be a list, got {kind_of(value)} {value!r}")
-        return _list_items(where, list(value), typing.get_args(hint))
-    if hint is dict:
+        items = _items(where, list(value), args[0] if args else None)
+        return tuple(items) if tuple in (hint, origin) else items
+    if hint is dict or origin is dict:
         if not isinstance(value, Mapping):
             raise ScenarioError(f"{where}: must be a table, got {kind_of(value)} {value!r}")
-        return dict(value)
+        if len(args) < 2:
+            return dict(value)
+        return {key: _item(f"{where}.{key}", item, args[1]) for key, item in value.items()}
     return value
 
 
-def _list_items(where: str, items: list[Any], args: tuple[Any, ...]) -> list[Any]:
-    """A ``list[Section]``'s items built as sections (a section given as itself is rebuilt and checked)."""
-    if not args or not dataclasses.is_dataclass(args[0]):
-        return items
-    section: Any = args[0]
-    out = []
-    for i, item in enumerate(items):
-        if isinstance(item, section):
-            item = dataclasses.asdict(item)
-        if not isinstance(item, Mapping):
-            raise ScenarioError(f"{where}[{i}]: must be a table, got {kind_of(item)}")
-        out.append(build_section(section, item, f"{where}[{i}]."))
-    return out
+def _items(where: str, items: list[Any], kind: Any) -> list[Any]:
+    """A list's items, each checked as ``kind`` (none: as given)."""
+    return items if kind is None else [_item(f"{where}[{i}]", item, kind) for i, item in enumerate(items)]
+
+
+def _item(where: str, item: Any, kind: Any) -> Any:
+    return _section(where, item, kind) if dataclasses.is_dataclass(kind) else check_type(where, item, kind)
 
 
 def parse_override(item: str) -> tuple[str, Any]:
