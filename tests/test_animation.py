@@ -7,6 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from drawing import drawn
 from PIL import Image
 
 from colony_abm.commands.main import main
@@ -65,12 +66,25 @@ def test_the_overlay_gives_time_and_energy(short):
     assert "J =" in text and "system =" in text
 
 
-def test_the_animation_draws_with_the_snapshot_figures_functions():
+def test_a_frame_draws_what_the_snapshot_figures_draw(short):
+    from matplotlib.figure import Figure
+
     from colony_abm.runs import figures
 
-    assert animation.draw_arena is figures.draw_arena
-    assert animation.draw_energy is figures.draw_energy
-    assert animation.draw_robots is figures.draw_robots
+    model = ColonyModel(short, seed=0)
+    snaps = record(model, np.array([200]))  # past the recruitment at 150 s: its line is drawn too
+    ts = model.recorder.frame()
+    recruits = sorted({row.t for row in model.log.rows if row.kind == "recruit"})
+    frame = Figure()
+    arena, energy, robots = frame.subplots(1, 3)
+    animation.draw_frame((arena, energy, robots), snaps[0], ts, recruits, short)
+    alone = Figure().subplots(1, 3)
+    figures.draw_arena(alone[0], snaps[0], short)
+    so_far = ts[ts["t"] <= snaps[0].t + 1e-9]
+    figures.draw_energy(alone[1], so_far, recruits)
+    figures.draw_robots(alone[2], so_far, recruits)
+    for shown, drawn_alone in zip((arena, energy, robots), alone, strict=True):
+        assert drawn(shown) == drawn(drawn_alone) and drawn(shown)
 
 
 @pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from colony_abm.commands.main import main
+
 GOOD = ('seed = 1\nreplicates = 1\n[set]\n"time.horizon" = 30.0\n"time.steps" = 31\n'
         '"recruit.time" = 10.0\n')
 
@@ -32,12 +34,20 @@ def batch(tmp_path, text: str, *extra: str) -> subprocess.CompletedProcess:
     (GOOD, ("--workers", "0"), "--workers: must be a positive integer"),
     ("replicates = [", (), "not valid TOML"),
 ])
-def test_bad_input_is_one_line_exit_2_and_nothing_runs(tmp_path, text, extra, message):
-    proc = batch(tmp_path, text, *extra)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
+def test_bad_input_is_one_line_exit_2_and_nothing_runs(tmp_path, capsys, text, extra, message):
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    assert main(["batch", str(path), "--out", str(tmp_path / "out"), *extra]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("colony-abm: error:") and message in lines[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_the_command_itself_says_bad_input_in_one_line_and_exits_2(tmp_path):
+    proc = batch(tmp_path, GOOD + '[factors]\n"arena.radus" = [20.0]\n')
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("colony-abm: error: ") and proc.stderr.count("\n") == 1
+    assert "arena.radus: unknown key" in proc.stderr and not (tmp_path / "out").exists()
 
 
 def test_a_good_experiment_runs_quietly_off_a_terminal(tmp_path):

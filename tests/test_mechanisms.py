@@ -6,8 +6,9 @@ import itertools
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from colony_abm import check_mechanism, run
@@ -52,14 +53,16 @@ def test_p_is_finite_and_a_probability_everywhere_including_n_equal_to_robots(na
 
 @settings(max_examples=150, deadline=None)
 @given(kappa=st.floats(0.0, 0.9), lam=st.floats(0.01, 10.0), N=st.integers(2, 40),
-       frac=st.floats(0, 0.99), theta=st.floats(-3, 1.5))
-def test_negative_feedback_expected_foragers_after_one_decision_is_n_star(kappa, lam, N, frac, theta):
+       frac=st.floats(0, 0.99), share=st.floats(0.001, 0.999))
+def test_negative_feedback_expected_foragers_after_one_decision_is_n_star(kappa, lam, N, frac, share):
+    # theta drawn inside the mixed region, where n < n* < N: there p solves n + (N - n) p = n*
     mech = NegativeFeedback(cost=1.0, kappa=kappa, lam=lam)
     n = min(int(frac * N), N - 1)
+    theta = mech.theta_high - lam * math.exp(-(n + share * (N - n) + 1.0))
     n_star = mech.expected_foragers(theta)
-    if n < n_star < N and mech.marginal_utility(n, theta) > 0 and theta < mech.theta_high:
-        p = mech.probability(n, theta, N)
-        assert n + (N - n) * p == pytest.approx(n_star, rel=1e-12, abs=1e-12)
+    assume(n < n_star < N)  # not so only where rounding moves n* across an integer end
+    p = mech.probability(n, theta, N)
+    assert n + (N - n) * p == pytest.approx(n_star, rel=1e-12, abs=1e-12)
 
 
 @settings(max_examples=150, deadline=None)
@@ -189,12 +192,13 @@ def test_the_assignment_program_finds_the_cheapest_assignment(solver):
 
 
 @pytest.mark.parametrize("name", names())
-def test_each_mechanism_runs_the_paper_scenario_end_to_end_with_its_figures(name, tmp_path):
+def test_each_mechanism_runs_the_paper_scenario_end_to_end_into_its_tables(name, tmp_path):
+    # the figures draw the tables whatever the mechanism: test_api and test_cli write them once
     result = run("paper", seed=1, overrides={"mechanism.name": name})
     assert result.summary["t_end"] > 0 and len(result.events) > 0
-    result.write(tmp_path)
-    assert {"energy.png", "robots.png", "snapshot_t800.png", "snapshot_t901.png",
-            "switching_system.png"} <= {p.name for p in tmp_path.iterdir()}
+    result.write(tmp_path, figures=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["events.parquet", "run.json", "timeseries.parquet"]
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "timeseries.parquet"), result.timeseries)
 
 
 def test_switching_mechanism_starts_from_the_new_mechanisms_defaults(paper):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from colony_abm.mechanisms import MechanismError, NegativeFeedback, checked_probability
@@ -46,13 +46,14 @@ def test_probability_is_clipped_to_one_when_n_star_exceeds_the_robots():
     assert PAPER.probability(0, 0.749, 3) == 1.0
 
 
-@given(n=st.integers(0, 11), theta=st.floats(-2, 0.7499))
-def test_expected_number_after_one_decision_is_n_star(n, theta):
+@given(n=st.integers(0, 11), share=st.floats(0.001, 0.999))
+def test_expected_number_after_one_decision_is_n_star(n, share):
     N = 12
+    theta = 0.75 - 5.5 * math.exp(-(n + share * (N - n) + 1.0))  # inside the mixed region, n < n* < N
     n_star = PAPER.expected_foragers(theta)
+    assume(n < n_star < N)  # not so only where rounding moves n* across an integer end
     p = PAPER.probability(n, theta, N)
-    if n < n_star < N:
-        assert n + (N - n) * p == pytest.approx(n_star)
+    assert n + (N - n) * p == pytest.approx(n_star)
 
 
 @given(n=st.integers(0, 12), theta=st.floats(-5, 5), N=st.integers(1, 50))

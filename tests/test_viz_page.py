@@ -10,6 +10,8 @@ import ipyvuetify as v
 import ipywidgets
 import pytest
 import solara
+from drawing import drawn
+from matplotlib.figure import Figure
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
@@ -128,11 +130,20 @@ def test_the_served_page_takes_its_scenario_from_the_environment(monkeypatch):
     rc.close()
 
 
-def test_the_page_draws_with_the_snapshot_figures_functions():
-    # nothing is drawn twice: the page uses the functions the snapshot PNGs use
-    assert page.draw_arena is figures.draw_arena
-    assert page.draw_energy is figures.draw_energy
-    assert page.draw_robots is figures.draw_robots
+def test_the_page_draws_what_the_snapshot_figures_draw(short):
+    # nothing is drawn twice: the page's figures are the snapshot PNGs' drawings of the model now
+    model = ViewedColony(short, seed=2)
+    for _ in range(160):  # past the recruitment at 150 s
+        model.step()
+    snap, ts, recruits = model.view()
+    alone = Figure().subplots(1, 3)
+    figures.draw_arena(alone[0], snap, model.scenario)
+    figures.draw_energy(alone[1], ts, recruits)
+    figures.draw_robots(alone[2], ts, recruits)
+    shown = [*page.arena_figure(model).axes, *page.plots_figure(model).axes]
+    assert len(shown) == 3
+    for ax, drawn_alone in zip(shown, alone, strict=True):
+        assert drawn(ax) == drawn(drawn_alone) and drawn(ax)
 
 
 @pytest.mark.parametrize("name", registry.names())

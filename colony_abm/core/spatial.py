@@ -86,14 +86,6 @@ def neighbours(grid, p, after, out):
 
 
 @njit(cache=True)
-def neighbours_of(grid, i, after, out):
-    """:func:`neighbours` around the cell that indexed point ``i`` was filed in."""
-    count = block(grid, grid[2][i], grid[3][i], 1, after, out)
-    insertion_sort(out, count)
-    return count
-
-
-@njit(cache=True)
 def block(grid, px, py, k, after, out):
     """Write into ``out`` the points j > ``after`` of the (2k + 1)^2 cells around cell (px, py).
 

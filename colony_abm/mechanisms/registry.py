@@ -62,11 +62,6 @@ def build(name: str, params: Mapping[str, Any], **switches: Any) -> Mechanism:
     return _built(cls, key)
 
 
-def validate(name: str, params: Mapping[str, Any], **switches: Any) -> None:
-    """Raise ScenarioError if ``name`` with ``params`` cannot be built."""
-    build(name, params, **switches)
-
-
 def get(name: str) -> Any:
     """The mechanism class registered as ``name``, or the plug-in class ``name`` names."""
     return _lookup(name)

@@ -164,10 +164,3 @@ def pivot(table: pd.DataFrame) -> pd.DataFrame:
     runs = table.groupby([SLICE, MECHANISM, CHOICE])["runs"].min().rename("runs per cell")
     out = wide.join(runs).reset_index().rename(columns=str)
     return out.drop(columns=SLICE) if table[SLICE].nunique() == 1 else out
-
-
-def monotone_increase(part: pd.DataFrame) -> float:
-    """Spearman-free trend: the slope of P(fail) on recruited (least squares), for summaries."""
-    if part[RECRUITED].nunique() < 2:
-        return np.nan
-    return float(np.polyfit(part[RECRUITED], part["p_fail"], 1)[0])
