@@ -97,7 +97,7 @@ def test_the_phases_come_after_simpys_own_priorities_in_their_documented_order()
 
     assert min(Phase) > max(URGENT, NORMAL)
     assert [p.name for p in sorted(Phase)] == ["FAILURE", "RECRUIT", "TICK", "DELIVERY", "RESTORE", "TRICKLE",
-                                               "SAMPLE", "STEP_END"]
+                                               "SAMPLE", "COLLECT", "STEP_END"]
 
 
 def test_an_event_fires_once():
