@@ -111,7 +111,8 @@ class ColonyModel(mesa.Model):
         self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
         self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
-        Robot.create_agents(self, n, list(range(n)))
+        for i in range(n):  # each registers with the model (Mesa's create_agents costs ~20 us more a run)
+            Robot(self, i)
         self.colony = Colony(s.energy.capacity, s.energy.initial, s.energy.trickle_loss)
         self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
         self._setup_robot_attributes()

@@ -75,7 +75,7 @@ def spec_of(mechanism: Any) -> str:
 
 def settings(mechanism: Any, leave_out: tuple[str, ...] = ()) -> dict[str, Any]:
     """Every parameter an instance runs with, by the names a scenario gives them (aliases applied)."""
-    cls = type(mechanism)
+    cls: Any = type(mechanism)
     reverse = {v: k for k, v in getattr(cls, "aliases", {}).items()}
     return {reverse.get(f.name, f.name): getattr(mechanism, f.name) for f in _fields(cls)
             if f.name not in leave_out}
@@ -130,9 +130,11 @@ def _imported(spec: str) -> Any:
     return found
 
 
-def _fields(cls: Any) -> list[dataclasses.Field]:
+@functools.cache
+def _fields(cls: Any) -> tuple[dataclasses.Field, ...]:
+    """The fields a scenario may set, once per class (every run builds, or finds, its mechanism)."""
     hidden = HIDDEN | set(getattr(cls, "hidden", ()))
-    return [f for f in dataclasses.fields(cls) if f.name not in hidden]
+    return tuple(f for f in dataclasses.fields(cls) if f.name not in hidden)
 
 
 def _data(cls: Any, name: str, params: Mapping[str, Any], switches: Mapping[str, Any]) -> dict[str, Any]:

@@ -409,9 +409,13 @@ def _counts(counts: list[int]) -> str:
 def regime_for(scenario: Scenario, mechanism: Any = None) -> CascadeRegime:
     """:func:`cascade_regime` of the scenario's own mechanism (or the instance given, which a run used),
     cached per (mechanism, scenario)."""
-    if mechanism is not None and mechanism is not build_mechanism(scenario):
-        return _regime_for(scenario, mechanism)
-    return _by_identity(_SEEN_REGIME, scenario, lambda: _regime_for(scenario, build_mechanism(scenario)))
+    own, regime = _by_identity(_SEEN_REGIME, scenario, lambda: _own_regime(scenario))
+    return regime if mechanism is None or mechanism is own else _regime_for(scenario, mechanism)
+
+
+def _own_regime(scenario: Scenario) -> tuple[Any, CascadeRegime]:
+    mechanism = build_mechanism(scenario)
+    return mechanism, _regime_for(scenario, mechanism)
 
 
 def _regime_for(scenario: Scenario, mechanism: Any) -> CascadeRegime:
