@@ -66,9 +66,10 @@ class CentralisedMILP(Centralised):
     def target(self, theta: float, n_present: int) -> int:
         """k = ceil(n*(theta)), capped at the robots present."""
         gap = self.cost - self.kappa - theta
-        if gap <= 0 or self.lam <= 0:
+        ratio = gap / self.lam if self.lam > 0 else 0.0
+        if gap <= 0 or ratio <= 0:  # a gap of a few ulps over lambda underflows to 0: every robot, too
             return n_present
-        n_star = -math.log(gap / self.lam) - 1.0
+        n_star = -math.log(ratio) - 1.0
         return int(min(n_present, max(0, math.ceil(n_star - 1e-9))))
 
     def equilibrium(self, theta: float, n_present: int) -> float:
