@@ -18,7 +18,7 @@ from colony_abm.stats.sensitivity import morris_effects, point_outputs, sobol_in
 
 def main() -> None:
     first, total = analytic()
-    points = design.points("saltelli", FACTORS, 2048, root_seed=11)
+    points = design.points(design.Design("saltelli", 2048), FACTORS, root_seed=11)
     summary, y = as_summary(points)
     sobol = sobol_indices(list(FACTORS), point_outputs(summary, y, 1, len(points)), seed=3).set_index("factor")
     print(f"Sobol' (Saltelli design, N = 2048, {len(points)} evaluations)")
@@ -27,7 +27,7 @@ def main() -> None:
         print(f"  {name}: S1 {row['S1']:.3f} [{row['S1 low']:.3f}, {row['S1 high']:.3f}] analytic {first[name]:.3f};"
               f"  ST {row['ST']:.3f} [{row['ST low']:.3f}, {row['ST high']:.3f}] analytic {total[name]:.3f}")
     exact = exact_mu_star(8)
-    points = design.points("morris", FACTORS, 60, root_seed=5, options={"levels": 8})
+    points = design.points(design.Design("morris", 60), FACTORS, root_seed=5, options={"levels": 8})
     summary, y = as_summary(points)
     unit = sampling.Spec("morris", 60, tuple(FACTORS), 5, levels=8).unit()
     morris = morris_effects(list(FACTORS), unit, point_outputs(summary, y, 1, len(points)), levels=8, seed=2)

@@ -22,7 +22,7 @@ from colony_abm.report.data import ResultSet
 
 def ishigami_store(kind: str = "saltelli", count: int = 1024, replicates: int = 1) -> ResultSet:
     """A result set as a saltelli batch over the Ishigami function would leave it."""
-    points = design.points(kind, FACTORS, count, root_seed=3)
+    points = design.points(design.Design(kind, count), FACTORS, root_seed=3)
     frame = pd.DataFrame(points).loc[np.repeat(np.arange(len(points)), replicates)].reset_index(drop=True)
     frame.insert(0, "run", np.arange(len(frame)))
     frame["score"] = ishigami(frame["x1"], frame["x2"], frame["x3"])

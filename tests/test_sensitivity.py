@@ -38,7 +38,7 @@ def as_summary(points: list[dict[str, float]], replicates: int = 1) -> tuple[pd.
 
 
 def test_sobol_indices_of_ishigami_are_within_005_of_the_analytic_values():
-    points = design.points("saltelli", FACTORS, 2048, root_seed=11)
+    points = design.points(design.Design("saltelli", 2048), FACTORS, root_seed=11)
     summary, y = as_summary(points)
     table = sobol_indices(list(FACTORS), point_outputs(summary, y, 1, len(points)), seed=3).set_index("factor")
     first, total = analytic()
@@ -49,7 +49,7 @@ def test_sobol_indices_of_ishigami_are_within_005_of_the_analytic_values():
 
 
 def test_replicates_of_a_point_are_averaged_before_the_estimator():
-    points = design.points("saltelli", FACTORS, 8, root_seed=1)
+    points = design.points(design.Design("saltelli", 8), FACTORS, root_seed=1)
     summary, y = as_summary(points, replicates=3)
     means = point_outputs(summary, y, 3, len(points))
     assert len(means) == len(points) == 8 * 5
@@ -77,7 +77,7 @@ def test_morris_ranks_ishigami_factors_in_the_exact_order():
     # On an 8-level grid the exact mu* are x1 7.96, x3 5.72, x2 3.23: a clear order.
     exact = exact_mu_star(8)
     assert sorted(exact, key=exact.get, reverse=True) == ["x1", "x3", "x2"]
-    points = design.points("morris", FACTORS, 60, root_seed=5, options={"levels": 8})
+    points = design.points(design.Design("morris", 60), FACTORS, root_seed=5, options={"levels": 8})
     summary, y = as_summary(points)
     spec = sampling.Spec("morris", 60, tuple(FACTORS), 5, levels=8)
     table = morris_effects(list(FACTORS), spec.unit(), point_outputs(summary, y, 1, len(points)), levels=8, seed=2)
@@ -96,7 +96,7 @@ def test_the_unit_sample_is_a_function_of_its_spec():
 
 
 def test_a_point_without_a_finished_run_is_refused():
-    points = design.points("saltelli", FACTORS, 4, root_seed=1)
+    points = design.points(design.Design("saltelli", 4), FACTORS, root_seed=1)
     summary, y = as_summary(points)
     with pytest.raises(ScenarioError, match="1 of 20 design points have no finished run"):
         point_outputs(summary.iloc[1:], y.iloc[1:], 1, len(points))
@@ -117,4 +117,4 @@ def test_an_output_that_never_varies_has_zero_indices():
 ])
 def test_a_design_the_estimators_cannot_use_is_refused(kind, factors, count, options, message):
     with pytest.raises(ScenarioError, match=message):
-        design.points(kind, factors, count, root_seed=0, options=options)
+        design.points(design.Design(kind, count), factors, root_seed=0, options=options)

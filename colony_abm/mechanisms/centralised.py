@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -50,7 +50,6 @@ class CentralisedMILP(Centralised):
     epoch: float = 5.0
     time_limit: float = 10.0   # seconds, for the MILP only
     solver: str = "assignment"  # or "milp" (see colony_abm/mechanisms/assignment.py)
-    solve_log: list = field(default_factory=list, compare=False, repr=False)
 
     name: ClassVar[str] = "centralised"
     aliases: ClassVar[dict[str, str]] = {"lambda": "lam"}
@@ -67,9 +66,10 @@ class CentralisedMILP(Centralised):
     def target(self, theta: float, n_present: int) -> int:
         """k = ceil(n*(theta)), capped at the robots present."""
         gap = self.cost - self.kappa - theta
-        if gap <= 0 or self.lam <= 0:
+        ratio = gap / self.lam if self.lam > 0 else 0.0
+        if gap <= 0 or ratio <= 0:  # a gap of a few ulps over lambda underflows to 0: every robot, too
             return n_present
-        n_star = -math.log(gap / self.lam) - 1.0
+        n_star = -math.log(ratio) - 1.0
         return int(min(n_present, max(0, math.ceil(n_star - 1e-9))))
 
     def equilibrium(self, theta: float, n_present: int) -> float:
@@ -84,5 +84,4 @@ class CentralisedMILP(Centralised):
         chosen, source = solve_assignment(view.positions, view.sources, view.cost, m, self.time_limit,
                                           self.solver)
         seconds = time.perf_counter() - start
-        self.solve_log.append((view.idle.size, view.sources.size, m, seconds))
         return Assignment(view.idle[chosen], view.sources[source], seconds)

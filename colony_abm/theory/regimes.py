@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from colony_abm.config import Scenario
+from colony_abm.config import Scenario, build_mechanism
 from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
@@ -406,16 +406,19 @@ def _counts(counts: list[int]) -> str:
     return "n in {" + ", ".join(map(str, counts)) + "}"
 
 
-def regime_for(scenario: Scenario) -> CascadeRegime:
-    """:func:`cascade_regime` of the scenario's own mechanism, cached per (mechanism, scenario)."""
-    return _by_identity(_SEEN_REGIME, scenario, lambda: _regime_for(scenario))
+def regime_for(scenario: Scenario, mechanism: Any = None) -> CascadeRegime:
+    """:func:`cascade_regime` of the scenario's own mechanism (or the instance given, which a run used),
+    cached per (mechanism, scenario)."""
+    own, regime = _by_identity(_SEEN_REGIME, scenario, lambda: _own_regime(scenario))
+    return regime if mechanism is None or mechanism is own else _regime_for(scenario, mechanism)
 
 
-def _regime_for(scenario: Scenario) -> CascadeRegime:
-    from colony_abm.mechanisms import registry
+def _own_regime(scenario: Scenario) -> tuple[Any, CascadeRegime]:
+    mechanism = build_mechanism(scenario)
+    return mechanism, _regime_for(scenario, mechanism)
 
-    mechanism: Any = registry.build(scenario.mechanism.name, scenario.mechanism.params,
-                                    log_of_negative=scenario.slips.log_of_negative)
+
+def _regime_for(scenario: Scenario, mechanism: Any) -> CascadeRegime:
     key = json.dumps(scenario.to_dict(), sort_keys=True, default=str)
     try:
         return _regime_cached(mechanism, key)
