@@ -67,13 +67,14 @@ def test_a_delivering_robot_re_decides_with_the_step_start_signal_or_after_its_d
 
     monkeypatch.setattr(model_module, "checked_probability", spy)
     model.run()
-    calls = {}  # per step: the idle robots' decision at its start, then each delivering robot's
-    for t, n, theta in seen:
-        calls.setdefault(round(t / model.dt), []).append((n, theta))
-    redecisions = [(k, n, theta) for k, made in calls.items() for n, theta in made[1:]]
+    # the step-start decisions are the compiled kernel's: the spy sees the delivering robots' alone
+    rows = model.recorder.frame()  # every step's row: step k starts as step k - 1 ended
+    recruited = {model.step_at(r.time) for r in model.recruitments}
+    redecisions = [(round(t / model.dt), n, theta) for t, n, theta in seen]
     assert len(redecisions) >= 3
     for k, n, theta in redecisions:
-        n_start, theta_start = calls[k][0]
+        assert k not in recruited
+        n_start, theta_start = int(rows["n_active"][k - 1]), float(rows["theta"][k - 1])
         if redecision == "step_start":
             assert (n, theta) == (n_start - 1, theta_start)  # what the idle robots saw, itself not counted
         else:

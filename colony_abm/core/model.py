@@ -16,7 +16,7 @@ import numpy as np
 import simpy
 
 from colony_abm.config import RECRUIT_CHOICES, Recruitment, Scenario, recruitments
-from colony_abm.core import foraging, human, kinematics, layout, processes
+from colony_abm.core import foraging, human, kinematics, layout, processes, timeline
 from colony_abm.core.energy import Colony
 from colony_abm.core.recording import EventLog, Recorder, Snapshot
 from colony_abm.core.robots import Robot, Swarm
@@ -34,7 +34,6 @@ from colony_abm.mechanisms import (
 from colony_abm.mechanisms.contract import ColonyView
 
 IDLE, FORAGE, RETURN, REMOVED = (int(s) for s in State)
-FLOAT64 = np.dtype(np.float64)
 
 
 class ColonyModel(mesa.Model):
@@ -57,7 +56,7 @@ class ColonyModel(mesa.Model):
         self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
                                  self.mechanism.equilibria)
         self.snapshots: list[Snapshot] = []
-        self.energy_trace = [math.nan] * self.n_steps  # system energy after each step (all steps kept)
+        self.energy_trace = np.full(self.n_steps, math.nan)  # system energy after each step (all steps kept)
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
         self.failed = self.env.event()
@@ -66,7 +65,7 @@ class ColonyModel(mesa.Model):
         self.unresolved_steps = 0
         self._deliveries: dict[int, simpy.Process] = {}
         self._arrival: dict[int, simpy.Event] = {}
-        processes.start(self)
+        timeline.start(self)
 
     # ------------------------------------------------------------ set-up
 
@@ -91,9 +90,6 @@ class ColonyModel(mesa.Model):
         self._signal_at_start = timing.redecision == "step_start"
         self._late_delivery = timing.delivery == "next_step"
         self._signal = (0, 0.0)  # (n, theta) broadcast at the current step's start
-        sw = self.swarm  # the compiled step's arguments: arrays changed in place only, so bound once
-        self._step_arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, self.sources.z,
-                             self._constants)
 
     def _setup_robot_attributes(self) -> None:
         """Per-robot cost and speed (and the mechanism's own attributes); fixes the decision path.
@@ -195,35 +191,39 @@ class ColonyModel(mesa.Model):
 
     # ------------------------------------------------------------ phases
 
-    def tick(self) -> None:
-        """Decisions of the idle robots, then one kinematic step and its events.
+    @property
+    def snapshot_steps(self) -> dict[int, float]:
+        """The steps whose row comes with a snapshot, each with the time the scenario asked for."""
+        return self._snapshot_steps
 
-        The drafted robots switch to Forage before the step's move, or after it
-        when ``timing.draft_moves`` is ``next_step`` (they then stand still in it).
-        """
-        swarm = self.swarm
-        self.rng.random(None, FLOAT64, swarm.uniforms)  # decisions, then the random walk (positional: faster)
-        if self._signal_at_start:
-            self._signal = (self.n_active, self.theta())
-        drafts = self._decide(swarm.decision_draws)
-        if drafts and not self._draft_later:
-            self._draft(drafts)
-        unresolved, self.deficit_total, raised = kinematics.step(*self._step_arrays)
-        if unresolved:
-            self.unresolved_steps += 1
-        if drafts and self._draft_later:
-            self._draft(drafts)
-        if raised:
-            self._handle_events()
-        self.check_failure()
+    @property
+    def draft_later(self) -> bool:
+        """Whether drafted robots switch to Forage after the step's move (``timing.draft_moves``)."""
+        return self._draft_later
 
-    def _draft(self, drafts: list[tuple[int, complex | None]]) -> None:
+    def decide(self) -> list[tuple[int, complex | None]]:
+        """The idle robots' decisions of this step, on its decision draws (drawn at the step's start)."""
+        return self._decide(self.swarm.decision_draws)
+
+    def draft(self, drafts: list[tuple[int, complex | None]]) -> None:
         """Send the drafted robots foraging (toward a target, when the authority gave one)."""
         for i, target in drafts:
             self.switch(i, State.FORAGE, "draft")
             if target is not None:
                 self.swarm.memory[i] = target
                 self.swarm.has_memory[i] = True
+
+    def after_move(self, drafts: list[tuple[int, complex | None]]) -> None:
+        """The end of a step's tick: drafts made after the move, then its pick-ups and arrivals, then the failure rule.
+
+        The drafted robots switch to Forage after the move when
+        ``timing.draft_moves`` is ``next_step`` (they then stood still in it).
+        """
+        if drafts:
+            self.draft(drafts)
+        if self.swarm.event.any():
+            self._handle_events()
+        self.check_failure()
 
     def _handle_events(self) -> None:
         event = self.swarm.event

@@ -19,6 +19,7 @@ phase) where the system energy reached zero.
 from __future__ import annotations
 
 import enum
+import heapq
 import math
 from typing import TYPE_CHECKING
 
@@ -54,7 +55,9 @@ class Alarm(Event):
     """One process's alarm clock: set it for an instant, wait for it, set it again.
 
     ``alarm.at(t, priority)`` schedules the alarm so that ``env.now`` becomes
-    exactly ``t`` (a plain ``t - now`` delay can be off by one ulp), so that
+    exactly ``t`` (a plain ``t - now`` delay can be off by one ulp, and from
+    some ``now`` no float delay reaches ``t``: then the alarm goes into SimPy's
+    queue at ``t`` itself, as ``Environment.schedule`` would put it), so that
     events of one step share one instant and are ordered by priority alone.
     A process that waits for one instant after another (every step's tick,
     trickle and sample) yields the same alarm each time, re-armed once it
@@ -78,6 +81,9 @@ class Alarm(Event):
         delay = t - now
         if now + delay != t:
             delay = _exact_delay(now, t)
+            if now + delay != t:  # no float delay reaches t from now: SimPy's schedule, with t itself
+                heapq.heappush(env._queue, (t, EventPriority(priority), next(env._eid), self))
+                return self
         env.schedule(self, EventPriority(priority), delay)
         return self
 
@@ -110,40 +116,6 @@ def fire(env: simpy.Environment, event: Event, priority: Phase) -> None:
     event._ok = True
     event._value = None
     env.schedule(event, EventPriority(priority))
-
-
-def start(model: ColonyModel) -> None:
-    """Register every process of a run with the model's environment."""
-    env = model.env
-    env.process(clock(model))
-    env.process(trickle(model))
-    env.process(sampler(model))
-    for recruitment in model.recruitments:
-        env.process(recruit(model, recruitment))
-
-
-def clock(model: ColonyModel) -> Generator[Event, None, None]:
-    """The kinematic tick of every step after t = 0."""
-    alarm, dt = Alarm(model.env), model.dt
-    for k in range(1, model.n_steps):
-        yield alarm.at(k * dt, TICK)  # k * dt: model.time_of(k), inlined
-        model.tick()
-
-
-def trickle(model: ColonyModel) -> Generator[Event, None, None]:
-    """The colony's trickle loss, every step, always."""
-    alarm, dt = Alarm(model.env), model.dt
-    for k in range(1, model.n_steps):
-        yield alarm.at(k * dt, TRICKLE)
-        model.trickle()
-
-
-def sampler(model: ColonyModel) -> Generator[Event, None, None]:
-    """One timeseries row per step, t = 0 included, after the step's events."""
-    alarm, dt = Alarm(model.env), model.dt
-    for k in range(model.n_steps):
-        yield alarm.at(k * dt, SAMPLE)
-        model.sample(k)
 
 
 def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, None]:

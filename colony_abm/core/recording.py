@@ -82,9 +82,10 @@ class Recorder:
 
     With ``every = k`` it keeps the rows of steps 0, k, 2k, ... and of the last
     step (and any row written with ``keep``, such as the failing step's), so its
-    memory is (steps / k + 2) rows whatever the number of robots. Rows are
-    appended as tuples and copied into :attr:`data` in batches of ``BATCH``
-    (or when it is read): one array assignment per batch, not one per row.
+    memory is (steps / k + 2) rows whatever the number of robots. Rows go
+    straight into :attr:`table`, written by :meth:`write` or, for the steps
+    the compiled kernel takes, by the kernel itself (which then sets
+    :attr:`rows`).
 
     A step writes only :data:`RECORDED_COLUMNS`; :meth:`frame` derives the rest
     for the whole column at once, with the same operations a step would use:
@@ -93,18 +94,15 @@ class Recorder:
     mechanism's :meth:`equilibria`).
     """
 
-    BATCH = 256
-
     def __init__(self, steps: int, every: int = 1, capacity: float = 1.0,
                  equilibria: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> None:
         self.steps = steps
         self.every = every
         self.capacity = capacity
         self.equilibria = equilibria
-        self._data = np.zeros((-(-steps // every) + 2, len(RECORDED_COLUMNS)))
-        self._pending: list[tuple] = []
+        self.table = np.zeros((-(-steps // every) + 2, len(RECORDED_COLUMNS)))
         self.rows = 0
-        self._n_star = np.full(self._data.shape[0], np.nan)  # derived once per row: frame() may run often
+        self._n_star = np.full(self.table.shape[0], np.nan)  # derived once per row: frame() may run often
         self._derived = 0
 
     def keeps(self, k: int) -> bool:
@@ -113,29 +111,18 @@ class Recorder:
 
     def write(self, k: int, values: tuple) -> None:
         """Store the row of step ``k`` (values in RECORDED_COLUMNS order) after those kept so far."""
-        self._pending.append(values)
+        self.table[self.rows] = values
         self.rows += 1
-        if len(self._pending) == self.BATCH:
-            self._flush()
-
-    def _flush(self) -> None:
-        """Copy the pending rows into the array."""
-        if self._pending:
-            self._data[self.rows - len(self._pending): self.rows] = self._pending
-            self._pending.clear()
 
     @property
     def data(self) -> np.ndarray:
         """The preallocated rows (of RECORDED_COLUMNS), those written so far first."""
-        self._flush()
-        return self._data
+        return self.table
 
     @property
     def last_time(self) -> float:
         """The time of the last row written (-inf before any)."""
-        if self._pending:
-            return float(self._pending[-1][0])
-        return float(self._data[self.rows - 1, 0]) if self.rows else -np.inf
+        return float(self.table[self.rows - 1, 0]) if self.rows else -np.inf
 
     def frame(self) -> pd.DataFrame:
         """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers)."""

@@ -1,0 +1,176 @@
+"""The steps between events, in one compiled call.
+
+Most steps of a run change nothing that Python must see: no robot is drafted,
+picks up or arrives, the colony does not fail, nothing is scheduled. For
+those :func:`run` does all of a step in compiled code, in the order the
+SimPy phases give (:mod:`colony_abm.core.processes`): the step's uniform
+draws from the model's own generator (:mod:`colony_abm.core.draws`), the
+signal broadcast at its start, the idle robots' decisions (a compiled rule,
+:mod:`colony_abm.mechanisms.compiled`), the kinematic step
+(:func:`colony_abm.core.kinematics.step`), the trickle loss, and the step's
+timeseries row. It returns at the first step in which something happens,
+at the point where it happens:
+
+- ``DECIDE``: at step s, its uniforms drawn, Python must decide (a mechanism
+  without a compiled rule, a centralised epoch) or draft before the move;
+- ``TICKED``: step s's move is done and Python has work: drafts made after
+  the move, pick-ups or arrivals, the failure, a snapshot, or an event that
+  SimPy has scheduled at this very instant;
+- ``TRICKLED``: step s's trickle loss made the colony fail;
+- ``DONE``: every step before s is complete; step s is the next SimPy event's
+  (or the horizon).
+
+Steps before ``t_next`` (the time of the next event SimPy has scheduled)
+are the kernel's; it never starts a step at or after it, so SimPy still
+orders everything that happens at an instant. Each value is computed with
+the same operations as the Python phases, so a run is the same, bit for
+bit, however its steps are taken.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+
+from colony_abm.core import draws, kinematics
+from colony_abm.core.switching import State
+from colony_abm.mechanisms import compiled
+
+if TYPE_CHECKING:
+    from colony_abm.core.model import ColonyModel
+
+IDLE = int(State.IDLE)
+
+# where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
+START, MOVE, TRICKLE = 0, 1, 2
+# why a call returns (see the module docstring)
+DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
+# who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at epochs
+RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL = 0, 1, 2, 3
+
+# the state a call reads and writes (Python's attributes, copied in and out)
+LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
+# the run's settings
+CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
+
+
+@njit(cache=True)
+def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, bits, state, settings,
+        params, drafted, marks, energy, table):
+    """Run from step ``k`` (at ``phase``) until something happens; return (step, why).
+
+    ``phase`` START begins step k, MOVE begins at its move (Python decided:
+    ``hold`` if it drafts after the move), TRICKLE at its trickle loss (its
+    tick done, Python's part of it too). ``marks[s]``
+    asks for step s's row to be written by Python (a snapshot is due).
+    ``energy`` is the system energy after every step, ``table`` the
+    recorder's rows (``state[ROWS]`` of them written).
+    """
+    n = drafted.size
+    capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
+    mode, code, later = int(settings[MODE]), int(settings[CODE]), settings[LATER] > 0.0
+    steps, every = int(settings[STEPS]), int(settings[EVERY])
+    level, deficits = state[LEVEL], state[DEFICITS]
+    idle, forage, back = int(state[N_IDLE]), int(state[N_FORAGE]), int(state[N_RETURN])
+    status, decision_u = codes[0], reals[3]
+    s = k
+    while True:
+        t = s * dt
+        pending = hold
+        if phase == START:
+            if s > k and t >= t_next:
+                return s, DONE
+            for r in range(3, 5):  # the decision draws, then the walk draws: Generator.random's order
+                for i in range(n):
+                    reals[r, i] = draws.uniform(bits)
+            active = forage + back
+            if settings[AT_START] > 0.0:
+                state[SIGNAL_N] = active
+                state[SIGNAL_THETA] = 1.0 - (level - deficits) / capacity
+            if mode == RULE:
+                chance = compiled.probability(code, params, active, 1.0 - (level - deficits) / capacity,
+                                              idle + active)
+                state[LAST_P] = chance
+                if chance > 0.0 and idle:
+                    for i in range(n):
+                        if status[i] == IDLE and decision_u[i] < chance:
+                            drafted[i] = True
+                            pending = True
+                if pending and not later:
+                    return s, DECIDE
+            elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (mode == ASK_IF_IDLE and idle == 0):
+                state[LAST_P] = math.nan  # no epoch, or no one to decide
+            else:
+                return s, DECIDE
+        if phase != TRICKLE:
+            unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c)
+            if unresolved:
+                state[UNRESOLVED] += 1
+            state[DEFICITS] = deficits
+            if pending or raised or level - deficits <= 0.0 or marks[s] or t >= t_next:
+                return s, TICKED
+        phase, hold = START, False
+        level -= rate * dt
+        state[LEVEL] = level
+        if level - deficits <= 0.0:
+            return s, TRICKLED
+        energy[s] = level - deficits
+        if s % every == 0 or s == steps - 1:
+            row = int(state[ROWS])
+            table[row, 0], table[row, 1], table[row, 2] = t, level, deficits
+            table[row, 3], table[row, 4], table[row, 5], table[row, 6] = idle, forage, back, state[LAST_P]
+            state[ROWS] = row + 1
+        s += 1
+        if s >= steps:
+            return s, DONE
+
+
+class Kernel:
+    """A model's arrays bound once for :func:`run`; copies the model's scalars in and out around a call."""
+
+    def __init__(self, model: ColonyModel) -> None:
+        self.model = model
+        sw = model.swarm
+        code, params = compiled.rule_of(model.mechanism)
+        if model.centralised:
+            mode = CENTRAL
+        elif model.uniform:
+            mode = RULE if code != compiled.NONE else ASK_ALWAYS
+        else:
+            mode = ASK_IF_IDLE
+        settings = np.zeros(9)
+        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS]] = [
+            model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
+            1.0 if model._signal_at_start else 0.0, 1.0 if model._draft_later else 0.0,
+            model.recorder.every, model.n_steps]
+        self.mode = mode
+        self.state = np.zeros(11)
+        self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
+        marks = np.zeros(model.n_steps, dtype=np.bool_)
+        marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
+        self._arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
+                        model._constants, draws.source(model.rng), self.state, settings, params, self.drafted,
+                        marks, model.energy_trace, model.recorder.table)
+
+    def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
+        """:func:`run` from step k, the model's scalars copied in before and out after."""
+        m, state = self.model, self.state
+        counts = m.counts
+        state[:] = (m.colony.level, m.deficit_total, m.last_p, m._signal[0], m._signal[1], m.unresolved_steps,
+                    m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows)
+        s, why = run(k, phase, hold, t_next, *self._arrays)
+        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows = state.tolist()
+        m.colony.level = level
+        m._signal = (int(n), theta)
+        m.unresolved_steps = int(unresolved)
+        m.recorder.rows = int(rows)
+        return s, why
+
+    def drafts(self) -> list[tuple[int, complex | None]]:
+        """The robots the compiled rule drafted at the step it stopped in (and forget them)."""
+        chosen = np.flatnonzero(self.drafted)
+        self.drafted[:] = False
+        return [(int(i), None) for i in chosen]

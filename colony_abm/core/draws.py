@@ -1,0 +1,58 @@
+"""The run's random generator, drawn from inside compiled code.
+
+A compiled kernel that advances many steps draws each step's uniforms from
+the model's own ``numpy.random.Generator``, in the order NumPy would fill
+them, so that a run is the same draw for draw whether its steps are taken
+in Python or in the kernel. NumPy's ``Generator.random`` calls its bit
+generator's ``next_double(state)`` once per float64; :func:`uniform` makes
+the same call through the two addresses :func:`source` reads from the
+generator's ``ctypes`` interface (passing the Generator itself to Numba
+costs about 10 microseconds a call, more than a whole step).
+
+The addresses stay valid as long as the generator lives: the model that
+owns the generator passes them, never stores them beyond a run.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+
+def source(rng: np.random.Generator) -> np.ndarray:
+    """(address of next_double, address of the state) of ``rng``'s bit generator, as uint64."""
+    interface = rng.bit_generator.ctypes
+    function = ctypes.cast(interface.next_double, ctypes.c_void_p).value
+    return np.array([function, interface.state_address], dtype=np.uint64)
+
+
+@intrinsic
+def _next_double(typingctx, function, state):  # type: ignore[no-untyped-def]
+    """Call ``double next_double(void *state)`` at the address ``function``."""
+    signature = types.float64(types.uint64, types.uint64)
+
+    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+        pointer = ir.IntType(8).as_pointer()
+        kind = ir.FunctionType(ir.DoubleType(), [pointer])
+        call = builder.inttoptr(args[0], kind.as_pointer())
+        return builder.call(call, [builder.inttoptr(args[1], pointer)])
+
+    return signature, codegen
+
+
+@njit(cache=True)
+def uniform(bits: np.ndarray) -> float:
+    """One float64 in [0, 1) from the generator ``bits`` points at (see :func:`source`)."""
+    return _next_double(bits[0], bits[1])
+
+
+@njit(cache=True)
+def fill(bits: np.ndarray, out: np.ndarray) -> None:
+    """Fill the 2-D ``out`` row by row, as ``Generator.random(out=out)`` does."""
+    for r in range(out.shape[0]):
+        for i in range(out.shape[1]):
+            out[r, i] = _next_double(bits[0], bits[1])

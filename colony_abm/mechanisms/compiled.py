@@ -1,0 +1,61 @@
+"""Closed-form probabilities compiled, so that a kernel can take many steps without asking Python.
+
+A uniform mechanism's probability depends on (n, theta, n_present) alone;
+where it is a closed form, :func:`probability` computes it in compiled code
+with the same floating-point operations in the same order as the
+mechanism's own ``probability`` (so the same value, bit for bit: the tests
+compare them on a grid). :func:`rule_of` names the rule of a mechanism, or
+:data:`NONE` when only Python can answer (a numerical root, a CDF, a
+subclass, a plug-in): the kernel then stops at each decision and asks.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from colony_abm.mechanisms.negative_feedback import NegativeFeedback
+from colony_abm.mechanisms.no_feedback import NoFeedback
+
+NONE, NEGATIVE_FEEDBACK, NO_FEEDBACK = 0, 1, 2
+
+
+def rule_of(mechanism: Any) -> tuple[int, np.ndarray]:
+    """(rule code, parameters) of ``mechanism``; (NONE, []) unless its class is one compiled here exactly."""
+    if type(mechanism) is NegativeFeedback:
+        return NEGATIVE_FEEDBACK, np.array([mechanism.cost, mechanism.kappa, mechanism.lam,
+                                            1.0 if mechanism.log_of_negative else 0.0])
+    if type(mechanism) is NoFeedback:
+        return NO_FEEDBACK, np.array([mechanism.cost, mechanism.kappa])
+    return NONE, np.zeros(0)
+
+
+@njit(cache=True)
+def probability(rule: int, params: np.ndarray, n: int, theta: float, n_present: int) -> float:
+    """The chance that an idle robot starts foraging (the mechanism's ``probability(n, theta, n_present)``)."""
+    if rule == NEGATIVE_FEEDBACK:
+        return _negative_feedback(params[0], params[1], params[2], params[3] > 0.0, n, theta, n_present)
+    if rule == NO_FEEDBACK:
+        return 1.0 if -params[0] + params[1] + theta > 0.0 else 0.0
+    return math.nan
+
+
+@njit(cache=True)
+def _negative_feedback(c: float, kappa: float, lam: float, log_of_negative: bool, n: int, theta: float,
+                       n_present: int) -> float:
+    """NegativeFeedback.probability, operation for operation."""
+    if -c + kappa + lam * math.exp(-(n + 1.0)) + theta <= 0.0:
+        return 0.0
+    if theta >= c - kappa and not log_of_negative:
+        return 1.0
+    idle = n_present - n
+    if idle <= 0:
+        return 1.0
+    gap = c - kappa - theta
+    if log_of_negative:
+        gap = abs(gap)
+    expected = math.inf if gap <= 0.0 or lam <= 0.0 else -math.log(gap / lam) - 1.0
+    return min(1.0, max(0.0, (expected - n) / idle))
