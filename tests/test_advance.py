@@ -1,0 +1,120 @@
+"""Event-driven time: the compiled stretches between events are the same run as one step at a time."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from colony_abm.core import advance, draws
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.processes import SAMPLE, At
+from colony_abm.mechanisms import compiled, registry
+from colony_abm.mechanisms.negative_feedback import NegativeFeedback
+from colony_abm.mechanisms.no_feedback import NoFeedback
+from colony_abm.runs.simulation import collect
+
+
+def test_compiled_draws_are_the_generator_s_own_in_its_order():
+    ours, numpy = np.random.default_rng(11), np.random.default_rng(11)
+    block = np.empty((2, 7))
+    draws.fill(draws.source(ours), block)
+    assert np.array_equal(block, numpy.random((2, 7)))
+    # Python's draws and the kernel's share one stream: they interleave as if all were Python's
+    assert ours.standard_normal(3).tolist() == numpy.standard_normal(3).tolist()
+    assert draws.uniform(draws.source(ours)) == numpy.random()
+
+
+THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3]
+
+
+@pytest.mark.parametrize("mechanism", [
+    NegativeFeedback(), NegativeFeedback(log_of_negative=True), NegativeFeedback(cost=0.8, kappa=0.1, lam=2.0),
+    NegativeFeedback(lam=0.0), NoFeedback(), NoFeedback(cost=1.2, kappa=0.3),
+], ids=repr)
+def test_a_compiled_rule_is_the_mechanism_s_probability_bit_for_bit(mechanism):
+    code, params = compiled.rule_of(mechanism)
+    assert code != compiled.NONE
+    for n_present, theta in itertools.product([1, 6, 12, 40], THETAS):
+        for n in range(n_present + 1):
+            assert compiled.probability(code, params, n, theta, n_present) == mechanism.probability(n, theta,
+                                                                                                     n_present)
+
+
+def test_only_the_exact_classes_have_a_compiled_rule():
+    class Tuned(NegativeFeedback):  # a subclass may change the probability: only Python can answer
+        def probability(self, n, theta, n_present, cost=None):
+            return 0.5
+
+    assert compiled.rule_of(Tuned())[0] == compiled.NONE
+    assert compiled.rule_of(registry.build("positive_feedback", {}))[0] == compiled.NONE
+
+
+def tables(model: ColonyModel) -> tuple[pd.DataFrame, pd.DataFrame]:
+    result = collect(model)
+    return result.timeseries, result.events
+
+
+def one_step_at_a_time(model: ColonyModel) -> ColonyModel:
+    """A process with an event at every step's SAMPLE: the kernel may then take no step on its own."""
+    def every_step():
+        for k in range(model.n_steps):
+            yield At(model.env, model.time_of(k), SAMPLE)
+
+    model.env.process(every_step())
+    return model
+
+
+@pytest.mark.parametrize("name", registry.names())
+def test_every_mechanism_s_run_is_the_same_in_stretches_as_one_step_at_a_time(short, name):
+    scenario = short.replace({"mechanism.name": name})
+    fast, slow = ColonyModel(scenario, seed=4), one_step_at_a_time(ColonyModel(scenario, seed=4))
+    fast.run()
+    slow.run()
+    for ours, theirs in zip(tables(fast), tables(slow), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    assert fast.unresolved_steps == slow.unresolved_steps
+    assert [s.t for s in fast.snapshots] == [s.t for s in slow.snapshots] == [100.0, 151.0]
+
+
+@pytest.mark.parametrize("overrides", [
+    {"observation.theta_noise": 0.05},  # Python decides when someone is idle
+    {"timing.draft_moves": "same_step", "timing.delivery": "on_entry", "timing.redecision": "after_delivery"},
+    {"sources.replacement": "new_place", "sources.replacement_delay": 7.0},  # restorations are SimPy's
+    {"recording.every": 7},
+], ids=lambda o: ",".join(o))
+def test_the_stretches_keep_every_setting_s_order_of_events(short, overrides):
+    scenario = short.replace(overrides)
+    fast, slow = ColonyModel(scenario, seed=2), one_step_at_a_time(ColonyModel(scenario, seed=2))
+    fast.run()
+    slow.run()
+    for ours, theirs in zip(tables(fast), tables(slow), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+def test_a_failing_colony_fails_at_the_same_step_and_phase_in_stretches(short):
+    scenario = short.replace({"energy.initial": 3.0})
+    fast, slow = ColonyModel(scenario, seed=1), one_step_at_a_time(ColonyModel(scenario, seed=1))
+    fast.run()
+    slow.run()
+    assert fast.failure_time is not None and fast.failure_time == slow.failure_time
+    for ours, theirs in zip(tables(fast), tables(slow), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
+    model = ColonyModel(paper, seed=0)
+    calls = []
+    real = advance.run
+
+    def counted(*args):
+        calls.append(args[0])
+        return real(*args)
+
+    monkeypatch.setattr(advance, "run", counted)
+    model.run()
+    events = len(model.log.frame())
+    assert model.n_steps == 1800
+    assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
