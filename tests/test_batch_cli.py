@@ -43,7 +43,9 @@ def test_bad_input_is_one_line_exit_2_and_nothing_runs(tmp_path, text, extra, me
 def test_a_good_experiment_runs_quietly_off_a_terminal(tmp_path):
     proc = batch(tmp_path, GOOD + '[factors]\n"robots.count" = [6, 8]\n', "--workers", "1")
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr == ""  # no progress bar when stderr is not a terminal
+    # off a terminal no bar is redrawn; a job shorter than a progress line's interval writes no line
+    assert "\r" not in proc.stderr
+    assert all(" runs (" in line and "ETA" in line for line in proc.stderr.splitlines())
     assert "2 of 2 runs recorded" in proc.stdout
     assert (tmp_path / "out" / "manifest.json").is_file()
 

@@ -14,7 +14,13 @@ therefore takes its own context, never the global one: ``forkserver`` where
 the platform has it (a clean single-threaded server process that has already
 imported colony_abm forks each worker: cheap starts, nothing inherited from
 the parent's threads), else ``spawn``. The server preloads only colony_abm's
-worker module, never the caller's ``__main__``.
+worker module and the compiled kernels (:mod:`colony_abm.batch.preload`: no
+worker compiles or loads one), never the caller's ``__main__``.
+
+Compiled kernels: before a pool or a Dask cluster starts, the parent compiles
+every kernel once (:func:`colony_abm.core.warm.kernels`), so the on-disk cache is
+complete and no worker compiles; the forkserver then loads them once for all
+its workers.
 
 Lifetime: the forkserver and every pool worker die with the batch parent,
 however it ends (:mod:`colony_abm.batch.lifeline`); on SIGINT or SIGTERM the
@@ -38,6 +44,7 @@ from colony_abm.errors import ColonyError
 KINDS = ("serial", "pool", "dask")
 WORKER_MODULE = "colony_abm.batch.worker"
 LIFELINE_MODULE = "colony_abm.batch.lifeline"
+PRELOAD_MODULE = "colony_abm.batch.preload"  # the compiled kernels, loaded once by the forkserver
 
 
 class SchedulerError(ColonyError, ConnectionError):
@@ -80,7 +87,7 @@ def local_context() -> multiprocessing.context.BaseContext:
     os.environ[lifeline.ENV_VAR] = str(os.getpid())  # read by the forkserver when it starts
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload([LIFELINE_MODULE, WORKER_MODULE])
+        context.set_forkserver_preload([LIFELINE_MODULE, WORKER_MODULE, PRELOAD_MODULE])
         return context
     return multiprocessing.get_context("spawn")
 
@@ -97,12 +104,20 @@ def backend(kind: str = "pool", workers: int | None = None, scheduler: str | Non
         n = workers or cores()
         from colony_abm.batch import lifeline
 
+        _warm()
         with ProcessPoolExecutor(max_workers=n, mp_context=local_context(),
                                  initializer=lifeline.init_worker, initargs=(os.getpid(),)) as pool:
             yield Backend(pool, n, f"local pool of {n}")
     else:
         with _dask(scheduler, dask_local, connect_timeout) as found:
             yield found
+
+
+def _warm() -> None:
+    """Compile every kernel here, before any worker starts: the on-disk cache is then complete and none compiles."""
+    from colony_abm.core import warm
+
+    warm.kernels()
 
 
 def ask_to_stop(executor: Executor) -> None:
@@ -176,6 +191,7 @@ def _dask(scheduler: str | None, dask_local: int | None, timeout: float) -> Iter
     cluster = None
     if scheduler is not None:
         _probe(scheduler, timeout)
+    _warm()
     if scheduler is None:
         # No dashboard, so no use for the worker's statistical profiler: it samples the stack of
         # the running task every 10 ms, taking the GIL from a pure-Python simulation for nothing.
