@@ -118,3 +118,17 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     events = len(model.log.frame())
     assert model.n_steps == 1800
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
+
+
+@pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "response_threshold"])
+def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypatch):
+    scenario = short.replace({"mechanism.name": name})
+    compiled_run = ColonyModel(scenario, seed=6)
+    compiled_run.run()
+    monkeypatch.setattr(compiled, "rule_of", lambda mechanism: (compiled.NONE, np.zeros(0)))
+    monkeypatch.setattr(compiled, "thresholds_of", lambda mechanism: False)
+    asked = ColonyModel(scenario, seed=6)  # the kernel now stops at every decision and asks the mechanism
+    asked.run()
+    assert advance.Kernel(asked).decides is False
+    for ours, theirs in zip(tables(compiled_run), tables(asked), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)

@@ -48,8 +48,9 @@ IDLE = int(State.IDLE)
 START, MOVE, TRICKLE = 0, 1, 2
 # why a call returns (see the module docstring)
 DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
-# who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at epochs
-RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL = 0, 1, 2, 3
+# who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at
+# epochs, or each idle robot by its own threshold (compiled)
+RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS = 0, 1, 2, 3, 4
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
@@ -73,6 +74,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
     mode, code, later = int(settings[MODE]), int(settings[CODE]), settings[LATER] > 0.0
     steps, every = int(settings[STEPS]), int(settings[EVERY])
+    per_robot = mode == ASK_IF_IDLE or mode == THRESHOLDS  # robots decide one by one: none idle, no decision
     level, deficits = state[LEVEL], state[DEFICITS]
     idle, forage, back = int(state[N_IDLE]), int(state[N_FORAGE]), int(state[N_RETURN])
     status, decision_u = codes[0], reals[3]
@@ -101,7 +103,20 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                             pending = True
                 if pending and not later:
                     return s, DECIDE
-            elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (mode == ASK_IF_IDLE and idle == 0):
+            elif mode == THRESHOLDS and idle:
+                signal = 1.0 - (1.0 - (level - deficits) / capacity)  # 1 - theta, as the mechanism computes it
+                responding = 0
+                for i in range(n):
+                    if status[i] == IDLE:
+                        chance = 1.0 if signal < params[i] else 0.0
+                        responding += int(chance)
+                        if decision_u[i] < chance:
+                            drafted[i] = True
+                            pending = True
+                state[LAST_P] = responding / idle
+                if pending and not later:
+                    return s, DECIDE
+            elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (idle == 0 and per_robot):
                 state[LAST_P] = math.nan  # no epoch, or no one to decide
             else:
                 return s, DECIDE
@@ -139,6 +154,8 @@ class Kernel:
             mode = CENTRAL
         elif model.uniform:
             mode = RULE if code != compiled.NONE else ASK_ALWAYS
+        elif compiled.thresholds_of(model.mechanism) and not model.noisy:
+            mode, params = THRESHOLDS, np.asarray(model.attributes["threshold"], dtype=np.float64)
         else:
             mode = ASK_IF_IDLE
         settings = np.zeros(9)
@@ -147,6 +164,7 @@ class Kernel:
             1.0 if model._signal_at_start else 0.0, 1.0 if model._draft_later else 0.0,
             model.recorder.every, model.n_steps]
         self.mode = mode
+        self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.state = np.zeros(11)
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
         marks = np.zeros(model.n_steps, dtype=np.bool_)

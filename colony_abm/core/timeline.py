@@ -53,7 +53,7 @@ def steps(model: ColonyModel) -> Generator[Event, None, None]:
             yield alarm.at(s * dt, TICK)
         k = s
         if why == advance.DECIDE:  # Python decides at step s; the kernel then moves it
-            drafts = kernel.drafts() if kernel.mode == advance.RULE else model.decide()
+            drafts = kernel.drafts() if kernel.decides else model.decide()
             if drafts and not model.draft_later:
                 model.draft(drafts)
                 drafts = []

@@ -7,6 +7,8 @@ mechanism's own ``probability`` (so the same value, bit for bit: the tests
 compare them on a grid). :func:`rule_of` names the rule of a mechanism, or
 :data:`NONE` when only Python can answer (a numerical root, a CDF, a
 subclass, a plug-in): the kernel then stops at each decision and asks.
+:func:`thresholds_of` names the one per-robot rule compiled (fixed response
+thresholds).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from numba import njit
 
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
+from colony_abm.mechanisms.response_threshold import ResponseThreshold
 
 NONE, NEGATIVE_FEEDBACK, NO_FEEDBACK = 0, 1, 2
 
@@ -31,6 +34,16 @@ def rule_of(mechanism: Any) -> tuple[int, np.ndarray]:
     if type(mechanism) is NoFeedback:
         return NO_FEEDBACK, np.array([mechanism.cost, mechanism.kappa])
     return NONE, np.zeros(0)
+
+
+def thresholds_of(mechanism: Any) -> bool:
+    """Whether each robot decides by its own fixed threshold, exactly as the kernel does it.
+
+    ResponseThreshold: p_i = 1 when the signal 1 - theta is below robot i's
+    threshold (the run's ``threshold`` attribute), else 0; the kernel compares
+    the same numbers.
+    """
+    return type(mechanism) is ResponseThreshold
 
 
 @njit(cache=True)
