@@ -19,6 +19,7 @@ else holds a core; the pool's speed-up cannot exceed it). ``--json PATH``
 also writes them.
 
     python experiments/bench_batch.py --runs 120 --repeats 3
+    python experiments/bench_batch.py --runs 200 --overheads   # a serial batch's time beside its runs
 """
 
 from __future__ import annotations
@@ -83,6 +84,51 @@ def measure(runs: int, repeats: int) -> dict:
         out[name] = round(statistics.median(values), 2)
         out[name + "_rounds"] = [round(v, 2) for v in values]
     return out
+
+
+def overheads(runs: int) -> dict:
+    """Where a batch's time goes beside the runs: ms per run, bare, in a worker's chunks, and the whole batch.
+
+    In this process (the serial executor), so the store's own time can be
+    timed apart: ``bare`` is ``colony_abm.run`` alone (tables built, no
+    batch); ``chunks`` the worker's wall time over its chunks (runs, summary
+    rows); ``store`` the parent's time in the store (buffering rows, writing
+    Parquet parts and the manifest); ``batch`` the whole ``execute`` wall time.
+    """
+    import colony_abm
+    from colony_abm.batch import execute, store, worker
+
+    colony_abm.run("paper", seed=0)
+    t = time.perf_counter()
+    for seed in range(runs):
+        colony_abm.run("paper", seed=seed)
+    bare = time.perf_counter() - t
+    spent = {"store": 0.0, "chunks": 0.0}
+
+    def timed(name, method):
+        def wrapper(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                spent[name] += time.perf_counter() - start
+        return wrapper
+
+    real = {"add": store.Store.add, "close": store.Store.close, "flush": store.Store.flush}
+    real_chunk = worker.run_chunk
+    with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as undo:
+        for name, method in real.items():
+            setattr(store.Store, name, timed("store", method))
+            undo.callback(setattr, store.Store, name, method)
+        import colony_abm.batch.runner as runner
+
+        runner.run_chunk = timed("chunks", real_chunk)
+        undo.callback(setattr, runner, "run_chunk", real_chunk)
+        t = time.perf_counter()
+        execute(experiment(runs, 0), Path(tmp) / "serial", executor="serial", show_progress=False)
+        whole = time.perf_counter() - t
+    per_run = {"bare_ms": bare, "chunks_ms": spent["chunks"], "store_ms": spent["store"], "batch_ms": whole}
+    return {k: round(1000 * v / runs, 3) for k, v in per_run.items()}
 
 
 CLUSTER = """
@@ -151,9 +197,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=120, help="paper replicates per batch")
     parser.add_argument("--repeats", type=int, default=3, help="timed batches per executor")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--overheads", action="store_true",
+                        help="only where a serial batch's time goes: bare runs, chunks, the store")
     args = parser.parse_args(argv)
     if args.runs < 1 or args.repeats < 1:
         parser.error("--runs and --repeats must be positive integers")
+    if args.overheads:
+        for key, value in {"benchmark": f"{args.runs} paper replicates, serial, ms per run",
+                           **overheads(args.runs), "load_average": list(os.getloadavg())}.items():
+            print(f"{key:>20}: {value}")
+        return 0
     load_before = os.getloadavg()
     capacity_before = effective_cores()
     results = measure(args.runs, args.repeats)

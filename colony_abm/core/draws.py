@@ -16,6 +16,7 @@ owns the generator passes them, never stores them beyond a run.
 from __future__ import annotations
 
 import ctypes
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
@@ -30,18 +31,20 @@ def source(rng: np.random.Generator) -> np.ndarray:
     return np.array([function, interface.state_address], dtype=np.uint64)
 
 
-@intrinsic
-def _next_double(typingctx, function, state):  # type: ignore[no-untyped-def]
+def _typed_next_double(typingctx, function, state):
     """Call ``double next_double(void *state)`` at the address ``function``."""
     signature = types.float64(types.uint64, types.uint64)
 
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, sig, args):
         pointer = ir.IntType(8).as_pointer()
         kind = ir.FunctionType(ir.DoubleType(), [pointer])
         call = builder.inttoptr(args[0], kind.as_pointer())
         return builder.call(call, [builder.inttoptr(args[1], pointer)])
 
     return signature, codegen
+
+
+_next_double: Any = intrinsic(_typed_next_double)  # called with (function, state) in compiled code
 
 
 @njit(cache=True)
