@@ -27,12 +27,14 @@ def test_compiled_draws_are_the_generator_s_own_in_its_order():
     assert draws.uniform(draws.source(ours)) == numpy.random()
 
 
-THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3]
+THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3, *np.linspace(0.2, 0.9, 301).tolist()]
 
 
 @pytest.mark.parametrize("mechanism", [
     NegativeFeedback(), NegativeFeedback(log_of_negative=True), NegativeFeedback(cost=0.8, kappa=0.1, lam=2.0),
     NegativeFeedback(lam=0.0), NoFeedback(), NoFeedback(cost=1.2, kappa=0.3),
+    registry.build("positive_feedback", {}), registry.build("positive_feedback", {"sigma": 0.0}),
+    registry.build("positive_feedback_best_response", {"gamma": 0.2, "sigma": 0.3}),
 ], ids=repr)
 def test_a_compiled_rule_is_the_mechanism_s_probability_bit_for_bit(mechanism):
     code, params = compiled.rule_of(mechanism)
@@ -49,7 +51,7 @@ def test_only_the_exact_classes_have_a_compiled_rule():
             return 0.5
 
     assert compiled.rule_of(Tuned())[0] == compiled.NONE
-    assert compiled.rule_of(registry.build("positive_feedback", {}))[0] == compiled.NONE
+    assert compiled.rule_of(registry.build("monotone_utility", {}))[0] == compiled.NONE
 
 
 def tables(model: ColonyModel) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -120,7 +122,8 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
-@pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "response_threshold"])
+@pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",
+                                  "positive_feedback_best_response", "response_threshold"])
 def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypatch):
     scenario = short.replace({"mechanism.name": name})
     compiled_run = ColonyModel(scenario, seed=6)

@@ -21,9 +21,10 @@ from numba import njit
 
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
+from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
 from colony_abm.mechanisms.response_threshold import ResponseThreshold
 
-NONE, NEGATIVE_FEEDBACK, NO_FEEDBACK = 0, 1, 2
+NONE, NEGATIVE_FEEDBACK, NO_FEEDBACK, POSITIVE_FEEDBACK, BEST_RESPONSE = 0, 1, 2, 3, 4
 
 
 def rule_of(mechanism: Any) -> tuple[int, np.ndarray]:
@@ -33,6 +34,9 @@ def rule_of(mechanism: Any) -> tuple[int, np.ndarray]:
                                             1.0 if mechanism.log_of_negative else 0.0])
     if type(mechanism) is NoFeedback:
         return NO_FEEDBACK, np.array([mechanism.cost, mechanism.kappa])
+    for code, kind in ((POSITIVE_FEEDBACK, PositiveFeedback), (BEST_RESPONSE, PositiveFeedbackBestResponse)):
+        if type(mechanism) is kind:
+            return code, np.array([mechanism.cost, mechanism.kappa, mechanism.gamma, mechanism.sigma])
     return NONE, np.zeros(0)
 
 
@@ -53,7 +57,19 @@ def probability(rule: int, params: np.ndarray, n: int, theta: float, n_present: 
         return _negative_feedback(params[0], params[1], params[2], params[3] > 0.0, n, theta, n_present)
     if rule == NO_FEEDBACK:
         return 1.0 if -params[0] + params[1] + theta > 0.0 else 0.0
+    if rule == POSITIVE_FEEDBACK:  # P(signal >= x*), x* = c_a - kappa - gamma (N - 1) / 2
+        return _step_or_cdf(theta - (params[0] - params[1] - params[2] * (n_present - 1) / 2.0), params[3])
+    if rule == BEST_RESPONSE:  # P(pi+(n, x_i) > 0)
+        return _step_or_cdf(-params[0] + params[1] + theta + params[2] * n, params[3])
     return math.nan
+
+
+@njit(cache=True)
+def _step_or_cdf(margin: float, sigma: float) -> float:
+    """positive_feedback's step (sigma = 0) or Phi(margin / sigma), as it computes them."""
+    if sigma <= 0.0:
+        return 1.0 if margin > 0.0 else 0.0
+    return 0.5 * math.erfc(-(margin / sigma) / math.sqrt(2.0))
 
 
 @njit(cache=True)
