@@ -2,7 +2,8 @@
 
 :class:`ColonyModel` composes the pieces that each live in their own module
 (energy rule, sources, foraging behaviour, safety step, mechanism, human) and
-exposes the phases of a step that :mod:`colony_abm.core.processes` schedules.
+exposes the phases of a step that :mod:`colony_abm.core.timeline` schedules
+(the steps in which nothing happens are taken by :mod:`colony_abm.core.advance`).
 Time belongs to ``self.env`` (SimPy); Mesa's step counter is never used.
 """
 

@@ -13,7 +13,10 @@ so a recruitment due at a step happens before that step's decisions, the
 deliveries of robots that reached the nest come right after the tick that
 moved them, and the sample row sees the whole step. The failure event fires
 before anything else still pending, so the run ends at the exact step (and
-phase) where the system energy reached zero.
+phase) where the system energy reached zero. The steps themselves are one
+process, :func:`colony_abm.core.timeline.steps`; this module holds the phases,
+the alarms, and the processes of single events (recruitment, delivery, a
+source's return).
 """
 
 from __future__ import annotations
