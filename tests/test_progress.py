@@ -48,3 +48,13 @@ def test_off_a_terminal_the_default_is_lines_and_false_shows_nothing(monkeypatch
     monkeypatch.setattr("sys.stderr", io.StringIO())  # not a terminal
     assert isinstance(progress.bar(10, 0, "x"), progress.Lines)
     assert progress.bar(10, 0, "x", enabled=False).disable
+
+
+def test_a_postfix_as_tqdm_takes_one_is_shown_after_the_counts():
+    out, clock = io.StringIO(), Clock()
+    with progress.Lines(100, 0, "tune", every=5.0, file=out, clock=clock) as lines:
+        lines.set_postfix_str("trial 3: 1.25; best 1.2 (trial 1)", refresh=False)
+        clock.now += 5.0
+        lines.update(20)
+    assert out.getvalue().splitlines()[0] == ("tune: 20/100 runs (20.0 %), 4.0 runs/s, ETA 20 s; "
+                                              "trial 3: 1.25; best 1.2 (trial 1)")

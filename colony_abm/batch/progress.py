@@ -46,6 +46,7 @@ class Lines:
         self.every, self.file, self.clock = every, file, clock
         self.start = self.last = clock()
         self.written = 0
+        self.postfix = ""
 
     def update(self, n: int = 1) -> None:
         """``n`` more runs done."""
@@ -55,6 +56,10 @@ class Lines:
             self.last = now
             self._write(now)
 
+    def set_postfix_str(self, text: str, refresh: bool = True) -> None:
+        """Text shown after the counts in the next line (as tqdm's postfix; ``refresh`` is ignored)."""
+        self.postfix = text
+
     def line(self, now: float) -> str:
         """The progress line at time ``now``."""
         elapsed = now - self.start
@@ -62,7 +67,8 @@ class Lines:
         left = self.total - self.done
         eta = left / rate if rate > 0 else math.inf
         share = 100.0 * self.done / self.total if self.total else 100.0
-        return f"{self.label}: {self.done}/{self.total} runs ({share:.1f} %), {rate:.1f} runs/s, ETA {_duration(eta)}"
+        line = f"{self.label}: {self.done}/{self.total} runs ({share:.1f} %), {rate:.1f} runs/s, ETA {_duration(eta)}"
+        return f"{line}; {self.postfix}" if self.postfix else line
 
     def _write(self, now: float) -> None:
         print(self.line(now), file=self.file or sys.stderr, flush=True)
