@@ -106,7 +106,18 @@ def test_bad_tuning_files_are_one_line(tmp_path, extra, message):
     (synthetic_tune.TEXT.format(budget=400).replace('"mechanism.params.kappa"', '"mechanism.params.kapa"'),
      "kapa"),
     (synthetic_tune.TEXT.format(budget=10), "budget: must be an integer >= 40"),
-    (synthetic_tune.TEXT.format(budget=400).replace("high = 0.7", "high = -0.7"), "high > low"),
+    (synthetic_tune.TEXT.format(budget=400).replace("high = 0.7", "high = -0.7"), "high must be > low"),
+    (synthetic_tune.TEXT.format(budget=400).replace("high = 0.7", "hi = 0.7"),
+     r"parameters.mechanism.params.kappa.hi: unknown key"),
+    (synthetic_tune.TEXT.format(budget=400).replace("seed = 5", "seed = -5"), "seed: must be >= 0"),
+    (synthetic_tune.TEXT.format(budget=400).replace("seed = 5", "seeds = 5"), "seeds: unknown key"),
+    (synthetic_tune.TEXT.format(budget=400).replace("at_least = 0.9", "at_least = 0.9, at_most = 1.0"),
+     r"objective.constraints\[0\]: give one of at_least"),
+    (synthetic_tune.TEXT.format(budget=400).replace("at_least = 0.9", 'at_least = "high"'),
+     r"objective.constraints\[0\].at_least: must be a number"),
+    (synthetic_tune.TEXT.format(budget=400).replace('minimize = "forage_robot_seconds"', ""),
+     "objective: give one of minimize"),
+    (synthetic_tune.TEXT.format(budget=400).split("[objective]")[0], "objective: missing"),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, text, message):
     from colony_abm.commands.main import main

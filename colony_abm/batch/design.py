@@ -28,7 +28,7 @@ import itertools
 import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 from typing import Any
 
 import numpy as np
@@ -187,6 +187,18 @@ def _unit_cube(kind: str, d: int, count: int, root_seed: int) -> np.ndarray:
         return qmc.Sobol(d, scramble=True, rng=rng).random(count)
 
 
+def interval(where: str, table: Mapping[str, Any]) -> Interval:
+    """``{low = A, high = B}`` checked: finite numbers, high > low, integer ends if ``integer = true``."""
+    out: Interval = build_section(Interval, table, where + ".")
+    for label, value in (("low", out.low), ("high", out.high)):
+        limits.check_number(f"{where}.{label}", float(value))
+    if not out.high > out.low:
+        raise ScenarioError(f"{where}: high must be > low, got low = {out.low}, high = {out.high}")
+    if out.integer and not (isinstance(out.low, int) and isinstance(out.high, int)):
+        raise ScenarioError(f"{where}: an integer range needs integer low and high")
+    return out
+
+
 def _axis(name: str, spec: Any) -> Callable[[float], Any]:
     where = f"factors.{name}"
     if isinstance(spec, list):
@@ -197,15 +209,8 @@ def _axis(name: str, spec: Any) -> Callable[[float], Any]:
     if not isinstance(spec, Mapping):
         raise ScenarioError(f"{where}: a sampled factor is {{low = A, high = B}} "
                             f"(optional integer = true) or a list, got {spec!r}")
-    interval: Interval = build_section(Interval, spec, where + ".")
-    low, high, integer = interval.low, interval.high, interval.integer
-    for label, value in (("low", low), ("high", high)):
-        limits.check_number(f"{where}.{label}", float(value))
-    if not high > low:
-        raise ScenarioError(f"{where}: high must be > low, got low = {low}, high = {high}")
+    low, high, integer = astuple(interval(where, spec))
     if integer:
-        if not (isinstance(low, int) and isinstance(high, int)):
-            raise ScenarioError(f"{where}: an integer factor needs integer low and high")
         span = high - low + 1
         return lambda u: int(low + min(int(u * span), span - 1))
     return lambda u: float(low + u * (high - low))

@@ -33,17 +33,19 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from colony_abm.batch import factors, outputs, regimes, sampling
+from colony_abm.batch import design, factors, outputs, regimes, sampling
+from colony_abm.batch.design import Interval
 from colony_abm.config import Scenario, load
+from colony_abm.config.fields import REQUIRED, build_section, spec
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
 
-TOP_KEYS = ("name", "scenario", "seed", "replicates", "budget", "confirm", "set", "parameters", "objective")
 TRIAL = "trial"
 ROLE = "role"  # "reference", "search", "confirm best", "confirm reference"
 
@@ -139,58 +141,66 @@ def load_tuning(source: str | Path | Mapping[str, Any], base_dir: str | Path | N
         raise ScenarioError(f"{path}: {exc}") from None
 
 
+@dataclass(frozen=True)
+class Bound:
+    """A constraint's table: ``{output = "...", at_least = X}`` or ``at_most = X``."""
+
+    output: str = spec(REQUIRED, doc="a summary output (batch/outputs.py)")
+    at_least: float = spec(math.nan, doc="the trials' mean must be at least this")
+    at_most: float = spec(math.nan, doc="the trials' mean must be at most this")
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The ``[objective]`` table: one output to minimize or maximize, and constraints on others."""
+
+    minimize: str = spec("", doc="the output whose trial mean is minimized")
+    maximize: str = spec("", doc="the output whose trial mean is maximized")
+    constraints: list[Bound] = spec([], doc="bounds on other outputs' trial means")
+
+
+@dataclass(frozen=True)
+class TuningFile:
+    """A tuning file's top level, as written (defaults as the module docstring gives them)."""
+
+    objective: Objective = spec(REQUIRED, doc="minimize or maximize an output, with constraints")
+    name: str = spec("tuning", doc="the tuning's name; default: the file's stem")
+    scenario: str = spec("paper", doc="a preset, or a scenario TOML path relative to this file")
+    seed: int = spec(0, ge=0, doc="the root seed: the same seed gives the same trials")
+    replicates: int = spec(10, ge=1, doc="runs per trial")
+    budget: int = spec(0, ge=0, doc="runs of the search in all; default 20 x replicates")
+    confirm: int = spec(0, ge=0, doc="replicates on fresh seeds for the best and the reference")
+    fixed: dict = spec({}, key="set", doc="fixed overrides, by experiment factor name")
+    parameters: dict[str, Interval] = spec({}, doc="the searched ranges, {low, high} (integer = true)")
+
+
 def _build(data: Mapping[str, Any], base_dir: Path) -> Tuning:
-    unknown = [k for k in data if k not in TOP_KEYS]
-    if unknown:
-        raise ScenarioError(f"{unknown[0]}: unknown key (known: {', '.join(TOP_KEYS)})")
-    seed = _integer("seed", data.get("seed", 0), 0)
-    replicates = _integer("replicates", data.get("replicates", 10), 1)
-    budget = _integer("budget", data.get("budget", 20 * replicates), 2 * replicates)
-    confirm = _integer("confirm", data.get("confirm", 0), 0)
-    source = data.get("scenario", "paper")
-    if not isinstance(source, str):
-        raise ScenarioError(f"scenario: must be a preset name or a TOML path, got {source!r}")
-    candidate = base_dir / source
-    base = load(candidate if source.endswith(".toml") and candidate.is_file() else source)
-    fixed = _table("set", data.get("set", {}))
-    base = base.replace(factors.overrides(base, fixed)) if fixed else base
+    top: TuningFile = build_section(TuningFile, data, "")
+    budget = top.budget if "budget" in data else 20 * top.replicates
+    if budget < 2 * top.replicates:
+        raise ScenarioError(f"budget: must be an integer >= {2 * top.replicates} (two trials), got {budget}")
+    candidate = base_dir / top.scenario
+    base = load(candidate if top.scenario.endswith(".toml") and candidate.is_file() else top.scenario)
+    base = base.replace(factors.overrides(base, top.fixed)) if top.fixed else base
     base = base.replace({"recording.snapshots": [], "recording.timeseries": False})
-    parameters = _parameters(base, _table("parameters", data.get("parameters", {})))
-    objective, minimize, constraints = _objective(base, _table("objective", data.get("objective", {})))
-    tuning = Tuning(str(data.get("name", "tuning")), base, parameters, objective, minimize, constraints,
-                    replicates, budget, seed, confirm, common=(TRIAL, ROLE, *parameters))
+    parameters = _parameters(base, data.get("parameters", {}), top.parameters)
+    objective, minimize, constraints = _objective(base, data["objective"], top.objective)
+    tuning = Tuning(top.name, base, parameters, objective, minimize, constraints, top.replicates, budget,
+                    top.seed, top.confirm, common=(TRIAL, ROLE, *parameters))
     _value_all(tuning)
     return tuning
 
 
-def _integer(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ScenarioError(f"{name}: must be an integer >= {low}, got {value!r}")
-    return value
-
-
-def _table(name: str, value: Any) -> dict[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ScenarioError(f"{name}: must be a table, got {value!r}")
-    return dict(value)
-
-
-def _parameters(base: Scenario, specs: Mapping[str, Any]) -> dict[str, Range]:
-    if not specs:
+def _parameters(base: Scenario, tables: Mapping[str, Any], ranges: Mapping[str, Interval]) -> dict[str, Range]:
+    if not ranges:
         raise ScenarioError("parameters: name at least one parameter to search, e.g. "
                             "\"mechanism.params.lambda\" = { low = 0.5, high = 8.0 }")
     out = {}
-    for name, spec in specs.items():
+    for name in ranges:
         where = f"parameters.{name}"
-        if not isinstance(spec, Mapping) or set(spec) - {"low", "high", "integer"} or not {"low", "high"} <= set(spec):
-            raise ScenarioError(f"{where}: must be {{low = A, high = B}} (optional integer = true), got {spec!r}")
-        low, high, integer = spec["low"], spec["high"], spec.get("integer", False)
-        if any(isinstance(v, bool) or not isinstance(v, int | float) for v in (low, high)) or not high > low:
-            raise ScenarioError(f"{where}: low and high must be numbers with high > low, got {low!r}, {high!r}")
-        if not isinstance(integer, bool) or (integer and not (isinstance(low, int) and isinstance(high, int))):
-            raise ScenarioError(f"{where}.integer: true needs integer low and high")
-        out[name] = Range(low, high, integer)
-        for value in (low, high):
+        checked = design.interval(where, tables[name])
+        out[name] = Range(checked.low, checked.high, checked.integer)
+        for value in (checked.low, checked.high):
             _scenario(base, {name: value}, where)
     return out
 
@@ -202,29 +212,22 @@ def _scenario(base: Scenario, values: Mapping[str, Any], where: str) -> Scenario
         raise ScenarioError(f"{where}: {exc}") from None
 
 
-def _objective(base: Scenario, spec: Mapping[str, Any]) -> tuple[str, bool, tuple[Constraint, ...]]:
-    bad = [k for k in spec if k not in ("minimize", "maximize", "constraints")]
-    if bad:
-        raise ScenarioError(f"objective.{bad[0]}: unknown key (known: minimize, maximize, constraints)")
-    if ("minimize" in spec) == ("maximize" in spec):
+def _objective(base: Scenario, table: Mapping[str, Any],
+               objective: Objective) -> tuple[str, bool, tuple[Constraint, ...]]:
+    if ("minimize" in table) == ("maximize" in table):
         raise ScenarioError("objective: give one of minimize = \"OUTPUT\" or maximize = \"OUTPUT\"")
-    minimize = "minimize" in spec
+    minimize = "minimize" in table
     known = outputs.known(base)
-    name = _output("objective." + ("minimize" if minimize else "maximize"), spec.get("minimize", spec.get("maximize")),
-                   known)
-    items = spec.get("constraints", [])
-    if not isinstance(items, list):
-        raise ScenarioError(f"objective.constraints: must be a list of tables, got {items!r}")
+    name = _output("objective." + ("minimize" if minimize else "maximize"),
+                   objective.minimize if minimize else objective.maximize, known)
     constraints = []
-    for i, item in enumerate(items):
+    for i, (item, bound) in enumerate(zip(table.get("constraints", []), objective.constraints, strict=True)):
         where = f"objective.constraints[{i}]"
-        if not isinstance(item, Mapping) or set(item) - {"output", "at_least", "at_most"} or len(item) != 2:
-            raise ScenarioError(f"{where}: must be {{output = \"...\", at_least = X}} (or at_most), got {item!r}")
-        bound = item.get("at_least", item.get("at_most"))
-        if isinstance(bound, bool) or not isinstance(bound, int | float):
-            raise ScenarioError(f"{where}: the bound must be a number, got {bound!r}")
-        constraints.append(Constraint(_output(f"{where}.output", item.get("output"), known), float(bound),
-                                      "at_least" in item))
+        if ("at_least" in item) == ("at_most" in item):
+            raise ScenarioError(f"{where}: give one of at_least = X or at_most = X")
+        at_least = "at_least" in item
+        constraints.append(Constraint(_output(f"{where}.output", bound.output, known),
+                                      bound.at_least if at_least else bound.at_most, at_least))
     return name, minimize, tuple(constraints)
 
 
