@@ -1,0 +1,194 @@
+"""The multi-task negative-feedback game as theory: dominance per task, the equilibrium, a brute-force check.
+
+For K tasks (:class:`~colony_abm.mechanisms.multitask.negative_feedback.TasksNegativeFeedback`),
+N robots and urgencies theta:
+
+- :func:`task_bounds`: per task, the Lemma 1 bounds against idling (for an
+  unbounded swarm and for N robots: the task's own single-task bounds), and
+  the bounds against every alternative at the other tasks' urgencies: task k
+  is *dominated* (some other action is at least as good whatever the counts)
+  at and below theta_k = c_k - kappa_k - lambda_k / e + max(0, max_j pi_j(N - 1, theta_j)),
+  and *dominant* at and above theta_k = c_k - kappa_k - lambda_k e^-N + max(0, max_j pi_j(0, theta_j)),
+  j over the other tasks: its best case (nobody else on it) is no better than
+  idling or another task's worst case (N - 1 others on it), or its worst case
+  no worse than every other action's best. For one task these are Lemma 1's.
+- :func:`analyse_tasks`: the bounds and the equilibrium (support,
+  probabilities, expected counts, level, and whether closed form or numerical).
+- :func:`brute_force`: the equilibrium searched for on a grid of mixed
+  strategies, by the exploitability e(q) = max_a u_a(q) - sum_a q_a u_a(q)
+  (u_0 = 0, u_k(q) = pi_k(n_k + M q_k, theta_k)); e >= 0 and e = 0 exactly at an
+  equilibrium. Its utilities are computed here, in NumPy, apart from the solver's.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from colony_abm.mechanisms.multitask.equilibrium import TaskEquilibrium
+from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+
+
+@dataclass(frozen=True)
+class TaskBounds:
+    """Dominance of one task: Lemma 1 against idling, and against every action at the others' urgencies."""
+
+    name: str
+    unbounded: tuple[float, float]
+    finite: tuple[float, float]
+    dominated_at_or_below: float
+    dominant_at_or_above: float
+    theta: float
+
+    @property
+    def dominated(self) -> bool:
+        """Whether the task is dominated at its urgency (so it is never played)."""
+        return self.theta <= self.dominated_at_or_below
+
+    @property
+    def dominant(self) -> bool:
+        """Whether the task dominates idling and every other task at its urgency."""
+        return self.theta >= self.dominant_at_or_above
+
+    @property
+    def verdict(self) -> str:
+        return "dominant" if self.dominant else "dominated" if self.dominated else "neither"
+
+
+def task_bounds(mechanism: TasksNegativeFeedback, theta: np.ndarray, n_present: int) -> list[TaskBounds]:
+    """The bounds of every task at urgencies ``theta`` with ``n_present`` robots (see the module docstring)."""
+    games = mechanism.games
+    th = [float(t) for t in theta]
+    worst = [g.marginal_utility(n_present - 1.0, t) for g, t in zip(games, th, strict=True)]
+    best = [g.marginal_utility(0.0, t) for g, t in zip(games, th, strict=True)]
+    out = []
+    for k, (task, game) in enumerate(zip(mechanism.tasks, games, strict=True)):
+        others_worst = max([0.0] + [w for j, w in enumerate(worst) if j != k])
+        others_best = max([0.0] + [b for j, b in enumerate(best) if j != k])
+        low, high = game.bounds(n_present)
+        out.append(TaskBounds(task.name, game.bounds(), (low, high), low + others_worst, high + others_best, th[k]))
+    return out
+
+
+@dataclass(frozen=True)
+class TaskAnalysis:
+    """The analysis of a multi-task game at one state: bounds per task and the equilibrium."""
+
+    mechanism: TasksNegativeFeedback
+    n_present: int
+    n: np.ndarray
+    theta: np.ndarray
+    bounds: list[TaskBounds]
+    equilibrium: TaskEquilibrium
+
+    def table(self) -> pd.DataFrame:
+        """One row per task: parameters, state, bounds, equilibrium probability and count."""
+        rows = []
+        for k, (task, b) in enumerate(zip(self.mechanism.tasks, self.bounds, strict=True)):
+            rows.append({"task": task.name, "cost": task.cost, "kappa": task.kappa, "lambda": task.lam,
+                         "theta": b.theta, "n": float(self.n[k]),
+                         "n_star_alone": task.game.expected_foragers(b.theta),
+                         "idle_dominant_at_or_below": b.finite[0], "forage_dominant_at_or_above": b.finite[1],
+                         "dominated_at_or_below": b.dominated_at_or_below,
+                         "dominant_at_or_above": b.dominant_at_or_above, "verdict": b.verdict,
+                         "in_support": k in self.equilibrium.support,
+                         "p": float(self.equilibrium.probabilities[k + 1]),
+                         "expected_count": float(self.equilibrium.counts[k])})
+        return pd.DataFrame(rows)
+
+    def text(self) -> str:
+        """The analysis as a plain-text report."""
+        eq = self.equilibrium
+        idle = self.n_present - float(np.sum(self.n))
+        support = ", ".join(self.mechanism.task_names[k] for k in eq.support) or "none"
+        lines = [f"tasks_negative_feedback: {self.mechanism.task_count} tasks, N = {self.n_present}, "
+                 f"{idle:g} idle robots deciding"]
+        for b in self.bounds:
+            lines.append(f"task {b.name}: Lemma 1 against idling, unbounded swarm: idle dominant for theta <= "
+                         f"{b.unbounded[0]:.4g}, task dominant for theta >= {b.unbounded[1]:.4g}; "
+                         f"N = {self.n_present}: {b.finite[0]:.4g}, {b.finite[1]:.4g}")
+            lines.append(f"task {b.name}: at the others' urgencies: dominated for theta <= "
+                         f"{b.dominated_at_or_below:.4g}, dominant for theta >= {b.dominant_at_or_above:.4g}; "
+                         f"at theta = {b.theta:g}: {b.verdict}")
+        lines += [f"note: {line}" for line in self.mechanism.notes()]
+        lines += ["", f"equilibrium ({eq.method}): support: {support}"
+                  + ("" if eq.idle_played else " (idle not played: every idle robot works)"),
+                  f"level u (the marginal utility of every action played): {eq.level:.6g}",
+                  f"p(idle) = {eq.probabilities[0]:.6f}"]
+        lines += [f"p({name}) = {eq.probabilities[k + 1]:.6f}, expected robots {eq.counts[k]:.4f}"
+                  for k, name in enumerate(self.mechanism.task_names)]
+        return "\n".join(lines)
+
+
+def analyse_tasks(mechanism: TasksNegativeFeedback, theta: np.ndarray, n_present: int,
+                  n: np.ndarray | None = None) -> TaskAnalysis:
+    """Bounds and equilibrium at urgencies ``theta`` with ``n`` robots already on each task (default none)."""
+    counts = np.zeros(mechanism.task_count) if n is None else np.asarray(n, dtype=np.float64)
+    th = np.asarray(theta, dtype=np.float64)
+    return TaskAnalysis(mechanism, n_present, counts, th, task_bounds(mechanism, th, n_present),
+                        mechanism.solve(counts, th, n_present))
+
+
+# ---------------------------------------------------------------- brute force
+
+
+def simplex_grid(actions: int, steps: int) -> np.ndarray:
+    """Every mixed strategy over ``actions`` actions whose probabilities are multiples of 1 / steps."""
+    cuts = np.array(list(itertools.combinations(range(steps + actions - 1), actions - 1)), dtype=np.int64)
+    cuts = cuts.reshape(-1, actions - 1)
+    bounds = np.hstack([np.full((cuts.shape[0], 1), -1), cuts, np.full((cuts.shape[0], 1), steps + actions - 1)])
+    return (np.diff(bounds, axis=1) - 1) / steps
+
+
+def utilities(mechanism: TasksNegativeFeedback, q: np.ndarray, n: np.ndarray, theta: np.ndarray,
+              n_present: float) -> np.ndarray:
+    """u(q) (G, K + 1): idling 0, task k pi_k(n_k + M q_k, theta_k), for each strategy row of ``q``."""
+    idle = n_present - float(np.sum(n))
+    cost = np.array([t.cost for t in mechanism.tasks])
+    kappa = np.array([t.kappa for t in mechanism.tasks])
+    lam = np.array([t.lam for t in mechanism.tasks])
+    count = np.asarray(n, dtype=np.float64)[None, :] + idle * q[:, 1:]
+    tasks = -cost + kappa + lam * np.exp(-(count + 1.0)) + np.asarray(theta, dtype=np.float64)
+    return np.hstack([np.zeros((q.shape[0], 1)), tasks])
+
+
+def exploitability(mechanism: TasksNegativeFeedback, q: np.ndarray, n: np.ndarray, theta: np.ndarray,
+                   n_present: float) -> np.ndarray:
+    """e(q) = max_a u_a(q) - sum_a q_a u_a(q) for each row: what a robot gains by leaving q; 0 at equilibrium."""
+    u = utilities(mechanism, np.atleast_2d(q), n, theta, n_present)
+    return u.max(axis=1) - np.sum(np.atleast_2d(q) * u, axis=1)
+
+
+@dataclass(frozen=True)
+class BruteForce:
+    """The grid's best strategy, its exploitability, and the grid's size and step."""
+
+    best: np.ndarray
+    exploitability: float
+    points: int
+    step: float
+
+
+def brute_force(mechanism: TasksNegativeFeedback, n: np.ndarray, theta: np.ndarray, n_present: float,
+                steps: int = 200) -> BruteForce:
+    """The strategy of least exploitability among all multiples of 1 / ``steps`` (ties: the grid's first)."""
+    grid = simplex_grid(mechanism.task_count + 1, steps)
+    e = exploitability(mechanism, grid, n, theta, n_present)
+    i = int(np.argmin(e))
+    return BruteForce(grid[i], float(e[i]), grid.shape[0], 1.0 / steps)
+
+
+def strong_monotonicity(mechanism: TasksNegativeFeedback, n: np.ndarray, n_present: float) -> np.ndarray:
+    """mu_k: the least steepness of u_k in q_k, lambda_k M exp(-(N + 1)) (M idle robots deciding).
+
+    For every strategy q and the equilibrium p, e(q) >= sum_k mu_k (q_k - p_k)^2
+    (e(q) >= (p - q) . u(q) >= sum_k (p_k - q_k)(u_k(q_k) - u_k(p_k)), each u_k falling by at least mu_k):
+    how far from the equilibrium a strategy of small exploitability can be.
+    """
+    idle = n_present - float(np.sum(n))
+    lam = np.array([t.lam for t in mechanism.tasks])
+    return lam * idle * math.exp(-(n_present + 1.0))
