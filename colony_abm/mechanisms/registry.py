@@ -19,6 +19,10 @@ from colony_abm.config.fields import build_section
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.contract import Mechanism
+from colony_abm.mechanisms.multitask.centralised import TasksCentralised
+from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+from colony_abm.mechanisms.multitask.positive_feedback import TasksPositiveFeedback
+from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
@@ -26,6 +30,7 @@ from colony_abm.mechanisms.response_threshold import ResponseThreshold
 from colony_abm.mechanisms.utilities import MonotoneUtility
 
 _REGISTRY: dict[str, Any] = {}  # name -> mechanism class
+_TASKS: dict[str, Any] = {}  # name -> multi-task mechanism class (a registry of its own: one task can not run them)
 KINDS = ("decentralised", "centralised")
 HIDDEN = frozenset({"function"})  # fields set from Python only, never from a scenario
 
@@ -98,6 +103,29 @@ def describe() -> list[tuple[str, str, str]]:
         doc = (cls.__doc__ or "").strip().splitlines()[0]
         out.append((name, cls.feedback, doc))
     return out
+
+
+def register_tasks(cls: Any) -> Any:
+    """Register a multi-task mechanism class under its ``name`` (usable as a decorator)."""
+    if cls.name in _TASKS and _TASKS[cls.name] is not cls:
+        raise ValueError(f"a multi-task mechanism named {cls.name!r} is already registered")
+    _TASKS[cls.name] = cls
+    return cls
+
+
+def task_names() -> list[str]:
+    """The registered multi-task mechanism names, sorted."""
+    return sorted(_TASKS)
+
+
+def build_tasks(name: str, params: Mapping[str, Any]) -> Any:
+    """An instance of multi-task mechanism ``name`` from its parameters (validated, built once per parameters)."""
+    if name not in _TASKS:
+        raise ScenarioError(f"mechanism.name: unknown multi-task mechanism {name!r} (known: {', '.join(task_names())})")
+    cls = _TASKS[name]
+    data = _data(cls, name, params, {})
+    key = _frozen(data)
+    return build_section(cls, data, "mechanism.params.") if key is None else _built(cls, key)
 
 
 # ---------------------------------------------------------------- lookup and building
@@ -188,3 +216,6 @@ def _thawed(key: Any) -> Any:
 for _cls in (NegativeFeedback, MonotoneUtility, PositiveFeedback, PositiveFeedbackBestResponse,
              NoFeedback, ResponseThreshold, CentralisedMILP):
     register(_cls)
+
+for _task_cls in (TasksNegativeFeedback, TasksResponseThreshold, TasksPositiveFeedback, TasksCentralised):
+    register_tasks(_task_cls)

@@ -214,7 +214,7 @@ def checked_task_assignment(mechanism: Any, plan: TaskAssignment, idle: np.ndarr
     wrong = np.setdiff1d(robots, idle)
     if wrong.size:
         raise MechanismError(f"mechanism {mechanism.name!r} sent robot {int(wrong[0])}, which is not idle")
-    if tasks.size and not (0 <= tasks.min() and tasks.max() < mechanism.task_count):
+    if tasks.size and not (tasks.min() >= 0 and tasks.max() < mechanism.task_count):
         raise MechanismError(f"mechanism {mechanism.name!r} sent a robot to task {int(tasks.max())}; "
                              f"the tasks are 0..{mechanism.task_count - 1}")
     order = np.argsort(robots, kind="stable")

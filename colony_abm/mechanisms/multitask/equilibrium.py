@@ -54,6 +54,7 @@ from scipy.optimize import brentq
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 
 CLOSED, NUMERICAL = "closed form", "numerical (Brent)"
+Numbers = Sequence[float] | np.ndarray  # one number per task
 
 
 @dataclass(frozen=True)
@@ -79,8 +80,8 @@ class TaskEquilibrium:
         return bool(self.probabilities[0] > 0.0)
 
 
-def solve(games: Sequence[NegativeFeedback], n: Sequence[float], theta: Sequence[float],
-          n_present: float, cost: Sequence[float] | None = None) -> TaskEquilibrium:
+def solve(games: Sequence[NegativeFeedback], n: Numbers, theta: Numbers,
+          n_present: float, cost: Numbers | None = None) -> TaskEquilibrium:
     """The equilibrium for tasks ``games`` (one single-task game per task) at counts ``n`` and urgencies ``theta``.
 
     ``cost`` is the deciding robot's own cost of each task (default: each game's).
