@@ -23,7 +23,6 @@ N robots and urgencies theta:
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -182,13 +181,16 @@ def brute_force(mechanism: TasksNegativeFeedback, n: np.ndarray, theta: np.ndarr
     return BruteForce(grid[i], float(e[i]), grid.shape[0], 1.0 / steps)
 
 
-def strong_monotonicity(mechanism: TasksNegativeFeedback, n: np.ndarray, n_present: float) -> np.ndarray:
-    """mu_k: the least steepness of u_k in q_k, lambda_k M exp(-(N + 1)) (M idle robots deciding).
+def strong_monotonicity(mechanism: TasksNegativeFeedback, q: np.ndarray, p: np.ndarray, n: np.ndarray,
+                        n_present: float) -> np.ndarray:
+    """mu_k(q) (G, K): the least steepness of u_k between q_k and p_k, lambda_k M exp(-(n_k + M max(q_k, p_k) + 1)).
 
-    For every strategy q and the equilibrium p, e(q) >= sum_k mu_k (q_k - p_k)^2
-    (e(q) >= (p - q) . u(q) >= sum_k (p_k - q_k)(u_k(q_k) - u_k(p_k)), each u_k falling by at least mu_k):
+    u_k falls in q_k at the rate lambda_k M exp(-(n_k + M q_k + 1)), least at the
+    larger end. For the equilibrium p and every strategy q,
+    e(q) >= (p - q) . u(q) >= sum_k (p_k - q_k)(u_k(q_k) - u_k(p_k)) >= sum_k mu_k(q) (q_k - p_k)^2:
     how far from the equilibrium a strategy of small exploitability can be.
     """
     idle = n_present - float(np.sum(n))
     lam = np.array([t.lam for t in mechanism.tasks])
-    return lam * idle * math.exp(-(n_present + 1.0))
+    top = np.maximum(np.atleast_2d(q)[:, 1:], np.asarray(p)[1:])
+    return lam * idle * np.exp(-(np.asarray(n, dtype=np.float64) + idle * top + 1.0))

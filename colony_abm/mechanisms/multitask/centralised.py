@@ -128,6 +128,9 @@ def solve_task_assignment(robots: np.ndarray, sites: tuple[np.ndarray, ...], cos
     d = [int(v) if sites[k].size else 0 for k, v in enumerate(demand)]
     if sum(d) > n:
         raise ValueError(f"{sum(d)} robots wanted from {n} idle")
+    if sum(d) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty.copy(), empty.copy()
     caps = [math.ceil(dk / sites[k].size) if dk else 0 for k, dk in enumerate(d)]
     blocks, owner, site_of = [], [], []
     for k, (dk, cap) in enumerate(zip(d, caps, strict=True)):

@@ -89,7 +89,7 @@ class TasksPositiveFeedback(MultiTaskDecentralised):
         for _ in range(200):
             nxt = n_present * self.probabilities(np.maximum(m - 1.0, 0.0), theta, n_present)[1:]
             if float(np.max(np.abs(nxt - m))) < 1e-9:
-                return nxt
+                break  # the last iterate before the step below 1e-9, as the single-task iteration keeps
             m = nxt
         return m
 
@@ -100,8 +100,9 @@ class TasksPositiveFeedback(MultiTaskDecentralised):
 def best_response_chances(a: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     """P(a_k + sigma_k eps_k > 0 and > a_j + sigma_j eps_j for every j): the chance each task is chosen."""
     out = np.zeros(a.size)
-    for k in range(a.size):
-        out[k] = _point(k, a, sigma) if sigma[k] <= 0.0 else _noisy(k, a, sigma)
+    with np.errstate(over="ignore"):  # a tiny sigma sends a ratio to inf, which Phi takes to 0 or 1
+        for k in range(a.size):
+            out[k] = _point(k, a, sigma) if sigma[k] <= 0.0 else _noisy(k, a, sigma)
     return out
 
 
