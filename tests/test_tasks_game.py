@@ -221,3 +221,63 @@ def test_the_analysis_names_the_support_the_probabilities_and_the_bounds():
     assert table["in_support"].tolist() == [True, False]
     assert table["verdict"].tolist() == ["neither", "dominated"]
     assert table["expected_count"].iloc[0] == pytest.approx(NegativeFeedback().expected_foragers(0.5))
+
+
+# ---------------------------------------------------------------- the command
+
+
+TWO_TASKS = """
+[[task]]
+name = "forage"
+theta = 0.5
+lambda = 5.5
+
+[[task]]
+name = "survey"
+theta = 0.3
+cost = 0.9
+lambda = 3.0
+active = 1
+"""
+
+
+def test_the_game_command_prints_the_support_probabilities_counts_and_bounds_of_several_tasks(tmp_path, capsys):
+    from colony_abm.commands.main import main
+
+    path = tmp_path / "two.toml"
+    path.write_text(TWO_TASKS)
+    assert main(["game", "--tasks", str(path), "--robots", "12"]) == 0
+    out = capsys.readouterr().out
+    eq = game((1.0, 0.25, 5.5), (0.9, 0.25, 3.0)).solve(np.array([0.0, 1.0]), np.array([0.5, 0.3]), 12)
+    assert "support: forage, survey" in out
+    assert f"p(forage) = {eq.probabilities[1]:.6f}, expected robots {eq.counts[0]:.4f}" in out
+    assert f"p(survey) = {eq.probabilities[2]:.6f}" in out and f"p(idle) = {eq.probabilities[0]:.6f}" in out
+    assert "task survey: Lemma 1 against idling" in out and "dominated for theta <=" in out
+
+
+@pytest.mark.parametrize("text, extra, message", [
+    ('[[task]]\nname = "a"\ntheta = "x"\n', [], "task[0].theta: must be a number, got str 'x'"),
+    ('[[task]]\nname = "a"\n', [], "task[0].theta: missing"),
+    ('[[task]]\nname = "a"\ntheta = 0.5\nlambda = -1\n', [], "task[0].lambda: must be > 0.0"),
+    ('[[task]]\nname = "a"\ntheta = 0.5\n[[task]]\nname = "a"\ntheta = 0.1\n', [], "task[1].name: task names must be"),
+    ('[[task]]\nname = "a"\ntheta = 0.5\nactive = 12\n', [], "must be fewer than --robots (12)"),
+    ('[[task]\n', [], "--tasks: cannot read"),
+    ('[[task]]\nname = "a"\ntheta = 0.5\n', ["--set", "lambda=2"], "--tasks: --set does not apply"),
+    ('[[task]]\nname = "a"\ntheta = 0.5\n', ["negative_feedback"], "--tasks: MECHANISM does not apply"),
+])
+def test_the_game_command_rejects_a_bad_task_file_in_one_line_with_status_2(tmp_path, capsys, text, extra, message):
+    from colony_abm.commands.main import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["game", *extra, "--tasks", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_a_missing_task_file_is_one_line_with_status_2(tmp_path, capsys):
+    from colony_abm.commands.main import main
+
+    assert main(["game", "--tasks", str(tmp_path / "none.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--tasks: cannot read" in err[0]

@@ -25,6 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                       help="only the line per mechanism: cascade possible or excluded in the scenario, and why")
     game.add_argument("--scenario", default="paper",
                       help="the scenario the cascade line is judged in (default paper)")
+    game.add_argument("--tasks", type=Path, default=None, metavar="FILE.toml",
+                      help="analyse a multi-task negative-feedback game instead: [[task]] tables with name, "
+                           "theta, cost, kappa, lambda, active (docs/tasks.md)")
     game.add_argument("--out", type=Path, default=None,
                       help="folder for the figure (default results/game-MECHANISM)")
     game.set_defaults(handler=_game)
@@ -37,6 +40,8 @@ def _game(args: argparse.Namespace) -> int:
     if args.robots < 1:
         raise ScenarioError(f"--robots: must be a positive integer, got {args.robots}")
     limits.GAME_ROBOTS.check("--robots", args.robots)
+    if args.tasks is not None:
+        return _tasks_game(args)
     params, scenario = _game_inputs(args)
     if args.mechanism is None:
         if not args.cascade:
@@ -68,6 +73,26 @@ def _game(args: argparse.Namespace) -> int:
     game.draw_marginal_utility(ax, mechanism, args.robots)
     safe_io.atomic_write(out / "marginal_utility.png", lambda tmp: figures.save(fig, tmp))
     print(f"wrote {out}/marginal_utility.png")
+    return 0
+
+
+def _tasks_game(args: argparse.Namespace) -> int:
+    """``game --tasks FILE``: the support, probabilities, expected counts and bounds of a multi-task game."""
+    import tomllib
+
+    from colony_abm.theory import tasks
+
+    for given, flag in ((args.mechanism, "MECHANISM"), (args.cascade, "--cascade"), (args.overrides, "--set")):
+        if given:
+            raise ScenarioError(f"--tasks: {flag} does not apply to a multi-task game (its tasks are in the file)")
+    try:
+        data = tomllib.loads(args.tasks.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ScenarioError(f"--tasks: cannot read {args.tasks} ({' '.join(str(exc).split())})") from None
+    analysis = tasks.game_from_table(data, args.robots, f"--tasks {args.tasks}: ")
+    print(analysis.text())
+    print("")
+    print(analysis.table().to_string(index=False, float_format="%.4g"))
     return 0
 
 

@@ -28,8 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from colony_abm.config.fields import REQUIRED, build_section, spec
+from colony_abm.errors import ScenarioError
+from colony_abm.mechanisms.multitask.contract import distinct_names
 from colony_abm.mechanisms.multitask.equilibrium import TaskEquilibrium
-from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+from colony_abm.mechanisms.multitask.negative_feedback import NegativeTask, TasksNegativeFeedback
 
 
 @dataclass(frozen=True)
@@ -91,7 +94,7 @@ class TaskAnalysis:
             rows.append({"task": task.name, "cost": task.cost, "kappa": task.kappa, "lambda": task.lam,
                          "theta": b.theta, "n": float(self.n[k]),
                          "n_star_alone": task.game.expected_foragers(b.theta),
-                         "idle_dominant_at_or_below": b.finite[0], "forage_dominant_at_or_above": b.finite[1],
+                         "idle_dominant_at_or_below": b.finite[0], "task_dominant_at_or_above": b.finite[1],
                          "dominated_at_or_below": b.dominated_at_or_below,
                          "dominant_at_or_above": b.dominant_at_or_above, "verdict": b.verdict,
                          "in_support": k in self.equilibrium.support,
@@ -130,6 +133,36 @@ def analyse_tasks(mechanism: TasksNegativeFeedback, theta: np.ndarray, n_present
     th = np.asarray(theta, dtype=np.float64)
     return TaskAnalysis(mechanism, n_present, counts, th, task_bounds(mechanism, th, n_present),
                         mechanism.solve(counts, th, n_present))
+
+
+@dataclass(frozen=True)
+class GameTask:
+    """One task of a game to analyse: its parameters and its state (urgency, robots on it)."""
+
+    name: str = spec(REQUIRED, doc="the task's name")
+    theta: float = spec(REQUIRED, doc="the task's urgency theta_k")
+    cost: float = spec(1.0, doc="c_k")
+    kappa: float = spec(0.25, doc="kappa_k")
+    lam: float = spec(5.5, gt=0.0, key="lambda", doc="lambda_k > 0")
+    active: float = spec(0.0, ge=0.0, doc="robots already on the task (n_k)")
+
+
+@dataclass(frozen=True)
+class GameFile:
+    """A multi-task game as a table: ``[[task]]`` entries."""
+
+    task: tuple[GameTask, ...] = spec(REQUIRED, doc="the tasks, one [[task]] table each")
+
+
+def game_from_table(data: dict, robots: int, where: str) -> TaskAnalysis:
+    """The analysis of the game a ``[[task]]`` table describes; bad input is one line naming ``where`` and the field."""
+    spec_ = build_section(GameFile, data, where)
+    distinct_names([t.name for t in spec_.task], f"{where}task")
+    mechanism = TasksNegativeFeedback(tasks=tuple(NegativeTask(t.name, t.cost, t.kappa, t.lam) for t in spec_.task))
+    n = np.array([t.active for t in spec_.task])
+    if n.sum() >= robots:
+        raise ScenarioError(f"{where}task: the robots active ({n.sum():g}) must be fewer than --robots ({robots})")
+    return analyse_tasks(mechanism, np.array([t.theta for t in spec_.task]), robots, n)
 
 
 # ---------------------------------------------------------------- brute force
