@@ -68,7 +68,17 @@ def test_one_tasks_bounds_are_lemma_1s_value_for_value(params, robots):
         (b,) = theory.task_bounds(multi, np.array([theta]), robots)
         assert b.unbounded == single.bounds()
         assert b.finite == single.bounds(robots)
-        assert (b.dominated_at_or_below, b.dominant_at_or_above) == single.bounds(robots)
+        assert b.dominated_at_or_below == single.bounds(robots)[0]
+        assert b.dominant_at_or_above == single.bounds(robots + 1)[1]  # the counts reach N, the robot included
+
+
+@pytest.mark.parametrize("params", PARAMETERS)
+def test_one_task_is_dominant_exactly_where_the_single_task_rule_sends_every_idle_robot(params):
+    single, multi = NegativeFeedback(*params), one_task(*params)
+    for theta in THETAS:
+        (b,) = theory.task_bounds(multi, np.array([theta]), 12)
+        if abs(theta - b.dominant_at_or_above) > 1e-9:
+            assert b.dominant == (single.probability(0, float(theta), 12) == 1.0)
 
 
 def test_one_task_passes_its_notes_on_naming_the_task():
@@ -197,6 +207,21 @@ def test_the_equilibrium_is_the_brute_forces_on_a_grid(tasks, thetas, robots, bu
     _check_against_brute_force(m, n, np.array(thetas[:k]), robots, 60 if k == 2 else 30)
 
 
+@settings(max_examples=200, deadline=None)
+@given(tasks=st.lists(task, min_size=2, max_size=4), thetas=st.lists(st.floats(-1.0, 1.5), min_size=4, max_size=4),
+       robots=st.integers(2, 20), busy=st.lists(st.integers(0, 4), min_size=4, max_size=4))
+def test_a_dominated_task_is_never_played_and_a_dominant_one_takes_every_idle_robot(tasks, thetas, robots, busy):
+    m = game(*tasks)
+    n, theta = np.array(busy[:m.task_count], dtype=np.float64), np.array(thetas[:m.task_count])
+    assume(n.sum() < robots)
+    p = m.probabilities(n, theta, robots)
+    for k, b in enumerate(theory.task_bounds(m, theta, robots)):
+        if b.theta < b.dominated_at_or_below - 1e-9:
+            assert p[k + 1] == 0.0
+        if b.theta > b.dominant_at_or_above + 1e-9:
+            assert p[k + 1] == pytest.approx(1.0, abs=1e-12)
+
+
 @pytest.mark.parametrize("tasks, theta", [
     (((1.0, 0.25, 5.5), (9.0, 0.25, 3.0)), (0.5, 0.5)),     # the second far too dear: out of the support
     (((1.0, 0.25, 5.5), (1.0, 0.25, 3.0)), (0.5, -1.0)),    # the second without urgency: out
@@ -252,7 +277,7 @@ def test_the_game_command_prints_the_support_probabilities_counts_and_bounds_of_
     assert "support: forage, survey" in out
     assert f"p(forage) = {eq.probabilities[1]:.6f}, expected robots {eq.counts[0]:.4f}" in out
     assert f"p(survey) = {eq.probabilities[2]:.6f}" in out and f"p(idle) = {eq.probabilities[0]:.6f}" in out
-    assert "task survey: Lemma 1 against idling" in out and "dominated for theta <=" in out
+    assert "task survey: Lemma 1 against idling" in out and "dominated (never played) for theta <=" in out
 
 
 @pytest.mark.parametrize("text, extra, message", [

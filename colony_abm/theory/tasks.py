@@ -4,14 +4,18 @@ For K tasks (:class:`~colony_abm.mechanisms.multitask.negative_feedback.TasksNeg
 N robots and urgencies theta:
 
 - :func:`task_bounds`: per task, the Lemma 1 bounds against idling (for an
-  unbounded swarm and for N robots: the task's own single-task bounds), and
-  the bounds against every alternative at the other tasks' urgencies: task k
-  is *dominated* (some other action is at least as good whatever the counts)
-  at and below theta_k = c_k - kappa_k - lambda_k / e + max(0, max_j pi_j(N - 1, theta_j)),
-  and *dominant* at and above theta_k = c_k - kappa_k - lambda_k e^-N + max(0, max_j pi_j(0, theta_j)),
-  j over the other tasks: its best case (nobody else on it) is no better than
-  idling or another task's worst case (N - 1 others on it), or its worst case
-  no worse than every other action's best. For one task these are Lemma 1's.
+  unbounded swarm and for N robots: the task's own single-task bounds, n up to
+  N - 1 others), and the bounds in the equilibrium, against every action at the
+  other tasks' urgencies. The equilibrium's counts range over 0..N (the
+  deciding robots included), so task k is *dominated* (never played) at and
+  below theta_k = c_k - kappa_k - lambda_k / e + max(0, max_j pi_j(N, theta_j))
+  and *dominant* (every idle robot takes it) at and above
+  theta_k = c_k - kappa_k - lambda_k e^-(N + 1) + max(0, max_j pi_j(0, theta_j)),
+  j over the other tasks: its best case (nobody on it) is no better than
+  idling or another task's worst (all N on it), or its worst case no worse
+  than every other action's best. For one task: Lemma 1's lower bound, and
+  Lemma 1's upper bound for N + 1 robots, the theta from which the
+  single-task rule sends every idle robot (p = 1 at n = 0).
 - :func:`analyse_tasks`: the bounds and the equilibrium (support,
   probabilities, expected counts, level, and whether closed form or numerical).
 - :func:`brute_force`: the equilibrium searched for on a grid of mixed
@@ -37,7 +41,8 @@ from colony_abm.mechanisms.multitask.negative_feedback import NegativeTask, Task
 
 @dataclass(frozen=True)
 class TaskBounds:
-    """Dominance of one task: Lemma 1 against idling, and against every action at the others' urgencies."""
+    """Dominance of one task: Lemma 1 against idling, and in the equilibrium against every action at the others'
+    urgencies (``dominated``: never played; ``dominant``: every idle robot takes it)."""
 
     name: str
     unbounded: tuple[float, float]
@@ -65,14 +70,16 @@ def task_bounds(mechanism: TasksNegativeFeedback, theta: np.ndarray, n_present: 
     """The bounds of every task at urgencies ``theta`` with ``n_present`` robots (see the module docstring)."""
     games = mechanism.games
     th = [float(t) for t in theta]
-    worst = [g.marginal_utility(n_present - 1.0, t) for g, t in zip(games, th, strict=True)]
+    worst = [g.marginal_utility(float(n_present), t) for g, t in zip(games, th, strict=True)]
     best = [g.marginal_utility(0.0, t) for g, t in zip(games, th, strict=True)]
     out = []
     for k, (task, game) in enumerate(zip(mechanism.tasks, games, strict=True)):
         others_worst = max([0.0] + [w for j, w in enumerate(worst) if j != k])
         others_best = max([0.0] + [b for j, b in enumerate(best) if j != k])
         low, high = game.bounds(n_present)
-        out.append(TaskBounds(task.name, game.bounds(), (low, high), low + others_worst, high + others_best, th[k]))
+        every_robot = game.bounds(n_present + 1)[1]
+        out.append(TaskBounds(task.name, game.bounds(), (low, high), low + others_worst, every_robot + others_best,
+                              th[k]))
     return out
 
 
@@ -113,8 +120,10 @@ class TaskAnalysis:
             lines.append(f"task {b.name}: Lemma 1 against idling, unbounded swarm: idle dominant for theta <= "
                          f"{b.unbounded[0]:.4g}, task dominant for theta >= {b.unbounded[1]:.4g}; "
                          f"N = {self.n_present}: {b.finite[0]:.4g}, {b.finite[1]:.4g}")
-            lines.append(f"task {b.name}: at the others' urgencies: dominated for theta <= "
-                         f"{b.dominated_at_or_below:.4g}, dominant for theta >= {b.dominant_at_or_above:.4g}; "
+            lines.append(f"task {b.name}: in the equilibrium, at the others' urgencies: dominated (never played) "
+                         f"for theta <= "
+                         f"{b.dominated_at_or_below:.4g}, dominant (takes every idle robot) for theta >= "
+                         f"{b.dominant_at_or_above:.4g}; "
                          f"at theta = {b.theta:g}: {b.verdict}")
         lines += [f"note: {line}" for line in self.mechanism.notes()]
         lines += ["", f"equilibrium ({eq.method}): support: {support}"
