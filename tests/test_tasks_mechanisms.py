@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 from colony_abm.errors import ScenarioError
-from colony_abm.mechanisms import MechanismError, build, registry
+from colony_abm.mechanisms import ColonyView, Decision, MechanismError, build, registry
 from colony_abm.mechanisms.assignment import solve_assignment
 from colony_abm.mechanisms.multitask.centralised import TasksCentralised, solve_task_assignment
 from colony_abm.mechanisms.multitask.check import check_task_mechanism
@@ -52,8 +52,7 @@ def test_every_registered_multi_task_mechanism_passes_the_checker(name):
 
 @pytest.mark.parametrize("name", registry.task_names())
 def test_every_multi_task_mechanism_with_one_task_passes_the_checker(name):
-    one = {"tasks_response_threshold": {"name": "only"}}.get(name, {"name": "only"})
-    check_task_mechanism(registry.build_tasks(name, {"tasks": [one]}))
+    check_task_mechanism(registry.build_tasks(name, {"tasks": [{"name": "only"}]}))
 
 
 # ---------------------------------------------------------------- bad parameters: one line naming the field
@@ -142,8 +141,6 @@ def test_one_threshold_task_is_response_threshold_value_for_value(params):
         assert multi.probabilities(np.zeros(1), np.array([theta]), 12)[1] == single.probability(0, float(theta), 12)
         decision = TaskDecision(np.arange(12), np.zeros((12, 1)), np.full((12, 1), theta), 12, np.ones((12, 1)), b)
         rows = checked_task_probabilities(multi, decision)
-        from colony_abm.mechanisms import Decision
-
         one = single.probabilities(Decision(np.arange(12), np.zeros(12), np.full(12, theta), 12, np.ones(12), a))
         assert rows[:, 1].tolist() == one.tolist()
 
@@ -166,8 +163,6 @@ def test_one_central_task_is_centralised_value_for_value(solver):
             sent = multi.demands(np.array([theta]), np.array([float(active)]), 12, 12 - active)[0]
             assert sent == max(0, min(single.target(float(theta), 12) - active, 12 - active))
             assert multi.equilibrium(np.array([theta]), 12)[0] == single.equilibrium(float(theta), 12)
-    from colony_abm.mechanisms import ColonyView
-
     for view in _views(np.random.default_rng(3), 150, 1):
         plan = multi.assign(view)
         one = single.assign(ColonyView(view.idle, view.positions, view.cost[:, 0], view.sites[0],
@@ -293,10 +288,12 @@ def test_scarce_robots_are_split_as_the_game_splits_them():
 
 # ---------------------------------------------------------------- the numerical chances against sampling
 
+# no spread, or a spread sampling can resolve (a spread of a few ulps draws ties that the exact chances do not have)
+SPREAD = st.one_of(st.just(0.0), st.floats(1e-3, 0.6))
+
 
 @settings(max_examples=25, deadline=None)
-@given(a=st.lists(st.floats(-0.5, 0.5), min_size=2, max_size=3), sigma=st.lists(st.floats(0.0, 0.3), min_size=3,
-                                                                                   max_size=3))
+@given(a=st.lists(st.floats(-0.5, 0.5), min_size=2, max_size=3), sigma=st.lists(SPREAD, min_size=3, max_size=3))
 def test_the_best_response_chances_are_what_sampling_finds(a, sigma):
     a_, s_ = np.array(a), np.array(sigma[:len(a)])
     rng = np.random.default_rng(0)
@@ -310,8 +307,7 @@ def test_the_best_response_chances_are_what_sampling_finds(a, sigma):
 
 
 @settings(max_examples=25, deadline=None)
-@given(lo=st.lists(st.floats(-0.6, 0.4), min_size=2, max_size=3), width=st.lists(st.floats(0.0, 0.6), min_size=3,
-                                                                                  max_size=3))
+@given(lo=st.lists(st.floats(-0.6, 0.4), min_size=2, max_size=3), width=st.lists(SPREAD, min_size=3, max_size=3))
 def test_the_threshold_populations_chances_are_what_sampling_finds(lo, width):
     lo_ = np.array(lo)
     hi_ = lo_ + np.array(width[:lo_.size])

@@ -125,7 +125,11 @@ def _noisy(k: int, a: np.ndarray, sigma: np.ndarray) -> float:
     # where the integrand turns: the bell's middle, and where task k's utility meets another's mean
     turns = [-8.0, 0.0, 8.0, *((a[j] - a[k]) / sigma[k] for j in range(a.size) if j != k)]
     points = sorted({p for p in turns if start < p < end})
-    edges = [start, *points, end]
+    edges = [start]
+    for point in [*points, end]:  # pieces narrower than 1e-9 standard deviations hold nothing quad can see
+        if point - edges[-1] > 1e-9:
+            edges.append(point)
+    edges[-1] = end
     total = sum(quad(density, lo, hi, epsabs=1e-13, epsrel=1e-11, limit=200)[0]
                 for lo, hi in itertools.pairwise(edges))
     return min(1.0, max(0.0, total))

@@ -120,7 +120,8 @@ def winning_chances(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         cuts = np.unique(np.clip(np.r_[start, end, lo, hi], start, end))
         for a, b in itertools.pairwise(cuts):
             d = 0.5 * (b - a) * nodes + 0.5 * (a + b)
-            value = np.prod([_cdf(d, lo[j], hi[j]) for j in range(k_count) if j != k], axis=0)
+            value = np.prod([_cdf(d, lo[j], hi[j]) if hi[j] > lo[j] else np.full(d.size, float(a >= lo[j]))
+                             for j in range(k_count) if j != k], axis=0)  # a point's step lies on a cut
             out[k] += 0.5 * (b - a) * float(np.sum(weights * value)) / (hi[k] - lo[k])
     return out
 
