@@ -56,3 +56,12 @@ def test_bad_input_is_one_line_exit_2_no_traceback_no_output_folder(tmp_path, ar
     assert len(lines) == 1 and field in lines[0] and lines[0].startswith("colony-abm: error:")
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly_with_sigpipes_status():
+    child = subprocess.Popen([sys.executable, "-m", "colony_abm.commands.main", "mechanisms"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    child.stdout.close()  # `colony-abm mechanisms | head -0`: nobody reads
+    err = child.stderr.read().decode()
+    assert child.wait(timeout=60) == 128 + 13
+    assert err == ""

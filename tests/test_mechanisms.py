@@ -61,6 +61,9 @@ def test_negative_feedback_expected_foragers_after_one_decision_is_n_star(kappa,
     theta = mech.theta_high - lam * math.exp(-(n + share * (N - n) + 1.0))
     n_star = mech.expected_foragers(theta)
     assume(n < n_star < N)  # not so only where rounding moves n* across an integer end
+    # the region's edge decided the same way by both formulas: a marginal utility (a sum of terms of
+    # theta's size) within a few ulps of theta of zero is rounding's to sign, not the rule's
+    assume(mech.marginal_utility(n, theta, 1.0) > 4 * math.ulp(1.0))
     p = mech.probability(n, theta, N)
     assert n + (N - n) * p == pytest.approx(n_star, rel=1e-12, abs=1e-12)
 

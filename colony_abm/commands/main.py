@@ -9,6 +9,8 @@ line and status 130 or 143, never a traceback. See docs/reliability.md.
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import typing
 from collections.abc import Sequence
@@ -62,9 +64,19 @@ def _dispatch(args: argparse.Namespace) -> int:
     except ColonyError as exc:
         print(f"colony-abm: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader stopped (`| head`): quiet, as a process SIGPIPE ended
+        return _reader_gone()
     except OSError as exc:  # a full disk, a folder that vanished: nothing half-written is left
         print(f"colony-abm: error: {_one_line(safe_io.describe_os_error(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+def _reader_gone() -> int:
+    """Point stdout at the null device (so the exit's flush cannot fail again); status 128 + SIGPIPE."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return 128 + signal.SIGPIPE
 
 
 def _one_line(text: str) -> str:
