@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from colony_abm.config.fields import build_section, check_type, kind_of, set_dotted, spec
-from colony_abm.core import layout
+from colony_abm.core import layout, survey
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
 from colony_abm.mechanisms.contract import Mechanism as MechanismType
@@ -182,6 +182,34 @@ class Slips:
     log_of_negative: bool = spec(False, doc="real part of log of a negative number past c_a - kappa")
 
 
+TASK_KINDS = ("forage", "survey")
+
+
+@dataclass(frozen=True)
+class Survey:
+    """The survey task: the arena in square cells whose coverage decays and is restored by patrolling robots."""
+
+    cell: float = spec(10.0, gt=0, doc="side of a square cell, m (cells whose centre lies inside the arena, "
+                                        "outside the nest)")
+    decay: float = spec(0.003, ge=0, doc="coverage a cell loses per second (down to 0)")
+    initial: float = spec(1.0, ge=0, le=1, doc="every cell's coverage at t = 0")
+    floor: float = spec(0.2, ge=0, le=1, doc="the colony fails when the mean coverage falls below it")
+    search_radius: float = spec(15.0, gt=0, doc="a surveyor heads for the least-covered cell whose centre is "
+                                                 "this near, m")
+    patrol: int = spec(3, ge=1, doc="cells a surveyor restores before it may stop (the hysteresis)")
+    release: float = spec(0.9, ge=0, le=1, doc="a surveyor stops once every cell near it has at least this "
+                                                "coverage (and it has patrolled)")
+
+
+@dataclass(frozen=True)
+class Tasks:
+    """The tasks the colony must keep up (docs/tasks.md, Simulating several tasks)."""
+
+    names: list = spec(["forage"], doc="the colony's tasks, the energy store ('forage') first; "
+                                       "with more than one, the mechanism must be a multi-task one")
+    survey: Survey = field(default_factory=Survey)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Every quantity of the colony maintenance model."""
@@ -199,12 +227,19 @@ class Scenario:
     human: Human = field(default_factory=Human)
     recording: Recording = field(default_factory=Recording)
     slips: Slips = field(default_factory=Slips)
+    tasks: Tasks = field(default_factory=Tasks)
 
     @property
     def source_inner_radius(self) -> float:
         """The resolved inner radius of the source annulus (2 h when not given)."""
         r = self.sources.inner_radius
         return 2.0 * self.robots.sensing_horizon if r < 0 else r
+
+    @property
+    def survey_cells(self) -> int:
+        """How many cells the survey task's grid has (see :mod:`colony_abm.core.survey`)."""
+        return survey.cell_centres(self.tasks.survey.cell, self.arena.radius - self.robots.radius,
+                                   self.arena.nest_radius).size
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved scenario as plain data (TOML- and JSON-ready)."""
@@ -319,12 +354,47 @@ def _check_per_robot(s: Scenario) -> None:
 
 
 def _check_mechanism(s: Scenario) -> None:
+    _check_tasks(s)
     build_mechanism(s)
 
 
+def _check_tasks(s: Scenario) -> None:
+    """Known, distinct task kinds, the energy store first; a mechanism that decides as many tasks."""
+    names = s.tasks.names
+    for i, name in enumerate(names):
+        where = f"tasks.names[{i}]"
+        if check_type(where, name, str) not in TASK_KINDS:
+            raise ScenarioError(f"{where}: must be one of {', '.join(TASK_KINDS)}, got {name!r}")
+        if name in names[:i]:
+            raise ScenarioError(f"{where}: task names must be distinct, {name!r} is used twice")
+    if not names or names[0] != "forage":
+        raise ScenarioError(f"tasks.names: must start with 'forage' (the energy store is always a task), "
+                            f"got {names!r}")
+    multi = s.mechanism.name in registry.task_names()
+    if len(names) > 1 and not multi:
+        raise ScenarioError(
+            f"mechanism.name: {s.mechanism.name!r} decides one task; a colony of {len(names)} tasks "
+            f"({', '.join(names)}) needs a multi-task mechanism ({', '.join(registry.task_names())})")
+    if len(names) == 1 and multi:
+        raise ScenarioError(f"mechanism.name: {s.mechanism.name!r} decides several tasks; the colony has one "
+                            f"(set tasks.names, e.g. [\"forage\", \"survey\"])")
+    if s.survey_cells < 1 and "survey" in names:
+        raise ScenarioError(f"tasks.survey.cell: no cell of side {s.tasks.survey.cell} has its centre "
+                            f"inside the arena and outside the nest")
+
+
 def build_mechanism(s: Scenario) -> MechanismType:
-    """The scenario's mechanism instance (built once per mechanism, parameters and slips: see the registry)."""
-    return registry.build(s.mechanism.name, s.mechanism.params, **_switches(s))
+    """The scenario's mechanism instance (built once per mechanism, parameters and slips: see the registry).
+
+    A colony of several tasks gets a multi-task mechanism whose tasks are the colony's, in order.
+    """
+    if len(s.tasks.names) == 1:
+        return registry.build(s.mechanism.name, s.mechanism.params, **_switches(s))
+    mechanism = registry.build_tasks(s.mechanism.name, s.mechanism.params)
+    if list(mechanism.task_names) != list(s.tasks.names):
+        raise ScenarioError(f"mechanism.params.tasks: the mechanism's tasks ({', '.join(mechanism.task_names)}) "
+                            f"must be the colony's tasks.names ({', '.join(s.tasks.names)}), in order")
+    return mechanism
 
 
 def with_mechanism(s: Scenario, mechanism: MechanismType) -> Scenario:
