@@ -150,7 +150,9 @@ class Kernel:
         self.model = model
         sw = model.swarm
         code, params = compiled.rule_of(model.mechanism)
-        if model.centralised:
+        if model.tasks is not None:  # several tasks: Python decides (and runs the survey) at every step
+            mode = ASK_ALWAYS
+        elif model.centralised:
             mode = CENTRAL
         elif model.uniform:
             mode = RULE if code != compiled.NONE else ASK_ALWAYS

@@ -9,7 +9,9 @@ Forage, in order:
 4. the nearest source within r + v_i dt: move toward it and pick it up;
 5. the remembered point within v_i dt: move onto it and clear the memory.
 
-Return: head straight for the colony centre. Idle robots want to stay put.
+Return: head straight for the colony centre. Survey: head for the remembered
+point (the target cell's centre, set by :mod:`colony_abm.core.tasks`). Idle
+robots want to stay put.
 Every wanted displacement is at most v_i dt long (v_i: robot i's own maximum speed). Randomness comes in as
 pre-drawn uniforms, one per robot per step, so the kernel is a pure function
 of its arrays.
@@ -27,6 +29,7 @@ from colony_abm.core.switching import State
 
 FORAGE = int(State.FORAGE)
 RETURN = int(State.RETURN)
+SURVEY = int(State.SURVEY)
 
 NOTHING = 0
 PICKUP = 1
@@ -114,6 +117,9 @@ def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horiz
         reach = speed[i] * dt
         if s == RETURN:
             want[i] = _toward(-z[i], reach)
+        elif s == SURVEY:
+            if has_memory[i]:
+                want[i] = _toward(memory[i] - z[i], reach)
         elif s == FORAGE:
             if grid is None:
                 j, dist = _nearest(z[i], sources)

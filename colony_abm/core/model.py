@@ -35,6 +35,7 @@ from colony_abm.core.robots import Robot, Swarm
 from colony_abm.core.separation import roles
 from colony_abm.core.sources import SourceField
 from colony_abm.core.switching import State
+from colony_abm.core.tasks import TaskColony
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import (
     Decision,
@@ -45,7 +46,7 @@ from colony_abm.mechanisms import (
 )
 from colony_abm.mechanisms.contract import ColonyView
 
-IDLE, FORAGE, RETURN, REMOVED = (int(s) for s in State)
+IDLE, FORAGE, RETURN, REMOVED, SURVEY = (int(s) for s in State)
 
 
 class ColonyModel(mesa.Model):
@@ -83,16 +84,23 @@ class ColonyModel(mesa.Model):
         self.env = simpy.Environment()
         self.n_steps = scenario.time.steps
         self.dt = scenario.time.dt
+        self.failure_time: float | None = None
+        self.failed_task: str | None = None
         self._setup_world()
         self.log = EventLog()
-        self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
-                                 self.mechanism.equilibria)
+        # several tasks: the survey and the multi-task decision (core/tasks.py); None: the paper's colony
+        self.tasks = TaskColony(self) if len(scenario.tasks.names) > 1 else None
+        if self.tasks is None:
+            self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
+                                     self.mechanism.equilibria)
+        else:
+            self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
+                                     extend=self.tasks.columns)
         self.snapshots: list[Snapshot] = []
         self.energy_trace = np.full(self.n_steps, math.nan)  # system energy after each step (all steps kept)
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
         self.failed = self.env.event()
-        self.failure_time: float | None = None
         self.last_p = math.nan
         self.unresolved_steps = 0
         self._deliveries: dict[int, simpy.Process] = {}
@@ -109,7 +117,7 @@ class ColonyModel(mesa.Model):
         n = s.robots.count
         self.swarm = Swarm(n)
         self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
-        self.counts = [n, 0, 0, 0]  # robots per State, kept by switch()
+        self.counts = [n, 0, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
         for i in range(n):  # each registers with the model (Mesa's create_agents costs ~20 us more a run)
             Robot(self, i)
@@ -212,7 +220,7 @@ class ColonyModel(mesa.Model):
     def n_present(self) -> int:
         """Robots still in the system."""
         c = self.counts
-        return c[IDLE] + c[FORAGE] + c[RETURN]
+        return c[IDLE] + c[FORAGE] + c[RETURN] + c[SURVEY]
 
     @property
     def n_active(self) -> int:
@@ -242,6 +250,9 @@ class ColonyModel(mesa.Model):
     def draft(self, drafts: list[tuple[int, complex | None]]) -> None:
         """Send the drafted robots foraging (toward a target, when the authority gave one)."""
         for i, target in drafts:
+            if self.tasks is not None and i in self.tasks.to_survey:
+                self.tasks.start(i)  # drawn for the survey
+                continue
             self.switch(i, State.FORAGE, "draft")
             if target is not None:
                 self.swarm.memory[i] = target
@@ -269,6 +280,8 @@ class ColonyModel(mesa.Model):
 
     def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
         """Which idle robots start foraging (or whom the authority sends where), in index order."""
+        if self.tasks is not None:
+            return self.tasks.decide(u)
         if self.centralised:
             return self._assign()
         if self.uniform:
@@ -387,6 +400,8 @@ class ColonyModel(mesa.Model):
             return False
         n, theta = self._signal if self._signal_at_start else (self.n_active, self.theta())
         others = n - 1 + (1 if self.scenario.slips.double_count else 0)
+        if self.tasks is not None:
+            return self.tasks.keeps_foraging(i, others, theta)
         if self.uniform:
             p = checked_probability(self.mechanism, others, theta, self.n_present)
         else:
@@ -448,19 +463,31 @@ class ColonyModel(mesa.Model):
         (``amount``: the energy it concerns, if any) and the counts follow.
         """
         src = State(int(self.swarm.state[i]))
-        switching.check(src, to, cause)
+        if self.tasks is None:
+            switching.check(src, to, cause)
+        else:
+            switching.check(src, to, cause, self.tasks.graph, self.tasks.edges)
         self.swarm.state[i] = to
         self.log.event(self.env.now, i, cause, src, to, amount)
         self.counts[src] -= 1
         self.counts[to] += 1
+        if self.tasks is not None and SURVEY in (src, to):
+            self.tasks.counted()
 
     def check_failure(self) -> None:
         """Fire the failure event the moment the system energy is <= 0."""
         energy = self.colony.level - self.deficit_total
         if energy <= 0.0 and self.failure_time is None:
-            self.failure_time = self.env.now
-            self.log.event(self.env.now, -1, "failure", amount=energy)
-            processes.fire(self.env, self.failed, processes.FAILURE)
+            self.fail("forage", energy)
+
+    def fail(self, task: str, amount: float) -> None:
+        """Task ``task`` has failed (``amount``: its signal's measure then): the colony fails, the run ends."""
+        if self.failure_time is not None:
+            return
+        self.failure_time = self.env.now
+        self.failed_task = task
+        self.log.event(self.env.now, -1, "failure", amount=amount)
+        processes.fire(self.env, self.failed, processes.FAILURE)
 
     def sample(self, k: int, keep: bool = False) -> None:
         """Write timeseries row k if the recorder keeps it (or ``keep``); take a snapshot if due."""
@@ -469,7 +496,7 @@ class ColonyModel(mesa.Model):
             self.snapshots.append(self.snapshot(self._snapshot_steps[k]))
         if not (keep or self.recorder.keeps(k)):
             return
-        idle, forage, back, _ = self.counts  # in State order
+        idle, forage, back = self.counts[:3]  # in State order
         # the rest of the row (system energy, theta, sums, n*) is derived by the recorder, per column
         self.recorder.write(k, (self.env.now, self.colony.level, self.deficit_total, idle, forage, back,
                                 self.last_p))

@@ -26,7 +26,7 @@ RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage",
 _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
 
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
-               "recruit", "failure")
+               "recruit", "failure", "survey_start", "survey_end")
 STATE_NAMES = [s.label for s in State] + ["-"]
 _KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
 # Built once: a categorical made with a ready dtype skips validating its categories.
@@ -91,15 +91,19 @@ class Recorder:
     for the whole column at once, with the same operations a step would use:
     system energy = J - deficits, theta by :func:`colony_abm.core.energy.urgency`,
     the counts' sums, and n* from ``equilibria(theta, n_present)`` (a
-    mechanism's :meth:`equilibria`).
+    mechanism's :meth:`equilibria`). ``extend`` (a colony of several tasks,
+    :meth:`colony_abm.core.tasks.TaskColony.columns`) takes those columns and
+    returns them with its own added after them.
     """
 
     def __init__(self, steps: int, every: int = 1, capacity: float = 1.0,
-                 equilibria: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> None:
+                 equilibria: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                 extend: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]] | None = None) -> None:
         self.steps = steps
         self.every = every
         self.capacity = capacity
         self.equilibria = equilibria
+        self.extend = extend
         self.table = np.zeros((-(-steps // every) + 2, len(RECORDED_COLUMNS)))
         self.rows = 0
         self._n_star = np.full(self.table.shape[0], np.nan)  # derived once per row: frame() may run often
@@ -138,9 +142,15 @@ class Recorder:
             self._n_star[new] = self.equilibria(col["theta"][new], counts)
         self._derived = self.rows
         col["n_star"] = self._n_star[: self.rows]
+        names = TIMESERIES_COLUMNS
+        if self.extend is not None:
+            col = self.extend(col)
+            names = TIMESERIES_COLUMNS + tuple(name for name in col if name not in TIMESERIES_COLUMNS
+                                               and name not in RECORDED_COLUMNS)
         return pd.DataFrame({
-            name: col[name].astype(np.int32) if name in _INT_COLUMNS else col[name]
-            for name in TIMESERIES_COLUMNS
+            name: col[name].astype(np.int32) if name in _INT_COLUMNS or name.startswith("n_task_")
+            or name == "n_survey" else col[name]
+            for name in names
         })
 
 

@@ -8,6 +8,12 @@ against this graph by :func:`check`; the same graph draws the diagram.
 There is no edge Forage -> Idle: a robot that has started foraging cannot
 go back to Idle before it has delivered. That missing edge is the
 hysteresis the paper discusses.
+
+A colony with a survey task (:func:`build_graph` with ``"survey"`` among its
+tasks) adds the state Survey: Idle -> Survey by the mechanism, Survey -> Idle
+by the surveyor's own stopping rule (it has restored ``patrol`` cells and every
+cell near it is covered to ``release``), never Survey -> Forage or Return ->
+Survey: a surveyor stops before it forages, a forager delivers before it surveys.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ class State(IntEnum):
     FORAGE = 1
     RETURN = 2
     REMOVED = 3
+    SURVEY = 4
 
     @property
     def label(self) -> str:
@@ -44,26 +51,56 @@ _EDGES = {
 }
 
 
-def build_graph() -> nx.DiGraph:
-    """The switching system: Idle, Forage, Return, plus Removed (the human)."""
+# the survey task's edges: cause -> (from, to, guard)
+_SURVEY_EDGES = {
+    "survey_start": (State.IDLE, State.SURVEY, "u in the survey's share of p(n, θ)"),
+    "survey_end": (State.SURVEY, State.IDLE, "patrolled >= patrol cells, nearby coverage >= release"),
+}
+_TASK_STATES = {"forage": (State.FORAGE, State.RETURN), "survey": (State.SURVEY,)}
+
+
+def build_graph(tasks: tuple[str, ...] = ("forage",)) -> nx.DiGraph:
+    """The switching system of a colony with ``tasks``: Idle, each task's states, plus Removed (the human)."""
     graph = nx.DiGraph(name="colony switching system")
-    for state in State:
+    working = [s for task in tasks for s in _TASK_STATES[task]]
+    for state in sorted({State.IDLE, *working, State.REMOVED}):
         graph.add_node(state, label=state.label)
-    for cause, (src, dst, guard) in _EDGES.items():
+    edges = {**_EDGES, **(_SURVEY_EDGES if "survey" in tasks else {})}
+    for cause, (src, dst, guard) in edges.items():
         graph.add_edge(src, dst, cause=cause, guard=guard)
-    for state in (State.IDLE, State.FORAGE, State.RETURN):
+    for state in (State.IDLE, *working):
         graph.add_edge(state, State.REMOVED, cause="recruit", guard="recruited by the human")
+    _check_graph(graph)
     return graph
 
 
+def _check_graph(graph: nx.DiGraph) -> None:
+    """Every working state is reached from Idle and leads back to it; Removed is final; no Forage -> Idle."""
+    for state in graph.nodes:
+        if state in (State.IDLE, State.REMOVED):
+            continue
+        if not (nx.has_path(graph, State.IDLE, state) and nx.has_path(graph, state, State.IDLE)):
+            raise ValueError(f"switching graph: {State(state).label} is not on a cycle through Idle")
+    if graph.out_degree(State.REMOVED) or graph.has_edge(State.FORAGE, State.IDLE):
+        raise ValueError("switching graph: Removed must be final and Forage -> Idle absent (the hysteresis)")
+
+
 GRAPH = build_graph()
-_ALLOWED = {(a, b, d["cause"]) for a, b, d in GRAPH.edges(data=True)}
 
 
-def check(src: State, dst: State, cause: str) -> None:
-    """Raise TransitionError unless ``src -> dst`` is an edge whose cause is ``cause``."""
-    if (src, dst, cause) not in _ALLOWED:
-        allowed = [d["cause"] for _, b, d in GRAPH.out_edges(src, data=True) if b == dst]
+def allowed(graph: nx.DiGraph) -> frozenset[tuple[int, int, str]]:
+    """The graph's transitions as (from, to, cause) triples, for :func:`check`."""
+    return frozenset((a, b, d["cause"]) for a, b, d in graph.edges(data=True))
+
+
+_ALLOWED = allowed(GRAPH)
+
+
+def check(src: State, dst: State, cause: str, graph: nx.DiGraph = GRAPH,
+          edges: frozenset[tuple[int, int, str]] = _ALLOWED) -> None:
+    """Raise TransitionError unless ``src -> dst`` is an edge of ``graph`` (``edges``: its triples) by ``cause``."""
+    if (src, dst, cause) not in edges:
+        allowed = [d["cause"] for _, b, d in graph.out_edges(src, data=True) if b == dst] if src in graph else []
         why = f"only by {allowed[0]!r}" if allowed else "never"
         raise TransitionError(
             f"transition {State(src).label} -> {State(dst).label} by {cause!r} is not in the "

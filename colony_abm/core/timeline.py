@@ -54,6 +54,8 @@ def steps(model: ColonyModel) -> Generator[Event, None, None]:
         k = s
         if why == advance.DECIDE:  # Python decides at step s; the kernel then moves it
             drafts = kernel.drafts() if kernel.decides else model.decide()
+            if model.failure_time is not None:  # a task failed at the step's start (the survey's floor)
+                return
             if drafts and not model.draft_later:
                 model.draft(drafts)
                 drafts = []

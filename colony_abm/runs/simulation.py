@@ -127,7 +127,10 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     states = attribution.counts(events, model.scenario.robots.count)
-    out.update(_theory_columns(model, events, is_recruit, states))
+    if model.tasks is None:
+        out.update(_theory_columns(model, events, is_recruit, states))
+    else:
+        out.update(_task_columns(model, ts))
     out["forage_robot_seconds"] = states.robot_seconds("active", 0.0, model.t_end)
     out["effort_per_energy"] = attribution.effort_per_energy(out["robot_energy_spent"], out["energy_delivered"])
     for i, rec in enumerate(model.recruitments):
@@ -165,6 +168,21 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
             "descent_mean_active": verdict.descent_mean_active,
             "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
             "capacity_limit": int(regime.capacity_limit)}
+
+
+def _task_columns(model: ColonyModel, ts: pd.DataFrame) -> dict[str, Any]:
+    """A colony of several tasks: which task failed (None: none did), survival, mean signal and robots per task.
+
+    ``survived_<task>`` is False for the task whose failure ended the run (the
+    run ends at the first failure: every other task survived to ``t_end``).
+    The single-task theory's columns (regime, failure kind) are not given.
+    """
+    out: dict[str, Any] = {"failed_task": model.failed_task}
+    for name in model.tasks.names:
+        out[f"survived_{name}"] = model.failed_task != name
+        for column in ("theta", "n_task", "n_star"):
+            out[f"mean_{column}_{name}"] = _mean(ts[f"{column}_{name}"].to_numpy(dtype=np.float64))
+    return out
 
 
 def cost_start_correlation(cost: np.ndarray, events: pd.DataFrame) -> float:

@@ -1,0 +1,218 @@
+"""A colony of several tasks: the survey beside the energy store, and the idle robots' multi-task decision.
+
+The energy store is task ``forage`` (its robots are those in Forage or
+Return, its signal the paper's theta); task ``survey`` is an area to keep
+covered (:mod:`colony_abm.core.survey`, its robots those in Survey). At the
+start of every step, before the decisions (docs/tasks.md, Simulating several tasks):
+
+1. the survey's cells decay and those holding a surveyor are restored;
+   the colony fails if the mean coverage is below the floor;
+2. each surveyor in its target cell has patrolled one cell more; if it has
+   patrolled ``patrol`` cells and every cell near it is covered to
+   ``release``, it stops (Survey -> Idle, where it stands: the hysteresis);
+   else it heads for the least-covered cell near it;
+3. each idle robot draws idle or a task from its row of the multi-task
+   mechanism's probabilities, with one uniform u: task k when
+   p_1 + ... + p_{k-1} <= u < p_1 + ... + p_k, idle when u >= p_1 + ... + p_K
+   (for one task: forage when u < p, the single-task rule).
+
+A delivering robot re-decides whether it keeps foraging with its row's
+forage entry (itself not counted). Surveyors move by the same kinematic step
+and safety filter as every robot, heading for their target cell's centre at
+full speed, and pay for the metres they move like every robot.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from colony_abm.core import switching
+from colony_abm.core.survey import SurveyField
+from colony_abm.core.switching import State
+from colony_abm.mechanisms.multitask.contract import (
+    TaskColonyView,
+    TaskDecision,
+    check_rows,
+    checked_task_assignment,
+    checked_task_probabilities,
+)
+
+if TYPE_CHECKING:
+    from colony_abm.core.model import ColonyModel
+
+IDLE, FORAGE, RETURN, SURVEY = int(State.IDLE), int(State.FORAGE), int(State.RETURN), int(State.SURVEY)
+
+
+class TaskColony:
+    """The tasks of one run beyond the energy store: the survey field, the surveyors, the per-task traces."""
+
+    def __init__(self, model: ColonyModel) -> None:
+        s = model.scenario
+        survey = s.tasks.survey
+        self.model = model
+        self.names = tuple(s.tasks.names)
+        self.graph = switching.build_graph(self.names)
+        self.edges = switching.allowed(self.graph)
+        self.field = SurveyField(survey.cell, s.arena.radius - s.robots.radius, s.arena.nest_radius,
+                                 survey.decay, survey.initial, survey.floor, survey.search_radius)
+        self.patrol, self.release = survey.patrol, survey.release
+        n = s.robots.count
+        self.target = np.full(n, -1, dtype=np.int64)  # each surveyor's target cell
+        self.patrolled = np.zeros(n, dtype=np.int64)  # cells each surveyor has restored since it started
+        self.to_survey: set[int] = set()  # the robots of the current decision that drew the survey
+        self.sites: dict[int, int] = {}  # the cell the authority sent a surveyor to
+        self.survey_theta = np.full(model.n_steps, math.nan)  # the survey's theta at each step's decisions
+        self.survey_theta[0] = self.field.theta
+        self.surveyors = np.zeros(model.n_steps, dtype=np.int64)  # robots in Survey at each step's end
+
+    # ------------------------------------------------------------ the survey's step
+
+    def begin_step(self, k: int) -> None:
+        """Step k's start: coverage decays and is restored, the failure rule, then the surveyors' rule."""
+        m = self.model
+        sw = m.swarm
+        surveyors = np.flatnonzero(sw.state == SURVEY)
+        cells = self.field.update(m.dt, sw.z[surveyors])
+        self.survey_theta[k] = self.field.theta
+        if self.field.failed:
+            m.fail("survey", self.field.mean)
+            return
+        for i, cell in zip(surveyors.tolist(), cells.tolist(), strict=True):
+            if cell < 0 or cell != self.target[i]:
+                continue
+            self.patrolled[i] += 1
+            z = complex(sw.z[i])
+            if self.patrolled[i] >= self.patrol and self.field.nearby_minimum(z) >= self.release:
+                m.switch(i, State.IDLE, "survey_end")
+                sw.has_memory[i] = False
+                self.target[i] = -1
+            else:
+                self._head_for(i, self.field.target(z, leave_out=cell))
+
+    def _head_for(self, i: int, cell: int) -> None:
+        sw = self.model.swarm
+        self.target[i] = cell
+        sw.memory[i] = self.field.centres[cell]
+        sw.has_memory[i] = True
+
+    def start(self, i: int) -> None:
+        """Robot i starts surveying, toward the cell the authority gave or the least-covered cell near it."""
+        m = self.model
+        cell = self.sites.pop(i, -1)
+        m.switch(i, State.SURVEY, "survey_start")
+        self.patrolled[i] = 0
+        z = complex(m.swarm.z[i])
+        self._head_for(i, cell if cell >= 0 else self.field.target(z, leave_out=self.field.cell_of(z)))
+
+    def counted(self) -> None:
+        """The robots in Survey changed at the current step: the trace follows from this step on."""
+        m = self.model
+        self.surveyors[m.step_at(m.env.now):] = m.counts[SURVEY]
+
+    # ------------------------------------------------------------ decisions
+
+    def signals(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n, theta) per task now: the robots on each task and each task's urgency."""
+        m = self.model
+        return (np.array([float(m.n_active), float(m.counts[SURVEY])]),
+                np.array([m.theta(), self.field.theta]))
+
+    def decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
+        """Step's decisions: the survey's step, then each idle robot's draw (or the authority's plan)."""
+        m = self.model
+        self.begin_step(m.step_at(m.env.now))
+        self.to_survey = set()
+        if m.failure_time is not None:
+            return []
+        if m.centralised:
+            return self._assign()
+        idle = np.flatnonzero(m.swarm.state == IDLE)
+        if idle.size == 0:
+            m.last_p = math.nan
+            return []
+        n, theta = self.signals()
+        rows = self.rows(idle, n, theta)
+        m.last_p = float(1.0 - rows[:, 0].mean())
+        choice = (u[idle][:, None] >= np.cumsum(rows[:, 1:], axis=1)).sum(axis=1)  # K: idle
+        self.to_survey = {int(i) for i in idle[choice == 1]}
+        return [(int(i), None) for i in idle[choice <= 1]]
+
+    def rows(self, robots: np.ndarray, n: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """One checked row of probabilities (idle, then each task) per robot of ``robots``."""
+        m = self.model
+        mech: Any = m.mechanism
+        if m.uniform:
+            row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
+            return np.repeat(check_rows(mech, row.reshape(1, -1), robots[:1]), robots.size, axis=0)
+        k = robots.size
+        ns, thetas = np.tile(n, (k, 1)), np.tile(theta, (k, 1))
+        obs = m.scenario.observation
+        if m.noisy:
+            eps = m.rng.standard_normal((2, k, n.size))
+            thetas += obs.theta_noise * eps[0]
+            ns = np.maximum(ns + obs.n_noise * eps[1], 0.0)
+        cost = np.tile(mech.default_costs(), (k, 1))
+        cost[:, 0] = m.swarm.cost[robots]
+        attrs = {name: values[robots] for name, values in m.attributes.items()}
+        return checked_task_probabilities(mech, TaskDecision(robots, ns, thetas, m.n_present, cost, attrs))
+
+    def keeps_foraging(self, i: int, n_others: float, theta: float) -> bool:
+        """The post-delivery decision: keep foraging with the row's forage entry (itself not counted)."""
+        m = self.model
+        n, thetas = self.signals()
+        n[0], thetas[0] = n_others, theta
+        return bool(m.rng.random() < self.rows(np.array([i]), n, thetas)[0, 1])
+
+    def _assign(self) -> list[tuple[int, complex | None]]:
+        """A central authority's epoch: the robots it sends to each task, each with its site."""
+        m = self.model
+        m.last_p = math.nan
+        if m.env.now + 1e-9 < m._next_epoch:
+            return []
+        mech: Any = m.mechanism
+        m._next_epoch = m.env.now + mech.epoch
+        idle = np.flatnonzero(m.swarm.state == IDLE)
+        n, theta = self.signals()
+        sources = m.sources.z[np.isfinite(m.sources.z)]
+        cost = np.tile(mech.default_costs(), (idle.size, 1))
+        view = TaskColonyView(idle, m.swarm.z[idle], cost, (sources, self.field.centres), n, m.n_present, theta)
+        plan = checked_task_assignment(mech, mech.assign(view), idle)
+        m.solve_seconds.append(plan.solve_seconds)
+        m.last_p = plan.robots.size / idle.size if idle.size else math.nan
+        drafts: list[tuple[int, complex | None]] = []
+        for i, task, target in zip(plan.robots.tolist(), plan.tasks.tolist(), plan.targets.tolist(), strict=True):
+            if task == 1:
+                self.to_survey.add(int(i))
+                self.sites[int(i)] = self.field.cell_of(target)
+                drafts.append((int(i), None))
+            else:
+                drafts.append((int(i), target))
+        return drafts
+
+    # ------------------------------------------------------------ the tables
+
+    def columns(self, col: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The per-task columns of a timeseries whose single-task columns are ``col``.
+
+        n_survey (robots in Survey), then per task theta_<task>, n_task_<task>
+        (its robots: Forage and Return for forage) and n_star_<task> (the
+        mechanism's ``equilibria``); n_present counts the surveyors; n_star is
+        the forage task's.
+        """
+        m = self.model
+        steps = np.rint(col["t"] / m.dt).astype(np.int64)
+        col["n_present"] = col["n_present"] + self.surveyors[steps]
+        thetas = np.column_stack([col["theta"], self.survey_theta[steps]])
+        stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
+        counts = (col["n_active"], self.surveyors[steps].astype(np.float64))
+        out = dict(col)
+        out["n_survey"] = counts[1]
+        for k, name in enumerate(self.names):
+            out[f"theta_{name}"] = thetas[:, k]
+            out[f"n_task_{name}"] = counts[k]
+            out[f"n_star_{name}"] = stars[:, k]
+        out["n_star"] = stars[:, 0]
+        return out

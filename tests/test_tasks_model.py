@@ -1,0 +1,198 @@
+"""A colony of several tasks: the survey's dynamics, the grown switching graph, the multi-task decisions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from colony_abm import run
+from colony_abm.core.model import ColonyModel
+from colony_abm.core.survey import SurveyField
+from colony_abm.core.switching import GRAPH, State, build_graph, check
+from colony_abm.errors import TransitionError
+from colony_abm.mechanisms import registry
+
+SHORT = {"time.horizon": 300.0, "time.steps": 300}
+
+
+@pytest.fixture(scope="module")
+def two_task_runs():
+    return [run("paper_two_tasks", seed=seed) for seed in range(3)]
+
+
+def field(**kw) -> SurveyField:
+    args = {"side": 10.0, "radius": 29.75, "nest_radius": 5.0, "decay": 0.01, "initial": 1.0, "floor": 0.2,
+            "search_radius": 15.0} | kw
+    return SurveyField(**args)
+
+
+# ---------------------------------------------------------------- the survey field
+
+def test_coverage_decays_at_its_rate_and_a_surveyor_restores_its_cell():
+    f = field()
+    cells = f.update(2.0, np.array([12.0 + 3.0j]))
+    j = f.cell_of(12.0 + 3.0j)
+    assert cells.tolist() == [j] and f.coverage[j] == 1.0
+    others = np.delete(f.coverage, j)
+    assert np.all(others == 1.0 - 0.02)
+    assert f.theta == pytest.approx(1.0 - f.coverage.mean())
+
+
+def test_coverage_never_falls_below_zero_and_the_floor_is_the_failure():
+    f = field(decay=1.0)
+    f.update(0.5, np.zeros(0, dtype=complex))
+    assert not f.failed and f.mean == 0.5
+    f.update(10.0, np.zeros(0, dtype=complex))
+    assert np.all(f.coverage == 0.0) and f.failed and f.theta == 1.0
+
+
+def test_a_cell_whose_centre_is_in_the_nest_or_outside_the_arena_is_no_cell():
+    f = field(side=4.0)
+    assert f.cell_of(0.5 + 0.5j) == -1 and f.cell_of(40.0 + 0.0j) == -1
+    assert all(f.cell_of(c) == j for j, c in enumerate(f.centres))
+
+
+def test_a_surveyor_heads_for_the_least_covered_cell_near_it_not_its_own():
+    f = field()
+    here = f.cell_of(15.0 + 5.0j)
+    near = np.flatnonzero(np.abs(f.centres - (15.0 + 5.0j)) <= 15.0)
+    far = np.setdiff1d(np.arange(f.centres.size), near)
+    f.coverage[far] = 0.0  # barer, but out of reach
+    f.coverage[here] = 0.1  # its own cell is left out
+    pick = near[near != here][-1]
+    f.coverage[pick] = 0.5
+    assert f.target(15.0 + 5.0j, leave_out=here) == pick
+    f.coverage[:] = 1.0  # all equal: the nearest, then the lowest index
+    distance = np.abs(f.centres - (15.0 + 5.0j))
+    distance[here] = np.inf
+    assert f.target(15.0 + 5.0j, leave_out=here) == int(np.argmin(distance))
+
+
+# ---------------------------------------------------------------- the switching graph
+
+def test_the_one_task_graph_is_unchanged_and_the_survey_adds_its_own_edges():
+    assert set(GRAPH.nodes) == {State.IDLE, State.FORAGE, State.RETURN, State.REMOVED}
+    two = build_graph(("forage", "survey"))
+    added = {(u, v, d["cause"]) for u, v, d in two.edges(data=True)} - {
+        (u, v, d["cause"]) for u, v, d in GRAPH.edges(data=True)}
+    assert added == {(State.IDLE, State.SURVEY, "survey_start"), (State.SURVEY, State.IDLE, "survey_end"),
+                     (State.SURVEY, State.REMOVED, "recruit")}
+
+
+def test_a_surveyor_never_forages_directly_and_a_forager_never_surveys():
+    two = build_graph(("forage", "survey"))
+    for src, dst in ((State.SURVEY, State.FORAGE), (State.RETURN, State.SURVEY), (State.FORAGE, State.SURVEY)):
+        assert not two.has_edge(src, dst)
+    with pytest.raises(TransitionError, match="Idle -> Survey"):
+        check(State.IDLE, State.SURVEY, "survey_start")  # the paper's colony has no survey
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_every_transition_of_a_two_task_run_is_an_edge_of_its_graph(two_task_runs, seed):
+    two = build_graph(("forage", "survey"))
+    allowed = {(u.label, v.label, d["cause"]) for u, v, d in two.edges(data=True)}
+    events = two_task_runs[seed].events
+    moves = events[events["from_state"] != "-"]
+    assert set(moves[["from_state", "to_state", "kind"]].itertuples(index=False, name=None)) <= allowed
+    assert (moves["kind"] == "survey_start").sum() > 0 and (moves["kind"] == "survey_end").sum() > 0
+
+
+# ---------------------------------------------------------------- the run
+
+def test_the_counts_of_a_two_task_run_follow_its_events(two_task_runs):
+    for r in two_task_runs:
+        ts, ev = r.timeseries, r.events
+        start = ev[ev["kind"] == "survey_start"]["t"].to_numpy()
+        end = ev[ev["kind"] == "survey_end"]["t"].to_numpy()
+        taken = ev[(ev["kind"] == "recruit") & (ev["from_state"] == "Survey")]["t"].to_numpy()
+        t = ts["t"].to_numpy()
+        expected = ((start[None, :] <= t[:, None]).sum(axis=1) - (end[None, :] <= t[:, None]).sum(axis=1)
+                    - (taken[None, :] <= t[:, None]).sum(axis=1))
+        assert np.array_equal(ts["n_survey"].to_numpy(), expected)
+        assert np.array_equal(ts["n_present"], ts["n_idle"] + ts["n_forage"] + ts["n_return"] + ts["n_survey"])
+        assert np.array_equal(ts["n_task_forage"], ts["n_forage"] + ts["n_return"])
+        assert np.array_equal(ts["theta_forage"], ts["theta"])
+
+
+def test_the_per_task_equilibrium_columns_are_the_mechanisms(two_task_runs):
+    r = two_task_runs[0]
+    ts = r.timeseries.iloc[::97]
+    model_mech = registry.build_tasks(r.scenario.mechanism.name, r.scenario.mechanism.params)
+    want = model_mech.equilibria(ts[["theta_forage", "theta_survey"]].to_numpy(), ts["n_present"].to_numpy())
+    assert np.array_equal(ts[["n_star_forage", "n_star_survey"]].to_numpy(), want)
+    assert np.array_equal(ts["n_star"].to_numpy(), want[:, 0])
+
+
+def test_a_two_task_run_is_the_same_for_the_same_seed(two_task_runs):
+    again = run("paper_two_tasks", seed=0)
+    pd.testing.assert_frame_equal(again.timeseries, two_task_runs[0].timeseries)
+    pd.testing.assert_frame_equal(again.events, two_task_runs[0].events)
+
+
+def test_stepping_a_two_task_model_gives_the_run(two_task_runs):
+    model = ColonyModel("paper_two_tasks", seed=1)
+    while model.running:
+        model.step()
+    pd.testing.assert_frame_equal(model.recorder.frame(), two_task_runs[1].timeseries)
+
+
+def test_a_survey_nobody_patrols_fails_when_its_coverage_falls_below_the_floor():
+    # survey far too dear: never in the support, so the coverage only decays, 0.003 per second from 1
+    r = run("paper_two_tasks", seed=0, overrides={"mechanism.params.tasks": [
+        {"name": "forage"}, {"name": "survey", "cost": 50.0, "lambda": 3.0}]})
+    dt = r.scenario.time.dt
+    coverage, k = 1.0, 0
+    while coverage >= 0.2:
+        k += 1
+        coverage = max(coverage - 0.003 * dt, 0.0)
+    assert r.summary["failed_task"] == "survey" and not r.summary["survived_survey"]
+    assert r.summary["survived_forage"] and not r.survived
+    assert r.summary["failure_time"] == pytest.approx(k * dt) and k * dt == pytest.approx(0.8 / 0.003, abs=dt)
+    assert (r.events["kind"] == "survey_start").sum() == 0
+    assert r.timeseries["t"].iloc[-1] == pytest.approx(k * dt)
+
+
+def test_the_energy_store_failing_names_forage():
+    r = run("paper_two_tasks", seed=0, overrides={"energy.initial": 5.0, "energy.trickle_loss": 1.0, **SHORT})
+    assert r.summary["failed_task"] == "forage" and not r.summary["survived_forage"]
+
+
+def test_a_surveyor_stops_only_after_its_patrol():
+    never = run("paper_two_tasks", seed=0, overrides={"tasks.survey.patrol": 100000, **SHORT})
+    assert (never.events["kind"] == "survey_end").sum() == 0 and never.timeseries["n_survey"].iloc[-1] > 0
+    eager = run("paper_two_tasks", seed=0, overrides={"tasks.survey.patrol": 1, "tasks.survey.release": 0.0,
+                                                       **SHORT})
+    ev = eager.events
+    starts, ends = ev[ev["kind"] == "survey_start"], ev[ev["kind"] == "survey_end"]
+    assert len(ends) > 0
+    for robot, t_end in ends[["robot", "t"]].itertuples(index=False):
+        began = starts[(starts["robot"] == robot) & (starts["t"] < t_end)]["t"].max()
+        assert t_end > began  # it reached a cell other than the one it started in first
+
+
+def test_surveyors_restore_the_cells_they_patrol():
+    model = ColonyModel("paper_two_tasks", seed=2)
+    for _ in range(400):
+        model.step()
+    tasks = model.tasks
+    surveyors = np.flatnonzero(model.swarm.state == State.SURVEY)
+    cells = [tasks.field.cell_of(complex(z)) for z in model.swarm.z[surveyors]]
+    model.step()
+    assert all(tasks.field.coverage[c] == 1.0 for c in cells if c >= 0)
+
+
+@pytest.mark.parametrize("name", registry.task_names())
+def test_every_multi_task_mechanism_runs_a_two_task_colony(name):
+    r = run("paper_two_tasks", seed=0, overrides={"mechanism.name": name, **SHORT})
+    assert r.summary["failed_task"] in (None, "forage", "survey")
+    assert {"theta_survey", "n_task_survey", "n_star_survey"} <= set(r.timeseries.columns)
+    assert not math.isnan(r.summary["mean_theta_survey"])
+
+
+def test_noisy_heterogeneous_robots_decide_robot_by_robot():
+    r = run("paper_two_tasks", seed=0, overrides={"observation.theta_noise": 0.05, "robots.cost_spread": 0.2,
+                                                   **SHORT})
+    assert (r.events["kind"] == "survey_start").sum() > 0 and (r.events["kind"] == "draft").sum() > 0
