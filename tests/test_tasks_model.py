@@ -14,6 +14,9 @@ from colony_abm.core.survey import SurveyField
 from colony_abm.core.switching import GRAPH, State, build_graph, check
 from colony_abm.errors import TransitionError
 from colony_abm.mechanisms import registry
+from colony_abm.mechanisms.multitask import compiled
+from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+from colony_abm.runs.simulation import collect
 
 SHORT = {"time.horizon": 300.0, "time.steps": 300}
 
@@ -23,7 +26,7 @@ def two_task_runs():
     return [run("paper_two_tasks", seed=seed) for seed in range(3)]
 
 
-def field(**kw) -> SurveyField:
+def field(**kw: float) -> SurveyField:
     args = {"side": 10.0, "radius": 29.75, "nest_radius": 5.0, "decay": 0.01, "initial": 1.0, "floor": 0.2,
             "search_radius": 15.0} | kw
     return SurveyField(**args)
@@ -33,9 +36,9 @@ def field(**kw) -> SurveyField:
 
 def test_coverage_decays_at_its_rate_and_a_surveyor_restores_its_cell():
     f = field()
-    cells = f.update(2.0, np.array([12.0 + 3.0j]))
+    f.update(2.0, np.array([12.0 + 3.0j]))
     j = f.cell_of(12.0 + 3.0j)
-    assert cells.tolist() == [j] and f.coverage[j] == 1.0
+    assert j >= 0 and f.coverage[j] == 1.0
     others = np.delete(f.coverage, j)
     assert np.all(others == 1.0 - 0.02)
     assert f.theta == pytest.approx(1.0 - f.coverage.mean())
@@ -64,11 +67,12 @@ def test_a_surveyor_heads_for_the_least_covered_cell_near_it_not_its_own():
     f.coverage[here] = 0.1  # its own cell is left out
     pick = near[near != here][-1]
     f.coverage[pick] = 0.5
-    assert f.target(15.0 + 5.0j, leave_out=here) == pick
+    assert f.target_of(15.0 + 5.0j, leave_out=here) == pick
     f.coverage[:] = 1.0  # all equal: the nearest, then the lowest index
     distance = np.abs(f.centres - (15.0 + 5.0j))
     distance[here] = np.inf
-    assert f.target(15.0 + 5.0j, leave_out=here) == int(np.argmin(distance))
+    assert f.target_of(15.0 + 5.0j, leave_out=here) == int(np.argmin(distance))
+    assert f.nearby_minimum(15.0 + 5.0j) == 1.0
 
 
 # ---------------------------------------------------------------- the switching graph
@@ -196,3 +200,56 @@ def test_noisy_heterogeneous_robots_decide_robot_by_robot():
     r = run("paper_two_tasks", seed=0, overrides={"observation.theta_noise": 0.05, "robots.cost_spread": 0.2,
                                                    **SHORT})
     assert (r.events["kind"] == "survey_start").sum() > 0 and (r.events["kind"] == "draft").sum() > 0
+
+
+# ---------------------------------------------------------------- compiled
+
+def _states(count: int, seed: int = 0):
+    """Random (n, theta, N) states of two tasks: counts 0..N, urgencies in [-1.5, 1.5]."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        big = int(rng.integers(1, 14))
+        n = rng.integers(0, big + 1, 2).astype(np.float64)
+        if n.sum() <= big:
+            yield n, rng.uniform(-1.5, 1.5, 2), big
+
+
+def test_the_compiled_rule_is_the_mechanisms_bit_for_bit_in_closed_form_and_within_1e_10_else():
+    mech = TasksNegativeFeedback()
+    params, out = compiled.rule_of(mech), np.empty(3)
+    scarce = 0
+    for n, theta, big in _states(4000):
+        compiled.probabilities(params, n, theta, float(big), out)
+        want = mech.solve(n, theta, big)
+        if want.method == "closed form":
+            assert np.array_equal(out, want.probabilities), (n, theta, big)
+        else:
+            scarce += 1
+            assert np.allclose(out, want.probabilities, rtol=0.0, atol=1e-10), (n, theta, big)
+    assert scarce > 100  # both cases are met
+
+
+def test_the_compiled_equilibria_are_the_mechanisms():
+    mech = TasksNegativeFeedback()
+    rng = np.random.default_rng(1)
+    theta, present = rng.uniform(-1.5, 1.5, (3000, 2)), rng.integers(0, 14, 3000)
+    out = np.empty_like(theta)
+    compiled.equilibria(compiled.rule_of(mech), theta, present.astype(np.float64), out)
+    assert np.allclose(out, mech.equilibria(theta, present), rtol=0.0, atol=1e-10)
+
+
+def test_only_the_exact_negative_feedback_class_is_compiled():
+    assert compiled.rule_of(registry.build_tasks("tasks_positive_feedback", {})) is None
+
+
+@pytest.mark.parametrize(("seed", "timing"), [(0, "next_step"), (1, "next_step"), (2, "same_step")])
+def test_the_compiled_steps_give_the_run_python_gives_step_by_step(seed, timing):
+    compiled_model = ColonyModel("paper_two_tasks", seed=seed, **{"timing.draft_moves": timing})
+    compiled_model.run()
+    model = ColonyModel("paper_two_tasks", seed=seed, **{"timing.draft_moves": timing})
+    model.tasks.compiled_steps = False  # Python runs every step's start and decision
+    model.run()
+    assert compiled_model.tasks.kernel_starts and not model.tasks.kernel_starts
+    fast, slow = collect(compiled_model), collect(model)
+    pd.testing.assert_frame_equal(fast.timeseries, slow.timeseries)
+    pd.testing.assert_frame_equal(fast.events, slow.events)

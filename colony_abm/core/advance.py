@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from colony_abm.core import draws, kinematics
+from colony_abm.core import draws, kinematics, tasks
 from colony_abm.core.switching import State
 from colony_abm.mechanisms import compiled
 
@@ -49,8 +49,9 @@ START, MOVE, TRICKLE = 0, 1, 2
 # why a call returns (see the module docstring)
 DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at
-# epochs, or each idle robot by its own threshold (compiled)
-RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS = 0, 1, 2, 3, 4
+# epochs, or each idle robot by its own threshold (compiled), or several tasks' compiled start of step
+# (the survey's step and the multi-task rule, core/tasks.py: params is then the survey's state array)
+RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, TASKS = 0, 1, 2, 3, 4, 5
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
@@ -78,6 +79,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     level, deficits = state[LEVEL], state[DEFICITS]
     idle, forage, back = int(state[N_IDLE]), int(state[N_FORAGE]), int(state[N_RETURN])
     status, decision_u = codes[0], reals[3]
+    choice = np.empty(3)  # TASKS: a row of probabilities (idle, forage, survey)
     s = k
     while True:
         t = s * dt
@@ -116,6 +118,12 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                 state[LAST_P] = responding / idle
                 if pending and not later:
                     return s, DECIDE
+            elif mode == TASKS:
+                chance = tasks.quiet_start(params, s, dt, points[0], status, points[1], flags[0], decision_u, idle,
+                                           active, 1.0 - (level - deficits) / capacity, choice)
+                if chance == -1.0:
+                    return s, DECIDE
+                state[LAST_P] = chance
             elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (idle == 0 and per_robot):
                 state[LAST_P] = math.nan  # no epoch, or no one to decide
             else:
@@ -150,8 +158,12 @@ class Kernel:
         self.model = model
         sw = model.swarm
         code, params = compiled.rule_of(model.mechanism)
-        if model.tasks is not None:  # several tasks: Python decides (and runs the survey) at every step
-            mode = ASK_ALWAYS
+        if model.tasks is not None:  # several tasks: compiled when the rule is, else Python at every step
+            compiled_rule = model.tasks.rule is not None and model.tasks.compiled_steps
+            mode = TASKS if compiled_rule and model.uniform and not model.centralised else ASK_ALWAYS
+            if mode == TASKS:
+                params = model.tasks.field.buf
+                model.tasks.kernel_starts = True
         elif model.centralised:
             mode = CENTRAL
         elif model.uniform:

@@ -28,10 +28,13 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import njit
 
+from colony_abm.core import survey as cells
 from colony_abm.core import switching
 from colony_abm.core.survey import SurveyField
 from colony_abm.core.switching import State
+from colony_abm.mechanisms.multitask import compiled
 from colony_abm.mechanisms.multitask.contract import (
     TaskColonyView,
     TaskDecision,
@@ -56,56 +59,52 @@ class TaskColony:
         self.names = tuple(s.tasks.names)
         self.graph = switching.build_graph(self.names)
         self.edges = switching.allowed(self.graph)
-        self.field = SurveyField(survey.cell, s.arena.radius - s.robots.radius, s.arena.nest_radius,
-                                 survey.decay, survey.initial, survey.floor, survey.search_radius)
-        self.patrol, self.release = survey.patrol, survey.release
         n = s.robots.count
-        self.target = np.full(n, -1, dtype=np.int64)  # each surveyor's target cell
-        self.patrolled = np.zeros(n, dtype=np.int64)  # cells each surveyor has restored since it started
+        self.rule = compiled.rule_of(model.mechanism)  # the compiled row, or None (the mechanism's own)
+        self.field = SurveyField(survey.cell, s.arena.radius - s.robots.radius, s.arena.nest_radius,
+                                 survey.decay, survey.initial, survey.floor, survey.search_radius,
+                                 survey.patrol, survey.release, n, model.n_steps, self.rule)
+        # whether the kernel may run the steps' starts when the rule is compiled (False: Python runs every
+        # step's start and decision, with the same compiled functions: the same run, slower)
+        self.compiled_steps = True
+        self.kernel_starts = False  # set by the kernel when it runs every step's start (advance.TASKS)
         self.to_survey: set[int] = set()  # the robots of the current decision that drew the survey
         self.sites: dict[int, int] = {}  # the cell the authority sent a surveyor to
-        self.survey_theta = np.full(model.n_steps, math.nan)  # the survey's theta at each step's decisions
-        self.survey_theta[0] = self.field.theta
+        self.survey_theta = self.field.trace  # the survey's theta at each step's start
         self.surveyors = np.zeros(model.n_steps, dtype=np.int64)  # robots in Survey at each step's end
+        self._row = np.empty(len(self.names) + 1)
 
     # ------------------------------------------------------------ the survey's step
 
     def begin_step(self, k: int) -> None:
-        """Step k's start: coverage decays and is restored, the failure rule, then the surveyors' rule."""
+        """Step k's start (:func:`colony_abm.core.survey.start_of_step`, unless the kernel ran it), then its outcome.
+
+        The outcome is Python's: the failure, and the surveyors marked to stop
+        switch to Idle (in index order).
+        """
         m = self.model
         sw = m.swarm
-        surveyors = np.flatnonzero(sw.state == SURVEY)
-        cells = self.field.update(m.dt, sw.z[surveyors])
-        self.survey_theta[k] = self.field.theta
+        if not self.kernel_starts:
+            cells.start_of_step(self.field.buf, k, m.dt, sw.z, sw.state, sw.memory, sw.has_memory)
         if self.field.failed:
             m.fail("survey", self.field.mean)
             return
-        for i, cell in zip(surveyors.tolist(), cells.tolist(), strict=True):
-            if cell < 0 or cell != self.target[i]:
-                continue
-            self.patrolled[i] += 1
-            z = complex(sw.z[i])
-            if self.patrolled[i] >= self.patrol and self.field.nearby_minimum(z) >= self.release:
-                m.switch(i, State.IDLE, "survey_end")
-                sw.has_memory[i] = False
-                self.target[i] = -1
-            else:
-                self._head_for(i, self.field.target(z, leave_out=cell))
-
-    def _head_for(self, i: int, cell: int) -> None:
-        sw = self.model.swarm
-        self.target[i] = cell
-        sw.memory[i] = self.field.centres[cell]
-        sw.has_memory[i] = True
+        for i in np.flatnonzero(self.field.stop).tolist():
+            self.field.stop[i] = 0.0
+            m.switch(i, State.IDLE, "survey_end")
+            sw.has_memory[i] = False
+            self.field.target[i] = -1.0
 
     def start(self, i: int) -> None:
         """Robot i starts surveying, toward the cell the authority gave or the least-covered cell near it."""
         m = self.model
         cell = self.sites.pop(i, -1)
         m.switch(i, State.SURVEY, "survey_start")
-        self.patrolled[i] = 0
+        self.field.patrolled[i] = 0.0
         z = complex(m.swarm.z[i])
-        self._head_for(i, cell if cell >= 0 else self.field.target(z, leave_out=self.field.cell_of(z)))
+        if cell < 0:
+            cell = self.field.target_of(z, leave_out=self.field.cell_of(z))
+        cells.head_for(self.field.buf, i, cell, m.swarm.memory, m.swarm.has_memory)
 
     def counted(self) -> None:
         """The robots in Survey changed at the current step: the trace follows from this step on."""
@@ -135,7 +134,7 @@ class TaskColony:
             return []
         n, theta = self.signals()
         rows = self.rows(idle, n, theta)
-        m.last_p = float(1.0 - rows[:, 0].mean())
+        m.last_p = float(1.0 - rows[0, 0]) if m.uniform else float(1.0 - rows[:, 0].mean())
         choice = (u[idle][:, None] >= np.cumsum(rows[:, 1:], axis=1)).sum(axis=1)  # K: idle
         self.to_survey = {int(i) for i in idle[choice == 1]}
         return [(int(i), None) for i in idle[choice <= 1]]
@@ -145,7 +144,11 @@ class TaskColony:
         m = self.model
         mech: Any = m.mechanism
         if m.uniform:
-            row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
+            if self.rule is not None:  # the compiled row, the kernel's own
+                compiled.probabilities(self.rule, n, theta, float(m.n_present), self._row)
+                row = self._row[None, :]
+            else:
+                row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
             return np.repeat(check_rows(mech, row.reshape(1, -1), robots[:1]), robots.size, axis=0)
         k = robots.size
         ns, thetas = np.tile(n, (k, 1)), np.tile(theta, (k, 1))
@@ -206,7 +209,11 @@ class TaskColony:
         steps = np.rint(col["t"] / m.dt).astype(np.int64)
         col["n_present"] = col["n_present"] + self.surveyors[steps]
         thetas = np.column_stack([col["theta"], self.survey_theta[steps]])
-        stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
+        if self.rule is None:
+            stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
+        else:  # the same, compiled (tests/test_tasks_model.py)
+            stars = np.empty_like(thetas)
+            compiled.equilibria(self.rule, thetas, col["n_present"].astype(np.float64), stars)
         counts = (col["n_active"], self.surveyors[steps].astype(np.float64))
         out = dict(col)
         out["n_survey"] = counts[1]
@@ -216,3 +223,32 @@ class TaskColony:
             out[f"n_star_{name}"] = stars[:, k]
         out["n_star"] = stars[:, 0]
         return out
+
+
+@njit(cache=True)
+def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.ndarray, memory: np.ndarray,
+                has_memory: np.ndarray, u: np.ndarray, idle: int, active: int, theta_energy: float,
+                out: np.ndarray) -> float:
+    """The kernel's start of step s (advance.TASKS): the survey's step, then the compiled decision.
+
+    Returns the chance of working of an idle robot (the row's 1 - p_idle; NaN
+    with no idle robot) when nothing happens that Python must see, else -1:
+    the survey failed, a surveyor stops, or some idle robot draws a task
+    (Python then makes the same decision with the same row and draws).
+    """
+    if cells.start_of_step(buf, s, dt, z, state, memory, has_memory) != cells.QUIET:
+        return -1.0
+    if idle == 0:
+        return math.nan
+    surveyors = 0
+    for i in range(state.size):
+        surveyors += 1 if state[i] == SURVEY else 0
+    rule = int(buf[cells.RULE])
+    n = np.array([float(active), float(surveyors)])  # the tasks forage and survey, in that order
+    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])
+    compiled.probabilities(buf[rule:rule + 3 * n.size], n, theta, float(idle + active + surveyors), out)
+    work = out[1] + out[2]
+    for i in range(state.size):
+        if state[i] == IDLE and u[i] < work:
+            return -1.0
+    return 1.0 - out[0]
