@@ -28,6 +28,7 @@ from colony_abm.mechanisms.contract import Mechanism as MechanismType
 from colony_abm.runtime import limits
 
 RECRUIT_CHOICES = ("random", "foragers_first", "idle_first", "ids")
+INFORMATION_MODELS = ("broadcast", "delayed", "local")
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,33 @@ class Observation:
 
     theta_noise: float = spec(0.0, ge=0, doc="std of the noise on theta each robot sees")
     n_noise: float = spec(0.0, ge=0, doc="std of the noise on n each robot sees")
+
+
+@dataclass(frozen=True)
+class Information:
+    """What each robot believes about n and theta (docs/information.md): the truth, late news, or its neighbours'."""
+
+    model: str = spec("broadcast", choices=INFORMATION_MODELS,
+                       doc="broadcast: every robot knows the exact n and theta each step; delayed: the "
+                           "broadcast arrives latency s late and each message may be lost; local: robots "
+                           "estimate from their neighbours on a communication graph")
+    latency: float = spec(0.0, ge=0, doc="delayed: seconds from a broadcast to its arrival")
+    loss: float = spec(0.0, ge=0, le=1, doc="delayed: the chance that one robot misses one message")
+    graph: str = spec("disc", choices=("disc", "nearest", "given"),
+                       doc="local: who hears whom: robots within radius, each robot's k nearest, or edges")
+    radius: float = spec(5.0, gt=0, doc="local, disc: communication radius, m (>= the arena's diameter: "
+                                         "everyone hears everyone)")
+    neighbours: int = spec(4, ge=1, doc="local, nearest: k, the robots each robot hears")
+    edges: list = spec([], doc="local, given: [i, j] pairs of robot indices (0-based), undirected")
+    estimate: str = spec("count", choices=("count", "gossip"),
+                          doc="local: n as the active robots heard, scaled by robots present / robots "
+                              "heard; or gossip averaging of the active fraction")
+    mix: float = spec(0.1, gt=0, le=1, doc="local, gossip: weight of a robot's own state in its update")
+    theta: str = spec("beacon", choices=("beacon", "carried"),
+                       doc="local: theta read from the nest's beacon within beacon_range, or read at a "
+                           "delivery and passed on as the freshest value a neighbour holds")
+    beacon_range: float = spec(-1.0, doc="local: beacon range from the nest's centre, m; < 0 means the "
+                                         "nest radius")
 
 
 @dataclass(frozen=True)
@@ -194,6 +222,7 @@ class Scenario:
     time: Time = field(default_factory=Time)
     mechanism: Mechanism = field(default_factory=Mechanism)
     observation: Observation = field(default_factory=Observation)
+    information: Information = field(default_factory=Information)
     safety: Safety = field(default_factory=Safety)
     timing: Timing = field(default_factory=Timing)
     human: Human = field(default_factory=Human)
@@ -269,6 +298,7 @@ def _check_whole(s: Scenario) -> None:
             f"energy.initial: must be <= energy.capacity ({s.energy.capacity}), got {s.energy.initial}")
     _check_recruitments(s)
     _check_per_robot(s)
+    _check_information(s)
     for i, t in enumerate(s.recording.snapshots):
         where = f"recording.snapshots[{i}]"
         if check_type(where, t, float) < 0:
@@ -316,6 +346,21 @@ def _check_per_robot(s: Scenario) -> None:
     if s.robots.speed_spread >= s.robots.max_speed:
         raise ScenarioError(f"robots.speed_spread: must be < robots.max_speed ({s.robots.max_speed}), "
                             f"got {s.robots.speed_spread}")
+
+
+def _check_information(s: Scenario) -> None:
+    """A given graph's edges: pairs of distinct robot indices."""
+    info, n = s.information, s.robots.count
+    if info.edges and info.graph != "given":
+        raise ScenarioError("information.edges: only allowed with graph = 'given'")
+    for index, edge in enumerate(info.edges):
+        where = f"information.edges[{index}]"
+        pair = check_type(where, edge, list[int])
+        if len(pair) != 2 or pair[0] == pair[1]:
+            raise ScenarioError(f"{where}: must be a pair [i, j] of two different robots, got {edge!r}")
+        bad = [x for x in pair if not 0 <= x < n]
+        if bad:
+            raise ScenarioError(f"{where}: robot ids must lie in 0..{n - 1}, got {bad[0]}")
 
 
 def _check_mechanism(s: Scenario) -> None:

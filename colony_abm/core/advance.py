@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from colony_abm.core import draws, kinematics
+from colony_abm.core import beliefs, draws, kinematics
 from colony_abm.core.switching import State
 from colony_abm.mechanisms import compiled
 
@@ -49,8 +49,8 @@ START, MOVE, TRICKLE = 0, 1, 2
 # why a call returns (see the module docstring)
 DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at
-# epochs, or each idle robot by its own threshold (compiled)
-RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS = 0, 1, 2, 3, 4
+# epochs, each idle robot by its own threshold (compiled), or the compiled rule on each robot's own belief
+RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE = 0, 1, 2, 3, 4, 5
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
@@ -60,7 +60,7 @@ CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
 
 @njit(cache=True)
 def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, bits, state, settings,
-        params, drafted, marks, energy, table):
+        params, drafted, marks, energy, table, bset, brows, history, given, lost, extra):
     """Run from step ``k`` (at ``phase``) until something happens; return (step, why).
 
     ``phase`` START begins step k, MOVE begins at its move (Python decided:
@@ -68,7 +68,12 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     tick done, Python's part of it too). ``marks[s]``
     asks for step s's row to be written by Python (a snapshot is due).
     ``energy`` is the system energy after every step, ``table`` the
-    recorder's rows (``state[ROWS]`` of them written).
+    recorder's rows (``state[ROWS]`` of them written). Unless the run is
+    ``broadcast``, each step starts by updating the robots' beliefs
+    (:func:`colony_abm.core.beliefs.update`: ``bset`` its settings and
+    statistics, ``brows`` the beliefs, ``history`` the messages in flight,
+    ``given`` a given graph, ``lost`` the lost messages) and writes its
+    statistics into ``extra``, the recorder's belief columns.
     """
     n = drafted.size
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
@@ -78,12 +83,13 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     level, deficits = state[LEVEL], state[DEFICITS]
     idle, forage, back = int(state[N_IDLE]), int(state[N_FORAGE]), int(state[N_RETURN])
     status, decision_u = codes[0], reals[3]
+    informed = bset[beliefs.MODEL] != beliefs.BROADCAST
     s = k
     while True:
         t = s * dt
         pending = hold
         if phase == START:
-            if s > k and t >= t_next:
+            if s > k and (t >= t_next or not beliefs.room_for(bset, n)):
                 return s, DONE
             for r in range(3, 5):  # the decision draws, then the walk draws: Generator.random's order
                 for i in range(n):
@@ -92,6 +98,9 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
             if settings[AT_START] > 0.0:
                 state[SIGNAL_N] = active
                 state[SIGNAL_THETA] = 1.0 - (level - deficits) / capacity
+            if informed:
+                beliefs.update(s, t, points[0], status, active, 1.0 - (level - deficits) / capacity, idle + active,
+                               bset, brows, history, given, lost, bits)
             if mode == RULE:
                 chance = compiled.probability(code, params, active, 1.0 - (level - deficits) / capacity,
                                               idle + active)
@@ -103,11 +112,30 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                             pending = True
                 if pending and not later:
                     return s, DECIDE
+            elif mode == BELIEF_RULE:
+                known_n, known_theta = brows[beliefs.N], brows[beliefs.THETA]
+                for i in range(n):
+                    if status[i] == IDLE:
+                        chance = compiled.probability(code, params, known_n[i], known_theta[i], idle + active)
+                        brows[beliefs.SCRATCH, i] = chance
+                        if decision_u[i] < chance:
+                            drafted[i] = True
+                            pending = True
+                if idle:
+                    state[LAST_P] = beliefs.mean_exact(brows[beliefs.SCRATCH], status == IDLE)
+                else:  # no one decides: the chance of a robot holding the mean belief
+                    present = status != beliefs.REMOVED
+                    state[LAST_P] = compiled.probability(code, params, beliefs.mean_exact(known_n, present),
+                                                         beliefs.mean_exact(known_theta, present), idle + active)
+                if pending and not later:
+                    return s, DECIDE
             elif mode == THRESHOLDS and idle:
                 signal = 1.0 - (1.0 - (level - deficits) / capacity)  # 1 - theta, as the mechanism computes it
                 responding = 0
                 for i in range(n):
                     if status[i] == IDLE:
+                        if informed:
+                            signal = 1.0 - brows[beliefs.THETA, i]
                         chance = 1.0 if signal < params[i] else 0.0
                         responding += int(chance)
                         if decision_u[i] < chance:
@@ -137,6 +165,8 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
             row = int(state[ROWS])
             table[row, 0], table[row, 1], table[row, 2] = t, level, deficits
             table[row, 3], table[row, 4], table[row, 5], table[row, 6] = idle, forage, back, state[LAST_P]
+            for j in range(extra.shape[1]):
+                extra[row, j] = bset[beliefs.ERR_N + j]
             state[ROWS] = row + 1
         s += 1
         if s >= steps:
@@ -158,6 +188,9 @@ class Kernel:
             mode, params = THRESHOLDS, np.asarray(model.attributes["threshold"], dtype=np.float64)
         else:
             mode = ASK_IF_IDLE
+        held = model.beliefs
+        if held is not None and mode == RULE:
+            mode = BELIEF_RULE
         settings = np.zeros(9)
         settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
@@ -169,9 +202,14 @@ class Kernel:
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
+        if held is None:  # broadcast: the belief arguments are never read
+            informed = (np.zeros(beliefs.SETTINGS), np.zeros((beliefs.ROWS, 0)), np.zeros((1, 2)),
+                        np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64), model.recorder.extra)
+        else:
+            informed = (held.settings, held.rows, held.history, held.given, held.lost, model.recorder.extra)
         self._arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
                         model._constants, draws.source(model.rng), self.state, settings, params, self.drafted,
-                        marks, model.energy_trace, model.recorder.table)
+                        marks, model.energy_trace, model.recorder.table, *informed)
 
     def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
         """:func:`run` from step k, the model's scalars copied in before and out after."""
@@ -185,6 +223,8 @@ class Kernel:
         m._signal = (int(n), theta)
         m.unresolved_steps = int(unresolved)
         m.recorder.rows = int(rows)
+        if m.beliefs is not None:
+            m.beliefs.flush(m.log, m.dt)
         return s, why
 
     def drafts(self) -> list[tuple[int, complex | None]]:

@@ -27,9 +27,10 @@ from colony_abm.config import (
     recruitments,
     with_mechanism,
 )
-from colony_abm.core import foraging, human, kinematics, layout, processes, switching, timeline
+from colony_abm.core import beliefs, foraging, human, kinematics, layout, processes, switching, timeline
 from colony_abm.core.datacollection import Records, collecting
 from colony_abm.core.energy import Colony
+from colony_abm.core.information import Beliefs, beliefs_of
 from colony_abm.core.recording import EventLog, Recorder, Snapshot
 from colony_abm.core.robots import Robot, Swarm
 from colony_abm.core.separation import roles
@@ -95,6 +96,10 @@ class ColonyModel(mesa.Model):
         self.failure_time: float | None = None
         self.last_p = math.nan
         self.unresolved_steps = 0
+        self.beliefs: Beliefs | None = beliefs_of(scenario, self.dt, self.theta(), self.n_active)
+        if self.beliefs is not None:  # what each robot believes (docs/information.md), and its columns
+            self.recorder.add_columns(self.beliefs.columns)
+            self.beliefs.start(self.swarm.state, self.swarm.z, self.n_active, self.theta())
         self._deliveries: dict[int, simpy.Process] = {}
         self._arrival: dict[int, simpy.Event] = {}
         timeline.start(self)
@@ -271,6 +276,8 @@ class ColonyModel(mesa.Model):
         """Which idle robots start foraging (or whom the authority sends where), in index order."""
         if self.centralised:
             return self._assign()
+        if self.uniform and self.beliefs is not None:
+            return self._decide_on_beliefs(u)
         if self.uniform:
             c = self.counts
             n_idle, active = c[IDLE], c[FORAGE] + c[RETURN]
@@ -286,15 +293,37 @@ class ColonyModel(mesa.Model):
         if idle.size == 0:
             self.last_p = math.nan
             return []
-        p = checked_probabilities(self.mechanism, self.decision(idle, self.n_active))
+        known = self.beliefs
+        n_others = self.n_active if known is None else known.n[idle]
+        p = checked_probabilities(self.mechanism, self.decision(idle, n_others, None if known is None
+                                                                else known.theta[idle]))
         self.last_p = float(p.mean())
         return [(int(i), None) for i in idle[u[idle] < p]]
 
-    def decision(self, robots: np.ndarray, n_others: int, theta: float | None = None) -> Decision:
-        """What ``robots`` know: n and theta (now, unless given) as each observes them, their own attributes."""
+    def _decide_on_beliefs(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
+        """A uniform mechanism asked once per idle robot, on that robot's belief (the kernel's BELIEF_RULE)."""
+        known, present = self.beliefs, self.swarm.state != REMOVED
+        assert known is not None
+        idle = np.flatnonzero(self.swarm.state == IDLE)
+        if idle.size == 0:
+            self.last_p = checked_probability(self.mechanism, beliefs.mean_exact(known.n, present),
+                                              beliefs.mean_exact(known.theta, present), self.n_present)
+            return []
+        p = np.array([checked_probability(self.mechanism, float(known.n[i]), float(known.theta[i]), self.n_present)
+                      for i in idle.tolist()])
+        self.last_p = float(beliefs.mean_exact(p, np.ones(p.size, dtype=np.bool_)))
+        return [(int(i), None) for i in idle[u[idle] < p]]
+
+    def decision(self, robots: np.ndarray, n_others: float | np.ndarray,
+                 theta: float | np.ndarray | None = None) -> Decision:
+        """What ``robots`` know: n and theta (now, unless given; a value or one per robot) as each observes them.
+
+        Observation noise, when set, is added on top; their own attributes come with them.
+        """
         k = robots.size
-        n = np.full(k, float(n_others))
-        thetas = np.full(k, self.theta() if theta is None else theta)
+        n = np.array(np.broadcast_to(np.asarray(n_others, dtype=np.float64), (k,)))
+        thetas = np.array(np.broadcast_to(np.asarray(self.theta() if theta is None else theta, dtype=np.float64),
+                                          (k,)))
         obs = self.scenario.observation
         if self.noisy:
             eps = self.rng.standard_normal((2, k))
@@ -366,6 +395,8 @@ class ColonyModel(mesa.Model):
         swarm.deficit[i] = fresh
         self._deliveries.pop(i, None)
         self.log.event(self.env.now, i, "delivery", amount=brought)
+        if self.beliefs is not None:
+            self.beliefs.read_at_delivery(i, self.theta(), self.env.now)
         if self._keeps_foraging(i):
             self.switch(i, State.FORAGE, "deliver_forage")
         else:
@@ -386,7 +417,11 @@ class ColonyModel(mesa.Model):
         if self.scenario.robots.after_delivery == "idle" or self.centralised:
             return False
         n, theta = self._signal if self._signal_at_start else (self.n_active, self.theta())
+        if self.beliefs is not None:  # what the robot itself believes
+            n, theta = float(self.beliefs.n[i]), float(self.beliefs.theta[i])
         others = n - 1 + (1 if self.scenario.slips.double_count else 0)
+        if self.beliefs is not None:
+            others = max(0.0, others)  # a late or local belief may not count the robot itself
         if self.uniform:
             p = checked_probability(self.mechanism, others, theta, self.n_present)
         else:
@@ -470,6 +505,8 @@ class ColonyModel(mesa.Model):
         if not (keep or self.recorder.keeps(k)):
             return
         idle, forage, back, _ = self.counts  # in State order
+        if self.beliefs is not None:
+            self.recorder.extra[self.recorder.rows] = self.beliefs.statistics
         # the rest of the row (system energy, theta, sums, n*) is derived by the recorder, per column
         self.recorder.write(k, (self.env.now, self.colony.level, self.deficit_total, idle, forage, back,
                                 self.last_p))

@@ -26,7 +26,7 @@ RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage",
 _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
 
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
-               "recruit", "failure")
+               "recruit", "failure", "message_lost")
 STATE_NAMES = [s.label for s in State] + ["-"]
 _KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
 # Built once: a categorical made with a ready dtype skips validating its categories.
@@ -104,6 +104,14 @@ class Recorder:
         self.rows = 0
         self._n_star = np.full(self.table.shape[0], np.nan)  # derived once per row: frame() may run often
         self._derived = 0
+        self.extra_columns: tuple[str, ...] = ()
+        self.extra = np.zeros((self.table.shape[0], 0))  # more recorded columns (the beliefs'), row for row
+
+    def add_columns(self, names: tuple[str, ...]) -> np.ndarray:
+        """Record ``names`` too, after TIMESERIES_COLUMNS; returns their rows (written with each row)."""
+        self.extra_columns = tuple(names)
+        self.extra = np.zeros((self.table.shape[0], len(names)))
+        return self.extra
 
     def keeps(self, k: int) -> bool:
         """Whether row ``k`` is one the recorder keeps."""
@@ -138,9 +146,11 @@ class Recorder:
             self._n_star[new] = self.equilibria(col["theta"][new], counts)
         self._derived = self.rows
         col["n_star"] = self._n_star[: self.rows]
+        for j, name in enumerate(self.extra_columns):
+            col[name] = self.extra[: self.rows, j]
         return pd.DataFrame({
             name: col[name].astype(np.int32) if name in _INT_COLUMNS else col[name]
-            for name in TIMESERIES_COLUMNS
+            for name in TIMESERIES_COLUMNS + self.extra_columns
         })
 
 

@@ -1,0 +1,361 @@
+"""What each robot believes about n and theta, updated in compiled code at the start of every step.
+
+The kernel (:mod:`colony_abm.core.advance`) calls :func:`update` at the
+start of each step, after the step's uniform draws and before the idle
+robots decide; every mechanism then decides from the robot's belief
+(``rows[N]``, ``rows[THETA]``), not from the truth. The rules
+(docs/information.md):
+
+- **delayed**: the truth at the start of step s (n active, theta) is sent
+  to every robot and arrives at step s + D (D = the latency in steps); each
+  robot misses each message with probability ``loss``, one uniform from the
+  run's generator per robot present and message (none when ``loss`` is 0),
+  and keeps the last value it received. D = 0 and no loss is the broadcast.
+- **local**: a communication graph over the robots present (a disc of
+  ``radius``, each robot's k nearest, or given edges). n is estimated by
+  *count*: the active robots in a robot's closed neighbourhood times the
+  robots present over the neighbourhood's size (exact on a complete graph);
+  or by *gossip*: each robot's share of active robots x_i becomes
+  (1 - mix) (mean of x over its closed neighbourhood) + mix a_i, and n = x_i
+  times the robots present. theta is read from the nest's beacon by the
+  robots within its range (*beacon*), or only at a delivery, then passed on
+  hop by hop as the freshest reading a neighbour holds (*carried*).
+
+Links are the graph's directed adjacency in CSR form (``heads``, ``links``):
+robot i hears ``links[heads[i]:heads[i + 1]]``, ascending; a disc or given
+graph lists each edge both ways. The disc graph comes from the spatial
+grid (:mod:`colony_abm.core.spatial`) for large swarms, identical to the
+scan of all pairs (tested). After every update the settings array holds
+the step's statistics: the mean and standard deviation of the beliefs'
+errors against the truth, the graph's components and mean degree.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from colony_abm.core import draws, spatial
+
+BROADCAST, DELAYED, LOCAL = 0, 1, 2
+DISC, NEAREST, GIVEN = 0, 1, 2
+COUNT, GOSSIP = 0, 1
+BEACON, CARRIED = 0, 1
+IDLE, FORAGE, RETURN, REMOVED = 0, 1, 2, 3
+
+# the settings (and state, and statistics) array
+(MODEL, DELAY, LOSS, GRAPH, RADIUS, K, ESTIMATE, MIX, THETA_SOURCE, BEACON_RANGE, COMPLETE, DT, LOST,
+ LOST_CAPACITY, ERR_N, SD_N, ERR_THETA, SD_THETA, COMPONENTS, DEGREE) = range(20)
+SETTINGS = 20
+STATISTICS = (ERR_N, SD_N, ERR_THETA, SD_THETA, COMPONENTS, DEGREE)
+# the rows of the beliefs array: belief n, belief theta, the time theta was read, the gossip share, scratch
+N, THETA, STAMP, SHARE, SCRATCH, SCRATCH_2 = range(6)
+ROWS = 6
+BRUTE_LIMIT = 64  # swarms up to this size scan all pairs for the disc graph (cheaper than a grid)
+
+
+@njit(cache=True)
+def update(s, t, z, status, active, theta, present, bset, rows, history, given, lost, bits):
+    """Step s's beliefs (at time t) from the truth (``active``, ``theta``, ``present`` robots); then its statistics."""
+    model = int(bset[MODEL])
+    if model == DELAYED:
+        _delayed(s, status, active, theta, bset, rows, history, lost, bits)
+        errors(status, active, theta, bset, rows)
+    elif model == LOCAL:
+        complete = bset[COMPLETE] > 0.0
+        heads, links = graph(z, status, bset, given)
+        _estimate_n(status, present, heads, links, complete, bset, rows)
+        _read_theta(t, z, status, theta, heads, links, complete, bset, rows)
+        errors(status, active, theta, bset, rows)
+        connectivity(status, present, heads, links, complete, bset)
+
+
+@njit(cache=True)
+def _delayed(s, status, active, theta, bset, rows, history, lost, bits):
+    """Send step s's truth; deliver step s - D's message to each robot present (each may miss it)."""
+    delay = int(bset[DELAY])
+    slot = s % (delay + 1)
+    history[slot, 0], history[slot, 1] = active, theta
+    if s - delay < 1:
+        return  # nothing sent yet has arrived: the robots keep what they knew at t = 0
+    arriving = (s - delay) % (delay + 1)
+    value_n, value_theta = history[arriving, 0], history[arriving, 1]
+    loss = bset[LOSS]
+    count = int(bset[LOST])
+    for i in range(status.size):
+        if status[i] == REMOVED:
+            continue
+        if loss > 0.0 and draws.uniform(bits) < loss:
+            lost[count, 0], lost[count, 1] = s, i
+            count += 1
+            continue
+        rows[N, i], rows[THETA, i] = value_n, value_theta
+    bset[LOST] = count
+
+
+@njit(cache=True)
+def room_for(bset, n):
+    """Whether the lost-message buffer has room for one more step's losses of ``n`` robots."""
+    return bset[MODEL] != DELAYED or bset[LOSS] <= 0.0 or bset[LOST] + n <= bset[LOST_CAPACITY]
+
+
+@njit(cache=True)
+def graph(z, status, bset, given):
+    """The step's links (heads, links) among the robots present; empty for a complete graph (never listed)."""
+    n = z.size
+    kind = int(bset[GRAPH])
+    if bset[COMPLETE] > 0.0:
+        return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if kind == DISC:
+        return disc(z, status, bset[RADIUS])
+    if kind == NEAREST:
+        return nearest(z, status, int(bset[K]))
+    return _present_links(given[: n + 1], given[n + 1:], status)
+
+
+@njit(cache=True)
+def disc(z, status, radius):
+    """Each robot present hears every other within ``radius`` (ascending); a grid beyond BRUTE_LIMIT robots."""
+    n = z.size
+    heads = np.zeros(n + 1, dtype=np.int64)
+    links = np.empty(max(16, 8 * n), dtype=np.int64)
+    used = 0
+    if n <= BRUTE_LIMIT:
+        for i in range(n):
+            if status[i] != REMOVED:
+                for j in range(n):
+                    if j != i and status[j] != REMOVED and abs(z[j] - z[i]) <= radius:
+                        links, used = _push(links, used, j)
+            heads[i + 1] = used
+        return heads, links[:used]
+    include = status != REMOVED
+    grid = spatial.build(z, include, radius)
+    inv = grid[4]
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if include[i]:
+            count = spatial.block(grid, math.floor(z[i].real * inv), math.floor(z[i].imag * inv), 1, -1, out)
+            spatial.insertion_sort(out, count)
+            for m in range(count):
+                j = out[m]
+                if j != i and abs(z[j] - z[i]) <= radius:
+                    links, used = _push(links, used, j)
+        heads[i + 1] = used
+    return heads, links[:used]
+
+
+@njit(cache=True)
+def _push(links, used, j):
+    """Append j to ``links`` (grown by doubling); return it and the new length."""
+    if used == links.size:
+        bigger = np.empty(2 * links.size, dtype=np.int64)
+        bigger[:used] = links
+        links = bigger
+    links[used] = j
+    return links, used + 1
+
+
+@njit(cache=True)
+def nearest(z, status, k):
+    """Each robot present hears its k nearest others present (ties to the lower index), listed ascending."""
+    n = z.size
+    heads = np.zeros(n + 1, dtype=np.int64)
+    links = np.empty(n * k, dtype=np.int64)
+    best = np.empty(k, dtype=np.int64)
+    gap = np.empty(k, dtype=np.float64)
+    used = 0
+    for i in range(n):
+        if status[i] != REMOVED:
+            found = 0
+            for j in range(n):
+                if j == i or status[j] == REMOVED:
+                    continue
+                d = abs(z[j] - z[i])
+                if found < k or d < gap[found - 1]:
+                    m = found if found < k else k - 1
+                    while m > 0 and gap[m - 1] > d:  # insert, keeping the earlier index first on a tie
+                        gap[m], best[m] = gap[m - 1], best[m - 1]
+                        m -= 1
+                    gap[m], best[m] = d, j
+                    found = min(found + 1, k)
+            chosen = np.sort(best[:found])
+            links[used: used + found] = chosen
+            used += found
+        heads[i + 1] = used
+    return heads, links[:used]
+
+
+@njit(cache=True)
+def _present_links(heads, links, status):
+    """The given links between robots still present."""
+    n = status.size
+    out_heads = np.zeros(n + 1, dtype=np.int64)
+    out = np.empty(links.size, dtype=np.int64)
+    used = 0
+    for i in range(n):
+        if status[i] != REMOVED:
+            for m in range(heads[i], heads[i + 1]):
+                j = links[m]
+                if status[j] != REMOVED:
+                    out[used] = j
+                    used += 1
+        out_heads[i + 1] = used
+    return out_heads, out[:used]
+
+
+@njit(cache=True)
+def _estimate_n(status, present, heads, links, complete, bset, rows):
+    """Each robot's n: the count of active robots heard, scaled; or one round of gossip."""
+    n = status.size
+    if int(bset[ESTIMATE]) == COUNT:
+        heard_active = 0
+        if complete:
+            for j in range(n):
+                heard_active += int(status[j] == FORAGE or status[j] == RETURN)
+        for i in range(n):
+            if status[i] == REMOVED:
+                continue
+            if complete:
+                active, heard = heard_active, present
+            else:
+                active, heard = int(status[i] == FORAGE or status[i] == RETURN), 1
+                for m in range(heads[i], heads[i + 1]):
+                    j = links[m]
+                    active += int(status[j] == FORAGE or status[j] == RETURN)
+                    heard += 1
+            rows[N, i] = active * present / heard
+        return
+    mix, share, fresh = bset[MIX], rows[SHARE], rows[SCRATCH]
+    total = 0.0
+    if complete:
+        for j in range(n):
+            if status[j] != REMOVED:
+                total += share[j]
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        if complete:
+            mean = total / present
+        else:
+            heard, acc = 1, share[i]
+            for m in range(heads[i], heads[i + 1]):
+                acc += share[links[m]]
+                heard += 1
+            mean = acc / heard
+        own = 1.0 if status[i] == FORAGE or status[i] == RETURN else 0.0
+        fresh[i] = (1.0 - mix) * mean + mix * own
+    for i in range(n):
+        if status[i] != REMOVED:
+            share[i] = fresh[i]
+            rows[N, i] = fresh[i] * present
+
+
+@njit(cache=True)
+def _read_theta(t, z, status, theta, heads, links, complete, bset, rows):
+    """Beacon: the robots within range read theta. Carried: each takes the freshest reading it hears."""
+    n = status.size
+    if int(bset[THETA_SOURCE]) == BEACON:
+        reach = bset[BEACON_RANGE]
+        for i in range(n):
+            if status[i] != REMOVED and abs(z[i]) <= reach:
+                rows[THETA, i], rows[STAMP, i] = theta, t
+        return
+    stamp, value, new_stamp, new_value = rows[STAMP], rows[THETA], rows[SCRATCH], rows[SCRATCH_2]
+    freshest = -1
+    if complete:
+        for j in range(n):
+            if status[j] != REMOVED and (freshest < 0 or stamp[j] > stamp[freshest]):
+                freshest = j
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        best = freshest if complete else i
+        if not complete:
+            for m in range(heads[i], heads[i + 1]):
+                j = links[m]
+                if stamp[j] > stamp[best]:
+                    best = j
+        new_stamp[i], new_value[i] = stamp[best], value[best]
+    for i in range(n):
+        if status[i] != REMOVED:
+            stamp[i], value[i] = new_stamp[i], new_value[i]
+
+
+@njit(cache=True)
+def errors(status, active, theta, bset, rows):
+    """Mean and standard deviation (over robots present) of belief - truth, for n and for theta."""
+    n = status.size
+    count, sum_n, sum_t = 0, 0.0, 0.0
+    for i in range(n):
+        if status[i] != REMOVED:
+            count += 1
+            sum_n += rows[N, i] - active
+            sum_t += rows[THETA, i] - theta
+    if count == 0:
+        bset[ERR_N], bset[SD_N], bset[ERR_THETA], bset[SD_THETA] = 0.0, 0.0, 0.0, 0.0
+        return
+    mean_n, mean_t = sum_n / count, sum_t / count
+    sq_n, sq_t = 0.0, 0.0
+    for i in range(n):
+        if status[i] != REMOVED:
+            sq_n += (rows[N, i] - active - mean_n) ** 2
+            sq_t += (rows[THETA, i] - theta - mean_t) ** 2
+    bset[ERR_N], bset[SD_N] = mean_n, math.sqrt(sq_n / count)
+    bset[ERR_THETA], bset[SD_THETA] = mean_t, math.sqrt(sq_t / count)
+
+
+@njit(cache=True)
+def connectivity(status, present, heads, links, complete, bset):
+    """The graph's connected components (as undirected) and mean degree (links heard per robot present)."""
+    if present == 0:
+        bset[COMPONENTS], bset[DEGREE] = 0.0, 0.0
+        return
+    if complete:
+        bset[COMPONENTS], bset[DEGREE] = 1.0, present - 1.0
+        return
+    bset[COMPONENTS] = components(status, heads, links)
+    bset[DEGREE] = links.size / present
+
+
+@njit(cache=True)
+def components(status, heads, links):
+    """How many connected components the robots present form (links read as undirected)."""
+    n = status.size
+    parent = np.arange(n)
+    for i in range(n):
+        for m in range(heads[i], heads[i + 1]):
+            a, b = _root(parent, i), _root(parent, links[m])
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    count = 0
+    for i in range(n):
+        if status[i] != REMOVED and _root(parent, i) == i:
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def _root(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def mean_exact(values, mask):
+    """The mean of ``values[mask]``, exactly the common value when all are equal (NaN when none)."""
+    total, count, first, same = 0.0, 0, math.nan, True
+    for i in range(values.size):
+        if mask[i]:
+            if count == 0:
+                first = values[i]
+            elif values[i] != first:
+                same = False
+            total += values[i]
+            count += 1
+    if count == 0:
+        return math.nan
+    return first if same else total / count
