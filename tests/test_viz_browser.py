@@ -225,6 +225,41 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
     _quiet(tmp_path / "server.log")
 
 
+def _arena_shot(tmp_path: Path, name: str, *settings: str) -> np.ndarray:
+    """The arena's picture at t = 0 as `colony-abm viz paper --set SETTINGS...` serves it."""
+    sync_playwright = _require_browser()
+    folder = tmp_path / name
+    folder.mkdir()
+    flags = [part for item in settings for part in ("--set", item)]
+    with _serving(folder, "paper", "--set", "human.recruitments=[]", *flags) as url, sync_playwright() as p:
+        browser = p.chromium.launch_persistent_context(
+            str(folder / "profile"), executable_path=str(CHROMIUM), headless=True,
+            args=CHROMIUM_ARGS, viewport=VIEWPORT)
+        try:
+            page = browser.new_page()
+            page.goto(url)
+            page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
+            arena = page.locator(".colony-arena img")
+            arena.wait_for(timeout=30_000)
+            shot = arena.screenshot(path=str(folder / f"{name}.png"))
+        finally:
+            browser.close()
+    _quiet(folder / "server.log")
+    return _pixels(shot)
+
+
+def _teal(rgb: np.ndarray) -> int:
+    """Pixels of the links' teal (figures.LINK_COLOUR), alone or blended with white by antialiasing."""
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return int(np.count_nonzero((b - r > 40) & (g - r > 60) & (r < 170) & (b > 110)))
+
+
+def test_a_local_model_s_communication_graph_is_drawn_in_the_arena(tmp_path):
+    local = _arena_shot(tmp_path, "local", "information.model=local", "information.radius=8")
+    broadcast = _arena_shot(tmp_path, "broadcast")
+    assert _teal(local) > 100 and _teal(broadcast) < 10  # the ring in the nest, every robot linked
+
+
 def test_a_failed_run_of_a_store_is_picked_and_replayed_to_its_stored_failure(tmp_path):
     sync_playwright = _require_browser()
     from small_store import build

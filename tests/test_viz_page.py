@@ -236,3 +236,21 @@ def test_clicks_while_playing_return_at_once_and_time_keeps_moving(paper):
         click(rc, "❚❚")
         time.sleep(0.3)
         rc.close()
+
+
+def test_the_arena_draws_the_communication_graph_of_a_local_model(paper):
+    # docs/information.md: the viewer draws who hears whom; a broadcast run has no graph to draw
+    local = ViewedColony(paper.replace({"information.model": "local", "information.radius": 8.0}), seed=1)
+    for _ in range(60):
+        local.step()
+    snap, _, _ = local.view()
+    assert snap.links is not None and len(snap.links) > 0
+    graph = local.beliefs.graph(local.swarm.z, local.swarm.state)
+    assert sorted(map(tuple, snap.links.tolist())) == sorted(graph.edges)
+    links = [c for c in page.arena_figure(local).axes[0].collections
+             if str(c.get_label()).startswith("communication")]
+    assert len(links) == 1 and len(links[0].get_segments()) == len(snap.links)
+    broadcast = ViewedColony(paper, seed=1)
+    assert broadcast.view()[0].links is None
+    assert not [c for c in page.arena_figure(broadcast).axes[0].collections
+                if str(c.get_label()).startswith("communication")]

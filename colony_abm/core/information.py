@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 BELIEF_COLUMNS = ("belief_n_error", "belief_n_spread", "belief_theta_error", "belief_theta_spread")
 GRAPH_COLUMNS = ("graph_components", "graph_mean_degree")
 LOST_KIND = "message_lost"
+DRAWN_COMPLETE = 300  # a complete graph of more robots is not drawn (its edges would hide the arena)
 _MODELS = {"broadcast": compiled.BROADCAST, "delayed": compiled.DELAYED, "local": compiled.LOCAL}
 _GRAPHS = {"disc": compiled.DISC, "nearest": compiled.NEAREST, "given": compiled.GIVEN}
 
@@ -119,6 +120,13 @@ class Beliefs:
             return [(i, j) for a, i in enumerate(present) for j in present[a + 1:]]
         heads, links = compiled.graph(z, status, self.settings, self.given)
         return sorted({(min(i, int(j)), max(i, int(j))) for i in present for j in links[heads[i]:heads[i + 1]]})
+
+    def drawn_links(self, z: np.ndarray, status: np.ndarray) -> np.ndarray | None:
+        """The edges a picture draws (E x 2), or None: not local, or a complete graph too large to draw."""
+        present = int(np.count_nonzero(status != State.REMOVED))
+        if not self.local or (self.settings[compiled.COMPLETE] > 0 and present > DRAWN_COMPLETE):
+            return None
+        return np.asarray(self.links(z, status), dtype=np.int64).reshape(-1, 2)
 
     def graph(self, z: np.ndarray, status: np.ndarray) -> nx.Graph:
         """The communication graph now, as networkx (robots present as nodes, edges undirected)."""

@@ -515,5 +515,6 @@ class ColonyModel(mesa.Model):
         """A copy of the arena now (``requested``: the time a scenario asked for)."""
         sw = self.swarm
         now = self.env.now
+        links = None if self.beliefs is None else self.beliefs.drawn_links(sw.z, sw.state)
         return Snapshot(now if requested is None else requested, now, sw.xy.copy(), sw.state.copy(),
-                        sw.memory.copy(), sw.has_memory.copy(), self.sources.z.copy())
+                        sw.memory.copy(), sw.has_memory.copy(), self.sources.z.copy(), links)

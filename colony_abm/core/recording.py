@@ -159,7 +159,8 @@ class Snapshot:
     """The arena at one instant, for the snapshot figures.
 
     ``requested`` is the time the scenario asked for; ``t`` is the time of
-    the first step at or after it.
+    the first step at or after it. ``links`` are the communication graph's
+    edges when the information model is ``local`` (docs/information.md).
     """
 
     requested: float
@@ -169,3 +170,4 @@ class Snapshot:
     memory: np.ndarray
     has_memory: np.ndarray
     sources: np.ndarray
+    links: np.ndarray | None = None  # the communication graph's edges (E x 2 robot indices), local models

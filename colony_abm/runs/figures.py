@@ -36,10 +36,14 @@ STATE_COLOURS = {
 SOURCE_COLOUR = "#1e8449"
 ANNULUS_COLOUR = "#d5f5e3"
 RECRUIT_COLOUR = "#2e86c1"
+LINK_COLOUR = "#17a589"  # teal: the communication graph
 
 
 def draw_arena(ax: Axes, snap: Snapshot, scenario: Scenario, *, title: str | None = None) -> None:
-    """The arena at one instant: source annulus, nest, sources, robots, sensing radii, memories."""
+    """The arena at one instant: source annulus, nest, sources, robots, sensing radii, memories.
+
+    With a local information model, the communication graph's edges too (``snap.links``).
+    """
     a, r = scenario.arena, scenario.robots
     ax.clear()
     ax.add_patch(Circle((0, 0), a.radius, facecolor="#fbfbf8", edgecolor="black", lw=1.2))
@@ -59,6 +63,10 @@ def draw_arena(ax: Axes, snap: Snapshot, scenario: Scenario, *, title: str | Non
         segs = np.stack([xy[has_memory], np.c_[memory.real, memory.imag][has_memory]], axis=1)
         ax.add_collection(LineCollection(list(segs), colors="#555555", lw=0.8, zorder=2,
                                          label="to remembered point"))
+    if snap.links is not None and len(snap.links):
+        ends = snap.xy[snap.links]  # (E, 2 ends, 2 coordinates)
+        ax.add_collection(LineCollection(list(ends), colors=LINK_COLOUR, lw=1.0, alpha=0.9, zorder=1,
+                                         label=f"communication ({len(snap.links)} links)"))
     sensing = [Circle(tuple(p), r.sensing_horizon) for p in xy]
     ax.add_collection(PatchCollection(sensing, facecolor="none", edgecolor="#777777", lw=0.5,
                                       linestyle=(0, (3, 3)), zorder=2))

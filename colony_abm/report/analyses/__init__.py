@@ -8,6 +8,7 @@ from colony_abm.report.analyses.energy import EnergyOverTime
 from colony_abm.report.analyses.factors import MainEffects
 from colony_abm.report.analyses.failure import FailureProbability
 from colony_abm.report.analyses.hysteresis import Hysteresis
+from colony_abm.report.analyses.information import InformationTolerance
 from colony_abm.report.analyses.notes import Notes
 from colony_abm.report.analyses.phase import PhaseDiagram
 from colony_abm.report.analyses.provenance import Provenance
@@ -19,7 +20,8 @@ from colony_abm.report.analyses.tuning import TuningResult
 
 REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
                                        EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Sensitivity,
-                                       FailureRegions, TuningResult, Claims, Replay, Notes)}
+                                       FailureRegions, TuningResult, Claims, InformationTolerance, Replay,
+                                       Notes)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
