@@ -60,7 +60,7 @@ CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
 
 @njit(cache=True)
 def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, bits, state, settings,
-        params, drafted, marks, energy, table, bset, brows, history, given, lost, extra):
+        params, drafted, marks, energy, table, bset, brows, history, given, scratch, lost, extra):
     """Run from step ``k`` (at ``phase``) until something happens; return (step, why).
 
     ``phase`` START begins step k, MOVE begins at its move (Python decided:
@@ -72,7 +72,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     ``broadcast``, each step starts by updating the robots' beliefs
     (:func:`colony_abm.core.beliefs.update`: ``bset`` its settings and
     statistics, ``brows`` the beliefs, ``history`` the messages in flight,
-    ``given`` a given graph, ``lost`` the lost messages) and writes its
+    ``given`` a given graph, ``scratch`` room for the step's graph, ``lost`` the lost messages) and writes its
     statistics into ``extra``, the recorder's belief columns.
     """
     n = drafted.size
@@ -100,7 +100,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                 state[SIGNAL_THETA] = 1.0 - (level - deficits) / capacity
             if informed:
                 beliefs.update(s, t, points[0], status, active, 1.0 - (level - deficits) / capacity, idle + active,
-                               bset, brows, history, given, lost, bits)
+                               bset, brows, history, given, scratch, lost, bits)
             if mode == RULE:
                 chance = compiled.probability(code, params, active, 1.0 - (level - deficits) / capacity,
                                               idle + active)
@@ -204,9 +204,11 @@ class Kernel:
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
         if held is None:  # broadcast: the belief arguments are never read
             informed = (np.zeros(beliefs.SETTINGS), np.zeros((beliefs.ROWS, 0)), np.zeros((1, 2)),
-                        np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64), model.recorder.extra)
+                        np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64),
+                        model.recorder.extra)
         else:
-            informed = (held.settings, held.rows, held.history, held.given, held.lost, model.recorder.extra)
+            informed = (held.settings, held.rows, held.history, held.given, held.scratch, held.lost,
+                        model.recorder.extra)
         self._arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
                         model._constants, draws.source(model.rng), self.state, settings, params, self.drafted,
                         marks, model.energy_trace, model.recorder.table, *informed)

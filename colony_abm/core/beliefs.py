@@ -57,7 +57,7 @@ BRUTE_LIMIT = 64  # swarms up to this size scan all pairs for the disc graph (ch
 
 
 @njit(cache=True)
-def update(s, t, z, status, active, theta, present, bset, rows, history, given, lost, bits):
+def update(s, t, z, status, active, theta, present, bset, rows, history, given, scratch, lost, bits):
     """Step s's beliefs (at time t) from the truth (``active``, ``theta``, ``present`` robots); then its statistics."""
     model = int(bset[MODEL])
     if model == DELAYED:
@@ -65,7 +65,7 @@ def update(s, t, z, status, active, theta, present, bset, rows, history, given, 
         errors(status, active, theta, bset, rows)
     elif model == LOCAL:
         complete = bset[COMPLETE] > 0.0
-        heads, links = graph(z, status, bset, given)
+        heads, links = graph(z, status, bset, given, scratch)
         _estimate_n(status, present, heads, links, complete, bset, rows)
         _read_theta(t, z, status, theta, heads, links, complete, bset, rows)
         errors(status, active, theta, bset, rows)
@@ -102,59 +102,83 @@ def room_for(bset, n):
 
 
 @njit(cache=True)
-def graph(z, status, bset, given):
-    """The step's links (heads, links) among the robots present; empty for a complete graph (never listed)."""
+def graph(z, status, bset, given, scratch):
+    """The step's links (heads, links) among the robots present; empty for a complete graph (never listed).
+
+    ``scratch`` (int64, at least n + 1) holds the heads, then as many links as fit; a graph with more
+    links than that is listed again into an array of its own.
+    """
     n = z.size
     kind = int(bset[GRAPH])
     if bset[COMPLETE] > 0.0:
-        return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        return scratch[: n + 1] * 0, scratch[:0]
     if kind == DISC:
-        return disc(z, status, bset[RADIUS])
+        return disc_into(z, status, bset[RADIUS], scratch[: n + 1], scratch[n + 1:])
     if kind == NEAREST:
         return nearest(z, status, int(bset[K]))
     return _present_links(given[: n + 1], given[n + 1:], status)
+
+
+def scratch_size(n: int) -> int:
+    """The scratch a swarm of n robots needs: heads, and every pair for small swarms, 16 links a robot beyond."""
+    return n + 1 + (n * (n - 1) if n <= BRUTE_LIMIT else 16 * n)
 
 
 @njit(cache=True)
 def disc(z, status, radius):
     """Each robot present hears every other within ``radius`` (ascending); a grid beyond BRUTE_LIMIT robots."""
     n = z.size
-    heads = np.zeros(n + 1, dtype=np.int64)
-    links = np.empty(max(16, 8 * n), dtype=np.int64)
-    used = 0
-    if n <= BRUTE_LIMIT:
-        for i in range(n):
-            if status[i] != REMOVED:
-                for j in range(n):
-                    if j != i and status[j] != REMOVED and abs(z[j] - z[i]) <= radius:
-                        links, used = _push(links, used, j)
-            heads[i + 1] = used
-        return heads, links[:used]
-    include = status != REMOVED
-    grid = spatial.build(z, include, radius)
-    inv = grid[4]
-    out = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        if include[i]:
-            count = spatial.block(grid, math.floor(z[i].real * inv), math.floor(z[i].imag * inv), 1, -1, out)
-            spatial.insertion_sort(out, count)
-            for m in range(count):
-                j = out[m]
-                if j != i and abs(z[j] - z[i]) <= radius:
-                    links, used = _push(links, used, j)
-        heads[i + 1] = used
-    return heads, links[:used]
+    return disc_into(z, status, radius, np.zeros(n + 1, dtype=np.int64), np.empty(16 * n, dtype=np.int64))
 
 
 @njit(cache=True)
-def _push(links, used, j):
-    """Append j to ``links`` (grown by doubling); return it and the new length."""
-    if used == links.size:
-        bigger = np.empty(2 * links.size, dtype=np.int64)
-        bigger[:used] = links
-        links = bigger
-    links[used] = j
-    return links, used + 1
+def disc_into(z, status, radius, heads, room):
+    """:func:`disc` into ``heads`` and ``room`` (or, when they do not fit, a links array of their own)."""
+    used = _disc_pass(z, status, radius, heads, room)
+    if used <= room.size:
+        return heads, room[:used]
+    links = np.empty(used, dtype=np.int64)
+    _disc_pass(z, status, radius, heads, links)
+    return heads, links
+
+
+@njit(cache=True)
+def _disc_pass(z, status, radius, heads, out):
+    """List the disc graph's links into ``out`` as far as they fit; return how many there are."""
+    n = z.size
+    reach = radius * radius
+    used = 0
+    heads[0] = 0
+    if n <= BRUTE_LIMIT:
+        for i in range(n):
+            if status[i] != REMOVED:
+                x, y = z[i].real, z[i].imag
+                for j in range(n):
+                    dx, dy = z[j].real - x, z[j].imag - y
+                    if j != i and status[j] != REMOVED and dx * dx + dy * dy <= reach:
+                        if used < out.size:
+                            out[used] = j
+                        used += 1
+            heads[i + 1] = used
+        return used
+    include = status != REMOVED
+    grid = spatial.build(z, include, radius)
+    inv = grid[4]
+    near = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if include[i]:
+            x, y = z[i].real, z[i].imag
+            count = spatial.block(grid, math.floor(x * inv), math.floor(y * inv), 1, -1, near)
+            spatial.insertion_sort(near, count)
+            for m in range(count):
+                j = near[m]
+                dx, dy = z[j].real - x, z[j].imag - y
+                if j != i and dx * dx + dy * dy <= reach:
+                    if used < out.size:
+                        out[used] = j
+                    used += 1
+        heads[i + 1] = used
+    return used
 
 
 @njit(cache=True)

@@ -73,6 +73,7 @@ class Beliefs:
         self.history = np.zeros((delay + 1, 2))
         self.given = given_links(n, info.edges) if info.graph == "given" else np.zeros(n + 1, dtype=np.int64)
         self.lost = np.zeros((int(self.settings[compiled.LOST_CAPACITY]), 2), dtype=np.int64)
+        self.scratch = np.zeros(compiled.scratch_size(n), dtype=np.int64)
         self.local = info.model == "local"
 
     @property
@@ -95,7 +96,7 @@ class Beliefs:
         present = int(np.count_nonzero(status != State.REMOVED))
         compiled.errors(status, n_active, theta, self.settings, self.rows)
         if self.local:
-            heads, links = compiled.graph(z, status, self.settings, self.given)
+            heads, links = compiled.graph(z, status, self.settings, self.given, self.scratch.copy())
             compiled.connectivity(status, present, heads, links, self.settings[compiled.COMPLETE] > 0,
                                    self.settings)
 
@@ -118,7 +119,7 @@ class Beliefs:
         present = np.flatnonzero(status != State.REMOVED).tolist()
         if self.settings[compiled.COMPLETE] > 0:
             return [(i, j) for a, i in enumerate(present) for j in present[a + 1:]]
-        heads, links = compiled.graph(z, status, self.settings, self.given)
+        heads, links = compiled.graph(z, status, self.settings, self.given, self.scratch.copy())
         return sorted({(min(i, int(j)), max(i, int(j))) for i in present for j in links[heads[i]:heads[i + 1]]})
 
     def drawn_links(self, z: np.ndarray, status: np.ndarray) -> np.ndarray | None:
