@@ -122,14 +122,14 @@ def test_the_disc_graph_links_robots_within_the_radius():
     assert beliefs.components(status, heads, links) == 2
 
 
-def test_the_grid_disc_graph_is_the_scan_of_all_pairs():
+def test_the_grid_disc_graph_has_the_links_of_the_scan_of_all_pairs():
     rng = np.random.default_rng(1)
     z = rng.uniform(-30, 30, 300) + 1j * rng.uniform(-30, 30, 300)
     status = rng.integers(0, 4, 300).astype(np.int8)
     heads, links = beliefs.disc(z, status, 4.0)
     brute = [[j for j in range(300) if j != i and status[i] != REMOVED and status[j] != REMOVED
               and abs(z[j] - z[i]) <= 4.0] for i in range(300)]
-    assert [links[heads[i]:heads[i + 1]].tolist() for i in range(300)] == brute
+    assert [sorted(links[heads[i]:heads[i + 1]].tolist()) for i in range(300)] == brute
 
 
 def test_each_robot_hears_its_k_nearest():
@@ -250,3 +250,39 @@ def test_bad_information_settings_name_the_field(key, value, message):
 def test_bad_edges_name_the_edge(edges, message):
     with pytest.raises(ScenarioError, match=message):
         load("paper", {"information.graph": "given", "information.edges": edges})
+
+
+def test_the_command_line_says_one_line_and_exits_2(capsys, tmp_path):
+    from colony_abm.commands.main import main
+
+    code = main(["run", "paper", "--set", "information.loss=2", "--out", str(tmp_path / "out")])
+    assert code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith("information.loss: must be <= 1, got 2.0")
+
+
+@pytest.mark.parametrize("size", [40, 300])  # listed by the scan of all pairs, and through the grid
+@pytest.mark.parametrize(("estimate", "theta"), [("count", "beacon"), ("gossip", "carried")])
+def test_a_disc_graph_s_one_visit_of_its_pairs_is_its_listed_links(size, estimate, theta):
+    rng = np.random.default_rng(size)
+    z = rng.uniform(-20, 20, size) + 1j * rng.uniform(-20, 20, size)
+    status = rng.integers(0, 4, size).astype(np.int8)
+    scenario = load("paper", {"information.model": "local", "information.estimate": estimate,
+                              "information.theta": theta, "robots.count": 12})
+    visited, listed = Beliefs(scenario, 1.0, 0.5, 0), Beliefs(scenario, 1.0, 0.5, 0)
+    for held in (visited, listed):
+        held.rows = np.zeros((beliefs.ROWS, size))
+        held.rows[beliefs.SHARE] = rng.uniform(0, 1, size) if held is visited else visited.rows[beliefs.SHARE]
+        held.rows[beliefs.STAMP] = np.floor(rng.uniform(0, 4, size)) if held is visited else visited.rows[beliefs.STAMP]
+        held.rows[beliefs.THETA] = rng.uniform(0, 1, size) if held is visited else visited.rows[beliefs.THETA]
+    present = int(np.count_nonzero(status != REMOVED))
+    beliefs.disc_step(9.0, z, status, 0.7, present, visited.settings, visited.rows, np.zeros(4 * size, dtype=np.int64))
+    heads, links = beliefs.disc(z, status, 5.0)
+    beliefs._estimate_n(status, present, heads, links, False, listed.settings, listed.rows)
+    beliefs._read_theta(9.0, z, status, 0.7, heads, links, False, listed.settings, listed.rows)
+    beliefs.connectivity(status, present, heads, links, False, listed.settings)
+    same = np.array_equal if estimate == "count" else np.allclose  # gossip: the same sums in another order
+    assert same(visited.n, listed.n)
+    assert np.array_equal(visited.theta, listed.theta)
+    assert np.array_equal(visited.rows[beliefs.STAMP], listed.rows[beliefs.STAMP])
+    stats = [beliefs.COMPONENTS, beliefs.DEGREE]
+    assert visited.settings[stats].tolist() == listed.settings[stats].tolist()

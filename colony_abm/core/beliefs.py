@@ -22,10 +22,13 @@ robots decide; every mechanism then decides from the robot's belief
   hop by hop as the freshest reading a neighbour holds (*carried*).
 
 Links are the graph's directed adjacency in CSR form (``heads``, ``links``):
-robot i hears ``links[heads[i]:heads[i + 1]]``, ascending; a disc or given
-graph lists each edge both ways. The disc graph comes from the spatial
-grid (:mod:`colony_abm.core.spatial`) for large swarms, identical to the
-scan of all pairs (tested). After every update the settings array holds
+robot i hears ``links[heads[i]:heads[i + 1]]``; a disc or given graph lists
+each edge both ways. The disc graph comes from a scan of all pairs
+(ascending) up to BRUTE_LIMIT robots, and beyond from the spatial grid
+(:mod:`colony_abm.core.spatial`): the same links, in the grid's order (a
+crowded nest puts hundreds of candidates around a robot, and sorting them
+cost more than the rest of the step). Only gossip's sums depend on the
+order, and a swarm's size fixes which path it takes. After every update the settings array holds
 the step's statistics: the mean and standard deviation of the beliefs'
 errors against the truth, the graph's components and mean degree.
 """
@@ -62,6 +65,9 @@ def update(s, t, z, status, active, theta, present, bset, rows, history, given, 
     model = int(bset[MODEL])
     if model == DELAYED:
         _delayed(s, status, active, theta, bset, rows, history, lost, bits)
+        errors(status, active, theta, bset, rows)
+    elif model == LOCAL and int(bset[GRAPH]) == DISC and bset[COMPLETE] <= 0.0 and z.size > BRUTE_LIMIT:
+        disc_step(t, z, status, theta, present, bset, rows, scratch)
         errors(status, active, theta, bset, rows)
     elif model == LOCAL:
         complete = bset[COMPLETE] > 0.0
@@ -105,8 +111,8 @@ def room_for(bset, n):
 def graph(z, status, bset, given, scratch):
     """The step's links (heads, links) among the robots present; empty for a complete graph (never listed).
 
-    ``scratch`` (int64, at least n + 1) holds the heads, then as many links as fit; a graph with more
-    links than that is listed again into an array of its own.
+    ``scratch`` (int64, at least n + 1) holds the heads, then as many links as fit (and, beyond
+    BRUTE_LIMIT robots, the pairs they come from); a graph with more is listed into arrays of its own.
     """
     n = z.size
     kind = int(bset[GRAPH])
@@ -120,65 +126,191 @@ def graph(z, status, bset, given, scratch):
 
 
 def scratch_size(n: int) -> int:
-    """The scratch a swarm of n robots needs: heads, and every pair for small swarms, 16 links a robot beyond."""
-    return n + 1 + (n * (n - 1) if n <= BRUTE_LIMIT else 16 * n)
+    """The scratch a swarm of n robots needs: heads, then every link for small swarms; beyond, room for 16
+    links a robot and as many for the pairs they come from; at least the 4 n counts of :func:`disc_step`."""
+    return max(4 * n, n + 1 + (n * (n - 1) if n <= BRUTE_LIMIT else 32 * n))
 
 
 @njit(cache=True)
 def disc(z, status, radius):
     """Each robot present hears every other within ``radius`` (ascending); a grid beyond BRUTE_LIMIT robots."""
     n = z.size
-    return disc_into(z, status, radius, np.zeros(n + 1, dtype=np.int64), np.empty(16 * n, dtype=np.int64))
+    return disc_into(z, status, radius, np.zeros(n + 1, dtype=np.int64), np.empty(32 * n, dtype=np.int64))
 
 
 @njit(cache=True)
 def disc_into(z, status, radius, heads, room):
-    """:func:`disc` into ``heads`` and ``room`` (or, when they do not fit, a links array of their own)."""
-    used = _disc_pass(z, status, radius, heads, room)
-    if used <= room.size:
-        return heads, room[:used]
-    links = np.empty(used, dtype=np.int64)
-    _disc_pass(z, status, radius, heads, links)
+    """:func:`disc` into ``heads`` and ``room`` (or, when they do not fit, arrays of their own)."""
+    n = z.size
+    if n <= BRUTE_LIMIT:
+        used = _scan(z, status, radius, heads, room)
+        if used <= room.size:
+            return heads, room[:used]
+        links = np.empty(used, dtype=np.int64)
+        _scan(z, status, radius, heads, links)
+        return heads, links
+    half = room.size // 2
+    pairs = _grid_pairs(z, status, radius, room[half:])
+    if 2 * pairs > room[half:].size:  # more pairs than room: list them again into an array of their own
+        listed = np.empty(2 * pairs, dtype=np.int64)
+        _grid_pairs(z, status, radius, listed)
+    else:
+        listed = room[half:]
+    links = room[: 2 * pairs] if 2 * pairs <= half else np.empty(2 * pairs, dtype=np.int64)
+    _from_pairs(listed, pairs, heads, links)
     return heads, links
 
 
 @njit(cache=True)
-def _disc_pass(z, status, radius, heads, out):
-    """List the disc graph's links into ``out`` as far as they fit; return how many there are."""
+def _scan(z, status, radius, heads, out):
+    """Every pair's test, ascending: the links into ``out`` as far as they fit; return how many there are."""
     n = z.size
     reach = radius * radius
     used = 0
     heads[0] = 0
-    if n <= BRUTE_LIMIT:
-        for i in range(n):
-            if status[i] != REMOVED:
-                x, y = z[i].real, z[i].imag
-                for j in range(n):
-                    dx, dy = z[j].real - x, z[j].imag - y
-                    if j != i and status[j] != REMOVED and dx * dx + dy * dy <= reach:
-                        if used < out.size:
-                            out[used] = j
-                        used += 1
-            heads[i + 1] = used
-        return used
-    include = status != REMOVED
-    grid = spatial.build(z, include, radius)
-    inv = grid[4]
-    near = np.empty(n, dtype=np.int64)
     for i in range(n):
-        if include[i]:
+        if status[i] != REMOVED:
             x, y = z[i].real, z[i].imag
-            count = spatial.block(grid, math.floor(x * inv), math.floor(y * inv), 1, -1, near)
-            spatial.insertion_sort(near, count)
-            for m in range(count):
-                j = near[m]
+            for j in range(n):
                 dx, dy = z[j].real - x, z[j].imag - y
-                if j != i and dx * dx + dy * dy <= reach:
+                if j != i and status[j] != REMOVED and dx * dx + dy * dy <= reach:
                     if used < out.size:
                         out[used] = j
                     used += 1
         heads[i + 1] = used
     return used
+
+
+@njit(cache=True)
+def _grid_pairs(z, status, radius, out):
+    """The pairs (i, j > i) within ``radius``, found through the grid, into ``out`` (i, j, i, j, ...) as far as
+    they fit; return how many pairs there are. Each pair is tested once."""
+    n = z.size
+    reach = radius * radius
+    include = status != REMOVED
+    grid = spatial.build(z, include, radius)
+    inv = grid[4]
+    near = np.empty(n, dtype=np.int64)
+    pairs = 0
+    for i in range(n):
+        if include[i]:
+            x, y = z[i].real, z[i].imag
+            count = spatial.block(grid, math.floor(x * inv), math.floor(y * inv), 1, i, near)
+            for m in range(count):
+                j = near[m]
+                dx, dy = z[j].real - x, z[j].imag - y
+                if dx * dx + dy * dy <= reach:
+                    if 2 * pairs + 1 < out.size:
+                        out[2 * pairs], out[2 * pairs + 1] = i, j
+                    pairs += 1
+    return pairs
+
+
+@njit(cache=True)
+def _from_pairs(listed, pairs, heads, links):
+    """The CSR links of undirected pairs: each robot hears its partners, in the pairs' order."""
+    n = heads.size - 1
+    heads[:] = 0
+    for p in range(pairs):
+        heads[listed[2 * p] + 1] += 1
+        heads[listed[2 * p + 1] + 1] += 1
+    for i in range(n):
+        heads[i + 1] += heads[i]
+    fill = heads[:n].copy()
+    for p in range(pairs):
+        a, b = listed[2 * p], listed[2 * p + 1]
+        links[fill[a]] = b
+        fill[a] += 1
+        links[fill[b]] = a
+        fill[b] += 1
+
+
+@njit(cache=True)
+def disc_step(t, z, status, theta, present, bset, rows, scratch):
+    """A disc graph's whole update in one visit of its pairs through the grid, without listing its links.
+
+    Each pair (i, j > i) within the radius adds to both robots' counts (heard,
+    active heard), gossip sums and freshest carried reading, and joins their
+    components; the estimates then follow as on listed links (the same
+    values; gossip's sums in another order: tested). A crowded nest of 10,000
+    robots has some 600,000 links: listing them, then reading them back, cost
+    twice this visit. Swarms of at most BRUTE_LIMIT robots list their links
+    instead (cheaper there). ``scratch`` (int64, at least 4 n) holds the counts.
+    """
+    n = z.size
+    reach = bset[RADIUS] * bset[RADIUS]
+    gossip, carried = int(bset[ESTIMATE]) == GOSSIP, int(bset[THETA_SOURCE]) == CARRIED
+    share, stamp = rows[SHARE], rows[STAMP]
+    heard, active_heard, best, parent = scratch[:n], scratch[n: 2 * n], scratch[2 * n: 3 * n], scratch[3 * n: 4 * n]
+    total = rows[SCRATCH]
+    for i in range(n):
+        total[i], heard[i], active_heard[i], best[i], parent[i] = share[i], 0, 0, i, i
+    include = status != REMOVED
+    grid = spatial.build(z, include, bset[RADIUS])
+    inv = grid[4]
+    near = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if include[i]:
+            x, y = z[i].real, z[i].imag
+            count = spatial.block(grid, math.floor(x * inv), math.floor(y * inv), 1, i, near)
+            for m in range(count):
+                j = near[m]
+                dx, dy = z[j].real - x, z[j].imag - y
+                if dx * dx + dy * dy <= reach:  # i and j hear each other (written out: a call per pair cost 5 x)
+                    heard[i] += 1
+                    heard[j] += 1
+                    active_heard[i] += int(status[j] == FORAGE or status[j] == RETURN)
+                    active_heard[j] += int(status[i] == FORAGE or status[i] == RETURN)
+                    if gossip:
+                        total[i] += share[j]
+                        total[j] += share[i]
+                    if carried:
+                        _fresher(i, j, stamp, best)
+                        _fresher(j, i, stamp, best)
+                    a, b = _root(parent, i), _root(parent, j)
+                    if a != b:
+                        parent[max(a, b)] = min(a, b)
+    _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, parent)
+
+
+@njit(cache=True)
+def _fresher(i, j, stamp, best):
+    """Robot i hears j: j's reading becomes i's best if fresher (among equals: its own, else the lowest index)."""
+    b = best[i]
+    if stamp[j] > stamp[b] or (stamp[j] == stamp[b] and b != i and j < b):
+        best[i] = j
+
+
+@njit(cache=True)
+def _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, parent):
+    """The visit's sums into beliefs (as :func:`_estimate_n` and :func:`_read_theta` on listed links) and the
+    graph's components and mean degree."""
+    n = z.size
+    gossip = int(bset[ESTIMATE]) == GOSSIP
+    mix, share, total = bset[MIX], rows[SHARE], rows[SCRATCH]
+    links, roots = 0, 0
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        own = int(status[i] == FORAGE or status[i] == RETURN)
+        if gossip:
+            share[i] = (1.0 - mix) * (total[i] / (heard[i] + 1)) + mix * own
+            rows[N, i] = share[i] * present
+        else:
+            rows[N, i] = (active_heard[i] + own) * present / (heard[i] + 1)
+        links += heard[i]
+        roots += int(_root(parent, i) == i)
+    if int(bset[THETA_SOURCE]) == BEACON:
+        _read_theta(t, z, status, theta, best[:1], best[:0], False, bset, rows)  # (the beacon reads no links)
+    else:
+        stamp, value, new_stamp, new_value = rows[STAMP], rows[THETA], rows[SCRATCH], rows[SCRATCH_2]
+        for i in range(n):
+            new_stamp[i], new_value[i] = stamp[best[i]], value[best[i]]
+        for i in range(n):
+            if status[i] != REMOVED:
+                stamp[i], value[i] = new_stamp[i], new_value[i]
+    bset[COMPONENTS] = roots
+    bset[DEGREE] = links / present if present else 0.0
 
 
 @njit(cache=True)
@@ -297,9 +429,9 @@ def _read_theta(t, z, status, theta, heads, links, complete, bset, rows):
             continue
         best = freshest if complete else i
         if not complete:
-            for m in range(heads[i], heads[i + 1]):
+            for m in range(heads[i], heads[i + 1]):  # (in any order: among equals, its own, else the lowest index)
                 j = links[m]
-                if stamp[j] > stamp[best]:
+                if stamp[j] > stamp[best] or (stamp[j] == stamp[best] and best != i and j < best):
                     best = j
         new_stamp[i], new_value[i] = stamp[best], value[best]
     for i in range(n):
@@ -339,17 +471,22 @@ def connectivity(status, present, heads, links, complete, bset):
     if complete:
         bset[COMPONENTS], bset[DEGREE] = 1.0, present - 1.0
         return
-    bset[COMPONENTS] = components(status, heads, links)
+    bset[COMPONENTS] = components(status, heads, links, 1 if int(bset[GRAPH]) == NEAREST else 0)
     bset[DEGREE] = links.size / present
 
 
 @njit(cache=True)
-def components(status, heads, links):
-    """How many connected components the robots present form (links read as undirected)."""
+def components(status, heads, links, directed=1):
+    """How many connected components the robots present form (links read as undirected).
+
+    ``directed`` 0 says every link is listed both ways (disc and given graphs), so one way is read.
+    """
     n = status.size
     parent = np.arange(n)
     for i in range(n):
         for m in range(heads[i], heads[i + 1]):
+            if links[m] < i and directed == 0:
+                continue  # an undirected graph lists each edge both ways: once is enough
             a, b = _root(parent, i), _root(parent, links[m])
             if a != b:
                 parent[max(a, b)] = min(a, b)

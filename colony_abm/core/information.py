@@ -95,6 +95,12 @@ class Beliefs:
         """The statistics of t = 0 (beliefs start at the truth; the graph of the starting positions)."""
         present = int(np.count_nonzero(status != State.REMOVED))
         compiled.errors(status, n_active, theta, self.settings, self.rows)
+        if self.local and self.settings[compiled.GRAPH] == compiled.DISC and not self.settings[compiled.COMPLETE]:
+            # room for twice the links of the packed start (the densest the nest gets), so that a step's
+            # graph is listed once, not listed again into an array of its own
+            _, links = compiled.graph(z, status, self.settings, self.given, self.scratch)
+            if 4 * links.size > self.scratch.size - z.size - 1:  # links and pairs, each twice the start's
+                self.scratch = np.zeros(z.size + 1 + 4 * links.size, dtype=np.int64)
         if self.local:
             heads, links = compiled.graph(z, status, self.settings, self.given, self.scratch.copy())
             compiled.connectivity(status, present, heads, links, self.settings[compiled.COMPLETE] > 0,
