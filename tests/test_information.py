@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import networkx as nx
 import numpy as np
 import pandas as pd
 import pytest
@@ -286,3 +287,21 @@ def test_a_disc_graph_s_one_visit_of_its_pairs_is_its_listed_links(size, estimat
     assert np.array_equal(visited.rows[beliefs.STAMP], listed.rows[beliefs.STAMP])
     stats = [beliefs.COMPONENTS, beliefs.DEGREE]
     assert visited.settings[stats].tolist() == listed.settings[stats].tolist()
+
+
+def test_a_large_swarm_is_the_broadcast_when_everyone_hears_everyone_and_counts_its_graph_otherwise():
+    short = {"time.horizon": 120.0, "time.steps": 121}
+    truth = ColonyModel("paper@100", seed=1, **short)
+    everyone = ColonyModel("paper@100", seed=1, **short, **{"information.model": "local",
+                                                           "information.radius": 1e6, "information.beacon_range": 1e6})
+    disc = ColonyModel("paper@100", seed=1, **short, **{"information.model": "local"})
+    for model in (truth, everyone, disc):
+        model.run()
+    pd.testing.assert_frame_equal(everyone.recorder.frame()[list(TIMESERIES_COLUMNS)], truth.recorder.frame(),
+                                  check_exact=True)
+    ts = disc.recorder.frame()
+    assert ts.graph_mean_degree.gt(0).all() and not ts[list(BELIEF_COLUMNS + GRAPH_COLUMNS)].isna().any().any()
+    fresh = ColonyModel("paper@100", seed=1, **short, **{"information.model": "local"})
+    graph = fresh.beliefs.graph(fresh.swarm.z, fresh.swarm.state)  # the starting ring, as networkx
+    assert ts.graph_components.iloc[0] == nx.number_connected_components(graph)
+    assert ts.graph_mean_degree.iloc[0] == pytest.approx(2 * graph.number_of_edges() / 100)
