@@ -305,3 +305,15 @@ def test_a_large_swarm_is_the_broadcast_when_everyone_hears_everyone_and_counts_
     graph = fresh.beliefs.graph(fresh.swarm.z, fresh.swarm.state)  # the starting ring, as networkx
     assert ts.graph_components.iloc[0] == nx.number_connected_components(graph)
     assert ts.graph_mean_degree.iloc[0] == pytest.approx(2 * graph.number_of_edges() / 100)
+
+
+@pytest.mark.parametrize("settings", [{"robots.cost_spread": 0.2},
+                                      {"observation.theta_noise": 0.05, "observation.n_noise": 0.5}],
+                         ids=["heterogeneous", "noisy"])
+def test_robots_deciding_one_by_one_in_python_see_their_beliefs_and_the_noise_on_top(settings):
+    truth, truth_events, _ = tables(**settings)
+    ts, events, _ = tables(**settings, **{"information.model": "local", **EVERYONE})
+    pd.testing.assert_frame_equal(ts[list(TIMESERIES_COLUMNS)], truth, check_exact=True)
+    pd.testing.assert_frame_equal(events, truth_events, check_exact=True)
+    late, _, _ = tables(**settings, **{"information.model": "delayed", "information.latency": 120.0})
+    assert not late[list(TIMESERIES_COLUMNS)].equals(truth)
