@@ -416,6 +416,7 @@ class ColonyModel(mesa.Model):
         """
         if self.scenario.robots.after_delivery == "idle" or self.centralised:
             return False
+        n: float
         n, theta = self._signal if self._signal_at_start else (self.n_active, self.theta())
         if self.beliefs is not None:  # what the robot itself believes
             n, theta = float(self.beliefs.n[i]), float(self.beliefs.theta[i])
