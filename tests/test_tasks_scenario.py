@@ -65,6 +65,8 @@ def test_the_cells_tile_the_arena_outside_the_nest():
     ({**TWO, "tasks.survey.release": 2.0}, "tasks.survey.release: must be <= 1"),
     ({**TWO, "tasks.survey.search_radius": 0.0}, "tasks.survey.search_radius: must be > 0"),
     ({**TWO, "tasks.survey.sweep": 1}, "tasks.survey.sweep: unknown key"),
+    ({**TWO, "information.model": "delayed"}, "information.model: a colony of several tasks decides on the "
+                                               "broadcast signals"),
     ({**TWO, "mechanism.params.tasks": [{"name": "forage"}]},
      "mechanism.params.tasks: the mechanism's tasks (forage) must be the colony's tasks.names (forage, survey)"),
 ])

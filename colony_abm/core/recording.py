@@ -26,7 +26,7 @@ RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage",
 _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
 
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
-               "recruit", "failure", "survey_start", "survey_end")
+               "recruit", "failure", "message_lost", "survey_start", "survey_end")
 STATE_NAMES = [s.label for s in State] + ["-"]
 _KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
 # Built once: a categorical made with a ready dtype skips validating its categories.
@@ -108,6 +108,14 @@ class Recorder:
         self.rows = 0
         self._n_star = np.full(self.table.shape[0], np.nan)  # derived once per row: frame() may run often
         self._derived = 0
+        self.extra_columns: tuple[str, ...] = ()
+        self.extra = np.zeros((self.table.shape[0], 0))  # more recorded columns (the beliefs'), row for row
+
+    def add_columns(self, names: tuple[str, ...]) -> np.ndarray:
+        """Record ``names`` too, after TIMESERIES_COLUMNS; returns their rows (written with each row)."""
+        self.extra_columns = tuple(names)
+        self.extra = np.zeros((self.table.shape[0], len(names)))
+        return self.extra
 
     def keeps(self, k: int) -> bool:
         """Whether row ``k`` is one the recorder keeps."""
@@ -142,11 +150,12 @@ class Recorder:
             self._n_star[new] = self.equilibria(col["theta"][new], counts)
         self._derived = self.rows
         col["n_star"] = self._n_star[: self.rows]
-        names = TIMESERIES_COLUMNS
+        for j, name in enumerate(self.extra_columns):
+            col[name] = self.extra[: self.rows, j]
+        names = TIMESERIES_COLUMNS + self.extra_columns
         if self.extend is not None:
             col = self.extend(col)
-            names = TIMESERIES_COLUMNS + tuple(name for name in col if name not in TIMESERIES_COLUMNS
-                                               and name not in RECORDED_COLUMNS)
+            names = names + tuple(name for name in col if name not in names and name not in RECORDED_COLUMNS)
         return pd.DataFrame({
             name: col[name].astype(np.int32) if name in _INT_COLUMNS or name.startswith("n_task_")
             or name == "n_survey" else col[name]
@@ -159,7 +168,8 @@ class Snapshot:
     """The arena at one instant, for the snapshot figures.
 
     ``requested`` is the time the scenario asked for; ``t`` is the time of
-    the first step at or after it.
+    the first step at or after it. ``links`` are the communication graph's
+    edges when the information model is ``local`` (docs/information.md).
     """
 
     requested: float
@@ -169,3 +179,4 @@ class Snapshot:
     memory: np.ndarray
     has_memory: np.ndarray
     sources: np.ndarray
+    links: np.ndarray | None = None  # the communication graph's edges (E x 2 robot indices), local models
