@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
+import pandas as pd
 import pytest
 
 from colony_abm import load
@@ -80,3 +83,19 @@ def test_a_bad_task_setting_on_the_command_line_is_one_line_with_status_2(capsys
     code = main(["run", "paper", "--set", "tasks.names=[\"forage\", \"survey\"]", "--no-figures"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "mechanism.name" in err
+
+
+def test_colony_abm_run_of_the_two_task_preset_writes_the_per_task_tables_and_figures(tmp_path, capsys):
+    out = tmp_path / "two"
+    short = ["--set", "time.horizon=120", "--set", "time.steps=120", "--set", "recording.snapshots=[60.0]"]
+    assert main(["run", "paper_two_tasks", "--seed", "1", "--out", str(out), *short]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"task_forage.png", "task_survey.png", "switching_system.png", "snapshot_t60.png"} <= names
+    ts = pd.read_parquet(out / "timeseries.parquet")
+    per_task = [f"{column}_{task}" for task in ("forage", "survey") for column in ("theta", "n_task", "n_star")]
+    assert list(ts.columns[-7:]) == ["n_survey", *per_task]
+    events = pd.read_parquet(out / "events.parquet")
+    assert "survey_start" in set(events["kind"])
+    outcome = json.loads((out / "run.json").read_text())["outcome"]
+    assert outcome["failed_task"] is None and outcome["survived_survey"] and outcome["survived_forage"]
+    assert "paper_two_tasks, seed 1" in capsys.readouterr().out

@@ -53,8 +53,8 @@ _EDGES = {
 
 # the survey task's edges: cause -> (from, to, guard)
 _SURVEY_EDGES = {
-    "survey_start": (State.IDLE, State.SURVEY, "u in the survey's share of p(n, θ)"),
-    "survey_end": (State.SURVEY, State.IDLE, "patrolled >= patrol cells, nearby coverage >= release"),
+    "survey_start": (State.IDLE, State.SURVEY, "u in the survey's\nshare of p(n, θ)"),
+    "survey_end": (State.SURVEY, State.IDLE, "patrolled ≥ patrol cells,\nall near ≥ release"),
 }
 _TASK_STATES = {"forage": (State.FORAGE, State.RETURN), "survey": (State.SURVEY,)}
 

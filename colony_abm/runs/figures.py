@@ -20,7 +20,7 @@ from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Wedge
 
-from colony_abm.core.switching import GRAPH, State
+from colony_abm.core.switching import GRAPH, State, build_graph
 
 if TYPE_CHECKING:
     from colony_abm.config import Scenario
@@ -32,7 +32,9 @@ STATE_COLOURS = {
     State.FORAGE: "#e07b39",   # orange: searching
     State.RETURN: "#c0392b",   # red: carrying a source home
     State.REMOVED: "#9e9e9e",  # grey: taken by the human
+    State.SURVEY: "#8e44ad",   # purple: patrolling the survey's cells
 }
+TASK_COLOURS = {"forage": STATE_COLOURS[State.FORAGE], "survey": STATE_COLOURS[State.SURVEY]}
 SOURCE_COLOUR = "#1e8449"
 ANNULUS_COLOUR = "#d5f5e3"
 RECRUIT_COLOUR = "#2e86c1"
@@ -73,7 +75,8 @@ def draw_arena(ax: Axes, snap: Snapshot, scenario: Scenario, *, title: str | Non
     bodies = [Circle(tuple(p), max(r.radius, 0.012 * a.radius)) for p in xy]
     ax.add_collection(PatchCollection(bodies, facecolor=[STATE_COLOURS[State(s)] for s in states],
                                       edgecolor="black", lw=0.4, zorder=4))
-    for state in (State.IDLE, State.FORAGE, State.RETURN):
+    shown = (State.IDLE, State.FORAGE, State.RETURN) + ((State.SURVEY,) if "survey" in scenario.tasks.names else ())
+    for state in shown:
         count = int(np.count_nonzero(states == state))
         ax.scatter([], [], color=STATE_COLOURS[state], s=30, label=f"{state.label} ({count})")
     pad = 1.04 * a.radius
@@ -119,8 +122,26 @@ def draw_robots(ax: Axes, ts: pd.DataFrame, recruit_times: list[float]) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
+def draw_task(ax: Axes, ts: pd.DataFrame, task: str, recruit_times: list[float]) -> None:
+    """One task of a colony of several: its robots against its equilibrium n*_k, and its signal theta_k."""
+    colour = TASK_COLOURS.get(task, "black")
+    ax.fill_between(ts["t"], 0, ts[f"n_star_{task}"], color=colour, alpha=0.25, step="post",
+                    label=f"equilibrium n*_{task}")
+    ax.step(ts["t"], ts[f"n_task_{task}"], where="post", color=colour, lw=1.1, label=f"robots on {task}")
+    _mark_recruitments(ax, recruit_times)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("robots")
+    signal = ax.twinx()
+    signal.plot(ts["t"], ts[f"theta_{task}"], color="black", lw=0.9, ls="--", label=f"θ_{task}")
+    signal.set_ylabel(f"θ_{task}")
+    ax.set_title(f"Task {task}: robots against the equilibrium, and its signal")
+    handles, labels = ax.get_legend_handles_labels()
+    more, extra = signal.get_legend_handles_labels()
+    ax.legend(handles + more, labels + extra, loc="upper left", fontsize=8)
+
+
 _DIAGRAM_POS = {State.IDLE: (-1.5, -0.1), State.FORAGE: (1.5, 0.6), State.RETURN: (1.5, -1.3),
-                State.REMOVED: (-1.5, -1.9)}
+                State.REMOVED: (-1.5, -1.9), State.SURVEY: (-1.5, 1.9)}
 _NODE_RADIUS = 0.38
 
 
@@ -154,7 +175,7 @@ def draw_switching(ax: Axes, graph: nx.DiGraph = GRAPH) -> None:
                 bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none"})
     ax.set_title("Switching system with hysteresis (no Forage → Idle edge)")
     ax.set_xlim(-2.6, 2.6)
-    ax.set_ylim(-2.5, 1.2)
+    ax.set_ylim(-2.5, 2.5 if State.SURVEY in graph else 1.2)
     ax.set_aspect("equal")
     ax.axis("off")
 
@@ -174,8 +195,14 @@ def write_run_figures(result: RunResult, folder: Path) -> list[Path]:
             fig, ax = _figure((7.5, 3.8))
             draw(ax, result.timeseries, recruit_times)
             paths.append(save(fig, folder / f"{name}.png"))
-    fig, ax = _figure((7, 4.6))
-    draw_switching(ax)
+        tasks = scenario.tasks.names if len(scenario.tasks.names) > 1 else []
+        for task in tasks:
+            fig, ax = _figure((7.5, 3.8))
+            draw_task(ax, result.timeseries, task, recruit_times)
+            paths.append(save(fig, folder / f"task_{task}.png"))
+    graph = build_graph(tuple(scenario.tasks.names))
+    fig, ax = _figure((7, 5.8 if State.SURVEY in graph else 4.6))
+    draw_switching(ax, graph)
     paths.append(save(fig, folder / "switching_system.png"))
     return paths
 
