@@ -178,7 +178,7 @@ def _task_columns(model: ColonyModel, ts: pd.DataFrame) -> dict[str, Any]:
     The single-task theory's columns (regime, failure kind) are not given.
     """
     out: dict[str, Any] = {"failed_task": model.failed_task}
-    for name in model.tasks.names:
+    for name in model.scenario.tasks.names:
         out[f"survived_{name}"] = model.failed_task != name
         for column in ("theta", "n_task", "n_star"):
             out[f"mean_{column}_{name}"] = _mean(ts[f"{column}_{name}"].to_numpy(dtype=np.float64))
