@@ -253,3 +253,11 @@ def test_the_compiled_steps_give_the_run_python_gives_step_by_step(seed, timing)
     fast, slow = collect(compiled_model), collect(model)
     pd.testing.assert_frame_equal(fast.timeseries, slow.timeseries)
     pd.testing.assert_frame_equal(fast.events, slow.events)
+
+
+def test_a_snapshot_of_a_two_task_colony_keeps_the_survey_coverage(two_task_runs, paper):
+    snap = two_task_runs[0].snapshots[0]
+    assert snap.cells is not None and snap.coverage is not None and snap.cells.size == snap.coverage.size == 32
+    assert np.all((snap.coverage >= 0.0) & (snap.coverage <= 1.0))
+    one = run(paper, seed=0, overrides=SHORT | {"recording.snapshots": [10.0]}).snapshots[0]
+    assert one.cells is None and one.coverage is None

@@ -99,3 +99,15 @@ def test_colony_abm_run_of_the_two_task_preset_writes_the_per_task_tables_and_fi
     outcome = json.loads((out / "run.json").read_text())["outcome"]
     assert outcome["failed_task"] is None and outcome["survived_survey"] and outcome["survived_forage"]
     assert "paper_two_tasks, seed 1" in capsys.readouterr().out
+
+
+def test_a_batch_over_the_multi_task_mechanisms_records_the_outcome_per_task(tmp_path):
+    path = tmp_path / "two.toml"
+    path.write_text('name = "two"\nscenario = "paper_two_tasks"\nseed = 1\nreplicates = 2\n'
+                    '[set]\n"time.horizon" = 200.0\n"time.steps" = 200\n[design]\nkind = "grid"\n'
+                    '[factors]\nmechanism = [{ name = "tasks_negative_feedback" }, '
+                    '{ name = "tasks_positive_feedback" }]\n[output]\ntimeseries = "none"\n')
+    assert main(["batch", str(path), "--out", str(tmp_path / "out")]) == 0
+    summary = pd.read_parquet(tmp_path / "out" / "summary")
+    assert len(summary) == 4
+    assert {"failed_task", "survived_forage", "survived_survey", "mean_n_task_survey"} <= set(summary.columns)

@@ -544,5 +544,8 @@ class ColonyModel(mesa.Model):
         sw = self.swarm
         now = self.env.now
         links = None if self.beliefs is None else self.beliefs.drawn_links(sw.z, sw.state)
+        field = None if self.tasks is None else self.tasks.field
         return Snapshot(now if requested is None else requested, now, sw.xy.copy(), sw.state.copy(),
-                        sw.memory.copy(), sw.has_memory.copy(), self.sources.z.copy(), links)
+                        sw.memory.copy(), sw.has_memory.copy(), self.sources.z.copy(), links,
+                        None if field is None else field.centres.copy(),
+                        None if field is None else field.coverage.copy())

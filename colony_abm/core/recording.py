@@ -169,7 +169,8 @@ class Snapshot:
 
     ``requested`` is the time the scenario asked for; ``t`` is the time of
     the first step at or after it. ``links`` are the communication graph's
-    edges when the information model is ``local`` (docs/information.md).
+    edges when the information model is ``local`` (docs/information.md);
+    ``cells`` and ``coverage`` the survey's, when the colony has one (docs/tasks.md).
     """
 
     requested: float
@@ -180,3 +181,5 @@ class Snapshot:
     has_memory: np.ndarray
     sources: np.ndarray
     links: np.ndarray | None = None  # the communication graph's edges (E x 2 robot indices), local models
+    cells: np.ndarray | None = None  # the survey's cell centres (complex), a colony with a survey task
+    coverage: np.ndarray | None = None  # and each cell's coverage then

@@ -87,8 +87,8 @@ def settings(mechanism: Any, leave_out: tuple[str, ...] = ()) -> dict[str, Any]:
 
 
 def parameters(name: str) -> tuple[str, ...]:
-    """The parameter names mechanism ``name`` accepts in ``mechanism.params`` (aliases included)."""
-    cls = _lookup(name)
+    """The parameter names mechanism ``name`` (single- or multi-task) accepts in ``mechanism.params`` (aliases included)."""
+    cls = _TASKS[name] if name in _TASKS else _lookup(name)
     aliases: Mapping[str, str] = getattr(cls, "aliases", {})
     reverse = {v: k for k, v in aliases.items()}
     fields = [f.name for f in _fields(cls)]

@@ -18,7 +18,8 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Wedge
+from matplotlib.colors import to_rgb
+from matplotlib.patches import Circle, Rectangle, Wedge
 
 from colony_abm.core.switching import GRAPH, State, build_graph
 
@@ -48,11 +49,13 @@ def draw_arena(ax: Axes, snap: Snapshot, scenario: Scenario, *, title: str | Non
     """
     a, r = scenario.arena, scenario.robots
     ax.clear()
-    ax.add_patch(Circle((0, 0), a.radius, facecolor="#fbfbf8", edgecolor="black", lw=1.2))
+    arena = ax.add_patch(Circle((0, 0), a.radius, facecolor="#fbfbf8", edgecolor="black", lw=1.2))
     ax.add_patch(Wedge((0, 0), a.radius, 0, 360, width=a.radius - scenario.source_inner_radius,
                        facecolor=ANNULUS_COLOUR, edgecolor="none", label="source annulus"))
     ax.add_patch(Circle((0, 0), a.nest_radius, facecolor="white", edgecolor="black", lw=1.0,
                         ls="--", label="colony (nest)"))
+    if snap.cells is not None and snap.coverage is not None:
+        _draw_cells(ax, snap.cells, snap.coverage, scenario.tasks.survey.cell).set_clip_path(arena)
     sources = snap.sources[np.isfinite(snap.sources)]
     ax.scatter(sources.real, sources.imag, marker="D", s=40, color=SOURCE_COLOUR, zorder=3,
                label="energy source")
@@ -87,6 +90,17 @@ def draw_arena(ax: Axes, snap: Snapshot, scenario: Scenario, *, title: str | Non
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"t = {snap.t:.0f} s")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+
+
+def _draw_cells(ax: Axes, centres: np.ndarray, coverage: np.ndarray, side: float) -> PatchCollection:
+    """The survey's cells, the less covered the darker (purple); return their collection."""
+    squares = [Rectangle((c.real - side / 2, c.imag - side / 2), side, side) for c in centres.tolist()]
+    shade = [(*to_rgb(STATE_COLOURS[State.SURVEY]), 0.45 * (1.0 - float(v))) for v in coverage]
+    cells = PatchCollection(squares, facecolor=shade, edgecolor="#d7bde2", lw=0.4, zorder=1)
+    ax.add_collection(cells)
+    ax.fill([], [], color=STATE_COLOURS[State.SURVEY], alpha=0.3,
+            label=f"survey cells, darker less covered (mean {float(coverage.mean()):.2f})")
+    return cells
 
 
 def _mark_recruitments(ax: Axes, times: list[float]) -> None:
