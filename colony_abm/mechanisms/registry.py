@@ -87,7 +87,7 @@ def settings(mechanism: Any, leave_out: tuple[str, ...] = ()) -> dict[str, Any]:
 
 
 def parameters(name: str) -> tuple[str, ...]:
-    """The parameter names mechanism ``name`` (single- or multi-task) accepts in ``mechanism.params`` (aliases included)."""
+    """The parameter names mechanism ``name`` (one task or several) accepts in ``mechanism.params`` (aliases too)."""
     cls = _TASKS[name] if name in _TASKS else _lookup(name)
     aliases: Mapping[str, str] = getattr(cls, "aliases", {})
     reverse = {v: k for k, v in aliases.items()}
