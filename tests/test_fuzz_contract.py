@@ -82,17 +82,18 @@ def bad_for(hint: typing.Any, meta: typing.Mapping[str, typing.Any]) -> st.Searc
             | st.lists(NON_FINITE | HUGE_FLOAT, min_size=1, max_size=3))
 
 
-def scenario_fields() -> list[tuple[str, typing.Any, typing.Mapping[str, typing.Any]]]:
+def scenario_fields(cls: typing.Any = sc.Scenario, prefix: str = "") -> list[tuple[str, typing.Any,
+                                                                                typing.Mapping[str, typing.Any]]]:
+    """Every field of every section (sections within sections too: ``tasks.survey.decay``)."""
     out = []
-    for section in dataclasses.fields(sc.Scenario):
-        cls = typing.get_type_hints(sc.Scenario)[section.name]
-        if not dataclasses.is_dataclass(cls):
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if f.name in ("params", "recruitments", "ids"):  # open tables, checked by their owners
             continue
-        hints = typing.get_type_hints(cls)
-        for f in dataclasses.fields(cls):
-            if f.name in ("params", "recruitments", "ids"):  # open tables, checked by their owners
-                continue
-            out.append((f"{section.name}.{f.name}", hints[f.name], f.metadata))
+        if dataclasses.is_dataclass(hints[f.name]):
+            out += scenario_fields(hints[f.name], f"{prefix}{f.name}.")
+        elif prefix:
+            out.append((f"{prefix}{f.name}", hints[f.name], f.metadata))
     return out
 
 
@@ -121,8 +122,8 @@ def nested(flat: dict[str, typing.Any]) -> str:
     sections: dict[str, dict[str, typing.Any]] = {}
     top = {}
     for key, value in flat.items():
-        section, _, name = key.partition(".")
-        if name:
+        section, _, name = key.rpartition(".")
+        if section:
             sections.setdefault(section, {})[name] = value
         else:
             top[key] = value
