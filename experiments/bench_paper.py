@@ -12,9 +12,19 @@ scenario with those settings as well: the two are then timed side by side,
 replicate by replicate in alternation (same seeds, same minutes of the
 host), and the ratio of their medians is reported.
 
+``--against PATH`` times another checkout of colony_abm (a worktree of an
+older commit, say) side by side with this one: a second interpreter (this
+one's executable, ``PYTHONPATH=PATH``) serves the same replicates, and the
+two alternate seed by seed, each pinned to the same core, so that both see
+the same minutes of the host. The report gives both medians ("this" and
+"against") and their ratio, against / this (above 1: this checkout is
+faster). The served checkout needs only ``colony_abm.load`` and
+``colony_abm.run``; ``--set`` applies to both.
+
     python experiments/bench_paper.py --repeats 50
     python experiments/bench_paper.py --repeats 30 --set mechanism.name=centralised \
         --set mechanism.params.solver=milp --compare mechanism.params.solver=assignment
+    python experiments/bench_paper.py --repeats 40 --against /tmp/old47
 """
 
 from __future__ import annotations
@@ -23,6 +33,7 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -38,36 +49,101 @@ def summary(times: list[float]) -> dict[str, Any]:
             "min_ms": round(min(times), 2), "max_ms": round(max(times), 2)}
 
 
+def _parse_override(item: str) -> tuple[str, Any]:
+    """KEY=VALUE as the checkout being timed parses it (older checkouts keep it in colony_abm.scenario)."""
+    try:
+        from colony_abm.config import parse_override
+    except ImportError:  # a checkout before the layered layout
+        from colony_abm.scenario import parse_override  # type: ignore[no-redef]
+    return parse_override(item)
+
+
+def serve(overrides: list[str]) -> int:
+    """The served side of ``--against``: warm up, then time one replicate per seed read from stdin."""
+    import colony_abm
+
+    scenario = colony_abm.load("paper", dict(_parse_override(item) for item in overrides))
+    colony_abm.run(scenario, seed=0)
+    print(f"ready {colony_abm.__file__}", flush=True)
+    for line in sys.stdin:
+        seed = int(line)
+        t0 = time.perf_counter()
+        colony_abm.run(scenario, seed=seed)
+        print((time.perf_counter() - t0) * 1000, flush=True)
+    return 0
+
+
+def _served(path: Path, overrides: list[str]) -> subprocess.Popen:
+    """A second interpreter serving replicates of the checkout at ``path`` (see ``--against``)."""
+    env = dict(os.environ, PYTHONPATH=str(path.resolve()))
+    command = [sys.executable, str(Path(__file__).resolve()), "--serve"]
+    for item in overrides:
+        command += ["--set", item]
+    child = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
+                             cwd=str(path.resolve()))
+    assert child.stdout is not None
+    ready = child.stdout.readline().split()
+    if not ready or ready[0] != "ready":
+        raise SystemExit(f"--against {path}: the served checkout did not start")
+    if not Path(ready[1]).resolve().is_relative_to(path.resolve()):
+        raise SystemExit(f"--against {path}: the served interpreter imported {ready[1]}")
+    return child
+
+
+def _ask(child: subprocess.Popen, seed: int) -> float:
+    """One replicate of the served checkout: its milliseconds."""
+    assert child.stdin is not None and child.stdout is not None
+    child.stdin.write(f"{seed}\n")
+    child.stdin.flush()
+    return float(child.stdout.readline())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50)
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--compare", action="append", default=[], metavar="KEY=VALUE",
                         help="a second variant, timed in alternation with the first")
+    parser.add_argument("--against", type=Path, default=None, metavar="PATH",
+                        help="another checkout of colony_abm, timed in alternation with this one")
+    parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
+    if args.serve:
+        return serve(args.overrides)
     if args.repeats < 1:
         parser.error("--repeats must be a positive integer")
+    if args.against is not None and args.compare:
+        parser.error("--against and --compare: one at a time")
+    if args.against is not None and not (args.against / "colony_abm" / "__init__.py").is_file():
+        parser.error(f"--against: no colony_abm package in {args.against}")
     if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core (a served child inherits it)
 
     start = time.perf_counter()
     import colony_abm
-    from colony_abm.config import parse_override
 
-    base = dict(parse_override(item) for item in args.overrides)
+    base = dict(_parse_override(item) for item in args.overrides)
     variants = {"base": colony_abm.load("paper", base)}
     if args.compare:
-        variants["compare"] = colony_abm.load("paper", base | dict(parse_override(i) for i in args.compare))
+        variants["compare"] = colony_abm.load("paper", base | dict(_parse_override(i) for i in args.compare))
     for scenario in variants.values():
         colony_abm.run(scenario, seed=0)
     warmup = time.perf_counter() - start
+    child = _served(args.against, args.overrides) if args.against is not None else None
     times: dict[str, list[float]] = {name: [] for name in variants}
+    times["against"] = []
     for seed in range(args.repeats):
         for name, scenario in variants.items():
             t0 = time.perf_counter()
             colony_abm.run(scenario, seed=seed)
             times[name].append((time.perf_counter() - t0) * 1000)
+        if child is not None:
+            times["against"].append(_ask(child, seed))
+    if child is not None:
+        assert child.stdin is not None
+        child.stdin.close()
+        child.wait()
     report: dict[str, Any] = {"benchmark": "paper replicate, recording on, one core", "repeats": args.repeats,
                               "set": args.overrides}
     if args.compare:
@@ -75,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
                    "variant": summary(times["compare"]),
                    "ratio_of_medians": round(statistics.median(times["base"])
                                              / statistics.median(times["compare"]), 2)}
+    elif child is not None:
+        report |= {"against": str(args.against), "this": summary(times["base"]),
+                   "served": summary(times["against"]),
+                   "speedup": round(statistics.median(times["against"]) / statistics.median(times["base"]), 2)}
     else:
         report |= summary(times["base"])
         report |= {"budget_ms": BUDGET_MS, "within_budget": statistics.median(times["base"]) <= BUDGET_MS}
