@@ -83,11 +83,16 @@ def solve(a, normals, rhs, m):
     Exact up to rounding; infeasible problems return (a, False).
     """
     u = a
-    size = abs(a) + 1.0
+    size = -1.0  # abs(a) + 1.0, once a tolerance needs it
     for k in range(m):
         n = normals[k]
+        slack = _dot(n, u)
+        if slack <= rhs[k]:  # then within rhs[k] + scale too (scale >= 0): the tolerance is not needed
+            continue
+        if size < 0.0:
+            size = abs(a) + 1.0
         scale = EPS * (abs(n) * size + abs(rhs[k]))
-        if _dot(n, u) <= rhs[k] + scale:
+        if slack <= rhs[k] + scale:
             continue
         nn = _dot(n, n)
         if nn == 0.0:
@@ -259,6 +264,24 @@ def _quiet(grid, hot, i):
     return True
 
 
+@njit(cache=True, inline="always")
+def _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
+    """Whether :func:`_gather` files no constraint on standing robot i (then its answer is u = 0, not pressed).
+
+    The same tests as :func:`_pair` and the arena's in :func:`_gather` with |u| = 0, without filing.
+    """
+    p = seen[i]
+    for j in range(seen.size):
+        if j != i and role[j] != ABSENT:
+            dp = seen[j] - p
+            d2 = dp.real * dp.real + dp.imag * dp.imag
+            if d2 <= still2:
+                d = math.sqrt(d2)
+                if gain2 * (d2 - contact2 - lead * d) < 0.0:
+                    return False
+    return gain * (limit * limit - (p.real * p.real + p.imag * p.imag)) >= 0.0
+
+
 @njit(cache=True)
 def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
            restless):
@@ -273,6 +296,9 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
         for j in range(n):
             if restless[j] and role[j] != ABSENT:
                 hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
+    gain2 = gain * gain
+    still = reach(0.0, gain2, contact2, lead)
+    still2 = still * still * (1.0 + 1e-9) + 1e-12  # _gather's bound for a standing robot
     infeasible = 0
     for i in range(n):
         pressed = restless[i]
@@ -280,8 +306,11 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
         if role[i] != MOVABLE:
             continue
         a = want[i] * (aim / dt)
-        if grid is not None and a == 0.0 and not pressed and _quiet(grid, hot, i):
-            continue
+        if a == 0.0:
+            if grid is not None and not pressed and _quiet(grid, hot, i):
+                continue
+            if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
+                continue  # what _velocity finds: no constraint can bind, u = 0
         u, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs,
                                       found)
         if not feasible:
