@@ -54,6 +54,8 @@ RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS = 0, 1, 2, 3, 4
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
+PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
+SLOTS = 12
 # the run's settings
 CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
 
@@ -127,6 +129,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
             if pending or raised or level - deficits <= 0.0 or marks[s] or t >= t_next:
+                state[PENDING] = 1.0 if pending else 0.0
                 return s, TICKED
         phase, hold = START, False
         level -= rate * dt
@@ -166,7 +169,8 @@ class Kernel:
             model.recorder.every, model.n_steps]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
-        self.state = np.zeros(11)
+        self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
+        self.state = np.zeros(SLOTS)
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
@@ -179,9 +183,10 @@ class Kernel:
         m, state = self.model, self.state
         counts = m.counts
         state[:] = (m.colony.level, m.deficit_total, m.last_p, m._signal[0], m._signal[1], m.unresolved_steps,
-                    m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows)
+                    m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
         s, why = run(k, phase, hold, t_next, *self._arrays)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows = state.tolist()
+        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows, pending = state.tolist()
+        self.drafted_any = pending > 0.0
         m.colony.level = level
         m._signal = (int(n), theta)
         m.unresolved_steps = int(unresolved)

@@ -59,7 +59,7 @@ def steps(model: ColonyModel) -> Generator[Event, None, None]:
                 drafts = []
             pending, phase, held = drafts, advance.MOVE, bool(drafts)
             continue
-        model.after_move(pending if held else kernel.drafts())  # TICKED
+        model.after_move(pending if held else kernel.drafts() if kernel.drafted_any else [])  # TICKED
         held = False
         if s in model.snapshot_steps:  # its row (and the snapshot) through Python
             yield alarm.at(s * dt, TRICKLE)
