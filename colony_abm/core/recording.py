@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
+from pandas.api.internals import create_dataframe_from_blocks
 
 from colony_abm.core.energy import urgency
 from colony_abm.core.switching import State
@@ -24,6 +25,10 @@ TIMESERIES_COLUMNS = (
 # What a step writes; the other columns follow from these (see Recorder.frame).
 RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage", "n_return", "p")
 _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
+# the timeseries' two blocks: where its float columns and its int32 columns go
+_INT_PLACES = np.array([j for j, name in enumerate(TIMESERIES_COLUMNS) if name in _INT_COLUMNS])
+_FLOAT_PLACES = np.array([j for j, name in enumerate(TIMESERIES_COLUMNS) if name not in _INT_COLUMNS])
+_COLUMN_INDEX = pd.Index(TIMESERIES_COLUMNS)
 
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
                "recruit", "failure")
@@ -32,6 +37,12 @@ _KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
 # Built once: a categorical made with a ready dtype skips validating its categories.
 KIND_DTYPE = pd.CategoricalDtype(EVENT_KINDS)
 STATE_DTYPE = pd.CategoricalDtype(STATE_NAMES)
+
+
+# the events table's blocks: t and amount, robot, then one categorical each (kind, from_state, to_state)
+_EVENT_FLOATS, _EVENT_ROBOT, _EVENT_KIND, _EVENT_FROM, _EVENT_TO = (
+    np.array(places) for places in ([0, 5], [1], [2], [3], [4]))
+_EVENT_INDEX = pd.Index(["t", "robot", "kind", "from_state", "to_state", "amount"])
 
 
 class Event(NamedTuple):
@@ -57,17 +68,17 @@ class EventLog:
         self.rows.append(Event(float(t), int(robot), kind, int(src), int(dst), float(amount)))
 
     def frame(self) -> pd.DataFrame:
-        """The events as a tidy DataFrame with categorical kinds and state names."""
+        """The events as a tidy DataFrame with categorical kinds and state names (built from its blocks)."""
         cols = list(zip(*self.rows, strict=True)) or [()] * len(Event._fields)
         kinds = np.array([_KIND_CODE[k] for k in cols[2]], dtype=np.int8)
-        return pd.DataFrame({
-            "t": np.array(cols[0], dtype=np.float64),
-            "robot": np.array(cols[1], dtype=np.int32),
-            "kind": pd.Categorical.from_codes(kinds, dtype=KIND_DTYPE),
-            "from_state": _state_names(cols[3]),
-            "to_state": _state_names(cols[4]),
-            "amount": np.array(cols[5], dtype=np.float64),
-        })
+        blocks = [
+            (np.array([cols[0], cols[5]], dtype=np.float64).reshape(2, -1), _EVENT_FLOATS),  # t, amount
+            (np.array(cols[1], dtype=np.int32).reshape(1, -1), _EVENT_ROBOT),
+            (pd.Categorical.from_codes(kinds, dtype=KIND_DTYPE), _EVENT_KIND),
+            (_state_names(cols[3]), _EVENT_FROM),
+            (_state_names(cols[4]), _EVENT_TO),
+        ]
+        return create_dataframe_from_blocks(blocks, index=pd.RangeIndex(len(self.rows)), columns=_EVENT_INDEX)
 
 
 def _state_names(codes: tuple[int, ...]) -> pd.Categorical:
@@ -125,7 +136,11 @@ class Recorder:
         return float(self.table[self.rows - 1, 0]) if self.rows else -np.inf
 
     def frame(self) -> pd.DataFrame:
-        """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers)."""
+        """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers).
+
+        Built from its two blocks (floats, counts), filled column by column:
+        pandas' dict constructor costs ten times as much for the same frame.
+        """
         rows = self.data[: self.rows]
         col = {name: rows[:, j] for j, name in enumerate(RECORDED_COLUMNS)}
         col["system_energy"] = col["colony_energy"] - col["robot_deficit"]
@@ -138,10 +153,13 @@ class Recorder:
             self._n_star[new] = self.equilibria(col["theta"][new], counts)
         self._derived = self.rows
         col["n_star"] = self._n_star[: self.rows]
-        return pd.DataFrame({
-            name: col[name].astype(np.int32) if name in _INT_COLUMNS else col[name]
-            for name in TIMESERIES_COLUMNS
-        })
+        floats = np.empty((len(_FLOAT_PLACES), self.rows))
+        ints = np.empty((len(_INT_PLACES), self.rows), dtype=np.int32)
+        for block, places in ((floats, _FLOAT_PLACES), (ints, _INT_PLACES)):
+            for k, j in enumerate(places):
+                block[k] = col[TIMESERIES_COLUMNS[j]]
+        return create_dataframe_from_blocks([(floats, _FLOAT_PLACES), (ints, _INT_PLACES)],
+                                            index=pd.RangeIndex(self.rows), columns=_COLUMN_INDEX)
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,9 @@ from colony_abm.theory import regimes as theory
 ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
 
 TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
-_TRANSITION_CODES = [EVENT_KINDS.index(kind) for kind in TRANSITION_KINDS]
-_ACTIVE_CODES = [STATE_NAMES.index(name) for name in ACTIVE_NAMES]
+# lookup tables on the categorical codes (np.isin sorts its arguments: ten times slower here)
+_IS_TRANSITION = np.isin(np.arange(len(EVENT_KINDS)), [EVENT_KINDS.index(kind) for kind in TRANSITION_KINDS])
+_IS_ACTIVE = np.isin(np.arange(len(STATE_NAMES)), [STATE_NAMES.index(name) for name in ACTIVE_NAMES])
 VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
              "matplotlib", "seaborn")
 
@@ -116,14 +117,14 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "deliveries": int(is_delivery.sum()),
         "energy_delivered": float(amount[is_delivery].sum()),
         "robot_energy_spent": float(model.scenario.robots.cost_per_metre * model.swarm.distance.sum()),
-        "switches": int(np.isin(kinds, _TRANSITION_CODES).sum()),
+        "switches": int(_IS_TRANSITION[kinds].sum()),
         "min_system_energy": _min(columns["system_energy"]),
         "mean_system_energy": _mean(columns["system_energy"]),
         "mean_n_active": _mean(columns["n_active"]),
         "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
         "recruited": int(is_recruit.sum()),
-        "recruited_active": int(np.isin(events["from_state"].array.codes[is_recruit], _ACTIVE_CODES).sum()),
+        "recruited_active": int(_IS_ACTIVE[events["from_state"].array.codes[is_recruit]].sum()),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     states = attribution.counts(events, model.scenario.robots.count)
