@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from colony_abm.core import barrier, draws, kinematics
+from colony_abm.core import draws, kinematics
 from colony_abm.core.switching import State
 from colony_abm.mechanisms import compiled
 
@@ -61,7 +61,7 @@ CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
 
 
 @njit(cache=True)
-def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, work, bits, state, settings,
+def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, bits, state, settings,
         params, drafted, marks, energy, table):
     """Run from step ``k`` (at ``phase``) until something happens; return (step, why).
 
@@ -70,8 +70,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     tick done, Python's part of it too). ``marks[s]``
     asks for step s's row to be written by Python (a snapshot is due).
     ``energy`` is the system energy after every step, ``table`` the
-    recorder's rows (``state[ROWS]`` of them written), ``work`` the safety
-    filter's arrays (:func:`colony_abm.core.barrier.workspace`).
+    recorder's rows (``state[ROWS]`` of them written).
     """
     n = drafted.size
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
@@ -124,7 +123,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
             else:
                 return s, DECIDE
         if phase != TRICKLE:
-            unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c, work)
+            unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c)
             if unresolved:
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
@@ -175,8 +174,8 @@ class Kernel:
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
         self._arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
-                        model._constants, barrier.workspace(sw.z.size), draws.source(model.rng), self.state,
-                        settings, params, self.drafted, marks, model.energy_trace, model.recorder.table)
+                        model._constants, draws.source(model.rng), self.state, settings, params, self.drafted,
+                        marks, model.energy_trace, model.recorder.table)
 
     def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
         """:func:`run` from step k, the model's scalars copied in before and out after."""

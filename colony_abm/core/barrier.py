@@ -227,30 +227,15 @@ def _shallow(rhs, m):
     return lowest > -ROUNDING
 
 
-def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The arrays :func:`apply_into` works in for n robots: constraint normals, right-hand sides, neighbours."""
-    return np.empty(n + 1, dtype=np.complex128), np.empty(n + 1), np.empty(n, dtype=np.int64)
-
-
 @njit(cache=True)
 def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed, restless):
-    """:func:`apply_into` with arrays of its own to work in."""
-    work = (np.empty(z.size + 1, dtype=np.complex128), np.empty(z.size + 1), np.empty(z.size, dtype=np.int64))
-    return apply_into(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed,
-                      restless, work)
-
-
-@njit(cache=True)
-def apply_into(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed, restless,
-               work):
     """Move every movable robot by its filtered velocity; return how many problems were infeasible.
 
     ``before`` holds the step's start positions (z on entry); ``want`` the
     wanted displacements; ``lead`` the speed term c in metres per metre of
     distance (``speed_term`` x v_max). ``restless`` marks on entry the robots
     that moved or were pressed in the previous step (all, before the first),
-    on return those of this step. ``work`` is a :func:`workspace` for z.size
-    robots (a step allocates nothing else when the robots are scanned).
+    on return those of this step.
     """
     n = z.size
     margin = 0.0
@@ -263,9 +248,9 @@ def apply_into(z, before, want, role, speed, dt, radius, limit, gain, lead, aim,
         cell = max(reach(0.0, gain * gain, contact2, lead) + margin, radius) * (1.0 + 1e-9)  # k = 1 standing
         grid = spatial.build(z, role != ABSENT, cell)
         return _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
-                      contact2, restless, work)
+                      contact2, restless)
     return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
-                  restless, work)
+                  restless)
 
 
 @njit(cache=True)
@@ -299,10 +284,12 @@ def _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
 
 @njit(cache=True)
 def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
-           restless, work):
+           restless):
     """:func:`apply`'s loop; ``grid`` is None to scan every robot (compiled once for each)."""
     n = z.size
-    normals, rhs, found = work
+    normals = np.empty(n + 1, dtype=np.complex128)
+    rhs = np.empty(n + 1)
+    found = np.empty(n, dtype=np.int64)
     seen = z if sequential else before
     if grid is not None:  # buckets holding a robot that may have moved since the previous step
         hot = np.zeros(grid[0].size - 1, dtype=np.bool_)

@@ -59,21 +59,20 @@ def indexed(scenario) -> bool:
 
 
 @njit(cache=True)
-def advance(z, before, want, role, deficit, odometer, restless, speed, c, work):
+def advance(z, before, want, role, deficit, odometer, restless, speed, c):
     """Move every robot through the safety step and charge the distance.
 
     Returns how many robots the safety step left unresolved (overlap: 1 if
     the projection ran out of sweeps; cbf: the robots whose problem was
     infeasible). ``restless`` carries the safety step's knowledge of who
-    moved from one step to the next (either filter's: a run uses one);
-    ``work`` is the CBF filter's :func:`colony_abm.core.barrier.workspace`.
+    moved from one step to the next (either filter's: a run uses one).
     """
     indexed = c[INDEXED] > 0.0
     for i in range(z.size):
         before[i] = z[i]
     if c[CBF] > 0.0:
-        unresolved = barrier.apply_into(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD],
-                                        c[AIM], c[SEQUENTIAL] > 0.0, indexed, restless, work)
+        unresolved = barrier.apply(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD],
+                                   c[AIM], c[SEQUENTIAL] > 0.0, indexed, restless)
     else:
         unresolved = 1 if _overlap(z, want, role, restless, c, indexed) > int(c[MAX_SWEEPS]) else 0
     for i in range(z.size):
@@ -97,7 +96,7 @@ def _overlap(z, want, role, restless, c, indexed):
 
 
 @njit(cache=True)
-def step(points, reals, codes, flags, event_source, sources, c, work):
+def step(points, reals, codes, flags, event_source, sources, c):
     """One whole kinematic step on the swarm's blocks; return (robots unresolved, total deficit, events raised).
 
     The blocks are :class:`colony_abm.core.robots.Swarm`'s, row by row:
@@ -106,8 +105,7 @@ def step(points, reals, codes, flags, event_source, sources, c, work):
     ``codes`` = (state, role, event), ``flags`` = (has memory, restless). The
     step fills ``event`` with foraging.PICKUP / foraging.ARRIVE codes
     (``event_source`` for pick-ups); ``restless`` is the separation's memory
-    of who moved (all True before the first step); ``work`` is
-    :func:`colony_abm.core.barrier.workspace` for the swarm.
+    of who moved (all True before the first step).
     """
     z, memory, want, before = points[0], points[1], points[2], points[3]
     deficit, odometer, speed, walk_u = reals[0], reals[1], reals[2], reals[4]
@@ -116,7 +114,7 @@ def step(points, reals, codes, flags, event_source, sources, c, work):
     indexed = c[INDEXED] > 0.0
     foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
                   c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, indexed, want, event, event_source)
-    unresolved = advance(z, before, want, role, deficit, odometer, restless, speed, c, work)
+    unresolved = advance(z, before, want, role, deficit, odometer, restless, speed, c)
     foraging.arrivals(before if c[LATE] > 0.0 else z, state, c[NEST], event)
     total = 0.0
     raised = 0
