@@ -1,4 +1,4 @@
-"""The centralised mechanism's assignment program: the polynomial solver is exact.
+"""The centralised mechanism's assignment program: the polynomial solver is exact; its n* column.
 
 On seeded random instances of every awkward kind, the linear-assignment
 solver's plan is feasible for the program and costs what the MILP's costs
@@ -13,9 +13,12 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import build
+from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment, total_cost
 from colony_abm.mechanisms.contract import ColonyView, MechanismError
 
@@ -149,3 +152,14 @@ def test_an_unknown_solver_is_named_in_one_line():
         build("centralised", {"solver": "lp"})
     with pytest.raises(MechanismError, match="unknown solver 'lp'"):
         solve_assignment(np.zeros(2, dtype=complex), np.ones(1, dtype=complex), np.ones(2), 1, solver="lp")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-0.75, 1.0), st.floats(0.01, 8.0), st.floats(0.5, 3.0),
+       st.lists(st.floats(-2.0, 3.0, allow_nan=False), min_size=1, max_size=40))
+def test_centralised_target_for_a_column_equals_it_value_by_value(kappa, lam, cost, thetas):
+    mech = CentralisedMILP(cost=cost, kappa=kappa, lam=lam)
+    theta = np.array(thetas + [cost - kappa, np.nextafter(cost - kappa, 9.0)])
+    n_present = np.arange(theta.size) % 13
+    expected = [mech.equilibrium(float(t), int(n)) for t, n in zip(theta, n_present, strict=True)]
+    np.testing.assert_array_equal(mech.equilibria(theta, n_present), expected)

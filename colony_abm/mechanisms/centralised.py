@@ -75,6 +75,22 @@ class CentralisedMILP(Centralised):
     def equilibrium(self, theta: float, n_present: int) -> float:
         return float(self.target(theta, n_present))
 
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, equal value for value.
+
+        NumPy's arithmetic is the same IEEE operations in :meth:`target`'s
+        order; the logarithm is ``math.log`` value by value (NumPy's may
+        differ from it in the last bit).
+        """
+        present = np.asarray(n_present, dtype=np.float64)
+        gap = self.cost - self.kappa - np.asarray(theta, dtype=np.float64)
+        ratio = gap / self.lam if self.lam > 0 else np.zeros(gap.shape)
+        mixed = (gap > 0.0) & (ratio > 0.0)
+        n_star = np.zeros(gap.shape)
+        n_star[mixed] = [-math.log(x) - 1.0 for x in ratio[mixed].tolist()]
+        target = np.minimum(present, np.maximum(0.0, np.ceil(n_star - 1e-9)))
+        return np.where(mixed, target, present)
+
     def assign(self, view: ColonyView) -> Assignment:
         """Solve the assignment program for this epoch (nothing to do if enough are active)."""
         m = min(self.target(view.theta, view.n_present) - view.n_active, view.idle.size)
