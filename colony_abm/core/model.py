@@ -311,6 +311,11 @@ class ColonyModel(mesa.Model):
         mechanism: Any = self.mechanism  # centralised: epoch and assign
         self._next_epoch = self.env.now + mechanism.epoch
         idle = np.flatnonzero(self.swarm.state == IDLE)
+        nobody = getattr(mechanism, "sends_nobody", None)  # most epochs: nothing to send, no view to build
+        if nobody is not None and nobody(self.theta(), self.n_present, self.n_active, idle.size):
+            self.solve_seconds.append(0.0)
+            self.last_p = 0.0 if idle.size else math.nan
+            return []
         present = np.isfinite(self.sources.z)
         view = ColonyView(idle, self.swarm.z[idle], self.swarm.cost[idle], self.sources.z[present],
                           self.n_active, self.n_present, self.theta())

@@ -91,6 +91,10 @@ class CentralisedMILP(Centralised):
         target = np.minimum(present, np.maximum(0.0, np.ceil(n_star - 1e-9)))
         return np.where(mixed, target, present)
 
+    def sends_nobody(self, theta: float, n_present: int, n_active: int, n_idle: int) -> bool:
+        """Whether :meth:`assign` sends no one: enough robots active, or none idle."""
+        return min(self.target(theta, n_present) - n_active, n_idle) <= 0
+
     def assign(self, view: ColonyView) -> Assignment:
         """Solve the assignment program for this epoch (nothing to do if enough are active)."""
         m = min(self.target(view.theta, view.n_present) - view.n_active, view.idle.size)

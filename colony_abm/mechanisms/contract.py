@@ -161,6 +161,10 @@ class Centralised(_Defaults):
         """The idle robots to send (robot indices, each from ``view.idle``) and their sources."""
         raise NotImplementedError
 
+    def sends_nobody(self, theta: float, n_present: int, n_active: int, n_idle: int) -> bool:
+        """True only if :meth:`assign` surely sends no one now (the model then skips the epoch's view)."""
+        return False
+
 
 def _describe(p: Any) -> str:
     return f"p = {p!r}"
@@ -199,10 +203,11 @@ def checked_assignment(mechanism: Any, chosen: Any, idle: np.ndarray) -> np.ndar
     out = np.asarray(chosen, dtype=np.int64).ravel()
     if out.size == 0:
         return out  # most epochs send no one: nothing to check
-    if np.unique(out).size != out.size:
-        raise MechanismError(f"mechanism {mechanism.name!r} sent the same robot twice: {out.tolist()}")
-    wrong = np.setdiff1d(out, idle)
-    if wrong.size:
+    sent = out.tolist()  # Python sets: a colony's few robots cost less than np.unique and np.setdiff1d
+    if len(set(sent)) != len(sent):
+        raise MechanismError(f"mechanism {mechanism.name!r} sent the same robot twice: {sent}")
+    wrong = set(sent).difference(idle.tolist())
+    if wrong:
         raise MechanismError(
-            f"mechanism {mechanism.name!r} sent robot {int(wrong[0])}, which is not idle")
+            f"mechanism {mechanism.name!r} sent robot {min(wrong)}, which is not idle")
     return np.sort(out)
