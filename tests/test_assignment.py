@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import build
-from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment, total_cost
+from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.contract import ColonyView, MechanismError
 
 Instance = tuple[np.ndarray, np.ndarray, np.ndarray, int]
@@ -159,7 +159,7 @@ def test_an_unknown_solver_is_named_in_one_line():
        st.lists(st.floats(-2.0, 3.0, allow_nan=False), min_size=1, max_size=40))
 def test_centralised_target_for_a_column_equals_it_value_by_value(kappa, lam, cost, thetas):
     mech = CentralisedMILP(cost=cost, kappa=kappa, lam=lam)
-    theta = np.array(thetas + [cost - kappa, np.nextafter(cost - kappa, 9.0)])
+    theta = np.array([*thetas, cost - kappa, np.nextafter(cost - kappa, 9.0)])
     n_present = np.arange(theta.size) % 13
     expected = [mech.equilibrium(float(t), int(n)) for t, n in zip(theta, n_present, strict=True)]
     np.testing.assert_array_equal(mech.equilibria(theta, n_present), expected)

@@ -110,3 +110,28 @@ def test_two_levels_of_one_calibrated_mechanism_are_refused():
     factors = {"mechanism": levels, "tuning": ["calibrated"]}
     with pytest.raises(ScenarioError, match=r"factors\.mechanism: positive_feedback appears in two levels"):
         load_experiment(spec(factors=factors))
+
+
+def test_calibration_shows_its_progress_off_a_terminal_as_the_runs_do(monkeypatch, capsys):
+    from colony_abm.batch import progress
+
+    chosen = []
+
+    def lines(total, initial, label, enabled):  # what bar() gives off a terminal, with a line at every update
+        chosen.append(enabled)
+        return progress.Lines(total, initial, label, every=0.0)
+
+    monkeypatch.setattr(progress, "bar", lines)
+    exp = load_experiment(spec(calibration={"seeds": 2, "grid": 3, "steps": 2}))
+    calibration.calibrate(exp, show_progress=None)
+    lines = [line for line in capsys.readouterr().err.splitlines() if "calibration" in line]
+    counts = [line.split(": ", 2)[2].split(" runs")[0] for line in lines]
+    done, total = (int(x) for x in counts[-1].split("/"))
+    assert chosen == [None] and len(lines) >= 2 and done == total  # the last line: all the runs it took
+    assert all(int(c.split("/")[0]) % 2 == 0 for c in counts)  # one evaluation = the 2 seeds' runs
+
+
+def test_calibration_is_silent_unless_asked(capsys):
+    exp = load_experiment(spec(calibration={"seeds": 2, "grid": 2, "steps": 1}))
+    calibration.calibrate(exp)
+    assert "calibration" not in capsys.readouterr().err

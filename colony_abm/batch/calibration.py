@@ -33,13 +33,13 @@ import itertools
 import json
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from colony_abm.batch import regimes, seeds
+from colony_abm.batch import progress, regimes, seeds
 from colony_abm.config import Scenario
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
@@ -123,10 +123,15 @@ def tasks(experiment: Any) -> dict[tuple[str, str], Scenario]:
     return out
 
 
-def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, dict[str, dict[str, Any]]]:
+def calibrate(experiment: Any, executor: Executor | None = None,
+              show_progress: bool | None = False) -> dict[str, dict[str, dict[str, Any]]]:
     """{regime: {mechanism: {"parameter", "value", "default", "baseline", "achieved", "reached", ...}}}.
 
     ``evaluations`` counts the parameter values tried (each on ``seeds`` runs).
+    ``show_progress`` as for the runs (:func:`colony_abm.batch.progress.bar`:
+    None chooses by stderr, False shows nothing): the runs done against the
+    most the search can take (the references, the grids, every bisection
+    step), lowered to what it took when the bisections stop early.
     """
     opts: Settings = experiment.calibration or Settings()
     cells = tasks(experiment)
@@ -137,19 +142,23 @@ def calibrate(experiment: Any, executor: Executor | None = None) -> dict[str, di
         own = regimes.reached(experiment.plan.regimes.get(regime, {}), opts.reference)
         references[regime] = cells.get((regime, opts.reference)) or base.replace(
             {"mechanism.name": opts.reference, "mechanism.params": own})
-    run = _Evaluator(executor, seed_values)
-    baselines = dict(zip(references, run.many(list(references.values())), strict=True))
-    searches = {cell: _Search(cell, scenario, baselines[cell[0]], opts) for cell, scenario in cells.items()
-                if cell[1] != opts.reference}
-    grid = [(s, v) for s in searches.values() for v in s.grid_values()]
-    for (search, value), mean in zip(grid, run.many([s.at(v) for s, v in grid]), strict=True):
-        search.observe(value, mean)
-    for _ in range(opts.steps):
-        pending = [(s, v) for s in searches.values() if (v := s.next_value()) is not None]
-        if not pending:
-            break
-        for (search, value), mean in zip(pending, run.many([s.at(v) for s, v in pending]), strict=True):
+    searched = [(cell, scenario) for cell, scenario in cells.items() if cell[1] != opts.reference]
+    most = len(references) + sum(len(_Search(cell, scenario, 0.0, opts).grid_values()) + opts.steps
+                                 for cell, scenario in searched)
+    with progress.bar(most * len(seed_values), 0, f"{experiment.name}: calibration", show_progress) as bar:
+        run = _Evaluator(executor, seed_values, bar)
+        baselines = dict(zip(references, run.many(list(references.values())), strict=True))
+        searches = {cell: _Search(cell, scenario, baselines[cell[0]], opts) for cell, scenario in searched}
+        grid = [(s, v) for s in searches.values() for v in s.grid_values()]
+        for (search, value), mean in zip(grid, run.many([s.at(v) for s, v in grid]), strict=True):
             search.observe(value, mean)
+        for _ in range(opts.steps):
+            pending = [(s, v) for s in searches.values() if (v := s.next_value()) is not None]
+            if not pending:
+                break
+            for (search, value), mean in zip(pending, run.many([s.at(v) for s, v in pending]), strict=True):
+                search.observe(value, mean)
+        bar.total = run.done  # the bisections may stop before their last step (shown on closing)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for (regime, mechanism), scenario in cells.items():
         if mechanism == opts.reference:
@@ -231,16 +240,28 @@ def _sign(x: float) -> bool:
 
 
 class _Evaluator:
-    """Means of ``mean_n_active`` over the common seeds, one task per scenario, on an executor."""
+    """Means of ``mean_n_active`` over the common seeds, one task per scenario, on an executor.
 
-    def __init__(self, executor: Executor | None, seed_values: Sequence[int]) -> None:
-        self.executor, self.seeds = executor, list(seed_values)
+    Each finished task advances ``bar`` by its runs (``done`` counts them).
+    """
+
+    def __init__(self, executor: Executor | None, seed_values: Sequence[int], bar: Any) -> None:
+        self.executor, self.seeds, self.bar = executor, list(seed_values), bar
+        self.done = 0
 
     def many(self, scenarios: Sequence[Scenario]) -> list[float]:
         jobs = [(s, self.seeds) for s in scenarios]
         if self.executor is None:
-            return [mean_measure(job) for job in jobs]
-        return [f.result() for f in [self.executor.submit(mean_measure, job) for job in jobs]]
+            return [self._counted(mean_measure(job)) for job in jobs]
+        futures = [self.executor.submit(mean_measure, job) for job in jobs]
+        for _ in as_completed(futures):
+            self._counted(0.0)
+        return [f.result() for f in futures]
+
+    def _counted(self, mean: float) -> float:
+        self.done += len(self.seeds)
+        self.bar.update(len(self.seeds))
+        return mean
 
 
 def mean_measure(job: tuple[Scenario, Sequence[int]]) -> float:

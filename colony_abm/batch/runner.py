@@ -92,7 +92,7 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         store.part_size = part_size
         ran = 0
         try:
-            exp = _calibrated(exp, store, found.executor)
+            exp = _calibrated(exp, store, found.executor, show_progress)
             skip = store.finished_keys()
             latency = 0.0 if chunk_size else round_trip(found.executor)
             chunking = Chunking(len(exp) - len(skip), found.workers, latency, chunk_size)
@@ -122,14 +122,14 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
     return Outcome(store, len(exp), ran, store.failed)
 
 
-def _calibrated(exp: Experiment, store: Store, executor: Executor) -> Experiment:
+def _calibrated(exp: Experiment, store: Store, executor: Executor, show_progress: bool | None) -> Experiment:
     """The experiment with its calibrated values: the manifest's (a resumed job), or computed once now."""
     if not exp.needs_calibration:
         return exp
     values = store.manifest.get("calibration")
     if values is None:
         start = time.perf_counter()
-        values = calibration.calibrate(exp, executor)
+        values = calibration.calibrate(exp, executor, show_progress)
         store.record("calibration_seconds", round(time.perf_counter() - start, 3))
         store.record("calibration", values)
     return exp.with_calibration(values)
