@@ -185,7 +185,10 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
             spatial.insertion_sort(found, kept)
         for x in range(kept):
             m = _pair(p, seen[found[x]], amag, within2, gain2, contact2, lead, normals, rhs, m)
-    b = gain * (limit * limit - (p.real * p.real + p.imag * p.imag))
+    p2 = p.real * p.real + p.imag * p.imag
+    b = gain * (limit * limit - p2)
+    if b > 0.0 and b * b >= 4.0 * amag * amag * p2 * (1.0 + 1e-12):
+        return m  # surely b >= 2 |p| amag (the test below), without the square root
     if b < 2.0 * abs(p) * amag:
         normals[m] = 2.0 * p
         rhs[m] = b
@@ -195,26 +198,27 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
 
 @njit(cache=True)
 def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
-    """Robot i's filtered velocity; False if its problem was infeasible beyond rounding; whether it was pressed.
+    """Robot i's filtered velocity u and abs(u); False if its problem was infeasible beyond rounding; pressed.
 
     Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
     """
     p = seen[i]
-    amag = abs(a)
+    wanted = abs(a)
+    amag = wanted
     while True:
         m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found)
         shallow = _shallow(rhs, m)
         if amag == 0.0 and shallow:
-            return 0.0j, True, False
+            return 0.0j, 0.0, True, False
         u, feasible = solve(a, normals, rhs, m)
         if not feasible:
             for k in range(m):
                 rhs[k] = max(rhs[k], 0.0)
             u, _ = solve(a, normals, rhs, m)
-            return u, shallow, not shallow
-        length = abs(u)
+            return u, abs(u), shallow, not shallow
+        length = wanted if u == a else abs(u)  # most robots: no constraint binds, u is a itself
         if length <= amag * (1.0 + 1e-12) + 1e-15:
-            return u, True, not shallow
+            return u, length, True, not shallow
         amag = length  # u = 0 was infeasible: constraints farther out may bind
 
 
@@ -311,11 +315,10 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
                 continue
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
-        u, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs,
-                                      found)
+        u, length, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals,
+                                              rhs, found)
         if not feasible:
             infeasible += 1
-        length = abs(u)
         if length > speed[i]:
             u *= speed[i] / length
         restless[i] = deep  # pressed: solve it next step whatever moves
@@ -323,8 +326,11 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
             continue
         restless[i] = True
         q = before[i] + u * dt
-        r = abs(q)
-        z[i] = q * (limit / r) if r > limit else q
+        if q.real * q.real + q.imag * q.imag <= limit * limit * (1.0 - 1e-9):
+            z[i] = q  # surely abs(q) <= limit (the test below), without the square root
+        else:
+            r = abs(q)
+            z[i] = q * (limit / r) if r > limit else q
         if grid is not None:
             hot[spatial.bucket(grid[2][i], grid[3][i], hot.size - 1)] = True
     return infeasible
