@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
@@ -96,3 +97,23 @@ class Broken:
 def test_the_framework_rejects_a_probability_that_is_not_one_naming_the_mechanism():
     with pytest.raises(MechanismError, match="'broken' returned p = nan"):
         checked_probability(Broken(), 0, 0.5, 12)
+
+
+def test_the_compiled_logarithm_of_n_star_is_pythons_value_for_value():
+    # n* for a table is -ln(x) - 1 in compiled code: it must be math.log's bits, not NumPy's.
+    from colony_abm.mechanisms.negative_feedback import _minus_log_minus_one
+
+    rng = np.random.default_rng(12)
+    ratios = np.concatenate([rng.uniform(1e-6, 1.0, 200_000), rng.uniform(0.0, 2.0, 200_000),
+                             np.exp(rng.uniform(-700.0, 700.0, 100_000)),
+                             (PAPER.cost - PAPER.kappa - np.linspace(-0.5, 1.0, 100_001)) / PAPER.lam])
+    ratios = ratios[ratios > 0.0]
+    compiled = _minus_log_minus_one(ratios)
+    assert compiled.tolist() == [-math.log(x) - 1.0 for x in ratios.tolist()]
+
+
+def test_the_paper_column_of_n_star_is_equilibrium_row_by_row():
+    theta = np.linspace(-0.2, 1.0, 5_001)
+    n_present = np.arange(theta.size) % 13
+    expected = [PAPER.equilibrium(t, int(n)) for t, n in zip(theta.tolist(), n_present.tolist(), strict=True)]
+    assert PAPER.equilibria(theta, n_present).tolist() == expected

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from colony_abm.mechanisms.contract import Decentralised
 
@@ -102,7 +103,8 @@ class NegativeFeedback(Decentralised):
         """:meth:`equilibrium` for a whole column, equal value for value.
 
         The arithmetic is NumPy's (the same IEEE operations in the same order);
-        the logarithm is ``math.log`` value by value, because NumPy's may differ
+        the logarithm is the C library's ``log``, as ``math.log`` takes it, in
+        compiled code (:func:`_minus_log_minus_one`), because NumPy's may differ
         from it in the last bit.
         """
         gap = self.cost - self.kappa - np.asarray(theta, dtype=np.float64)
@@ -111,7 +113,7 @@ class NegativeFeedback(Decentralised):
         n = np.full(gap.shape, np.inf)
         ratio = gap / self.lam if self.lam > 0.0 else np.zeros(gap.shape)
         finite = (gap > 0.0) & (ratio > 0.0)
-        n[finite] = [-math.log(x) - 1.0 for x in ratio[finite].tolist()]
+        n[finite] = _minus_log_minus_one(ratio[finite])
         return np.minimum(np.asarray(n_present, dtype=np.float64), np.maximum(n, 0.0))
 
     def notes(self) -> list[str]:
@@ -129,3 +131,12 @@ class NegativeFeedback(Decentralised):
                 + ("idling is never strictly dominant for theta >= 0"
                    if self.theta_low < 0 else "the mixed region is empty"))
         return out
+
+
+@njit(cache=True)
+def _minus_log_minus_one(ratio: np.ndarray) -> np.ndarray:
+    """-ln(x) - 1 for each x: Numba's ``math.log`` is the C library's ``log``, as Python's is (tested equal)."""
+    out = np.empty(ratio.size)
+    for k in range(ratio.size):
+        out[k] = -math.log(ratio[k]) - 1.0
+    return out
