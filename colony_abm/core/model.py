@@ -47,6 +47,7 @@ from colony_abm.mechanisms import (
 from colony_abm.mechanisms.contract import ColonyView
 
 IDLE, FORAGE, RETURN, REMOVED = (int(s) for s in State)
+_STATES = tuple(State)  # a state by its code: cheaper than State(code)
 
 
 class ColonyModel(mesa.Model):
@@ -260,17 +261,18 @@ class ColonyModel(mesa.Model):
         """
         if drafts:
             self.draft(drafts)
-        if self.swarm.event.any():
-            self._handle_events()
+        events = self.swarm.event.tolist()  # plain Python on the 12 codes: cheaper than NumPy's calls
+        if any(events):
+            self._handle_events(events)
         self.check_failure()
 
-    def _handle_events(self) -> None:
-        event = self.swarm.event
-        for i in np.flatnonzero(event):
-            if event[i] == foraging.PICKUP:
-                self._pick_up(int(i), int(self.swarm.event_source[i]))
-            else:
-                processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
+    def _handle_events(self, events: list[int]) -> None:
+        """Each robot's pick-up or arrival of this step, in index order."""
+        for i, code in enumerate(events):
+            if code == foraging.PICKUP:
+                self._pick_up(i, int(self.swarm.event_source[i]))
+            elif code:
+                processes.fire(self.env, self._arrival[i], processes.DELIVERY)
 
     def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
         """Which idle robots start foraging (or whom the authority sends where), in index order."""
@@ -356,10 +358,11 @@ class ColonyModel(mesa.Model):
 
     def _pick_up(self, i: int, j: int) -> None:
         s = self.scenario
-        src = self.sources.z[j]
+        src = complex(self.sources.z[j])  # Python's complex arithmetic: the same IEEE operations as NumPy's scalars
         self.switch(i, State.RETURN, "pickup")
-        noise = self.rng.standard_normal(2) * (s.sources.memory_noise * abs(src))
-        remembered = src + complex(noise[0], noise[1])
+        scale = s.sources.memory_noise * abs(src)
+        a, b = self.rng.standard_normal(2).tolist()
+        remembered = src + complex(a * scale, b * scale)
         if abs(remembered) > self.edge:
             remembered *= self.edge / abs(remembered)
         self.swarm.memory[i] = remembered
@@ -393,7 +396,7 @@ class ColonyModel(mesa.Model):
         """
         swarm = self.swarm
         fresh = self._moved_this_step(i) if self._late_delivery else 0.0
-        spent = swarm.deficit[i] - fresh
+        spent = float(swarm.deficit[i]) - fresh
         brought = self.scenario.sources.energy - spent
         self.colony.deliver(brought)
         self.deficit_total -= spent
@@ -488,7 +491,7 @@ class ColonyModel(mesa.Model):
         The only way a state changes: the transition is recorded as an event
         (``amount``: the energy it concerns, if any) and the counts follow.
         """
-        src = State(int(self.swarm.state[i]))
+        src = _STATES[self.swarm.state[i]]
         switching.check(src, to, cause)
         self.swarm.state[i] = to
         self.log.event(self.env.now, i, cause, src, to, amount)
