@@ -101,8 +101,7 @@ class ColonyModel(mesa.Model):
         if self.beliefs is not None:  # what each robot believes (docs/information.md), and its columns
             self.recorder.add_columns(self.beliefs.columns)
             self.beliefs.start(self.swarm.state, self.swarm.z, self.n_active, self.theta())
-        self._deliveries: dict[int, simpy.Process] = {}
-        self._arrival: dict[int, simpy.Event] = {}
+        self._arrival: dict[int, simpy.Event] = {}  # a loaded robot's arrival, its delivery as callback
         timeline.start(self)
         self.datacollector: Any = Records(self) if datacollector is None else datacollector
         if datacollector is not None:
@@ -368,9 +367,7 @@ class ColonyModel(mesa.Model):
         self.swarm.memory[i] = remembered
         self.swarm.has_memory[i] = True
         self._replace_source(j)
-        arrival = self.env.event()
-        self._arrival[i] = arrival
-        self._deliveries[i] = self.env.process(processes.delivery(self, i, arrival))
+        self._arrival[i] = processes.delivery(self, i)
 
     def _replace_source(self, j: int) -> None:
         s = self.scenario.sources
@@ -401,7 +398,7 @@ class ColonyModel(mesa.Model):
         self.colony.deliver(brought)
         self.deficit_total -= spent
         swarm.deficit[i] = fresh
-        self._deliveries.pop(i, None)
+        self._arrival.pop(i, None)
         self.log.event(self.env.now, i, "delivery", amount=brought)
         if self.beliefs is not None:
             self.beliefs.read_at_delivery(i, self.theta(), self.env.now)
@@ -451,9 +448,9 @@ class ColonyModel(mesa.Model):
         for i in chosen:
             i = int(i)
             carried = float(self.swarm.deficit[i])
-            pending = self._deliveries.pop(i, None)
-            if pending is not None:
-                pending.interrupt("recruited")
+            pending = self._arrival.pop(i, None)
+            if pending is not None and pending.callbacks:  # it leaves before reaching the nest
+                pending.callbacks.clear()
             self.switch(i, State.REMOVED, "recruit", amount=carried)
             self.deficit_total -= carried
             self.swarm.deficit[i] = 0.0

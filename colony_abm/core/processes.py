@@ -15,8 +15,8 @@ moved them, and the sample row sees the whole step. The failure event fires
 before anything else still pending, so the run ends at the exact step (and
 phase) where the system energy reached zero. The steps themselves are one
 process, :func:`colony_abm.core.timeline.steps`; this module holds the phases,
-the alarms, and the processes of single events (recruitment, delivery, a
-source's return).
+the alarms, the processes of single events (recruitment, a source's return)
+and a delivery's arrival event.
 """
 
 from __future__ import annotations
@@ -127,13 +127,16 @@ def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, No
     model.recruit(event)
 
 
-def delivery(model: ColonyModel, i: int, arrival: Event) -> Generator[Event, None, None]:
-    """Loaded robot i delivers when it reaches the nest (unless the human takes it first)."""
-    try:
-        yield arrival
-    except simpy.Interrupt:
-        return
-    model.deliver(i)
+def delivery(model: ColonyModel, i: int) -> Event:
+    """The arrival of loaded robot i: fired (at DELIVERY) when it reaches the nest, it makes the robot deliver.
+
+    The delivery is the event's callback, run where SimPy processes the
+    event, as a process waiting on it would be resumed; no process is made
+    per trip. The human taking the robot first clears the callback.
+    """
+    arrival = Event(model.env)
+    arrival.callbacks.append(lambda _: model.deliver(i))
+    return arrival
 
 
 def restore_source(model: ColonyModel, j: int, t: float) -> Generator[Event, None, None]:
