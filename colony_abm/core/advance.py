@@ -30,6 +30,7 @@ bit, however its steps are taken.
 from __future__ import annotations
 
 import math
+import struct
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -203,6 +204,8 @@ class Kernel:
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
         self.state = np.zeros(SLOTS)
+        self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars into state: a third of NumPy's slice assignment
+        self._buffer = self.state.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
@@ -221,8 +224,8 @@ class Kernel:
         """:func:`run` from step k, the model's scalars copied in before and out after."""
         m, state = self.model, self.state
         counts = m.counts
-        state[:] = (m.colony.level, m.deficit_total, m.last_p, m._signal[0], m._signal[1], m.unresolved_steps,
-                    m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
+        self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, m._signal[0], m._signal[1],
+                  m.unresolved_steps, m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
         s, why = run(k, phase, hold, t_next, *self._arrays)
         level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows, pending = state.tolist()
         self.drafted_any = pending > 0.0
