@@ -48,6 +48,7 @@ from colony_abm.mechanisms import (
 from colony_abm.mechanisms.contract import ColonyView
 
 IDLE, FORAGE, RETURN, REMOVED, SURVEY = (int(s) for s in State)
+_STATES = tuple(State)  # a state by its code (the codes are 0, 1, ... in order): cheaper than State(code)
 
 
 class ColonyModel(mesa.Model):
@@ -108,8 +109,7 @@ class ColonyModel(mesa.Model):
         if self.beliefs is not None:  # what each robot believes (docs/information.md), and its columns
             self.recorder.add_columns(self.beliefs.columns)
             self.beliefs.start(self.swarm.state, self.swarm.z, self.n_active, self.theta())
-        self._deliveries: dict[int, simpy.Process] = {}
-        self._arrival: dict[int, simpy.Event] = {}
+        self._arrival: dict[int, simpy.Event] = {}  # a loaded robot's arrival, its delivery as callback
         timeline.start(self)
         self.datacollector: Any = Records(self) if datacollector is None else datacollector
         if datacollector is not None:
@@ -271,17 +271,18 @@ class ColonyModel(mesa.Model):
         """
         if drafts:
             self.draft(drafts)
-        if self.swarm.event.any():
-            self._handle_events()
+        events = self.swarm.event.tolist()  # plain Python on the 12 codes: cheaper than NumPy's calls
+        if any(events):
+            self._handle_events(events)
         self.check_failure()
 
-    def _handle_events(self) -> None:
-        event = self.swarm.event
-        for i in np.flatnonzero(event):
-            if event[i] == foraging.PICKUP:
-                self._pick_up(int(i), int(self.swarm.event_source[i]))
-            else:
-                processes.fire(self.env, self._arrival[int(i)], processes.DELIVERY)
+    def _handle_events(self, events: list[int]) -> None:
+        """Each robot's pick-up or arrival of this step, in index order."""
+        for i, code in enumerate(events):
+            if code == foraging.PICKUP:
+                self._pick_up(i, int(self.swarm.event_source[i]))
+            elif code:
+                processes.fire(self.env, self._arrival[i], processes.DELIVERY)
 
     def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
         """Which idle robots start foraging (or whom the authority sends where), in index order."""
@@ -369,18 +370,17 @@ class ColonyModel(mesa.Model):
 
     def _pick_up(self, i: int, j: int) -> None:
         s = self.scenario
-        src = self.sources.z[j]
+        src = complex(self.sources.z[j])  # Python's complex arithmetic: the same IEEE operations as NumPy's scalars
         self.switch(i, State.RETURN, "pickup")
-        noise = self.rng.standard_normal(2) * (s.sources.memory_noise * abs(src))
-        remembered = src + complex(noise[0], noise[1])
+        scale = s.sources.memory_noise * abs(src)
+        a, b = self.rng.standard_normal(2).tolist()
+        remembered = src + complex(a * scale, b * scale)
         if abs(remembered) > self.edge:
             remembered *= self.edge / abs(remembered)
         self.swarm.memory[i] = remembered
         self.swarm.has_memory[i] = True
         self._replace_source(j)
-        arrival = self.env.event()
-        self._arrival[i] = arrival
-        self._deliveries[i] = self.env.process(processes.delivery(self, i, arrival))
+        self._arrival[i] = processes.delivery(self, i)
 
     def _replace_source(self, j: int) -> None:
         s = self.scenario.sources
@@ -406,12 +406,12 @@ class ColonyModel(mesa.Model):
         """
         swarm = self.swarm
         fresh = self._moved_this_step(i) if self._late_delivery else 0.0
-        spent = swarm.deficit[i] - fresh
+        spent = float(swarm.deficit[i]) - fresh
         brought = self.scenario.sources.energy - spent
         self.colony.deliver(brought)
         self.deficit_total -= spent
         swarm.deficit[i] = fresh
-        self._deliveries.pop(i, None)
+        self._arrival.pop(i, None)
         self.log.event(self.env.now, i, "delivery", amount=brought)
         if self.beliefs is not None:
             self.beliefs.read_at_delivery(i, self.theta(), self.env.now)
@@ -463,9 +463,9 @@ class ColonyModel(mesa.Model):
         for i in chosen:
             i = int(i)
             carried = float(self.swarm.deficit[i])
-            pending = self._deliveries.pop(i, None)
-            if pending is not None:
-                pending.interrupt("recruited")
+            pending = self._arrival.pop(i, None)
+            if pending is not None and pending.callbacks:  # it leaves before reaching the nest
+                pending.callbacks.clear()
             self.switch(i, State.REMOVED, "recruit", amount=carried)
             self.deficit_total -= carried
             self.swarm.deficit[i] = 0.0
@@ -503,7 +503,7 @@ class ColonyModel(mesa.Model):
         The only way a state changes: the transition is recorded as an event
         (``amount``: the energy it concerns, if any) and the counts follow.
         """
-        src = State(int(self.swarm.state[i]))
+        src = _STATES[self.swarm.state[i]]
         if self.tasks is None:
             switching.check(src, to, cause)
         else:
