@@ -227,16 +227,26 @@ def _from_pairs(listed, pairs, heads, links):
 
 @njit(cache=True)
 def disc_step(t, z, status, theta, present, bset, rows, scratch):
-    """A disc graph's whole update in one visit of its pairs through the grid, without listing its links.
+    """A disc graph's whole update in one visit of its pairs, without listing its links.
 
-    Each pair (i, j > i) within the radius adds to both robots' counts (heard,
-    active heard), gossip sums and freshest carried reading, and joins their
+    Each pair within the radius adds to both robots' counts (heard, active
+    heard), gossip sums and freshest carried reading, and joins their
     components; the estimates then follow as on listed links (the same
     values; gossip's sums in another order: tested). A crowded nest of 10,000
     robots has some 600,000 links: listing them, then reading them back, cost
-    twice this visit. Swarms of at most BRUTE_LIMIT robots list their links
-    instead (cheaper there). ``scratch`` (int64, at least 4 n) holds the counts.
+    twice a visit. Counting visits the pairs cell by cell (:func:`visit_cells`);
+    gossip, whose sums depend on their order, visits them robot by robot
+    (:func:`visit_robots`), the order its values were first defined in. Swarms
+    of at most BRUTE_LIMIT robots list their links instead (cheaper there).
+    ``scratch`` (int64, at least 4 n) holds the counts.
     """
+    if int(bset[ESTIMATE]) == GOSSIP or not visit_cells(t, z, status, theta, present, bset, rows, scratch):
+        visit_robots(t, z, status, theta, present, bset, rows, scratch)
+
+
+@njit(cache=True)
+def visit_robots(t, z, status, theta, present, bset, rows, scratch):
+    """:func:`disc_step` robot by robot in index order, each pair (i, j > i) found in the hashed grid around i."""
     n = z.size
     reach = bset[RADIUS] * bset[RADIUS]
     gossip, carried = int(bset[ESTIMATE]) == GOSSIP, int(bset[THETA_SOURCE]) == CARRIED
@@ -270,7 +280,138 @@ def disc_step(t, z, status, theta, present, bset, rows, scratch):
                     a, b = _root(parent, i), _root(parent, j)
                     if a != b:
                         parent[max(a, b)] = min(a, b)
-    _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, parent)
+    roots = 0
+    for i in range(n):
+        roots += int(include[i] and _root(parent, i) == i)
+    _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, roots)
+
+
+ACTIVE = 1 << 32  # a tally counts the robots heard below this, the active ones heard in its multiples
+CELLS_PER_ROBOT = 16  # beyond this many cells a robot (a swarm spread far), counting visits robot by robot
+
+
+@njit(cache=True)
+def visit_cells(t, z, status, theta, present, bset, rows, scratch):
+    """:func:`disc_step` without gossip, cell by cell; False (nothing done) if the grid would be too sparse.
+
+    The robots present are sorted by cell of side ``radius`` (a counting sort
+    over the dense grid of their bounding box, cells in rows), their
+    positions and activity copied in that order, so that a cell's robots,
+    and a row's, are contiguous. Each robot is paired with the robots after
+    it in its cell and the cell to the east (one run), and with the three
+    cells to the north (one run): every pair is tested once, on squared
+    distances, and a pair found adds to both robots' tallies. Tallies are
+    integers, and the freshest reading and the components do not depend on
+    the order pairs are found in, so the values are those of
+    :func:`visit_robots`, value for value (tested). Measured on states of
+    ``paper@10000``: 2.6 ms a step against visit_robots' 7.3 (docs/information.md).
+    """
+    n = z.size
+    radius = bset[RADIUS]
+    cell = radius * (1.0 + 1e-9)  # a hair wider: two robots within radius are never two cells apart
+    inv, reach = 1.0 / cell, radius * radius
+    low_x, low_y, high_x, high_y, count = math.inf, math.inf, -math.inf, -math.inf, 0
+    for i in range(n):
+        if status[i] != REMOVED:
+            x, y = z[i].real, z[i].imag
+            low_x, low_y, high_x, high_y = min(low_x, x), min(low_y, y), max(high_x, x), max(high_y, y)
+            count += 1
+    if count == 0:
+        return False
+    if ((high_x - low_x) * inv + 1.0) * ((high_y - low_y) * inv + 1.0) > CELLS_PER_ROBOT * n:
+        return False
+    wide, tall = int((high_x - low_x) * inv) + 1, int((high_y - low_y) * inv) + 1
+    start = np.zeros(wide * tall + 1, dtype=np.int64)
+    order, xs, ys, active = _sort_by_cell(z, status, low_x, low_y, inv, wide, start, count)
+    tally = np.zeros(count, dtype=np.int64)  # robots heard + (active robots heard) * ACTIVE, in sort order
+    parent = np.arange(count)
+    carried = int(bset[THETA_SOURCE]) == CARRIED
+    stamp = rows[STAMP]
+    best = scratch[2 * n: 3 * n]
+    for i in range(n):
+        best[i] = i
+    found = np.empty(count, dtype=np.int64)
+    for c in range(wide * tall):
+        if start[c] == start[c + 1]:
+            continue
+        cx, cy = c % wide, c // wide
+        east = start[c + 2] if cx + 1 < wide else start[c + 1]  # the cell and its east neighbour: one run
+        north, north_end = 0, 0  # the three cells to the north: one run
+        if cy + 1 < tall:
+            north = start[c + wide - 1] if cx > 0 else start[c + wide]
+            north_end = start[c + wide + 2] if cx + 1 < wide else start[c + wide + 1]
+        for a in range(start[c], start[c + 1]):
+            x, y = xs[a], ys[a]
+            k = _within(a + 1, east, x, y, xs, ys, reach, found, 0)
+            k = _within(north, north_end, x, y, xs, ys, reach, found, k)
+            _pair(a, found[:k], active, tally, parent, order, stamp, best, carried)
+    heard, active_heard = scratch[:n], scratch[n: 2 * n]
+    roots = 0
+    for p in range(count):
+        heard[order[p]], active_heard[order[p]] = tally[p] % ACTIVE, tally[p] // ACTIVE
+        roots += int(_root(parent, p) == p)
+    _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, roots)
+    return True
+
+
+@njit(cache=True)
+def _sort_by_cell(z, status, low_x, low_y, inv, wide, start, count):
+    """The robots present sorted by cell (rows of ``wide`` cells; a counting sort, ascending index within a cell,
+    ``start`` the cells' starts): their indices, x, y and activity in that order."""
+    n = z.size
+    home = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if status[i] != REMOVED:
+            c = int((z[i].imag - low_y) * inv) * wide + int((z[i].real - low_x) * inv)
+            home[i] = c
+            start[c + 1] += 1
+    for c in range(start.size - 1):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(count, dtype=np.int64)
+    xs, ys = np.empty(count), np.empty(count)
+    active = np.empty(count, dtype=np.int64)
+    for i in range(n):
+        if status[i] != REMOVED:
+            p = fill[home[i]]
+            fill[home[i]] += 1
+            order[p], xs[p], ys[p] = i, z[i].real, z[i].imag
+            active[p] = int(status[i] == FORAGE or status[i] == RETURN)
+    return order, xs, ys, active
+
+
+@njit(cache=True)
+def _within(first, end, x, y, xs, ys, reach, found, k):
+    """Append to ``found[k:]`` the robots first..end within reach of (x, y); return the new count.
+
+    Without a branch: a third of the robots tested are within reach, and a branch on each would be mispredicted
+    as often (every robot is written, and the count moves on past those within reach only).
+    """
+    for b in range(first, end):
+        dx, dy = xs[b] - x, ys[b] - y
+        found[k] = b
+        k += int(dx * dx + dy * dy <= reach)
+    return k
+
+
+@njit(cache=True)
+def _pair(a, found, active, tally, parent, order, stamp, best, carried):
+    """Robot a hears the robots ``found`` and they hear it: the tallies, the components and carried readings."""
+    root, mine = _root(parent, a), 1 + active[a] * ACTIVE
+    heard_active = 0
+    for b in found:
+        heard_active += active[b]
+        tally[b] += mine
+        if parent[b] != root:  # (b's parent the root: already joined, the common case)
+            other = _root(parent, b)
+            if other != root:  # the smaller root stays a root: root is one still
+                parent[max(root, other)] = min(root, other)
+                root = min(root, other)
+        if carried:
+            i, j = order[a], order[b]
+            _fresher(i, j, stamp, best)
+            _fresher(j, i, stamp, best)
+    tally[a] += found.size + heard_active * ACTIVE
 
 
 @njit(cache=True)
@@ -282,13 +423,13 @@ def _fresher(i, j, stamp, best):
 
 
 @njit(cache=True)
-def _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, parent):
+def _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best, roots):
     """The visit's sums into beliefs (as :func:`_estimate_n` and :func:`_read_theta` on listed links) and the
-    graph's components and mean degree."""
+    graph's components (``roots``, counted by the visit) and mean degree."""
     n = z.size
     gossip = int(bset[ESTIMATE]) == GOSSIP
     mix, share, total = bset[MIX], rows[SHARE], rows[SCRATCH]
-    links, roots = 0, 0
+    links = 0
     for i in range(n):
         if status[i] == REMOVED:
             continue
@@ -299,7 +440,6 @@ def _settle(t, z, status, theta, present, bset, rows, heard, active_heard, best,
         else:
             rows[N, i] = (active_heard[i] + own) * present / (heard[i] + 1)
         links += heard[i]
-        roots += int(_root(parent, i) == i)
     if int(bset[THETA_SOURCE]) == BEACON:
         _read_theta(t, z, status, theta, best[:1], best[:0], False, bset, rows)  # (the beacon reads no links)
     else:
