@@ -56,3 +56,14 @@ def test_the_section_quotes_the_rule_the_answer_and_the_intervals():
     assert "delayed_300, 6 removed: difference +0.400 [" in section.text
     assert "negative_feedback under delayed_300" in section.text  # the controls fail too: the information's doing
     assert not InformationTolerance().applies(ResultSet(s.assign(regime="broadcast"), manifest={}))
+
+
+def test_the_answer_reads_plainly_when_no_setting_holds_or_cascades():
+    from colony_abm.report.analyses.information import _answer
+
+    words = ("latency", "latencies", "up to")
+    assert _answer(words, "s", {"tolerated": 30.0, "broken": 300.0}) == (
+        "every removal holds at latencies up to 30 s, and cascades first at 300 s")
+    assert _answer(words, "s", {"tolerated": None, "broken": None}) == (
+        "at no latency run does every removal hold (the mildest is already undecided or worse), "
+        "and no latency run cascades")

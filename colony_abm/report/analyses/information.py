@@ -30,6 +30,7 @@ removal, is the cause.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import matplotlib.pyplot as plt
@@ -158,11 +159,8 @@ class InformationTolerance:
             "(McNemar, from each cell's discordance); an *undecided* verdict is a lack of power, not a hold.",
         ]
         lat, rad = found["latency"], found["radius"]
-        lines.append(f"**Answer.** Negative feedback: every removal holds at latencies up to "
-                     f"{_value(lat['tolerated'], 's')}, and cascades first at "
-                     f"{_value(lat['broken'], 's', 'no latency run')}; "
-                     f"it holds at radii down to {_value(rad['tolerated'], 'm')}, and cascades first at "
-                     f"{_value(rad['broken'], 'm', 'no radius run')} (theta from the beacon).")
+        lines.append(f"**Answer.** Negative feedback: {_answer(('latency', 'latencies', 'up to'), 's', lat)}; "
+                     f"{_answer(('radius', 'radii', 'down to'), 'm', rad)} (theta from the beacon).")
         cascading = diffs[(diffs[RECRUITED] > 0) & (diffs["verdict"] == "cascades")]
         if len(cascading):
             named = ", ".join(f"{m} under {r} ({k} removed)" for m, r, k in
@@ -212,8 +210,15 @@ def _pivot(cells: pd.DataFrame) -> pd.DataFrame:
                             aggfunc="first").reset_index().rename(columns=str)
 
 
-def _value(value: float | None, unit: str, none: str = "none: not even the mildest run") -> str:
-    return none if value is None else f"{value:g} {unit}"
+def _answer(words: tuple[str, str, str], unit: str, found: Mapping[str, Any]) -> str:
+    """One clause: the mildest setting at which some removal is not a hold, and the first that cascades."""
+    one, many, towards = words
+    held = found["tolerated"]
+    text = (f"every removal holds at {many} {towards} {held:g} {unit}" if held is not None
+            else f"at no {one} run does every removal hold (the mildest is already undecided or worse)")
+    broken = found["broken"]
+    return text + (f", and cascades first at {broken:g} {unit}" if broken is not None
+                   else f", and no {one} run cascades")
 
 
 def _range(values: pd.Series) -> str:
