@@ -188,8 +188,12 @@ def _unit_cube(kind: str, d: int, count: int, root_seed: int) -> np.ndarray:
 
 
 def interval(where: str, table: Mapping[str, Any]) -> Interval:
-    """``{low = A, high = B}`` checked: finite numbers, high > low, integer ends if ``integer = true``."""
-    out: Interval = build_section(Interval, table, where + ".")
+    """``{low = A, high = B}`` built and checked (see :func:`checked_interval`)."""
+    return checked_interval(where, build_section(Interval, table, where + "."))
+
+
+def checked_interval(where: str, out: Interval) -> Interval:
+    """An interval's rules: finite numbers, high > low, integer ends if ``integer = true``."""
     for label, value in (("low", out.low), ("high", out.high)):
         limits.check_number(f"{where}.{label}", float(value))
     if not out.high > out.low:

@@ -183,22 +183,22 @@ def _build(data: Mapping[str, Any], base_dir: Path) -> Tuning:
     base = load(candidate if top.scenario.endswith(".toml") and candidate.is_file() else top.scenario)
     base = base.replace(factors.overrides(base, top.fixed)) if top.fixed else base
     base = base.replace({"recording.snapshots": [], "recording.timeseries": False})
-    parameters = _parameters(base, data.get("parameters", {}), top.parameters)
-    objective, minimize, constraints = _objective(base, data["objective"], top.objective)
+    parameters = _parameters(base, top.parameters)
+    objective, minimize, constraints = _objective(base, top.objective)
     tuning = Tuning(top.name, base, parameters, objective, minimize, constraints, top.replicates, budget,
                     top.seed, top.confirm, common=(TRIAL, ROLE, *parameters))
     _value_all(tuning)
     return tuning
 
 
-def _parameters(base: Scenario, tables: Mapping[str, Any], ranges: Mapping[str, Interval]) -> dict[str, Range]:
+def _parameters(base: Scenario, ranges: Mapping[str, Interval]) -> dict[str, Range]:
     if not ranges:
         raise ScenarioError("parameters: name at least one parameter to search, e.g. "
                             "\"mechanism.params.lambda\" = { low = 0.5, high = 8.0 }")
     out = {}
-    for name in ranges:
+    for name, given in ranges.items():
         where = f"parameters.{name}"
-        checked = design.interval(where, tables[name])
+        checked = design.checked_interval(where, given)
         out[name] = Range(checked.low, checked.high, checked.integer)
         for value in (checked.low, checked.high):
             _scenario(base, {name: value}, where)
@@ -212,20 +212,19 @@ def _scenario(base: Scenario, values: Mapping[str, Any], where: str) -> Scenario
         raise ScenarioError(f"{where}: {exc}") from None
 
 
-def _objective(base: Scenario, table: Mapping[str, Any],
-               objective: Objective) -> tuple[str, bool, tuple[Constraint, ...]]:
-    if ("minimize" in table) == ("maximize" in table):
+def _objective(base: Scenario, objective: Objective) -> tuple[str, bool, tuple[Constraint, ...]]:
+    minimize = bool(objective.minimize)  # a name not given is "" (a given one is checked below)
+    if minimize == bool(objective.maximize):
         raise ScenarioError("objective: give one of minimize = \"OUTPUT\" or maximize = \"OUTPUT\"")
-    minimize = "minimize" in table
     known = outputs.known(base)
     name = _output("objective." + ("minimize" if minimize else "maximize"),
                    objective.minimize if minimize else objective.maximize, known)
     constraints = []
-    for i, (item, bound) in enumerate(zip(table.get("constraints", []), objective.constraints, strict=True)):
+    for i, bound in enumerate(objective.constraints):
         where = f"objective.constraints[{i}]"
-        if ("at_least" in item) == ("at_most" in item):
+        at_least = not math.isnan(bound.at_least)  # a bound not given is NaN (a given one is finite)
+        if at_least == (not math.isnan(bound.at_most)):
             raise ScenarioError(f"{where}: give one of at_least = X or at_most = X")
-        at_least = "at_least" in item
         constraints.append(Constraint(_output(f"{where}.output", bound.output, known),
                                       bound.at_least if at_least else bound.at_most, at_least))
     return name, minimize, tuple(constraints)
