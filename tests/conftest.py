@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -11,11 +13,43 @@ from colony_abm import load
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.processes import SAMPLE, At
 
+CHECKOUT = pytest.StashKey[set[str] | None]()
+
 # Under CI (CI=true) hypothesis draws the same examples every run, so a submission's CI is the run
 # a developer can repeat with CI=true; elsewhere it explores new examples each time.
 settings.register_profile("ci", derandomize=True, database=None)
 if os.environ.get("CI") == "true":
     settings.load_profile("ci")
+
+
+def checkout_changes(root: Path) -> set[str] | None:
+    """``git status --porcelain`` lines of the checkout at ``root``; None outside a git checkout."""
+    if not (root / ".git").exists():
+        return None
+    try:
+        done = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=all"],
+                              capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return set(done.stdout.splitlines()) if done.returncode == 0 else None
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    session.config.stash[CHECKOUT] = checkout_changes(Path(session.config.rootpath))
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """A test run that leaves files in the checkout fails: tests write under ``tmp_path`` only."""
+    before = session.config.stash.get(CHECKOUT, None)
+    after = checkout_changes(Path(session.config.rootpath)) if before is not None else None
+    left = sorted(after - before) if after is not None and before is not None else []
+    if left:
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        lines = "\n".join(f"  {line}" for line in left[:20])
+        message = f"the tests changed the checkout (a test must write under tmp_path):\n{lines}"
+        if reporter is not None:
+            reporter.write_line(message, red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 @pytest.fixture(scope="session")

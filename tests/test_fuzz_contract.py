@@ -164,9 +164,12 @@ def check(argv_for, files: dict[str, bytes], capsys, command: str, says: str | N
 @FUZZ
 @given(entry=bad_scenario(), command=st.sampled_from(["run", "animate", "viz"]))
 def test_bad_scenario_files(entry, command, capsys):
-    out = {"run": ["--out", "o"], "animate": ["--out", "a.gif"], "viz": ["--port", "1"]}[command]
-    check(lambda root: [command, str(root / "s.toml"), *out], {"s.toml": nested(entry).encode()}, capsys,
-          f"{command} (scenario file)")
+    def argv(root: Path) -> list[str]:
+        out = {"run": ["--out", str(root / "o")], "animate": ["--out", str(root / "a.gif")],
+               "viz": ["--port", "1"]}[command]
+        return [command, str(root / "s.toml"), *out]
+
+    check(argv, {"s.toml": nested(entry).encode()}, capsys, f"{command} (scenario file)")
 
 
 @FUZZ
