@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.pyplot as plt
 import seaborn as sns
 
 from colony_abm.report.base import Context, Section
@@ -28,7 +29,11 @@ def palette(mechanisms: list[str]) -> dict[str, tuple]:
 
 
 def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
-    """The sections of the recipe whose analyses apply to ``data``."""
+    """The sections of the recipe whose analyses apply to ``data``.
+
+    Each section's figures are released by pyplot as soon as it is built (they stay whole and are
+    saved when rendered), so a long report never holds more than one section's figures open.
+    """
     from colony_abm.report.analyses import REGISTRY
 
     context = Context(options=recipe.options, palette=palette(data.mechanisms), seed=recipe.seed)
@@ -39,6 +44,8 @@ def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
         if analysis.applies(data):
             produced = analysis.run(data, context)
             produced = produced if isinstance(produced, list) else [produced]
+            for figure in (f for section in produced for f in section.figures):
+                plt.close(figure.figure)
             context.earlier[name] = produced[0]
             out.extend(produced)
     return out
