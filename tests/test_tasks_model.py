@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from colony_abm import run
+from colony_abm import load, run
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.survey import SurveyField
 from colony_abm.core.switching import GRAPH, State, build_graph, check
@@ -200,6 +200,17 @@ def test_noisy_heterogeneous_robots_decide_robot_by_robot():
     r = run("paper_two_tasks", seed=0, overrides={"observation.theta_noise": 0.05, "robots.cost_spread": 0.2,
                                                    **SHORT})
     assert (r.events["kind"] == "survey_start").sum() > 0 and (r.events["kind"] == "draft").sum() > 0
+
+
+def test_a_robots_forage_cost_is_the_forage_tasks_and_spreads_around_it():
+    dear = {"mechanism.params.tasks": [{"name": "forage", "cost": 1.3, "lambda": 5.5},
+                                       {"name": "survey", "lambda": 3.0}]}
+    model = ColonyModel(load("paper_two_tasks", overrides=dear))
+    assert np.all(model.swarm.cost == 1.3) and model.uniform
+    spread = ColonyModel(load("paper_two_tasks", overrides=dear | {"robots.cost_spread": 0.1}))
+    assert np.all(np.abs(spread.swarm.cost - 1.3) <= 0.1) and abs(spread.swarm.cost.mean() - 1.3) < 0.05
+    thresholds = ColonyModel(load("paper_two_tasks", overrides={"mechanism.name": "tasks_response_threshold"}))
+    assert np.all(thresholds.swarm.cost == 1.0)
 
 
 # ---------------------------------------------------------------- compiled

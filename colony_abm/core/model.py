@@ -51,6 +51,17 @@ IDLE, FORAGE, RETURN, REMOVED, SURVEY = (int(s) for s in State)
 _STATES = tuple(State)  # a state by its code (the codes are 0, 1, ... in order): cheaper than State(code)
 
 
+def forage_cost(mechanism) -> float:
+    """A robot's c_a when none of its own is given: the mechanism's forage cost, else 1.
+
+    A multi-task mechanism's is its first task's (the energy store is always task 0); a mechanism
+    without a cost (thresholds) leaves 1. ``robots.cost_spread`` spreads around it.
+    """
+    if hasattr(mechanism, "default_costs") and hasattr(mechanism.tasks[0], "cost"):
+        return float(mechanism.default_costs()[0])
+    return float(getattr(mechanism, "cost", 1.0))
+
+
 class ColonyModel(mesa.Model):
     """One run of the colony maintenance problem.
 
@@ -145,7 +156,7 @@ class ColonyModel(mesa.Model):
         the same for all; the generator is drawn from only when a spread is set.
         """
         s, mech, n = self.scenario, self.mechanism, self.scenario.robots.count
-        base = float(getattr(mech, "cost", 1.0))
+        base = forage_cost(mech)
         self.swarm.cost[:] = self._per_robot(s.robots.costs, base, s.robots.cost_spread)
         self.swarm.max_speed[:] = self._per_robot(s.robots.speeds, s.robots.max_speed, s.robots.speed_spread)
         self.attributes = mech.robot_values(n, self.rng)
