@@ -64,3 +64,18 @@ def test_indexed_largest_overlap_equals_the_scan_s(n, spread, seed):
     z = cloud(rng, n, spread)
     role = rng.choice(np.array([ABSENT, MOVABLE, MOVABLE, OBSTACLE], dtype=np.int8), size=n)
     assert max_overlap_indexed(z, role, 0.25) == max_overlap(z, role, 0.25)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 400), st.integers(1, 60), st.integers(0, 2**32 - 1))
+def test_a_block_s_runs_are_sorted_as_numpy_sorts_them_in_place(n, runs, seed):
+    """sort_runs sorts distinct indices given as ascending runs (a block's cells), or in any order."""
+    rng = np.random.default_rng(seed)
+    values = rng.choice(10 * n + 1, size=n, replace=False)
+    cuts = np.sort(rng.choice(n + 1, size=min(runs, n + 1), replace=False))
+    pieces = [np.sort(piece) for piece in np.split(values, cuts)]
+    for given_order in (np.concatenate(pieces), values):
+        a = np.concatenate([given_order, [-7, -8]]).astype(np.int64)  # beyond n: left alone
+        spatial.sort_runs(a, n, np.empty(n + 2, dtype=np.int64))
+        assert a[:n].tolist() == sorted(values.tolist())
+        assert a[n:].tolist() == [-7, -8]

@@ -76,6 +76,18 @@ def _dot(p: complex, q: complex) -> float:
     return p.real * q.real + p.imag * q.imag
 
 
+@njit(cache=True, inline="always")
+def _parallel(s: float, n: complex) -> bool:
+    """abs(s) <= EPS * abs(n), the hypotenuse taken only when a bound without it cannot tell.
+
+    |n.real| + |n.imag| >= abs(n), and the factor 1 + 1e-7 covers the rounding
+    of both sides: above that bound, abs(s) is surely above EPS * abs(n).
+    """
+    if abs(s) > EPS * (abs(n.real) + abs(n.imag)) * (1.0 + 1e-7):
+        return False
+    return abs(s) <= EPS * abs(n)
+
+
 @njit(cache=True)
 def solve(a, normals, rhs, m):
     """Minimise |u - a|^2 subject to normals[k] . u <= rhs[k], k < m; return (u, feasible).
@@ -104,7 +116,7 @@ def solve(a, normals, rhs, m):
         for q in range(k):
             s = _dot(normals[q], w)
             r = rhs[q] - _dot(normals[q], p0)
-            if abs(s) <= EPS * abs(normals[q]):  # parallel to line k
+            if _parallel(s, normals[q]):  # parallel to line k
                 if r < -EPS * (abs(normals[q]) * size + abs(rhs[q])):
                     return a, False
                 continue
@@ -152,11 +164,12 @@ def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m):
 
 
 @njit(cache=True)
-def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
+def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, spare):
     """The constraints on robot i (at ``p``) that can bind for |u| <= ``amag``; return their count.
 
     ``grid`` is the step's grid of the present robots (None: scan them all);
-    ``seen`` their positions now, at most ``margin`` from where the grid has them.
+    ``seen`` their positions now, at most ``margin`` from where the grid has them;
+    ``found`` and ``spare`` room for the robots of a block.
     """
     gain2 = gain * gain
     far = reach(amag, gain2, contact2, lead)
@@ -175,14 +188,14 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
                 if j != i and role[j] != ABSENT:
                     found[kept] = j
                     kept += 1
-        else:  # the block's robots near enough, then sorted (few: sorting all of them costs more)
+        else:  # the block's robots near enough, then sorted (fewer: sorting all of them costs more)
             for x in range(spatial.block(grid, grid[2][i], grid[3][i], math.ceil(cells), -1, found)):
                 j = found[x]
                 dp = seen[j] - p
                 if j != i and dp.real * dp.real + dp.imag * dp.imag <= within2:
                     found[kept] = j
                     kept += 1
-            spatial.insertion_sort(found, kept)
+            spatial.sort_runs(found, kept, spare)
         for x in range(kept):
             m = _pair(p, seen[found[x]], amag, within2, gain2, contact2, lead, normals, rhs, m)
     p2 = p.real * p.real + p.imag * p.imag
@@ -197,7 +210,7 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
 
 
 @njit(cache=True)
-def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found):
+def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, spare):
     """Robot i's filtered velocity u and abs(u); False if its problem was infeasible beyond rounding; pressed.
 
     Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
@@ -206,7 +219,7 @@ def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, norma
     wanted = abs(a)
     amag = wanted
     while True:
-        m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found)
+        m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, spare)
         shallow = _shallow(rhs, m)
         if amag == 0.0 and shallow:
             return 0.0j, 0.0, True, False
@@ -294,6 +307,7 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
     normals = np.empty(n + 1, dtype=np.complex128)
     rhs = np.empty(n + 1)
     found = np.empty(n, dtype=np.int64)
+    spare = np.empty(n, dtype=np.int64)
     seen = z if sequential else before
     if grid is not None:  # buckets holding a robot that may have moved since the previous step
         hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
@@ -316,7 +330,7 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
         u, length, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals,
-                                              rhs, found)
+                                              rhs, found, spare)
         if not feasible:
             infeasible += 1
         if length > speed[i]:

@@ -27,6 +27,8 @@ import math
 import numpy as np
 from numba import njit
 
+SMALL = 32  # the longest list sort_runs sorts by insertion
+
 
 @njit(cache=True)
 def _table_size(n: int) -> int:
@@ -115,6 +117,61 @@ def insertion_sort(a, n):
             a[m + 1] = a[m]
             m -= 1
         a[m + 1] = v
+
+
+@njit(cache=True)
+def sort_runs(a, n, spare):
+    """Sort ``a[:n]`` of distinct values in place, ``spare`` room for n more; by insertion up to SMALL values.
+
+    Past SMALL, a natural merge sort: the ascending runs that a block's cells
+    give (each cell's points come ascending) merged pairwise, pass by pass.
+    A moving robot's block in a crowd holds some 150 points in about 40 runs:
+    insertion would make about n^2 / 4 moves, the merge about n log2(runs).
+    """
+    if n <= SMALL:
+        insertion_sort(a, n)
+        return
+    src, dst = a, spare
+    passes = 0
+    while _merge_pass(src, dst, n) > 1:
+        src, dst = dst, src
+        passes += 1
+    if passes % 2 == 0:  # the sorted values are in spare
+        a[:n] = spare[:n]
+
+
+@njit(cache=True)
+def _merge_pass(src, dst, n):
+    """Merge ``src[:n]``'s ascending runs pairwise into ``dst``; return how many runs ``dst`` holds."""
+    runs = 0
+    i = 0
+    while i < n:
+        j = _run_end(src, i, n)
+        k = _run_end(src, j, n) if j < n else n
+        x, y, out = i, j, i
+        while x < j and y < k:
+            if src[x] < src[y]:
+                dst[out] = src[x]
+                x += 1
+            else:
+                dst[out] = src[y]
+                y += 1
+            out += 1
+        dst[out:out + j - x] = src[x:j]
+        out += j - x
+        dst[out:out + k - y] = src[y:k]
+        runs += 1
+        i = k
+    return runs
+
+
+@njit(cache=True, inline="always")
+def _run_end(a, i, n):
+    """The end of the ascending run that starts at ``a[i]``."""
+    j = i + 1
+    while j < n and a[j - 1] < a[j]:
+        j += 1
+    return j
 
 
 @njit(cache=True)
