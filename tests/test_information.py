@@ -56,6 +56,38 @@ def test_a_broadcast_run_has_no_belief_columns():
     assert tuple(ts.columns) == TIMESERIES_COLUMNS and model.beliefs is None
 
 
+SUMMARY_COLUMNS = tuple(f"mean_{name}" for name in BELIEF_COLUMNS + GRAPH_COLUMNS)
+
+
+def summary_of(**settings) -> tuple[dict, pd.DataFrame]:
+    model = ColonyModel("paper", seed=3, **{"human.recruitments": [], **settings})
+    model.run()
+    result = collect(model)
+    return result.summary, result.timeseries
+
+
+def test_a_run_s_summary_gives_the_time_mean_of_its_beliefs_and_graph():
+    # everyone heard: every belief is the truth and the graph is complete over the 12 robots present
+    summary, _ = summary_of(**{"information.model": "local"}, **EVERYONE)
+    assert {k: summary[k] for k in SUMMARY_COLUMNS} == dict(zip(SUMMARY_COLUMNS, [0.0, 0.0, 0.0, 0.0, 1.0, 11.0],
+                                                                strict=True))
+    # news that never arrives: every robot keeps n = 0, theta = 0.5 (no spread) while robots forage, the store fills
+    summary, ts = summary_of(**{"information.model": "delayed", "information.latency": 1e5})
+    assert not any(k.startswith("mean_graph") for k in summary)
+    assert summary["mean_belief_n_spread"] == 0.0
+    assert summary["mean_belief_theta_spread"] == pytest.approx(0.0, abs=1e-12)
+    assert summary["mean_belief_n_error"] == ts.belief_n_error.mean() < 0.0
+    assert summary["mean_belief_theta_error"] == ts.belief_theta_error.mean() > 0.0
+    # every tenth row recorded: the mean of the rows kept
+    summary, ts = summary_of(**{"information.model": "local", "information.radius": 3.0, "recording.every": 10})
+    assert len(ts) == 181 and summary["mean_graph_mean_degree"] == ts.graph_mean_degree.mean() > 0.0
+
+
+def test_a_broadcast_run_s_summary_has_no_belief_columns():
+    summary, _ = summary_of()
+    assert not any(k.startswith(("mean_belief", "mean_graph")) for k in summary)
+
+
 class Asked(NegativeFeedback):
     """The paper's rule, but not its exact class: no compiled rule, so Python is asked at each decision."""
 

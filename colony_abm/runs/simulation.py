@@ -101,7 +101,9 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     the robots the human took and ``recruited_active`` those of them that were
     foraging or returning. For recruitment i, ``recruitment{i}_time`` is the
     step at which it happened, and the ``before``/``after`` figures split the
-    run there (after includes that step).
+    run there (after includes that step). Unless the information model is
+    ``broadcast``, ``mean_<column>`` is the time-mean of each belief column
+    (``mean_belief_n_error``, ..., ``mean_graph_mean_degree``).
     """
     # NumPy on the categorical codes, not pandas row selections: a batch calls this for every run.
     kinds = events["kind"].array.codes
@@ -132,6 +134,8 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         out.update(_theory_columns(model, events, is_recruit, states))
     else:
         out.update(_task_columns(model, ts))
+    if model.beliefs is not None:  # an information model: its columns' time-means (a broadcast run has none)
+        out.update(_belief_columns(ts, model.beliefs.columns))
     out["forage_robot_seconds"] = states.robot_seconds("active", 0.0, model.t_end)
     out["effort_per_energy"] = attribution.effort_per_energy(out["robot_energy_spent"], out["energy_delivered"])
     for i, rec in enumerate(model.recruitments):
@@ -169,6 +173,15 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
             "descent_mean_active": verdict.descent_mean_active,
             "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
             "capacity_limit": int(regime.capacity_limit)}
+
+
+def _belief_columns(ts: pd.DataFrame, columns: tuple[str, ...]) -> dict[str, float]:
+    """``mean_<column>``: the time-mean over the recorded rows of each belief and graph column.
+
+    The beliefs' mean error and spread about n and theta; for ``local``, the
+    graph's components and mean degree (core.information's columns).
+    """
+    return {f"mean_{name}": _mean(ts[name].to_numpy(dtype=np.float64)) for name in columns}
 
 
 def _task_columns(model: ColonyModel, ts: pd.DataFrame) -> dict[str, Any]:
