@@ -67,15 +67,34 @@ def test_indexed_largest_overlap_equals_the_scan_s(n, spread, seed):
 
 
 @settings(max_examples=80, deadline=None)
-@given(st.integers(0, 400), st.integers(1, 60), st.integers(0, 2**32 - 1))
-def test_a_block_s_runs_are_sorted_as_numpy_sorts_them_in_place(n, runs, seed):
-    """sort_runs sorts distinct indices given as ascending runs (a block's cells), or in any order."""
-    rng = np.random.default_rng(seed)
-    values = rng.choice(10 * n + 1, size=n, replace=False)
-    cuts = np.sort(rng.choice(n + 1, size=min(runs, n + 1), replace=False))
-    pieces = [np.sort(piece) for piece in np.split(values, cuts)]
-    for given_order in (np.concatenate(pieces), values):
-        a = np.concatenate([given_order, [-7, -8]]).astype(np.int64)  # beyond n: left alone
-        spatial.sort_runs(a, n, np.empty(n + 2, dtype=np.int64))
-        assert a[:n].tolist() == sorted(values.tolist())
-        assert a[n:].tolist() == [-7, -8]
+@given(points, st.integers(0, 6), st.floats(0.0, 1.0))
+def test_the_points_within_reach_of_a_block_come_ascending_as_a_scan_finds_them(case, k, moved):
+    """``within``: the block's points (their grid cells) whose current place is within reach, few or many."""
+    rng, n, spread, cell = case
+    z = cloud(rng, n, spread)
+    include = rng.random(n) < 0.9
+    grid = spatial.build(z, include, cell)
+    seen = z + moved * cell * (rng.random(n) - 0.5)  # where the points are now (the grid has them at z)
+    out, marks = np.empty(n, dtype=np.int64), np.zeros((n + 63) // 64, dtype=np.uint64)
+    cx, cy = np.floor(z.real / cell).astype(int), np.floor(z.imag / cell).astype(int)
+    for i in rng.choice(n, size=min(n, 10), replace=False):
+        reach = cell * (k + 1) * rng.random()
+        count = spatial.within(grid, cx[i], cy[i], k, seen[i], reach * reach, seen, i, out, marks)
+        expected = [j for j in range(n) if j != i and include[j] and abs(cx[j] - cx[i]) <= k
+                    and abs(cy[j] - cy[i]) <= k and squared(seen[j] - seen[i]) <= reach * reach]
+        assert out[:count].tolist() == expected
+        assert not marks.any()  # cleared for the next call
+
+
+def squared(d: complex) -> float:
+    return d.real * d.real + d.imag * d.imag
+
+
+def test_a_crowded_block_s_points_come_ascending_from_the_bitmap():
+    rng = np.random.default_rng(7)
+    z = 5.0 * (rng.random(1000) + 1j * rng.random(1000))  # 40 points a unit cell
+    grid = spatial.build(z, np.ones(1000, dtype=bool), 1.0)
+    out, marks = np.empty(1000, dtype=np.int64), np.zeros(16, dtype=np.uint64)
+    count = spatial.within(grid, 2, 2, 3, z[0], 4.0, z, 0, out, marks)
+    expected = [j for j in range(1, 1000) if squared(z[j] - z[0]) <= 4.0]
+    assert count > spatial.SMALL and out[:count].tolist() == expected and not marks.any()

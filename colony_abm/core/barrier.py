@@ -164,12 +164,12 @@ def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m):
 
 
 @njit(cache=True)
-def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, spare):
+def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks):
     """The constraints on robot i (at ``p``) that can bind for |u| <= ``amag``; return their count.
 
     ``grid`` is the step's grid of the present robots (None: scan them all);
     ``seen`` their positions now, at most ``margin`` from where the grid has them;
-    ``found`` and ``spare`` room for the robots of a block.
+    ``found`` room for the robots of a block, ``marks`` a zeroed bitmap of them (spatial.within).
     """
     gain2 = gain * gain
     far = reach(amag, gain2, contact2, lead)
@@ -189,13 +189,7 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
                     found[kept] = j
                     kept += 1
         else:  # the block's robots near enough, then sorted (fewer: sorting all of them costs more)
-            for x in range(spatial.block(grid, grid[2][i], grid[3][i], math.ceil(cells), -1, found)):
-                j = found[x]
-                dp = seen[j] - p
-                if j != i and dp.real * dp.real + dp.imag * dp.imag <= within2:
-                    found[kept] = j
-                    kept += 1
-            spatial.sort_runs(found, kept, spare)
+            kept = spatial.within(grid, grid[2][i], grid[3][i], math.ceil(cells), p, within2, seen, i, found, marks)
         for x in range(kept):
             m = _pair(p, seen[found[x]], amag, within2, gain2, contact2, lead, normals, rhs, m)
     p2 = p.real * p.real + p.imag * p.imag
@@ -210,7 +204,7 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
 
 
 @njit(cache=True)
-def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, spare):
+def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks):
     """Robot i's filtered velocity u and abs(u); False if its problem was infeasible beyond rounding; pressed.
 
     Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
@@ -219,7 +213,7 @@ def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, norma
     wanted = abs(a)
     amag = wanted
     while True:
-        m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, spare)
+        m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks)
         shallow = _shallow(rhs, m)
         if amag == 0.0 and shallow:
             return 0.0j, 0.0, True, False
@@ -307,7 +301,7 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
     normals = np.empty(n + 1, dtype=np.complex128)
     rhs = np.empty(n + 1)
     found = np.empty(n, dtype=np.int64)
-    spare = np.empty(n, dtype=np.int64)
+    marks = np.zeros((n + 63) // 64, dtype=np.uint64)  # spatial.within's bitmap
     seen = z if sequential else before
     if grid is not None:  # buckets holding a robot that may have moved since the previous step
         hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
@@ -330,7 +324,7 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
         u, length, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals,
-                                              rhs, found, spare)
+                                              rhs, found, marks)
         if not feasible:
             infeasible += 1
         if length > speed[i]:

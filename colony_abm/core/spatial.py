@@ -26,8 +26,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros  # LLVM's cttz, for a bitmap's set bits
 
-SMALL = 32  # the longest list sort_runs sorts by insertion
+SMALL = 32  # the most points within() sorts by insertion
 
 
 @njit(cache=True)
@@ -120,58 +121,46 @@ def insertion_sort(a, n):
 
 
 @njit(cache=True)
-def sort_runs(a, n, spare):
-    """Sort ``a[:n]`` of distinct values in place, ``spare`` room for n more; by insertion up to SMALL values.
+def within(grid, px, py, k, p, reach2, seen, skip, out, marks):
+    """Write into ``out`` the points j != ``skip`` of the (2k + 1)^2 cells around cell (px, py) within reach, ascending.
 
-    Past SMALL, a natural merge sort: the ascending runs that a block's cells
-    give (each cell's points come ascending) merged pairwise, pass by pass.
-    A moving robot's block in a crowd holds some 150 points in about 40 runs:
-    insertion would make about n^2 / 4 moves, the merge about n log2(runs).
+    Within reach: |seen[j] - p|^2 <= ``reach2``. Returns how many were
+    written. ``out`` needs room for every point; ``marks`` is a bitmap of
+    (points + 63) // 64 words, zero on entry and again on return. Up to
+    SMALL points are sorted by insertion; more (a moving robot's block in a
+    crowd holds some 150, where insertion would make about n^2 / 4 moves)
+    are read back in order from their bits.
     """
-    if n <= SMALL:
-        insertion_sort(a, n)
-        return
-    src, dst = a, spare
-    passes = 0
-    while _merge_pass(src, dst, n) > 1:
-        src, dst = dst, src
-        passes += 1
-    if passes % 2 == 0:  # the sorted values are in spare
-        a[:n] = spare[:n]
-
-
-@njit(cache=True)
-def _merge_pass(src, dst, n):
-    """Merge ``src[:n]``'s ascending runs pairwise into ``dst``; return how many runs ``dst`` holds."""
-    runs = 0
-    i = 0
-    while i < n:
-        j = _run_end(src, i, n)
-        k = _run_end(src, j, n) if j < n else n
-        x, y, out = i, j, i
-        while x < j and y < k:
-            if src[x] < src[y]:
-                dst[out] = src[x]
-                x += 1
-            else:
-                dst[out] = src[y]
-                y += 1
-            out += 1
-        dst[out:out + j - x] = src[x:j]
-        out += j - x
-        dst[out:out + k - y] = src[y:k]
-        runs += 1
-        i = k
-    return runs
-
-
-@njit(cache=True, inline="always")
-def _run_end(a, i, n):
-    """The end of the ascending run that starts at ``a[i]``."""
-    j = i + 1
-    while j < n and a[j - 1] < a[j]:
-        j += 1
-    return j
+    start, items, cx, cy, _ = grid
+    mask = start.size - 2
+    count, low, high = 0, marks.size, -1
+    for qx in range(px - k, px + k + 1):
+        for qy in range(py - k, py + k + 1):
+            b = bucket(qx, qy, mask)
+            for m in range(start[b], start[b + 1]):
+                j = items[m]
+                if j != skip and cx[j] == qx and cy[j] == qy:
+                    dp = seen[j] - p
+                    if dp.real * dp.real + dp.imag * dp.imag <= reach2:
+                        out[count] = j
+                        count += 1
+                        word = j >> 6
+                        marks[word] |= np.uint64(1) << np.uint64(j & 63)
+                        low, high = min(low, word), max(high, word)
+    if count <= SMALL:
+        for x in range(count):
+            marks[out[x] >> 6] = 0
+        insertion_sort(out, count)
+        return count
+    written = 0
+    for word in range(low, high + 1):
+        bits = marks[word]
+        marks[word] = 0
+        while bits:
+            out[written] = (word << 6) + np.int64(trailing_zeros(bits))
+            written += 1
+            bits &= bits - np.uint64(1)
+    return count
 
 
 @njit(cache=True)
