@@ -120,9 +120,12 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                     return s, DECIDE
             elif mode == BELIEF_RULE:
                 known_n, known_theta = brows[beliefs.N], brows[beliefs.THETA]
+                last_n, last_theta, chance = math.nan, math.nan, 0.0
                 for i in range(n):
                     if status[i] == IDLE:
-                        chance = compiled.probability(code, params, known_n[i], known_theta[i], idle + active)
+                        if known_n[i] != last_n or known_theta[i] != last_theta:  # else the last robot's chance
+                            last_n, last_theta = known_n[i], known_theta[i]
+                            chance = compiled.probability(code, params, last_n, last_theta, idle + active)
                         brows[beliefs.SCRATCH, i] = chance
                         if decision_u[i] < chance:
                             drafted[i] = True
