@@ -5,7 +5,10 @@ resident memory (VmHWM) is its own. A timed run builds ``paper@N``
 (:mod:`colony_abm.config.scaling`), runs it over a fixed simulated time and turns the
 records into DataFrames; the compiled kernels are warmed up first, and the
 summary's capacity limit (simulated once per world and process, see
-colony_abm.theory.regimes.capacity) is computed before the clock starts. Each size is
+colony_abm.theory.regimes.capacity) is computed before the clock starts. The
+summary's regime (colony_abm.theory.regimes.regime_for, once per scenario and
+mechanism) is timed with the run: ``collect_seconds`` in the JSON records is
+the summary's share (at N = 100 most of the time: docs/performance.md). Each size is
 timed ``--repeats`` times (seeds 0, 1, ...) and the median is reported; the ratio
 column is the median cost per robot-step over that of the smallest size.
 
@@ -123,6 +126,7 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
         _watch_invariants(model, checks)
     t0 = time.perf_counter()
     model.run()
+    t1 = time.perf_counter()
     result = collect(model)
     seconds = time.perf_counter() - t0
     steps = round(model.t_end / model.dt)
@@ -132,6 +136,7 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
         "us_per_robot_step": seconds / (n * steps) * 1e6, "peak_rss_mb": peak_rss_mb(),
         "events": len(result.events), "deliveries": result.summary["deliveries"],
         "unresolved_steps": model.unresolved_steps, "capacity_seconds": capacity_seconds,
+        "collect_seconds": seconds - (t1 - t0),
     }
     if checked:
         limit = sc.arena.radius - sc.robots.radius
