@@ -64,3 +64,37 @@ def test_indexed_largest_overlap_equals_the_scan_s(n, spread, seed):
     z = cloud(rng, n, spread)
     role = rng.choice(np.array([ABSENT, MOVABLE, MOVABLE, OBSTACLE], dtype=np.int8), size=n)
     assert max_overlap_indexed(z, role, 0.25) == max_overlap(z, role, 0.25)
+
+
+@settings(max_examples=80, deadline=None)
+@given(points, st.integers(0, 6), st.floats(0.0, 1.0))
+def test_the_points_within_reach_of_a_block_come_ascending_as_a_scan_finds_them(case, k, moved):
+    """``within``: the block's points (their grid cells) whose current place is within reach, few or many."""
+    rng, n, spread, cell = case
+    z = cloud(rng, n, spread)
+    include = rng.random(n) < 0.9
+    grid = spatial.build(z, include, cell)
+    seen = z + moved * cell * (rng.random(n) - 0.5)  # where the points are now (the grid has them at z)
+    out, marks = np.empty(n, dtype=np.int64), np.zeros((n + 63) // 64, dtype=np.uint64)
+    cx, cy = np.floor(z.real / cell).astype(int), np.floor(z.imag / cell).astype(int)
+    for i in rng.choice(n, size=min(n, 10), replace=False):
+        reach = cell * (k + 1) * rng.random()
+        count = spatial.within(grid, cx[i], cy[i], k, seen[i], reach * reach, seen, i, out, marks)
+        expected = [j for j in range(n) if j != i and include[j] and abs(cx[j] - cx[i]) <= k
+                    and abs(cy[j] - cy[i]) <= k and squared(seen[j] - seen[i]) <= reach * reach]
+        assert out[:count].tolist() == expected
+        assert not marks.any()  # cleared for the next call
+
+
+def squared(d: complex) -> float:
+    return d.real * d.real + d.imag * d.imag
+
+
+def test_a_crowded_block_s_points_come_ascending_from_the_bitmap():
+    rng = np.random.default_rng(7)
+    z = 5.0 * (rng.random(1000) + 1j * rng.random(1000))  # 40 points a unit cell
+    grid = spatial.build(z, np.ones(1000, dtype=bool), 1.0)
+    out, marks = np.empty(1000, dtype=np.int64), np.zeros(16, dtype=np.uint64)
+    count = spatial.within(grid, 2, 2, 3, z[0], 4.0, z, 0, out, marks)
+    expected = [j for j in range(1, 1000) if squared(z[j] - z[0]) <= 4.0]
+    assert count > spatial.SMALL and out[:count].tolist() == expected and not marks.any()

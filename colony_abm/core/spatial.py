@@ -26,6 +26,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros  # LLVM's cttz, for a bitmap's set bits
+
+SMALL = 32  # the most points within() sorts by insertion
 
 
 @njit(cache=True)
@@ -115,6 +118,49 @@ def insertion_sort(a, n):
             a[m + 1] = a[m]
             m -= 1
         a[m + 1] = v
+
+
+@njit(cache=True)
+def within(grid, px, py, k, p, reach2, seen, skip, out, marks):
+    """Write into ``out`` the points j != ``skip`` of the (2k + 1)^2 cells around cell (px, py) within reach, ascending.
+
+    Within reach: |seen[j] - p|^2 <= ``reach2``. Returns how many were
+    written. ``out`` needs room for every point; ``marks`` is a bitmap of
+    (points + 63) // 64 words, zero on entry and again on return. Up to
+    SMALL points are sorted by insertion; more (a moving robot's block in a
+    crowd holds some 150, where insertion would make about n^2 / 4 moves)
+    are read back in order from their bits.
+    """
+    start, items, cx, cy, _ = grid
+    mask = start.size - 2
+    count, low, high = 0, marks.size, -1
+    for qx in range(px - k, px + k + 1):
+        for qy in range(py - k, py + k + 1):
+            b = bucket(qx, qy, mask)
+            for m in range(start[b], start[b + 1]):
+                j = items[m]
+                if j != skip and cx[j] == qx and cy[j] == qy:
+                    dp = seen[j] - p
+                    if dp.real * dp.real + dp.imag * dp.imag <= reach2:
+                        out[count] = j
+                        count += 1
+                        word = j >> 6
+                        marks[word] |= np.uint64(1) << np.uint64(j & 63)
+                        low, high = min(low, word), max(high, word)
+    if count <= SMALL:
+        for x in range(count):
+            marks[out[x] >> 6] = 0
+        insertion_sort(out, count)
+        return count
+    written = 0
+    for word in range(low, high + 1):
+        bits = marks[word]
+        marks[word] = 0
+        while bits:
+            out[written] = (word << 6) + np.int64(trailing_zeros(bits))
+            written += 1
+            bits &= bits - np.uint64(1)
+    return count
 
 
 @njit(cache=True)
