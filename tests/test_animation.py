@@ -117,3 +117,41 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, args, f
     err = capsys.readouterr().err
     assert err.startswith("colony-abm: error: ") and field in err and err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_two_task_frame_plots_each_task_and_its_overlay_names_them(paper):
+    # issue 16: the energy, then each task's robots against its equilibrium and its signal
+    from matplotlib.figure import Figure
+
+    from colony_abm import load
+    from colony_abm.runs import figures
+
+    two = load("paper_two_tasks").replace({"time.horizon": 200.0, "time.steps": 201, "human.recruitments": []})
+    model = ColonyModel(two, seed=1)
+    snaps = record(model, np.array([100, 200]))
+    ts = model.recorder.frame()
+    frame = Figure()
+    axes = animation._layout(frame, 3)
+    for snap in snaps:  # a second frame replaces the first one's signal axes, it does not stack them
+        animation.draw_frame(axes, snap, ts, [], two)
+    assert len(frame.axes) == 4 + 2
+    so_far = ts[ts["t"] <= snaps[-1].t + 1e-9]
+    alone = Figure().subplots(1, 4)
+    figures.draw_arena(alone[0], snaps[-1], two)
+    figures.draw_energy(alone[1], so_far, [])
+    twins = [figures.draw_task(ax, so_far, task, []) for ax, task in zip(alone[2:], ("forage", "survey"), strict=True)]
+    for shown, drawn_alone in zip(frame.axes, [*alone, *twins], strict=True):
+        assert drawn(shown) == drawn(drawn_alone) and drawn(shown)
+    last = animation.overlay(so_far, two).splitlines()[-1]
+    row = so_far.iloc[-1]
+    assert last == (f"{int(row['n_present'])} present: forage {int(row['n_task_forage'])} "
+                    f"(n* {row['n_star_forage']:.1f}), survey {int(row['n_task_survey'])} "
+                    f"(n* {row['n_star_survey']:.1f})")
+
+
+def test_a_two_task_animation_is_written(tmp_path):
+    out = tmp_path / "two.gif"
+    assert main(["animate", "paper_two_tasks", "--set", "time.horizon=60", "--set", "time.steps=61",
+                 "--out", str(out), "--frames", "3", "--dpi", "30"]) == 0
+    with Image.open(out) as gif:
+        assert gif.n_frames == 3 and gif.size == (360, 180)

@@ -225,6 +225,56 @@ def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
     _quiet(tmp_path / "server.log")
 
 
+def _purple(rgb: np.ndarray) -> int:
+    """Pixels of the survey's purple (figures.STATE_COLOURS[SURVEY]), alone or blended with white."""
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return int(np.count_nonzero((r - g > 15) & (b - g > 25) & (b >= r)))
+
+
+def test_a_two_task_page_shows_both_tasks_and_a_one_task_page_none(tmp_path):
+    # issue 16: surveyors and the survey's cells in purple, each task's robots, n* and signal in words and plots
+    sync_playwright = _require_browser()
+    shot = tmp_path / "timed_out.png"
+    seen = {}
+    for name in ("paper_two_tasks", "paper"):
+        folder = tmp_path / name
+        folder.mkdir()
+        with _serving(folder, name, "--set", "human.recruitments=[]") as url, sync_playwright() as p:
+            browser = p.chromium.launch_persistent_context(
+                str(folder / "profile"), executable_path=str(CHROMIUM), headless=True,
+                args=CHROMIUM_ARGS, viewport=VIEWPORT)
+            try:
+                page = browser.new_page()
+                page.goto(url)
+                page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
+                page.get_by_role("button", name="▶").click()
+                _wait_until(page, lambda shown=page: _time(shown) >= 120.0, 300, "the clock to pass t = 120 s",
+                            shot)
+                _stop_playing(page, shot)
+                time.sleep(1.0)  # the last picture
+                lines = page.locator(".colony-status").all_inner_texts()
+                arena = _pixels(page.locator(".colony-arena img").screenshot())
+                plots = _pixels(page.locator(".colony-plots img").screenshot())
+                if name == "paper_two_tasks":
+                    page.locator(".colony-status").first.scroll_into_view_if_needed()
+                    page.screenshot(path=str(tmp_path / "viz_two_tasks.png"))
+            finally:
+                browser.close()
+        _quiet(folder / "server.log")
+        seen[name] = (lines, _purple(arena), _purple(plots), plots.shape[0] / plots.shape[1])
+    lines, arena, plots, aspect = seen["paper_two_tasks"]
+    tasks = [line for line in lines if line.startswith("task ")]
+    assert [line.split(":")[0] for line in tasks] == ["task forage", "task survey"], lines
+    assert re.search(r"task survey: robots \d+, n\* = [\d.]+, θ = [\d.]+ \(mean coverage [\d.]+\)", tasks[1])
+    assert arena > 20 and plots > 200, (arena, plots)  # surveyors and cells; the survey's n* and robots
+    one_lines, one_arena, one_plots, one_aspect = seen["paper"]
+    assert not [line for line in one_lines if line.startswith(("task ", "idle:"))]
+    assert [line for line in one_lines if line.startswith("active: ")], one_lines
+    assert one_arena == 0 and one_plots == 0
+    assert aspect > 1.3 * one_aspect  # three panels (energy, forage, survey) against two
+    _keep(tmp_path / "viz_two_tasks.png")
+
+
 def _arena_shot(tmp_path: Path, name: str, *settings: str) -> np.ndarray:
     """The arena's picture at t = 0 as `colony-abm viz paper --set SETTINGS...` serves it."""
     sync_playwright = _require_browser()

@@ -6,11 +6,14 @@ drive a :class:`ViewedColony`; our cards show the colony and recruit now.
 
 from __future__ import annotations
 
+import re
+
 import ipyvuetify as v
 import ipywidgets
 import pytest
 import solara
 from drawing import drawn
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 
 from colony_abm.errors import ScenarioError
@@ -254,3 +257,103 @@ def test_the_arena_draws_the_communication_graph_of_a_local_model(paper):
     assert broadcast.view()[0].links is None
     assert not [c for c in page.arena_figure(broadcast).axes[0].collections
                 if str(c.get_label()).startswith("communication")]
+
+
+# ---------------------------------------------------------------- a colony of several tasks (issue 16)
+
+
+@pytest.fixture(scope="module")
+def two_tasks():
+    """The paper colony with a survey over 300 s, dt = 1 s, nobody recruited."""
+    from colony_abm import load
+
+    return load("paper_two_tasks").replace({"time.horizon": 300.0, "time.steps": 301, "human.recruitments": []})
+
+
+@pytest.fixture
+def rendered_two(two_tasks):
+    @solara.component
+    def App():
+        with solara.AppLayout():
+            ColonyPage(two_tasks)
+
+    _, rc = solara.render(App(), handle_error=False)
+    yield rc
+    rc.close()
+
+
+def test_a_two_task_page_shows_every_task_s_robots_equilibrium_and_signal(rendered_two):
+    assert line(rendered_two, "mechanism") == ("mechanism: tasks_negative_feedback (forage: cost=1, kappa=0.25, "
+                                               "lambda=5.5; survey: cost=1, kappa=0.25, lambda=3)")
+    for _ in range(10):
+        click(rendered_two, "Step")
+    assert line(rendered_two, "t =") == "t = 20.0 s of 300 s"
+    forage, survey = line(rendered_two, "task forage"), line(rendered_two, "task survey")
+    assert re.fullmatch(r"task forage: robots \d+ \(Forage \d+, Return \d+\), n\* = \d+\.\d\d, θ = 0\.\d{3}", forage)
+    assert re.fullmatch(r"task survey: robots \d+, n\* = \d+\.\d\d, θ = 0\.\d{3} \(mean coverage 0\.\d\d\)", survey)
+    assert line(rendered_two, "idle").startswith("idle: ")
+    assert not [s for s in status(rendered_two) if s.startswith("active")]
+    assert len(rendered_two.find(ipywidgets.Image)) == 2  # the arena; energy and the tasks' plots
+
+
+def test_a_two_task_page_offers_the_multi_task_mechanisms_and_each_task_s_parameters(rendered_two):
+    select = rendered_two.find(v.Select, label="mechanism").widget
+    assert select.items == registry.task_names() and select.v_model == "tasks_negative_feedback"
+    sliders = {s.widget.label for s in rendered_two.find(v.Slider)}
+    assert {"forage.lambda = 5.5", "survey.lambda = 3", "survey.cost = 1", "forage.kappa = 0.25"} <= sliders
+    slider(rendered_two, "survey.lambda").v_model = 6.0
+    click(rendered_two, "Reset")
+    click(rendered_two, "Step")
+    assert "survey: cost=1, kappa=0.25, lambda=6)" in line(rendered_two, "mechanism")
+    select.v_model = "tasks_centralised"
+    assert {"epoch = 5", "survey.lambda = 3"} <= {s.widget.label for s in rendered_two.find(v.Slider)}
+    click(rendered_two, "Reset")
+    click(rendered_two, "Step")
+    assert line(rendered_two, "mechanism") == ("mechanism: tasks_centralised (epoch=5, time_limit=10; forage: cost=1, "
+                                               "kappa=0.25, lambda=5.5; survey: cost=1, kappa=0.25, lambda=3)")
+
+
+def test_a_two_task_page_draws_what_the_task_figures_draw(two_tasks):
+    model = ViewedColony(two_tasks, seed=2)
+    for _ in range(120):
+        model.step()
+    snap, ts, recruits = model.view()
+    alone = Figure().subplots(1, 4)
+    figures.draw_arena(alone[0], snap, model.scenario)
+    figures.draw_energy(alone[1], ts, recruits)
+    twins = [figures.draw_task(ax, ts, task, recruits)
+             for ax, task in zip(alone[2:], ("forage", "survey"), strict=True)]
+    arena, = page.arena_figure(model).axes
+    shown = page.plots_figure(model).axes  # energy, forage, survey, then the two signals' twins
+    assert len(shown) == 5
+    for ax, drawn_alone in zip([arena, *shown], [*alone, *twins], strict=True):
+        assert drawn(ax) == drawn(drawn_alone) and drawn(ax)
+    purple = to_rgb(figures.STATE_COLOURS[figures.State.SURVEY])
+    faces = [tuple(face[:3]) for c in arena.collections for face in c.get_facecolor()]
+    assert faces.count(purple) >= 1 + int(ts["n_survey"].iloc[-1])  # the cells, shaded, and each surveyor
+    labels = [shown[k].get_legend().get_texts() for k in (1, 2)]
+    assert [t.get_text() for t in labels[1]] == ["equilibrium n*_survey", "robots on survey", "θ_survey"]
+    assert [t.get_text() for t in labels[0]] == ["equilibrium n*_forage", "robots on forage", "θ_forage"]
+
+
+def test_a_one_task_colony_s_controls_are_the_single_task_mechanisms(paper):
+    choices = Choices.of(paper)
+    assert choices.mechanisms == registry.names() and choices.tasks == ("forage",)
+    assert figures.time_panels(["forage"]) == [figures.draw_energy, figures.draw_robots]
+
+
+def test_task_values_fold_into_the_mechanism_s_task_list(two_tasks):
+    from colony_abm.viz.controls import nested, task_parameters
+
+    given = {"tasks": [{"name": "forage", "lambda": 5.5}, {"name": "survey", "lambda": 3.0, "cost": 0.9}]}
+    assert nested({**given, "survey.lambda": 4.0, "epoch": 2.0}, ["forage", "survey"]) == {
+        "epoch": 2.0, "tasks": [{"name": "forage", "lambda": 5.5},
+                                {"name": "survey", "lambda": 4.0, "cost": 0.9}]}
+    assert nested({}, ["forage", "survey"]) == {}  # the mechanism's defaults stand
+    assert task_parameters("tasks_response_threshold") == {
+        "forage.low": 0.3, "forage.high": 0.7, "forage.shift": 0.0,
+        "survey.low": 0.2, "survey.high": 0.6, "survey.shift": 0.0}
+    model = ViewedColony(two_tasks, mechanism="tasks_negative_feedback",
+                         **{"tasks_negative_feedback.survey.lambda": 4.0})
+    assert model.scenario.mechanism.params["tasks"][1] == {"name": "survey", "cost": 1.0, "kappa": 0.25,
+                                                          "lambda": 4.0}

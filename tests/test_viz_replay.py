@@ -140,3 +140,23 @@ def test_the_plots_mark_the_recruitment_and_the_failure_with_its_cause(store):
         assert f"failure at {stored.failure_time:.2f} s (coordination)" in labels
         assert "recruitment" in labels  # drawn from the start, before the replay reaches it
     assert energy.get_xlim()[1] == pytest.approx(1.05 * stored.failure_time)
+
+
+def test_a_stored_two_task_run_replays_with_every_task_plotted(tmp_path):
+    # issue 16: a batch of a colony of several tasks replays in the same views, each task's panel marked
+    from colony_abm.batch import execute
+
+    spec = {"name": "two-task-replay", "scenario": "paper_two_tasks", "seed": 5, "replicates": 1,
+            "set": {"time.horizon": 400.0, "time.steps": 401, "recruit.time": 100.0},
+            "factors": {"mechanism": ["tasks_negative_feedback", "tasks_positive_feedback"]},
+            "output": {"timeseries": "decimated", "every": 5}}
+    two = execute(spec, tmp_path / "two", executor="serial", show_progress=False).store
+    for index in two.summary()["run"]:
+        stored = replay.find(two, int(index))
+        assert Check.of(stored).differences == ()
+        model, _ = model_at(stored, 150.0)
+        _, forage, survey, *signals = plots_figure(model, marks_of(stored)).axes
+        assert len(signals) == 2 and "task survey" in survey.get_title().lower()
+        for ax in (forage, survey):
+            labels = ax.get_legend().get_texts()
+            assert "recruitment" in [t.get_text() for t in labels]

@@ -9,8 +9,9 @@ backend is chosen here, nothing global is touched, nothing needs closing.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import networkx as nx
 import numpy as np
@@ -136,8 +137,11 @@ def draw_robots(ax: Axes, ts: pd.DataFrame, recruit_times: list[float]) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
-def draw_task(ax: Axes, ts: pd.DataFrame, task: str, recruit_times: list[float]) -> None:
-    """One task of a colony of several: its robots against its equilibrium n*_k, and its signal theta_k."""
+def draw_task(ax: Axes, ts: pd.DataFrame, task: str, recruit_times: list[float]) -> Axes:
+    """One task of a colony of several: its robots against its equilibrium n*_k, and its signal theta_k.
+
+    Returns the twin axes of the signal.
+    """
     colour = TASK_COLOURS.get(task, "black")
     ax.fill_between(ts["t"], 0, ts[f"n_star_{task}"], color=colour, alpha=0.25, step="post",
                     label=f"equilibrium n*_{task}")
@@ -149,9 +153,39 @@ def draw_task(ax: Axes, ts: pd.DataFrame, task: str, recruit_times: list[float])
     signal.plot(ts["t"], ts[f"theta_{task}"], color="black", lw=0.9, ls="--", label=f"θ_{task}")
     signal.set_ylabel(f"θ_{task}")
     ax.set_title(f"Task {task}: robots against the equilibrium, and its signal")
-    handles, labels = ax.get_legend_handles_labels()
-    more, extra = signal.get_legend_handles_labels()
-    ax.legend(handles + more, labels + extra, loc="upper left", fontsize=8)
+    combined_legend((ax, signal), loc="upper left", fontsize=8)
+    return signal
+
+
+def combined_legend(axes: Sequence[Axes], *, loc: Literal["upper left", "upper right"], fontsize: float) -> None:
+    """One legend on ``axes[0]`` for the lines of all of ``axes`` (a plot and its twin)."""
+    handles: list = []
+    labels: list[str] = []
+    for ax in axes:
+        more, extra = ax.get_legend_handles_labels()
+        handles += more
+        labels += extra
+    axes[0].legend(handles, labels, loc=loc, fontsize=fontsize)
+
+
+TimePanel = Callable[[Axes, pd.DataFrame, list[float]], Axes | None]
+
+
+def time_panels(tasks: Sequence[str]) -> list[TimePanel]:
+    """A view's plots over time: energy, then the robots (one task) or each task (several; each returns its twin).
+
+    A colony of one task gets today's pair (``draw_energy``, ``draw_robots``);
+    one of several gets ``draw_energy`` and ``draw_task`` for every task, in order.
+    """
+    if len(tasks) <= 1:
+        return [draw_energy, draw_robots]
+    return [draw_energy, *(_task_panel(task) for task in tasks)]
+
+
+def _task_panel(task: str) -> TimePanel:
+    def panel(ax: Axes, ts: pd.DataFrame, recruit_times: list[float]) -> Axes:
+        return draw_task(ax, ts, task, recruit_times)
+    return panel
 
 
 _DIAGRAM_POS = {State.IDLE: (-1.5, -0.1), State.FORAGE: (1.5, 0.6), State.RETURN: (1.5, -1.3),

@@ -10,7 +10,7 @@ goes through Pillow (it comes with matplotlib), MP4 through ffmpeg.
 from __future__ import annotations
 
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,7 @@ from colony_abm.config import Scenario
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.recording import Snapshot
 from colony_abm.errors import ColonyError
-from colony_abm.runs.figures import draw_arena, draw_energy, draw_robots
+from colony_abm.runs.figures import combined_legend, draw_arena, time_panels
 
 FORMATS = (".gif", ".mp4")
 FIGSIZE = (12.0, 6.0)
@@ -76,7 +76,7 @@ def render(scenario: Scenario, out: str | Path, *, seed: int = 0, frames: int = 
     ts = model.recorder.frame()
     recruits = sorted({row.t for row in model.log.rows if row.kind == "recruit"})
     fig = Figure(figsize=FIGSIZE, dpi=dpi)
-    axes = _layout(fig)
+    axes = _layout(fig, len(time_panels(scenario.tasks.names)))
     writer = _writer(out, fps)
     with writer.saving(fig, str(out), dpi):
         for snap in snaps:
@@ -87,16 +87,17 @@ def render(scenario: Scenario, out: str | Path, *, seed: int = 0, frames: int = 
     return out
 
 
-def _layout(fig: Figure) -> tuple[Axes, Axes, Axes]:
-    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.15), left=0.06, right=0.98, bottom=0.09,
-                            top=0.94, wspace=0.18, hspace=0.32)
-    return fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+def _layout(fig: Figure, panels: int = 2) -> tuple[Axes, ...]:
+    """The arena on the left, the ``panels`` time plots stacked on the right."""
+    grid = fig.add_gridspec(panels, 2, width_ratios=(1.0, 1.15), left=0.06, right=0.98 if panels == 2 else 0.94,
+                            bottom=0.09, top=0.94, wspace=0.18, hspace=0.32 if panels == 2 else 0.45)
+    return (fig.add_subplot(grid[:, 0]), *(fig.add_subplot(grid[i, 1]) for i in range(panels)))
 
 
-def draw_frame(axes: tuple[Axes, Axes, Axes], snap: Snapshot, ts: pd.DataFrame, recruits: list[float],
+def draw_frame(axes: Sequence[Axes], snap: Snapshot, ts: pd.DataFrame, recruits: list[float],
                scenario: Scenario) -> None:
-    """One frame: the arena at ``snap`` with the overlay, and the plots up to its time."""
-    arena, energy, robots = axes
+    """One frame: the arena at ``snap`` with the overlay, and the plots (``figures.time_panels``) up to its time."""
+    arena, energy, *rest = axes
     draw_arena(arena, snap, scenario, title=f"{scenario.name}: t = {snap.t:.0f} s")
     so_far = ts[ts["t"] <= snap.t + 1e-9]
     arena.text(0.02, 0.98, overlay(so_far, scenario), transform=arena.transAxes, va="top", ha="left",
@@ -104,24 +105,36 @@ def draw_frame(axes: tuple[Axes, Axes, Axes], snap: Snapshot, ts: pd.DataFrame, 
                bbox={"boxstyle": "round,pad=0.35", "facecolor": "white", "alpha": 0.9,
                      "edgecolor": "#999999"})
     past = [t for t in recruits if t <= snap.t + 1e-9]
-    for ax, draw in ((energy, draw_energy), (robots, draw_robots)):
+    for ax, panel in zip(axes[1:], time_panels(scenario.tasks.names), strict=True):
+        for old in _twins(ax):
+            old.remove()
         ax.clear()
-        draw(ax, so_far, past)
+        signal = panel(ax, so_far, past)
         ax.set_xlim(0.0, scenario.time.horizon)
-        ax.legend(loc="upper right", fontsize=7)
+        combined_legend([ax] if signal is None else [ax, signal], loc="upper right", fontsize=7)
     low = float(ts["system_energy"].min()) if len(ts) else 0.0
     energy.set_ylim(min(0.0, low), scenario.energy.capacity)
-    robots.set_ylim(0.0, scenario.robots.count + 0.5)
+    for ax in rest:
+        ax.set_ylim(0.0, scenario.robots.count + 0.5)
+
+
+def _twins(ax: Axes) -> list[Axes]:
+    """The axes sharing ``ax``'s x axis: its twin, a task's signal drawn by the last frame (the panels share none)."""
+    return [other for other in ax.get_shared_x_axes().get_siblings(ax) if other is not ax]
 
 
 def overlay(ts: pd.DataFrame, scenario: Scenario) -> str:
-    """The text written over the arena: time, colony and system energy, robots."""
+    """The text written over the arena: time, colony and system energy, robots (per task, for several)."""
     if not len(ts):
         return f"t = 0 s of {scenario.time.horizon:g} s"
     row = ts.iloc[-1]
-    return (f"t = {row['t']:6.0f} s of {scenario.time.horizon:g} s\n"
-            f"J = {row['colony_energy']:5.1f}   system = {row['system_energy']:5.1f}\n"
-            f"active {int(row['n_active'])} of {int(row['n_present'])} present, n* = {row['n_star']:.1f}")
+    head = (f"t = {row['t']:6.0f} s of {scenario.time.horizon:g} s\n"
+            f"J = {row['colony_energy']:5.1f}   system = {row['system_energy']:5.1f}\n")
+    tasks = scenario.tasks.names
+    if len(tasks) <= 1:
+        return head + f"active {int(row['n_active'])} of {int(row['n_present'])} present, n* = {row['n_star']:.1f}"
+    per_task = ", ".join(f"{task} {int(row[f'n_task_{task}'])} (n* {row[f'n_star_{task}']:.1f})" for task in tasks)
+    return head + f"{int(row['n_present'])} present: {per_task}"
 
 
 def _writer(out: Path, fps: float) -> AbstractMovieWriter:

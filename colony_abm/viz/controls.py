@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -88,7 +89,27 @@ def overrides(scenario: Scenario, N: int | None, mechanism: str | None,
     prefix = f"{name}."
     chosen.update({k.removeprefix(prefix): v for k, v in params.items() if k.startswith(prefix)})
     out["mechanism.name"] = name
-    out["mechanism.params"] = chosen
+    out["mechanism.params"] = nested(chosen, scenario.tasks.names) if len(scenario.tasks.names) > 1 else chosen
+    return out
+
+
+def nested(params: dict[str, Any], tasks: Sequence[str]) -> dict[str, Any]:
+    """A multi-task mechanism's parameters with the flat ``"<task>.<key>"`` values folded into its ``tasks`` list.
+
+    The list keeps the colony's task order; a task's given entries are kept
+    unless a flat value replaces them. Without either, the mechanism's defaults stand.
+    """
+    flat = {k: v for k, v in params.items() if "." in k}
+    out = {k: v for k, v in params.items() if k not in flat}
+    if not flat and "tasks" not in params:
+        return out
+    given = {entry.get("name"): entry for entry in params.get("tasks", [])}
+    entries = []
+    for task in tasks:
+        entry = {**given.get(task, {}), "name": task}
+        entry.update({k.split(".", 1)[1]: v for k, v in flat.items() if k.split(".", 1)[0] == task})
+        entries.append(entry)
+    out["tasks"] = entries
     return out
 
 
@@ -106,6 +127,28 @@ def numeric_parameters(name: str) -> dict[str, float]:
             and math.isfinite(getattr(mechanism, f.name))}
 
 
+def task_parameters(name: str, params: Mapping[str, Any] | None = None) -> dict[str, float]:
+    """The numeric parameters of multi-task mechanism ``name``: its own, then each task's as ``"<task>.<key>"``.
+
+    Read from the mechanism built with ``params`` (its defaults when None).
+    """
+    mechanism = registry.build_tasks(name, params or {})
+    out = _numeric_fields(mechanism)
+    for task in mechanism.tasks:
+        out.update({f"{task.name}.{k}": v for k, v in _numeric_fields(task).items()})
+    return out
+
+
+def _numeric_fields(section: Any) -> dict[str, float]:
+    """A section's finite numeric fields (not booleans) under their scenario keys."""
+    out = {}
+    for f in dataclasses.fields(section):
+        value = getattr(section, f.name)
+        if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+            out[f.metadata.get("key") or f.name] = value
+    return out
+
+
 @dataclass
 class Choices:
     """What the page's card has chosen: robots N, the mechanism, and every mechanism's parameter values.
@@ -118,18 +161,33 @@ class Choices:
     mechanism: str
     params: dict[str, dict[str, float]] = field(default_factory=dict)
     floor: int = 1  # the fewest robots N may be: those the scenario's recruitments take
+    tasks: tuple[str, ...] = ("forage",)  # the colony's tasks: several offer the multi-task mechanisms
 
     @classmethod
     def of(cls, scenario: Scenario) -> Choices:
         """The scenario's own values."""
+        tasks = tuple(scenario.tasks.names)
         params = {}
-        for name in registry.names():
-            values = numeric_parameters(name)
-            if name == scenario.mechanism.name:
-                values.update({k: v for k, v in scenario.mechanism.params.items() if k in values})
+        for name in _mechanisms(tasks):
+            own = name == scenario.mechanism.name
+            if len(tasks) > 1:
+                values = task_parameters(name, scenario.mechanism.params if own else None)
+            else:
+                values = numeric_parameters(name)
+                if own:
+                    values.update({k: v for k, v in scenario.mechanism.params.items() if k in values})
             params[name] = {k: float(v) for k, v in values.items()}
         floor = max(1, sum(r.count for r in scenario.human.recruitments))
-        return cls(scenario.robots.count, scenario.mechanism.name, params, floor)
+        return cls(scenario.robots.count, scenario.mechanism.name, params, floor, tasks)
+
+    @property
+    def mechanisms(self) -> list[str]:
+        """The mechanisms the card offers: the multi-task ones for a colony of several tasks."""
+        return _mechanisms(self.tasks)
+
+    def defaults(self, name: str) -> dict[str, float]:
+        """Mechanism ``name``'s default numeric parameters, keyed as in ``params``."""
+        return task_parameters(name) if len(self.tasks) > 1 else numeric_parameters(name)
 
     def keyed(self) -> dict[str, float]:
         """The chosen mechanism's values keyed ``"<mechanism>.<parameter>"`` (see :func:`overrides`)."""
@@ -138,6 +196,10 @@ class Choices:
     def n_range(self) -> tuple[int, int]:
         """The robot count slider's range."""
         return self.floor, max(48, 2 * self.N)
+
+
+def _mechanisms(tasks: Sequence[str]) -> list[str]:
+    return registry.task_names() if len(tasks) > 1 else registry.names()
 
 
 def slider_range(value: float) -> tuple[float, float, float]:

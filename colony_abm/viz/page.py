@@ -13,9 +13,11 @@ SimPy's clock; Mesa's "Step:" in its Information card is its count of
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
+import pandas as pd
 import solara
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -23,15 +25,13 @@ from mesa.visualization import SolaraViz
 from mesa.visualization.utils import force_update, update_counter
 
 from colony_abm.config import RECRUIT_CHOICES, Scenario
-from colony_abm.mechanisms import registry
-from colony_abm.runs.figures import draw_arena, draw_energy, draw_robots
+from colony_abm.runs.figures import combined_legend, draw_arena, time_panels
 from colony_abm.viz import pacing
 from colony_abm.viz.controls import (
     Choices,
     ViewedColony,
     initial_kwargs,
     model_params,
-    numeric_parameters,
     slider_range,
 )
 
@@ -70,31 +70,34 @@ class Marks:
 
 
 def plots_figure(model: ViewedColony, marks: Marks | None = None) -> Figure:
-    """Energy and robots over time so far, drawn by ``draw_energy`` and ``draw_robots``.
+    """Energy and robots over time so far (``figures.time_panels``: each task's robots and signal, for several).
 
     With ``marks`` (a replay) the stored recruitments and failure are drawn from
     the start, and the time axis spans the whole stored run.
     """
     _, ts, recruits = model.view()
-    fig = Figure(figsize=PLOTS_SIZE, dpi=DPI)
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95, hspace=0.15)
-    energy, robots = fig.subplots(2, 1, sharex=True)
-    shown = sorted(set(recruits) | set(marks.recruitments)) if marks else recruits
-    draw_energy(energy, ts, shown)
-    draw_robots(robots, ts, shown)
-    energy.set_xlabel("")
     s = model.scenario
+    panels = time_panels(s.tasks.names)
+    fig = Figure(figsize=(PLOTS_SIZE[0], PLOTS_SIZE[1] * len(panels) / 2), dpi=DPI)
+    fig.subplots_adjust(left=0.1, right=0.98 if len(panels) == 2 else 0.9, bottom=0.08, top=0.95, hspace=0.15)
+    axes = list(fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0])
+    shown = sorted(set(recruits) | set(marks.recruitments)) if marks else recruits
+    twins = [panel(ax, ts, shown) for panel, ax in zip(panels, axes, strict=True)]
+    for ax in axes[:-1]:
+        ax.set_xlabel("")
+    energy = axes[0]
     if marks is not None:
-        for ax in (energy, robots):
+        for ax in axes:
             marks.draw(ax)
         end = marks.failure_time if marks.failure_time is not None else s.time.horizon
         energy.set_xlim(0.0, min(s.time.horizon, 1.05 * end))
     else:
         energy.set_xlim(0.0, time_window(float(ts["t"].iloc[-1]) if len(ts) else 0.0, s.time.horizon))
     energy.set_ylim(min(0.0, *ts["system_energy"]) if len(ts) else 0.0, s.energy.capacity)
-    robots.set_ylim(0.0, s.robots.count + 0.5)
-    for ax in (energy, robots):
-        ax.legend(loc="upper right", fontsize=8)
+    for ax, twin in zip(axes, twins, strict=True):
+        if ax is not energy:
+            ax.set_ylim(0.0, s.robots.count + 0.5)
+        combined_legend([ax] if twin is None else [ax, twin], loc="upper right", fontsize=8)
     return fig
 
 
@@ -151,7 +154,7 @@ def status_lines(model: ViewedColony) -> list[str]:
     """The colony now, in words (the clock is SimPy's)."""
     _, ts, _ = model.view()
     m = model.scenario.mechanism
-    mechanism = f"mechanism: {m.name} ({', '.join(f'{k}={v:g}' for k, v in sorted(m.params.items()))})"
+    mechanism = f"mechanism: {m.name} ({parameters_text(m.params)})"
     if not len(ts):
         return [f"t = 0.0 s of {model.scenario.time.horizon:g} s (not started)",
                 f"robots present: {model.n_present}", mechanism]
@@ -160,8 +163,7 @@ def status_lines(model: ViewedColony) -> list[str]:
         f"t = {row['t']:.1f} s of {model.scenario.time.horizon:g} s",
         f"colony energy J = {row['colony_energy']:.1f}, system energy = {row['system_energy']:.1f}",
         f"robots present: {int(row['n_present'])}",
-        f"active: {int(row['n_active'])} (Forage {int(row['n_forage'])}, Return {int(row['n_return'])}), "
-        f"n* = {row['n_star']:.2f}",
+        *robots_lines(row, model.scenario.tasks.names),
         mechanism,
     ]
     if model.failure_time is not None:
@@ -169,6 +171,37 @@ def status_lines(model: ViewedColony) -> list[str]:
     elif not model.running:
         lines.append("the colony survived to the horizon")
     return lines
+
+
+def robots_lines(row: pd.Series, tasks: Sequence[str]) -> list[str]:
+    """The robots at work in words: active against n* (one task), or idle and each task's robots, n* and signal."""
+    forage = f"Forage {int(row['n_forage'])}, Return {int(row['n_return'])}"
+    if len(tasks) <= 1:
+        return [f"active: {int(row['n_active'])} ({forage}), n* = {row['n_star']:.2f}"]
+    lines = [f"idle: {int(row['n_idle'])}"]
+    for task in tasks:
+        detail = f" ({forage})" if task == "forage" else ""
+        signal = f"θ = {row[f'theta_{task}']:.3f}"
+        if task == "survey":
+            signal += f" (mean coverage {1.0 - row['theta_survey']:.2f})"
+        lines.append(f"task {task}: robots {int(row[f'n_task_{task}'])}{detail}, "
+                     f"n* = {row[f'n_star_{task}']:.2f}, {signal}")
+    return lines
+
+
+def parameters_text(params: Mapping[str, Any]) -> str:
+    """A mechanism's parameters in words (``cost=1, kappa=0.25``); a task list after them, ``forage: ...; ...``."""
+    def value(v: Any) -> str:
+        return f"{v:g}" if isinstance(v, int | float) and not isinstance(v, bool) else str(v)
+
+    def pairs(items: Mapping[str, Any]) -> str:
+        return ", ".join(f"{k}={value(v)}" for k, v in sorted(items.items()) if k != "name")
+
+    tasks = params.get("tasks")
+    if not isinstance(tasks, list | tuple):
+        return pairs(params)
+    own = {k: v for k, v in params.items() if k != "tasks"}
+    return "; ".join([pairs(own)] * bool(own) + [f"{entry.get('name', '?')}: {pairs(entry)}" for entry in tasks])
 
 
 @solara.component
@@ -229,9 +262,9 @@ def ChoicesCard(choices: Choices):
     with solara.Card("Colony and mechanism"):
         solara.Text("Reset starts a run with these", style={"display": "block"})
         solara.SliderInt(f"robots N = {n.value}", value=n.value, on_value=set_n, min=fewest, max=most)
-        solara.Select("mechanism", value=mechanism.value, values=registry.names(), on_value=set_mechanism)
+        solara.Select("mechanism", value=mechanism.value, values=choices.mechanisms, on_value=set_mechanism)
         for param, value in values.value[mechanism.value].items():
-            low, top, step = slider_range(numeric_parameters(mechanism.value)[param] or value)
+            low, top, step = slider_range(choices.defaults(mechanism.value)[param] or value)
             solara.SliderFloat(f"{param} = {value:g}", value=value, min=low, max=max(top, value), step=step,
                                on_value=setter(param))
 
