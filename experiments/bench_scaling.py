@@ -27,7 +27,9 @@ nobody farther than R - r) and at the end the energy accounting (see
 ``recording.every = 10`` and reports its time and peak memory.
 
 ``--set KEY=VALUE`` overrides every scaled scenario (``--set safety.filter=overlap``
-times the overlap projection instead of the CBF filter).
+times the overlap projection instead of the CBF filter). ``--scenario BASE``
+scales another base (``paper_two_tasks``: ``paper_two_tasks@N``, the survey's
+cells growing with N); ``busy`` is defined for ``paper`` only.
 
     python experiments/bench_scaling.py --repeats 3 --checked --memory --json out.json
 """
@@ -48,8 +50,8 @@ RATIO_BUDGET = 3.0  # cost per robot-step at 10,000 over that at 100
 MEMORY_BUDGET_MB = 2048.0
 
 
-def scenario(n: int, horizon: float, workload: str, every: int, extra: dict | None = None):
-    """The scaled scenario of one measurement (``extra``: the user's overrides)."""
+def scenario(n: int, horizon: float, workload: str, every: int, extra: dict | None = None, base: str = "paper"):
+    """The scaled scenario of one measurement, ``base@n`` (``extra``: the user's overrides)."""
     import colony_abm
 
     overrides = {"time.horizon": horizon, "time.steps": round(horizon) + 1, "recording.every": every,
@@ -58,7 +60,7 @@ def scenario(n: int, horizon: float, workload: str, every: int, extra: dict | No
         scaled = colony_abm.load(f"paper@{n}")
         overrides["mechanism.params.kappa"] = scaled.mechanism.params["cost"]
         overrides["energy.initial"] = scaled.energy.capacity
-    return colony_abm.load(f"paper@{n}", overrides)
+    return colony_abm.load(f"{base}@{n}", overrides)
 
 
 def peak_rss_mb() -> float:
@@ -105,17 +107,18 @@ def energy_errors(model, result) -> dict[str, float]:
 
 
 def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked: bool,
-           extra: dict | None = None) -> dict:
+           extra: dict | None = None, base: str = "paper") -> dict:
     """One measurement in this process; returns its record."""
     import colony_abm
     from colony_abm.core.model import ColonyModel
     from colony_abm.runs.simulation import collect
     from colony_abm.theory import regimes as theory
 
-    colony_abm.run(scenario(100, 20.0, workload, 1, extra), seed=0)  # compile (or load) the kernels
-    sc = scenario(n, horizon, workload, every, extra)
+    colony_abm.run(scenario(100, 20.0, workload, 1, extra, base), seed=0)  # compile (or load) the kernels
+    sc = scenario(n, horizon, workload, every, extra, base)
     c0 = time.perf_counter()
-    theory.capacity(sc)  # the summary's capacity limit: simulated once per world and process, timed apart
+    if len(sc.tasks.names) == 1:  # a colony of several tasks has no one-task theory in its summary
+        theory.capacity(sc)  # the summary's capacity limit: simulated once per world and process, timed apart
     capacity_seconds = time.perf_counter() - c0
     model = ColonyModel(sc, seed=seed)
     checks = {"max_overlap": 0.0, "max_radius": 0.0}
@@ -127,7 +130,7 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
     seconds = time.perf_counter() - t0
     steps = round(model.t_end / model.dt)
     record = {
-        "n": n, "workload": workload, "seed": seed, "horizon": horizon, "steps": steps,
+        "n": n, "scenario": sc.name, "workload": workload, "seed": seed, "horizon": horizon, "steps": steps,
         "t_end": model.t_end, "survived": result.survived, "seconds": seconds,
         "us_per_robot_step": seconds / (n * steps) * 1e6, "peak_rss_mb": peak_rss_mb(),
         "events": len(result.events), "deliveries": result.summary["deliveries"],
@@ -161,9 +164,10 @@ def _watch_invariants(model, checks: dict) -> None:
 
 
 def measure(n: int, horizon: float, workload: str, every: int, seed: int, checked: bool = False,
-            extra: dict | None = None) -> dict:
+            extra: dict | None = None, base: str = "paper") -> dict:
     """Run :func:`worker` in a fresh process pinned to one core."""
-    cmd = [sys.executable, __file__, "--worker", json.dumps([n, horizon, workload, every, seed, checked, extra])]
+    cmd = [sys.executable, __file__, "--worker",
+           json.dumps([n, horizon, workload, every, seed, checked, extra, base])]
     core = {min(os.sched_getaffinity(0))} if hasattr(os, "sched_getaffinity") else None
     out = subprocess.run(cmd, capture_output=True, text=True, check=True,
                          preexec_fn=(lambda: os.sched_setaffinity(0, core)) if core else None)
@@ -174,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 10000])
     parser.add_argument("--workload", choices=("paper", "busy"), default="paper")
+    parser.add_argument("--scenario", default="paper", help="the base scaled to each size (BASE@N)")
     parser.add_argument("--horizon", type=float, default=None,
                         help="simulated seconds (default: 300 for paper, 1800 for busy)")
     parser.add_argument("--repeats", type=int, default=3)
@@ -189,19 +194,22 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.repeats < 1 or min(args.sizes) < 1:
         parser.error("--repeats and --sizes must be positive integers")
+    if args.workload == "busy" and args.scenario != "paper":
+        parser.error(f"--workload busy: defined for --scenario paper only, got {args.scenario!r}")
     from colony_abm.config import parse_override
 
     extra = dict(parse_override(item) for item in args.overrides)
     horizon = args.horizon or (300.0 if args.workload == "paper" else 1800.0)
-    report = {"workload": args.workload, "horizon": horizon, "repeats": args.repeats, "sizes": [],
-              "overrides": extra, "python": sys.version.split()[0]}
-    print(f"workload {args.workload}, {horizon:g} simulated s, median of {args.repeats}, one core"
+    report = {"scenario": args.scenario, "workload": args.workload, "horizon": horizon, "repeats": args.repeats,
+              "sizes": [], "overrides": extra, "python": sys.version.split()[0]}
+    print(f"{args.scenario}@N, workload {args.workload}, {horizon:g} simulated s, median of {args.repeats}, one core"
           + (f", {extra}" if extra else ""))
     print(f"{'N':>7} {'steps':>6} {'seconds':>8} {'us/robot-step':>14} {'ratio':>6} {'peak RSS MB':>12}"
           f" {'t_end':>7} {'unresolved':>10}")
     base = None
     for n in args.sizes:
-        runs = [measure(n, horizon, args.workload, 1, seed, extra=extra) for seed in range(args.repeats)]
+        runs = [measure(n, horizon, args.workload, 1, seed, extra=extra, base=args.scenario)
+                for seed in range(args.repeats)]
         median = statistics.median(r["us_per_robot_step"] for r in runs)
         base = base or median
         row = {"n": n, "steps": runs[0]["steps"],
@@ -212,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
               f" {row['peak_rss_mb']:>12.0f} {runs[0]['t_end']:>7.0f}"
               f" {max(r['unresolved_steps'] for r in runs):>10}")
         if args.checked:
-            row["checked"] = measure(n, horizon, args.workload, 1, 0, checked=True, extra=extra)
+            row["checked"] = measure(n, horizon, args.workload, 1, 0, checked=True, extra=extra, base=args.scenario)
             c = row["checked"]
             print(f"{'':>7} checked: max overlap {c['max_overlap']:.2e} m (tolerance {c['tolerance']:g}), "
                   f"max radius {c['max_radius']:.3f} m (limit {c['limit']:.3f}), energy books "

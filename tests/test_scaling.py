@@ -79,3 +79,64 @@ def test_many_robots_start_in_the_nest_a_body_width_apart(n):
 def test_more_robots_than_the_nest_holds_is_refused(paper):
     with pytest.raises(ScenarioError, match=r"robots\.count"):
         paper.replace({"robots.count": layout.capacity(5.0, 0.25) + 1})
+
+
+# ---------------------------------------------------------------- a colony with a survey (issue 16)
+
+
+def survey_demand(s) -> float:
+    """Coverage the colony must restore per robot per second: cells x decay / N."""
+    return s.survey_cells * s.tasks.survey.decay / s.robots.count
+
+
+@pytest.mark.parametrize("n", [6, 24, 100, 1000, 10_000])
+def test_a_scaled_survey_keeps_its_cells_and_the_base_s_demand_per_robot(n):
+    base, big = load("paper_two_tasks"), load(f"paper_two_tasks@{n}")
+    assert survey_demand(big) == pytest.approx(survey_demand(base), rel=1e-12)
+    same = ("cell", "initial", "floor", "search_radius", "patrol", "release")
+    assert [getattr(big.tasks.survey, k) for k in same] == [getattr(base.tasks.survey, k) for k in same]
+    assert big.tasks.names == base.tasks.names and big.mechanism == base.mechanism
+
+
+@pytest.mark.parametrize("n", [12, 100, 1000, 10_000])
+def test_the_cells_grow_with_the_area_that_is_with_n(n):
+    # a cell counts when its centre lies in the annulus r0 < |c| < R (R less a robot's radius): every cell
+    # inside the annulus shrunk by half a diagonal counts, and every counted one lies inside it grown as much
+    s = load(f"paper_two_tasks@{n}")
+    side, half_diagonal = s.tasks.survey.cell, s.tasks.survey.cell / math.sqrt(2)
+    outer, inner = s.arena.radius - s.robots.radius, s.arena.nest_radius
+    fewest = math.pi * ((outer - half_diagonal) ** 2 - (inner + half_diagonal) ** 2) / side**2
+    most = math.pi * ((outer + half_diagonal) ** 2 - (inner - half_diagonal) ** 2) / side**2
+    assert fewest <= s.survey_cells <= most
+    area = math.pi * (s.arena.radius**2 - s.arena.nest_radius**2)
+    assert area / n == pytest.approx(math.pi * (30.0**2 - 5.0**2) / 12, rel=1e-12)  # the area per robot
+    if n >= 100:  # the boundary's share falls as 1 / sqrt(N): cells per robot within 4 % of each other
+        assert s.survey_cells / n == pytest.approx(2.32, rel=0.04)
+
+
+def test_the_scaled_decay_is_the_base_s_times_its_cells_per_robot_over_the_scaled_ones():
+    from colony_abm.config.scaling import survey_decay
+
+    base = load("paper_two_tasks")
+    assert (base.survey_cells, load("paper_two_tasks@100").survey_cells) == (32, 236)
+    assert survey_decay(base, load("paper_two_tasks@100")) == pytest.approx(0.003 * (32 / 12) / (236 / 100))
+    assert load("paper_two_tasks@12") == scaled(base, 12)
+    assert load("paper_two_tasks@12").tasks == base.tasks  # N0 robots: the base's own survey
+
+
+@pytest.mark.parametrize("n", [12, 100, 1000, 10_000])
+def test_a_one_task_scaled_colony_has_no_survey_to_scale(paper, n):
+    assert load(f"paper@{n}").tasks == paper.tasks
+
+
+@pytest.mark.parametrize("n", [100, 1000])
+def test_scaled_two_task_colonies_run_with_their_scaled_survey(n):
+    from colony_abm.runs.simulation import run
+
+    s = load(f"paper_two_tasks@{n}", {"time.horizon": 60.0, "time.steps": 61})
+    result = run(s, seed=0)
+    ts = result.timeseries
+    assert (ts["n_present"] == n).all() and result.summary["t_end"] == pytest.approx(60.0)
+    # no cell is visited yet at t = 0 and every one decays alike: the signal at the second step is one dt's decay
+    assert ts["theta_survey"].iloc[1] == pytest.approx(s.tasks.survey.decay * s.time.dt, rel=0.05)
+    assert ts["n_task_survey"].max() >= 1  # the mechanism sends surveyors

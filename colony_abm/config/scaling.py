@@ -17,7 +17,19 @@ With N0 robots in the base scenario and s = N / N0:
   (docs/model.md), so that fraction shrinks by base inner radius / scaled inner
   radius;
 - a robot stays the same robot: body, speed, sensing horizon, cost per metre,
-  and a source's energy do not change.
+  and a source's energy do not change;
+- a survey (``tasks.survey``, docs/tasks.md) keeps its cells: the same side, so
+  their number grows with the area, i.e. with N, and a cell, the search radius
+  (1.5 cells in ``paper_two_tasks``), a patrol and the release mean what they
+  meant; the floor, the release and the initial coverage are fractions and
+  stay. What the colony must restore is cells x decay coverage per second, so
+  the decay is rescaled by the ratio of cells per robot, base over scaled,
+  which keeps that demand per robot exactly the base's. The ratio is not 1
+  because a cell counts when its centre is inside: the boundary's cells are a
+  larger share of a small arena (``paper_two_tasks``: 32 cells for 12 robots,
+  2.67 a robot; 236 for 100, 2.36; 2,280 for 1,000, 2.28), so the decay grows
+  by 13 to 17 % at N >= 100 (0.0034 at 100, 0.0035 at 1,000) and a survey left
+  alone reaches its floor sooner (236 s at N = 100 against the base's 267 s).
 
 Why the annulus keeps its gap instead of scaling with sqrt(s): the nearest
 sources must stay one random-walk step from the nest, as in the base. Scaled
@@ -69,7 +81,16 @@ def scaled(base: Scenario, n: int) -> Scenario:
         "human.recruitments": [_scaled_recruitment(i, r, s) for i, r in
                                enumerate(base.human.recruitments)],
     }
-    return base.replace(overrides)
+    out = base.replace(overrides)
+    if "survey" in base.tasks.names:
+        out = out.replace({"tasks.survey.decay": survey_decay(base, out)})
+    return out
+
+
+def survey_decay(base: Scenario, grown: Scenario) -> float:
+    """The decay that gives ``grown`` the base's survey demand per robot, cells x decay / N (see the module)."""
+    per_robot = base.survey_cells / base.robots.count
+    return base.tasks.survey.decay * per_robot / (grown.survey_cells / grown.robots.count)
 
 
 def _gap(base: Scenario) -> float:
