@@ -75,6 +75,27 @@ def test_a_surveyor_heads_for_the_least_covered_cell_near_it_not_its_own():
     assert f.nearby_minimum(15.0 + 5.0j) == 1.0
 
 
+def test_the_search_visits_the_radius_window_and_picks_as_the_rule_over_every_cell_says():
+    # the compiled search looks only at the cells around a surveyor (the large-swarm saving); the rule is
+    # over every cell: least covered within the radius, then nearest, then lowest index; none: the nearest
+    rng = np.random.default_rng(np.random.SeedSequence(16))
+    for case in range(60):
+        side, search = rng.choice([4.0, 10.0, 25.0]), rng.choice([3.0, 15.0, 40.0])
+        f = field(side=side, search_radius=search, radius=float(rng.uniform(30.0, 90.0)))
+        f.coverage[:] = rng.choice([0.0, 0.5, 1.0], f.centres.size) if case % 2 else rng.uniform(0, 1, f.centres.size)
+        for _ in range(25):
+            z = complex(*rng.uniform(-100.0, 100.0, 2)) if rng.uniform() < 0.3 else complex(rng.choice(f.centres))
+            leave_out = int(rng.integers(-1, f.centres.size))
+            d = np.hypot(f.centres.real - z.real, f.centres.imag - z.imag)
+            others = [j for j in range(f.centres.size) if j != leave_out]
+            near = [j for j in others if d[j] <= search]
+            want = (min(near, key=lambda j: (f.coverage[j], d[j], j)) if near
+                    else min(others, key=lambda j: (d[j], j)) if others else leave_out)
+            assert f.target_of(z, leave_out) == want
+            low = [f.coverage[j] for j in range(f.centres.size) if d[j] <= search]
+            assert f.nearby_minimum(z) == min([1.0, *low])
+
+
 # ---------------------------------------------------------------- the switching graph
 
 def test_the_one_task_graph_is_unchanged_and_the_survey_adds_its_own_edges():

@@ -156,30 +156,60 @@ def _distance(buf: np.ndarray, j: int, z: complex) -> float:
 
 
 @njit(cache=True)
+def _window(buf: np.ndarray, z: complex) -> tuple[int, int, int, int]:
+    """The grid's columns and rows (first, last) that can hold a cell centre within the search radius of ``z``.
+
+    Centres lie half a cell inside their square, so rounding at the window's
+    edges can not leave one out. The lookup is row by row, as the cells are
+    numbered: a window visited row by row meets its cells in ascending index.
+    """
+    half, side, search = int(buf[HALF]), buf[SIDE], buf[SEARCH]
+    x0 = max(0, math.floor((z.real - search) / side) + half)
+    x1 = min(2 * half - 1, math.floor((z.real + search) / side) + half)
+    y0 = max(0, math.floor((z.imag - search) / side) + half)
+    y1 = min(2 * half - 1, math.floor((z.imag + search) / side) + half)
+    return x0, x1, y0, y1
+
+
+@njit(cache=True)
 def target_cell(buf: np.ndarray, z: complex, leave_out: int) -> int:
-    """The least-covered cell within the search radius of ``z`` (not ``leave_out``); see the module docstring."""
-    cov, search = int(buf[COVERAGE]), buf[SEARCH]
+    """The least-covered cell within the search radius of ``z`` (not ``leave_out``); see the module docstring.
+
+    Only the cells of the radius's window are visited (in ascending index, so
+    ties go as in a scan of every cell); every cell is scanned only when none
+    is that near, for the nearest.
+    """
+    cov, search, lookup, width = int(buf[COVERAGE]), buf[SEARCH], int(buf[LOOKUP]), 2 * int(buf[HALF])
     best, best_cov, best_d = -1, math.inf, math.inf
+    x0, x1, y0, y1 = _window(buf, z)
+    for iy in range(y0, y1 + 1):
+        for ix in range(x0, x1 + 1):
+            j = int(buf[lookup + iy * width + ix])
+            if j < 0 or j == leave_out:
+                continue
+            d = _distance(buf, j, z)
+            if d <= search and (buf[cov + j] < best_cov or (buf[cov + j] == best_cov and d < best_d)):
+                best, best_cov, best_d = j, buf[cov + j], d
+    if best >= 0:
+        return best
     nearest, nearest_d = -1, math.inf
     for j in range(int(buf[CELLS])):
-        if j == leave_out:
-            continue
-        d = _distance(buf, j, z)
-        if d < nearest_d:
-            nearest, nearest_d = j, d
-        if d <= search and (buf[cov + j] < best_cov or (buf[cov + j] == best_cov and d < best_d)):
-            best, best_cov, best_d = j, buf[cov + j], d
-    return best if best >= 0 else (nearest if nearest >= 0 else leave_out)
+        if j != leave_out and _distance(buf, j, z) < nearest_d:
+            nearest, nearest_d = j, _distance(buf, j, z)
+    return nearest if nearest >= 0 else leave_out
 
 
 @njit(cache=True)
 def nearby_minimum(buf: np.ndarray, z: complex) -> float:
-    """The least coverage within the search radius of ``z`` (1 when no cell is that near)."""
-    cov, search = int(buf[COVERAGE]), buf[SEARCH]
+    """The least coverage within the search radius of ``z`` (1 when no cell is that near); the window's cells only."""
+    cov, search, lookup, width = int(buf[COVERAGE]), buf[SEARCH], int(buf[LOOKUP]), 2 * int(buf[HALF])
     low = 1.0
-    for j in range(int(buf[CELLS])):
-        if _distance(buf, j, z) <= search:
-            low = min(low, buf[cov + j])
+    x0, x1, y0, y1 = _window(buf, z)
+    for iy in range(y0, y1 + 1):
+        for ix in range(x0, x1 + 1):
+            j = int(buf[lookup + iy * width + ix])
+            if j >= 0 and _distance(buf, j, z) <= search:
+                low = min(low, buf[cov + j])
     return low
 
 
