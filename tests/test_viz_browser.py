@@ -174,52 +174,57 @@ def _keep(path: Path) -> None:
         shutil.copy(path, Path(folder) / path.name)
 
 
+@contextlib.contextmanager
+def _opened(p, url: str, profile: Path):
+    """The page at ``url`` in a fresh chromium profile, once it shows its 12 robots; the browser closed after."""
+    browser = p.chromium.launch_persistent_context(str(profile), executable_path=str(CHROMIUM), headless=True,
+                                                   args=CHROMIUM_ARGS, viewport=VIEWPORT)
+    try:
+        page = browser.new_page()
+        page.goto(url)
+        page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
+        yield page
+    finally:
+        browser.close()
+
+
 def test_play_moves_the_robots_and_recruit_takes_them_away(server, tmp_path):
     sync_playwright = _require_browser()
-    with sync_playwright() as p:
-        browser = p.chromium.launch_persistent_context(
-            str(tmp_path / "profile"), executable_path=str(CHROMIUM), headless=True,
-            args=CHROMIUM_ARGS, viewport=VIEWPORT)
-        try:
-            page = browser.new_page()
-            page.goto(server)
-            page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
-            arena = page.locator(".colony-arena img")
-            arena.wait_for(timeout=30_000)
-            before = arena.screenshot(path=str(tmp_path / "arena_t0.png"))
-            assert _time(page) == 0.0
+    with sync_playwright() as p, _opened(p, server, tmp_path / "profile") as page:
+        arena = page.locator(".colony-arena img")
+        arena.wait_for(timeout=30_000)
+        before = arena.screenshot(path=str(tmp_path / "arena_t0.png"))
+        assert _time(page) == 0.0
 
-            page.get_by_role("button", name="▶").click()
-            timeout_shot = tmp_path / "timed_out.png"
-            _wait_until(page, lambda: _time(page) >= 15.0, 120, "the clock to pass t = 15 s while playing",
-                        timeout_shot)
-            after = arena.screenshot(path=str(tmp_path / "arena_playing.png"))
-            changed = np.abs(_pixels(before) - _pixels(after)).sum(axis=2) > 0
-            assert changed.mean() > 0.001, "the robots did not move between the two screenshots"
+        page.get_by_role("button", name="▶").click()
+        timeout_shot = tmp_path / "timed_out.png"
+        _wait_until(page, lambda: _time(page) >= 15.0, 120, "the clock to pass t = 15 s while playing",
+                    timeout_shot)
+        after = arena.screenshot(path=str(tmp_path / "arena_playing.png"))
+        changed = np.abs(_pixels(before) - _pixels(after)).sum(axis=2) > 0
+        assert changed.mean() > 0.001, "the robots did not move between the two screenshots"
 
-            _wait_until(page, lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s", timeout_shot)
-            page.screenshot(path=str(tmp_path / "viz_playing.png"))
-            assert _status(page, "robots present") == "robots present: 12"
-            # Recruit while playing: the click used to render on while the play thread marked a new pass
-            # in each, until reacton gave up ("Too many renders"; issue 18, colony_abm.viz.pacing)
-            clicked_at = _time(page)
-            page.get_by_role("button", name="Recruit 6 now").click()
-            # the browser may show the server's steps late, but once taken, 6 robots stay taken
-            _wait_until(page, lambda: _status(page, "robots present") == "robots present: 6", 120,
-                        "the robots present to drop from 12 to 6", timeout_shot)
-            recruited_at = _time(page)
-            # and time keeps moving, without a pause or a second press
-            _wait_until(page, lambda: _time(page) >= max(clicked_at, recruited_at) + 20.0 or _ended(page), 60,
-                        "the clock to move on 20 s after the recruitment, still playing", timeout_shot)
-            # more history for the screenshot (the colony of 6 may also fail: then the clock stops)
-            _wait_until(page, lambda: _time(page) >= recruited_at + 60.0 or _ended(page), 300,
-                        "60 s more after the recruitment", timeout_shot)
-            _stop_playing(page, timeout_shot)
-            time.sleep(1.0)  # let the last picture arrive
-            page.locator(".colony-status").first.scroll_into_view_if_needed()
-            page.screenshot(path=str(tmp_path / "viz_recruited.png"))
-        finally:
-            browser.close()
+        _wait_until(page, lambda: _time(page) >= 120.0, 300, "the clock to pass t = 120 s", timeout_shot)
+        page.screenshot(path=str(tmp_path / "viz_playing.png"))
+        assert _status(page, "robots present") == "robots present: 12"
+        # Recruit while playing: the click used to render on while the play thread marked a new pass
+        # in each, until reacton gave up ("Too many renders"; issue 18, colony_abm.viz.pacing)
+        clicked_at = _time(page)
+        page.get_by_role("button", name="Recruit 6 now").click()
+        # the browser may show the server's steps late, but once taken, 6 robots stay taken
+        _wait_until(page, lambda: _status(page, "robots present") == "robots present: 6", 120,
+                    "the robots present to drop from 12 to 6", timeout_shot)
+        recruited_at = _time(page)
+        # and time keeps moving, without a pause or a second press
+        _wait_until(page, lambda: _time(page) >= max(clicked_at, recruited_at) + 20.0 or _ended(page), 60,
+                    "the clock to move on 20 s after the recruitment, still playing", timeout_shot)
+        # more history for the screenshot (the colony of 6 may also fail: then the clock stops)
+        _wait_until(page, lambda: _time(page) >= recruited_at + 60.0 or _ended(page), 300,
+                    "60 s more after the recruitment", timeout_shot)
+        _stop_playing(page, timeout_shot)
+        time.sleep(1.0)  # let the last picture arrive
+        page.locator(".colony-status").first.scroll_into_view_if_needed()
+        page.screenshot(path=str(tmp_path / "viz_recruited.png"))
     for name in ("viz_playing.png", "viz_recruited.png"):
         _keep(tmp_path / name)
     _quiet(tmp_path / "server.log")
@@ -239,27 +244,19 @@ def test_a_two_task_page_shows_both_tasks_and_a_one_task_page_none(tmp_path):
     for name in ("paper_two_tasks", "paper"):
         folder = tmp_path / name
         folder.mkdir()
-        with _serving(folder, name, "--set", "human.recruitments=[]") as url, sync_playwright() as p:
-            browser = p.chromium.launch_persistent_context(
-                str(folder / "profile"), executable_path=str(CHROMIUM), headless=True,
-                args=CHROMIUM_ARGS, viewport=VIEWPORT)
-            try:
-                page = browser.new_page()
-                page.goto(url)
-                page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
-                page.get_by_role("button", name="▶").click()
-                _wait_until(page, lambda shown=page: _time(shown) >= 120.0, 300, "the clock to pass t = 120 s",
-                            shot)
-                _stop_playing(page, shot)
-                time.sleep(1.0)  # the last picture
-                lines = page.locator(".colony-status").all_inner_texts()
-                arena = _pixels(page.locator(".colony-arena img").screenshot())
-                plots = _pixels(page.locator(".colony-plots img").screenshot())
-                if name == "paper_two_tasks":
-                    page.locator(".colony-status").first.scroll_into_view_if_needed()
-                    page.screenshot(path=str(tmp_path / "viz_two_tasks.png"))
-            finally:
-                browser.close()
+        with (_serving(folder, name, "--set", "human.recruitments=[]") as url, sync_playwright() as p,
+              _opened(p, url, folder / "profile") as page):
+            page.get_by_role("button", name="▶").click()
+            _wait_until(page, lambda shown=page: _time(shown) >= 120.0, 300, "the clock to pass t = 120 s",
+                        shot)
+            _stop_playing(page, shot)
+            time.sleep(1.0)  # the last picture
+            lines = page.locator(".colony-status").all_inner_texts()
+            arena = _pixels(page.locator(".colony-arena img").screenshot())
+            plots = _pixels(page.locator(".colony-plots img").screenshot())
+            if name == "paper_two_tasks":
+                page.locator(".colony-status").first.scroll_into_view_if_needed()
+                page.screenshot(path=str(tmp_path / "viz_two_tasks.png"))
         _quiet(folder / "server.log")
         seen[name] = (lines, _purple(arena), _purple(plots), plots.shape[0] / plots.shape[1])
     lines, arena, plots, aspect = seen["paper_two_tasks"]
@@ -281,19 +278,11 @@ def _arena_shot(tmp_path: Path, name: str, *settings: str) -> np.ndarray:
     folder = tmp_path / name
     folder.mkdir()
     flags = [part for item in settings for part in ("--set", item)]
-    with _serving(folder, "paper", "--set", "human.recruitments=[]", *flags) as url, sync_playwright() as p:
-        browser = p.chromium.launch_persistent_context(
-            str(folder / "profile"), executable_path=str(CHROMIUM), headless=True,
-            args=CHROMIUM_ARGS, viewport=VIEWPORT)
-        try:
-            page = browser.new_page()
-            page.goto(url)
-            page.locator(".colony-status", has_text="robots present: 12").wait_for(timeout=90_000)
-            arena = page.locator(".colony-arena img")
-            arena.wait_for(timeout=30_000)
-            shot = arena.screenshot(path=str(folder / f"{name}.png"))
-        finally:
-            browser.close()
+    with (_serving(folder, "paper", "--set", "human.recruitments=[]", *flags) as url, sync_playwright() as p,
+          _opened(p, url, folder / "profile") as page):
+        arena = page.locator(".colony-arena img")
+        arena.wait_for(timeout=30_000)
+        shot = arena.screenshot(path=str(folder / f"{name}.png"))
     _quiet(folder / "server.log")
     return _pixels(shot)
 

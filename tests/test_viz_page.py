@@ -31,16 +31,22 @@ from colony_abm.viz.controls import (
 from colony_abm.viz.page import ColonyPage
 
 
-@pytest.fixture
-def rendered(short):
-    """The page for the short scenario inside an app layout (where its sidebar lives)."""
+def render_page(scenario):
+    """The page for ``scenario`` inside an app layout (where its sidebar lives), rendered."""
 
     @solara.component
     def App():
         with solara.AppLayout():
-            ColonyPage(short)
+            ColonyPage(scenario)
 
     _, rc = solara.render(App(), handle_error=False)
+    return rc
+
+
+@pytest.fixture
+def rendered(short):
+    """The page for the short scenario."""
+    rc = render_page(short)
     yield rc
     rc.close()
 
@@ -272,12 +278,7 @@ def two_tasks():
 
 @pytest.fixture
 def rendered_two(two_tasks):
-    @solara.component
-    def App():
-        with solara.AppLayout():
-            ColonyPage(two_tasks)
-
-    _, rc = solara.render(App(), handle_error=False)
+    rc = render_page(two_tasks)
     yield rc
     rc.close()
 
