@@ -30,6 +30,43 @@ def test_idle_first_takes_every_idle_robot_before_any_active_one(rng):
     assert STATE[taken[3]] in (F, R)
 
 
+S = State.SURVEY
+TWO_TASKS = np.array([IDLE, F, S, IDLE, X, R, S, IDLE, F], dtype=np.int8)
+
+
+def test_foragers_first_takes_the_foragers_then_the_surveyors_then_the_idle(rng):
+    taken = choose("foragers_first", 7, TWO_TASKS, rng)
+    assert set(taken[:3]) == {1, 5, 8} and set(taken[3:5]) == {2, 6}
+    assert set(TWO_TASKS[taken[5:]]) == {IDLE}
+
+
+def test_idle_first_counts_a_surveyor_as_working_not_idle(rng):
+    taken = choose("idle_first", 5, TWO_TASKS, rng)
+    assert set(taken[:3]) == {0, 3, 7}
+    assert set(TWO_TASKS[taken[3:]]) <= {F, R, S}
+
+
+def test_surveyors_and_foragers_are_shuffled_together_after_the_idle_ones():
+    seen = set()
+    for seed in range(40):
+        taken = choose("idle_first", 4, TWO_TASKS, np.random.default_rng(seed))
+        seen.add(int(TWO_TASKS[taken[3]]))
+    assert seen == {F, R, S}  # the working robots form one group: any of them can come fourth
+
+
+def test_with_no_surveyor_the_draws_are_the_one_task_rule():
+    """The one-task order: the active robots permuted, then the idle ones (the rule before surveyors)."""
+    for seed in range(20):
+        old = np.random.default_rng(seed)
+        present = np.flatnonzero(STATE != X)
+        active = (STATE[present] == F) | (STATE[present] == R)
+        expected = np.concatenate([old.permutation(present[active]), old.permutation(present[~active])])
+        assert list(choose("foragers_first", 7, STATE, np.random.default_rng(seed))) == list(expected)
+        old = np.random.default_rng(seed)
+        expected = np.concatenate([old.permutation(present[~active]), old.permutation(present[active])])
+        assert list(choose("idle_first", 7, STATE, np.random.default_rng(seed))) == list(expected)
+
+
 def test_random_takes_distinct_robots_that_are_present(rng):
     taken = choose("random", 7, STATE, rng)
     assert len(set(taken)) == 7 and 4 not in taken
@@ -84,3 +121,21 @@ def test_several_events_and_the_paper_default(paper):
     ts = run(paper, seed=1, overrides={"human.recruitments": two}).timeseries
     assert ts["n_present"].iloc[0] == 12 and ts["n_present"].iloc[-1] == 7
     assert sorted(ts["n_present"].unique()) == [7, 10, 12]
+
+
+@pytest.mark.parametrize("choice", ["foragers_first", "idle_first"])
+def test_a_two_task_recruitment_counts_surveyors_as_working(choice):
+    event = {"time": 900.0, "count": 8, "choice": choice}
+    result = run("paper_two_tasks", seed=2, overrides={"human.recruitments": [event]})
+    taken = result.events[result.events["kind"] == "recruit"]
+    row = result.timeseries[result.timeseries["t"] < taken["t"].iloc[0]].iloc[-1]
+    foragers, surveyors = int(row["n_task_forage"]), int(row["n_survey"])
+    assert surveyors > 0  # the case the rule is about
+    order = {"foragers_first": ["Forage", "Return"], "idle_first": ["Idle"]}[choice]
+    first = int(taken["from_state"].isin(order).sum())
+    if choice == "foragers_first":
+        assert first == min(8, foragers)
+        assert int((taken["from_state"] == "Survey").sum()) == min(8 - first, surveyors)
+    else:
+        idle = 12 - foragers - surveyors
+        assert first == min(8, idle) and int((taken["from_state"] == "Survey").sum()) <= 8 - first

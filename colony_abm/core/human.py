@@ -3,8 +3,14 @@
 Policies:
 
 - ``random``: uniformly among the robots present;
-- ``foragers_first``: robots in Forage or Return first (in random order), then idle ones;
-- ``idle_first``: idle robots first (in random order), then active ones;
+- ``foragers_first``: robots in Forage or Return first, then those working on another task
+  (Survey), then idle ones; each group in random order;
+- ``idle_first``: idle robots first (in random order), then every working robot (Forage,
+  Return or Survey alike, in random order).
+
+A surveyor is working, as a forager is: neither policy counts it as idle. With one
+task there is no surveyor, and the draws are the same as before surveyors existed
+(a permutation of no robots draws nothing).
 - ``ids``: the given robot indices (those already gone are skipped).
 """
 
@@ -25,9 +31,12 @@ def choose(policy: str, count: int, state: np.ndarray, rng: np.random.Generator,
     count = min(count, present.size)
     if policy == "random":
         return np.sort(rng.choice(present, size=count, replace=False))
-    active = (state[present] == State.FORAGE) | (state[present] == State.RETURN)
-    first, second = (present[active], present[~active])
+    here = state[present]
+    foraging = (here == State.FORAGE) | (here == State.RETURN)
+    idle = here == State.IDLE
     if policy == "idle_first":
-        first, second = second, first
-    order = np.concatenate([rng.permutation(first), rng.permutation(second)])
+        groups = [present[idle], present[~idle]]
+    else:
+        groups = [present[foraging], present[~foraging & ~idle], present[idle]]
+    order = np.concatenate([rng.permutation(group) for group in groups])
     return order[:count]
