@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from colony_abm.stats.bootstrap import bootstrap_ci, mean_difference
+from colony_abm.stats.bootstrap import bootstrap_ci, bootstrap_mean_ci, mean_difference
 from colony_abm.stats.proportions import fisher_exact, holm, wilson
 from colony_abm.stats.regression import logistic
 from colony_abm.stats.survival import kaplan_meier, log_rank
@@ -269,3 +269,11 @@ def test_mcnemar_power_agrees_with_simulated_mcnemar_tests():
         chi2 = (b - c) ** 2 / (b + c)
     rejected = np.mean(np.nan_to_num(chi2) > st.chi2.ppf(0.95, 1))
     assert rejected - 0.06 < mcnemar_power(p10, p01, n) <= rejected + 0.01
+
+
+@pytest.mark.parametrize("n", [1, 7, 100, 333])
+def test_the_one_array_bootstrap_of_a_mean_is_the_loops_interval(n):
+    x = np.random.default_rng(n).normal(size=n)
+    for seed in (0, 5):
+        assert bootstrap_mean_ci(x, seed=seed) == pytest.approx(bootstrap_ci((x,), np.mean, seed=seed), abs=1e-12)
+    assert all(np.isnan(bootstrap_mean_ci(np.array([]))))

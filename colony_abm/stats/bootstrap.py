@@ -28,6 +28,23 @@ def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable[..., float
     return estimate, float(lower), float(upper)
 
 
+def bootstrap_mean_ci(values: np.ndarray, seed: int = 0, resamples: int = 2000,
+                      level: float = 0.95) -> tuple[float, float, float]:
+    """:func:`bootstrap_ci` of the mean of one sample, its resamples drawn as one array (the same draws).
+
+    The generator's integers for ``resamples`` rows of n are those of ``resamples``
+    calls of n, so the interval is the loop's (to rounding of the row means).
+    """
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
+        return math.nan, math.nan, math.nan
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    draws = a[rng.integers(0, a.size, (resamples, a.size))].mean(axis=1)
+    alpha = (1 - level) / 2
+    lower, upper = np.quantile(draws, [alpha, 1 - alpha])
+    return float(np.mean(a)), float(lower), float(upper)
+
+
 def mean_difference(a: np.ndarray, b: np.ndarray) -> float:
     """mean(a) - mean(b)."""
     return float(np.mean(a) - np.mean(b))
