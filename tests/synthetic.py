@@ -93,3 +93,38 @@ def _timeseries(summary: pd.DataFrame, rng: np.random.Generator, seed: int, ever
         frames.append(pd.DataFrame({"run": row.run, "key": row.key, "t": t, "system_energy": energy,
                                     "n_active": 3, "n_star": 2.5}))
     return pd.concat(frames, ignore_index=True)
+
+
+TASKS = ("forage", "survey")
+
+
+def two_task_result_set(failures: dict[tuple[str, int], tuple[int, str, float]], *, runs: int = 100,
+                        recruited=(0, 6), removal: float = 600.0,
+                        robots: Callable[[str, int, str, int], tuple[float, float]] | None = None) -> ResultSet:
+    """A two-task batch: every mechanism in ``failures`` (and negative feedback) x ``recruited`` x ``runs``.
+
+    ``failures[(mech, k)] = (count, task, t)``: replicates 0..count-1 fail, by ``task``, at ``t`` s
+    (runs of the same replicate share their seed, so the first failures of two mechanisms pair up).
+    ``robots(mech, k, task, replicate) -> (mean_n_task, mean_n_star)`` (default 3 and 2.5).
+    """
+    robots = robots or (lambda *_: (3.0, 2.5))
+    names = sorted({m for m, _ in failures} | {"tasks_negative_feedback"})
+    rows = []
+    for mech in names:
+        for k in recruited:
+            count, task, t = failures.get((mech, k), (0, "", 0.0))
+            for r in range(runs):
+                fails = r < count
+                row = {"run": len(rows), "key": f"{mech}|{k}|{r}", "replicate": r, "seed": r + 1000 * k,
+                       "mechanism": mech, "recruit.count": k, "survived": not fails,
+                       "failure_time": t if fails else np.nan, "t_end": t if fails else 1800.0,
+                       "recruitment0_time": removal, "failed_task": task if fails else None}
+                for name in TASKS:
+                    row[f"survived_{name}"] = not (fails and task == name)
+                    row[f"mean_n_task_{name}"], row[f"mean_n_star_{name}"] = robots(mech, k, name, r)
+                rows.append(row)
+    manifest = {"experiment": "synthetic_tasks", "factors": ["mechanism", "recruit.count"], "runs": len(rows),
+                "replicates": runs, "design": "grid",
+                "base_scenario": {"name": "paper_two_tasks", "robots": {"count": N}, "time": {"horizon": 1800.0},
+                                  "tasks": {"names": list(TASKS)}}}
+    return ResultSet(pd.DataFrame(rows), None, pd.DataFrame(columns=["key", "error"]), manifest)

@@ -20,19 +20,27 @@ ALL_MECHANISMS = ("negative_feedback", "monotone_utility", "positive_feedback",
 
 
 def palette(mechanisms: list[str]) -> dict[str, tuple]:
-    """One colour per mechanism, the same in every report (colour-blind safe)."""
+    """One colour per mechanism, the same in every report (colour-blind safe); ``tasks_X`` has X's."""
     colours = sns.color_palette("colorblind", len(ALL_MECHANISMS) + 3)
     extra = iter(colours[len(ALL_MECHANISMS):])
     known = dict(zip(ALL_MECHANISMS, colours, strict=False))
-    return {m: known.get(m) or next(extra, (0.4, 0.4, 0.4)) for m in mechanisms}
+    # a multi-task mechanism (tasks_negative_feedback) takes its one-task counterpart's colour
+    return {m: known.get(m) or known.get(m.removeprefix("tasks_")) or next(extra, (0.4, 0.4, 0.4))
+            for m in mechanisms}
 
 
 def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
-    """The sections of the recipe whose analyses apply to ``data``."""
-    from colony_abm.report.analyses import REGISTRY
+    """The sections of the recipe whose analyses apply to ``data``.
+
+    A recipe that names its analyses (not every one, in the registry's order) also
+    gets, for a named analysis that does not apply and can say why (``declined``),
+    a section holding that one line.
+    """
+    from colony_abm.report.analyses import DEFAULT_ORDER, REGISTRY
 
     context = Context(options=recipe.options, palette=palette(data.mechanisms), seed=recipe.seed)
     sns.set_theme(style="whitegrid", context="notebook")
+    chosen = recipe.analyses != tuple(DEFAULT_ORDER)  # a recipe that names its sections, not "every one"
     out = []
     for name in recipe.analyses:
         analysis = REGISTRY[name]()
@@ -41,6 +49,8 @@ def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
             produced = produced if isinstance(produced, list) else [produced]
             context.earlier[name] = produced[0]
             out.extend(produced)
+        elif chosen and hasattr(analysis, "declined"):
+            out.append(Section(analysis.title, analysis.declined(data)))
     return out
 
 

@@ -16,12 +16,13 @@ from colony_abm.report.analyses.regions import FailureRegions
 from colony_abm.report.analyses.replay import Replay
 from colony_abm.report.analyses.sensitivity import Sensitivity
 from colony_abm.report.analyses.survival import Survival
+from colony_abm.report.analyses.tasks import TwoTasks
 from colony_abm.report.analyses.tuning import TuningResult
 
 REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
                                        EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Sensitivity,
-                                       FailureRegions, TuningResult, Claims, InformationTolerance, Replay,
-                                       Notes)}
+                                       FailureRegions, TuningResult, Claims, InformationTolerance, TwoTasks,
+                                       Replay, Notes)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
