@@ -114,10 +114,21 @@ def _below(value: float, j: int, a: np.ndarray, sigma: np.ndarray) -> float:
 
 
 def _noisy(k: int, a: np.ndarray, sigma: np.ndarray) -> float:
+    # the integrand in Python floats (the same IEEE operations as on NumPy scalars, a fraction of the time)
+    a_k, sigma_k, scale, root2 = float(a[k]), float(sigma[k]), math.sqrt(2.0 * math.pi), math.sqrt(2.0)
+    others = [(float(a[j]), float(sigma[j])) for j in range(a.size) if j != k]
+
     def density(z: float) -> float:
-        u = a[k] + sigma[k] * z
-        return math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi) * math.prod(
-            _below(u, j, a, sigma) for j in range(a.size) if j != k)
+        u = a_k + sigma_k * z
+        return math.exp(-0.5 * z * z) / scale * math.prod(
+            (1.0 if a_j < u else 0.0) if sigma_j <= 0.0 else normal_cdf((u - a_j) / sigma_j)
+            for a_j, sigma_j in others)
+
+    def two_tasks(z: float) -> float:  # one other noisy task: its one factor written out (1 * x is x)
+        u = a_k + sigma_k * z
+        return math.exp(-0.5 * z * z) / scale * (0.5 * math.erfc(-((u - others[0][0]) / others[0][1]) / root2))
+
+    integrand = two_tasks if len(others) == 1 and others[0][1] > 0.0 else density
 
     start, end = max(-a[k] / sigma[k], -LIMIT), LIMIT  # beyond 40 standard deviations phi is below 1e-347
     if start >= end:
@@ -130,7 +141,7 @@ def _noisy(k: int, a: np.ndarray, sigma: np.ndarray) -> float:
         if point - edges[-1] > 1e-9:
             edges.append(point)
     edges[-1] = end
-    total = sum(quad(density, lo, hi, epsabs=1e-13, epsrel=1e-11, limit=200)[0]
+    total = sum(quad(integrand, lo, hi, epsabs=1e-13, epsrel=1e-11, limit=200)[0]
                 for lo, hi in itertools.pairwise(edges))
     return min(1.0, max(0.0, total))
 

@@ -18,6 +18,7 @@ it is ``response_threshold``, value for value.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 from typing import ClassVar
@@ -108,7 +109,7 @@ class TasksResponseThreshold(MultiTaskDecentralised):
 def winning_chances(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """P(D_k > 0 and D_k beats every other D_j) for independent D_k uniform on [lo_k, hi_k] (ties split)."""
     k_count = lo.size
-    nodes, weights = np.polynomial.legendre.leggauss(max(k_count, 1))
+    nodes, weights = _gauss_legendre(max(k_count, 1))
     out = np.zeros(k_count)
     for k in range(k_count):
         if hi[k] <= lo[k]:
@@ -124,6 +125,14 @@ def winning_chances(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
                              for j in range(k_count) if j != k], axis=0)  # a point's step lies on a cut
             out[k] += 0.5 * (b - a) * float(np.sum(weights * value)) / (hi[k] - lo[k])
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights of ``degree`` (computed once: the same arrays every call)."""
+    nodes, weights = np.polynomial.legendre.leggauss(degree)
+    nodes.flags.writeable = weights.flags.writeable = False
+    return nodes, weights
 
 
 def _cdf(d: np.ndarray, lo: float, hi: float) -> np.ndarray:
