@@ -62,7 +62,7 @@ def test_the_difference_from_negative_feedback_is_newcombes_interval_on_the_pair
     d, lo, hi = newcombe_paired_difference(2, 38, 0, 60)
     assert (row["pairs"], row["difference"], row["lower"], row["upper"]) == (100, d, lo, hi)
     assert row["difference"] == pytest.approx(0.38) and row["lower"] > 0.10 and row["verdict"] == "fails more"
-    assert diffs.loc[(RT, 6), "difference"] == 0 and diffs.loc[(RT, 6), "verdict"] == "alike"
+    assert diffs.loc[(RT, 6), "difference"] == 0 and diffs.loc[(RT, 6), "verdict"] == "within the margin"
     assert diffs.loc[(PF, 0), "verdict"] == "fails without removal"  # a control: no verdict on a removal
     assert diffs.loc[(RT, 0), "verdict"] == "-"
     assert NF not in diffs.index.get_level_values(0)
@@ -70,10 +70,10 @@ def test_the_difference_from_negative_feedback_is_newcombes_interval_on_the_pair
 
 @pytest.mark.parametrize(("lower", "upper", "label"), [
     (0.15, 0.50, "fails more"),                    # the whole interval above the margin
-    (-0.05, 0.08, "alike"),                        # the whole interval below it
+    (-0.05, 0.08, "within the margin"),            # the whole interval below it
     (0.02, 0.20, "more, by less than the margin"),  # above 0, straddling the margin
     (-0.10, 0.30, "undecided"),
-    (-0.40, -0.20, "alike"),                       # fails less often: within the margin too
+    (-0.40, -0.20, "fails less"),                  # the whole interval below 0
 ])
 def test_a_paired_difference_is_read_at_the_margin(lower, upper, label):
     assert verdict(lower, upper, 0.10) == label
@@ -128,7 +128,8 @@ def test_the_section_states_its_rules_power_answer_and_draws_its_figure():
     assert "known within +-0.098" in section.text
     assert ("*alive* (negative feedback keeps every task alive): holds at 6 robots removed. *dies* (positive "
             "feedback lets a task die): holds at 6 robots removed") in section.text
-    assert f"{PF} (+0.30 [" in section.text  # it loses the survey without any removal: the mechanism's doing
+    # it loses the survey without any removal: the mechanism's doing; the removal adds 0.60 - 0.30
+    assert f"{PF} (+0.30 [" in section.text and "over its own controls: 6 removed +0.30 [" in section.text
     titles = [t for t, _ in section.tables]
     assert len(titles) == 4 and "Which task ended each failed run" in titles[2]
     first = section.tables[0][1]

@@ -21,8 +21,9 @@ for every removal of k > 0 robots:
   is *refuted* when it lies below, else *undecided*.
 
 Each other mechanism against negative feedback is labelled *fails more*
-(interval above ``margin``), *alike* (below ``margin``), *more, by less than
-the margin* (above 0 only) or *undecided*; the controls (k = 0) say whether a
+(interval above ``margin``), *fails less* (below 0), *within the margin*
+(below ``margin``), *more, by less than the margin* (above 0 only) or
+*undecided*; the controls (k = 0) say whether a
 mechanism loses a task with nobody removed, i.e. whether the mechanism, not
 the removal, is the cause.
 """
@@ -115,8 +116,10 @@ def verdict(lower: float, upper: float, margin: float) -> str:
     """Another mechanism's paired difference from negative feedback at a removal, read at ``margin``."""
     if lower > margin:
         return "fails more"
+    if upper < 0:
+        return "fails less"
     if upper < margin:
-        return "alike"
+        return "within the margin"
     return "more, by less than the margin" if lower > 0 else "undecided"
 
 
@@ -261,7 +264,7 @@ def _text(cells: pd.DataFrame, diffs: pd.DataFrame, verdicts: pd.DataFrame, marg
     for _, row in verdicts.iterrows():
         lines.append(f"- *{row['claim']}*, {row[RECRUITED]} removed: {row['estimate']:.3f} "
                      f"[{row['lower']:.3f}, {row['upper']:.3f}]: {row['verdict']}")
-    lines += _controls(diffs)
+    lines += _controls(diffs, cells)
     return "\n\n".join(lines[:3]) + "\n\n" + "\n".join(lines[3:])
 
 
@@ -296,20 +299,27 @@ def _robots_list(ks: list[int]) -> str:
     return ", ".join(str(k) for k in ks) + (" robots removed" if ks else "none")
 
 
-def _controls(diffs: pd.DataFrame) -> list[str]:
+def _controls(diffs: pd.DataFrame, cells: pd.DataFrame) -> list[str]:
+    """Which mechanisms lose a task without any removal, and what each removal adds to that."""
     if diffs.empty:
         return []
     bad = diffs[(diffs[RECRUITED] == 0) & (diffs["verdict"] == "fails without removal")]
     if bad.empty:
         return ["Without any removal no mechanism loses a task more often than negative feedback."]
-    named = ", ".join(f"{m} ({d:+.2f} [{lo:+.2f}, {hi:+.2f}])" for m, d, lo, hi in
-                      zip(bad[MECHANISM], bad["difference"], bad["lower"], bad["upper"], strict=True))
-    return [f"Without any removal these lose a task more often than negative feedback (the mechanism, not the "
-            f"removal, is the cause; compare each removal's excess over its own controls): {named}."]
+    named = []
+    for _, row in bad.iterrows():
+        own = cells[(cells[MECHANISM] == row[MECHANISM]) & (cells[RECRUITED] > 0)].sort_values(RECRUITED)
+        added = "; ".join(f"{k} removed {_interval(e, lo, hi, signed=True)}" for k, e, lo, hi in
+                          zip(own[RECRUITED], own["excess"], own["excess_lower"], own["excess_upper"], strict=True))
+        named.append(f"{row[MECHANISM]} ({_interval(row['difference'], row['lower'], row['upper'], signed=True)}; "
+                     f"what a removal adds over its own controls: {added or 'no removal run'})")
+    return ["Without any removal these lose a task more often than negative feedback, so the mechanism, not the "
+            f"removal, is the cause: {', '.join(named)}."]
 
 
-def _interval(p: float, lo: float, hi: float, digits: int = 2) -> str:
-    return "-" if np.isnan(p) else f"{p:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+def _interval(p: float, lo: float, hi: float, digits: int = 2, signed: bool = False) -> str:
+    form = f"{'+' if signed else ''}.{digits}f"
+    return "-" if np.isnan(p) else f"{p:{form}} [{lo:{form}}, {hi:{form}}]"
 
 
 def _cells_text(cells: pd.DataFrame, tasks: list[str]) -> pd.DataFrame:
