@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -146,7 +147,9 @@ def test_a_one_task_store_gets_one_line_saying_the_section_needs_a_multi_task_su
     named = sections(one, load_recipe("tasks"))
     line = [s for s in named if s.title == TwoTasks.title]
     assert len(line) == 1 and "needs a multi-task summary" in line[0].text and not line[0].tables
-    assert all(s.title != TwoTasks.title for s in sections(one, load_recipe(None)))  # "every one that applies"
+    everything = sections(one, load_recipe(None))  # no recipe: "every analysis that applies"
+    plt.close("all")
+    assert everything and all(s.title != TwoTasks.title for s in everything)
 
 
 def test_the_experiment_and_recipe_are_shipped_and_found_by_name():
