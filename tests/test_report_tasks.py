@@ -92,6 +92,8 @@ def test_the_rules_hold_are_refuted_or_undecided_as_their_intervals_say():
     # dies: +0.50 paired holds; the same runs as negative feedback refute it; +0.12 is not placed by 100 pairs
     assert (found[("dies", 6)], found[("dies", 9)], found[("dies", 3)]) == ("holds", "refuted", "undecided")
     assert ("alive", 0) not in found.index  # the controls test no rule about removals
+    text = TwoTasks().run(data, Context()).text
+    assert "*alive*, 3 removed: 0.080 [0.041, 0.150]: undecided (the interval holds 0.10: more runs" in text
 
 
 def test_attribution_names_the_task_and_when_it_failed_against_the_removal():

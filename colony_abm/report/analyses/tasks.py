@@ -262,8 +262,10 @@ def _text(cells: pd.DataFrame, diffs: pd.DataFrame, verdicts: pd.DataFrame, marg
         f"**Answer.** {_answer(verdicts, removals)}",
     ]
     for _, row in verdicts.iterrows():
+        why = (f" (the interval holds {margin:.2f}: more runs would place it)" if row["verdict"] == "undecided"
+               else "")
         lines.append(f"- *{row['claim']}*, {row[RECRUITED]} removed: {row['estimate']:.3f} "
-                     f"[{row['lower']:.3f}, {row['upper']:.3f}]: {row['verdict']}")
+                     f"[{row['lower']:.3f}, {row['upper']:.3f}]: {row['verdict']}{why}")
     lines += _controls(diffs, cells)
     return "\n\n".join(lines[:3]) + "\n\n" + "\n".join(lines[3:])
 
