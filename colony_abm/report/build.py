@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.pyplot as plt
 import seaborn as sns
 
 from colony_abm.report.base import Context, Section
@@ -32,9 +33,10 @@ def palette(mechanisms: list[str]) -> dict[str, tuple]:
 def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
     """The sections of the recipe whose analyses apply to ``data``.
 
-    A recipe that names its analyses (not every one, in the registry's order) also
-    gets, for a named analysis that does not apply and can say why (``declined``),
-    a section holding that one line.
+    Each section's figures are released by pyplot as soon as it is built (they stay whole and are
+    saved when rendered), so a long report never holds more than one section's figures open. A
+    recipe that names its analyses (not every one, in the registry's order) also gets, for a named
+    analysis that does not apply and can say why (``declined``), a section holding that one line.
     """
     from colony_abm.report.analyses import DEFAULT_ORDER, REGISTRY
 
@@ -47,6 +49,8 @@ def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
         if analysis.applies(data):
             produced = analysis.run(data, context)
             produced = produced if isinstance(produced, list) else [produced]
+            for figure in (f for section in produced for f in section.figures):
+                plt.close(figure.figure)
             context.earlier[name] = produced[0]
             out.extend(produced)
         elif chosen and hasattr(analysis, "declined"):
