@@ -7,11 +7,11 @@ Policies:
   (Survey), then idle ones; each group in random order;
 - ``idle_first``: idle robots first (in random order), then every working robot (Forage,
   Return or Survey alike, in random order).
+- ``ids``: the given robot indices (those already gone are skipped).
 
 A surveyor is working, as a forager is: neither policy counts it as idle. With one
 task there is no surveyor, and the draws are the same as before surveyors existed
 (a permutation of no robots draws nothing).
-- ``ids``: the given robot indices (those already gone are skipped).
 """
 
 from __future__ import annotations
