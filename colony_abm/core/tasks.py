@@ -140,15 +140,19 @@ class TaskColony:
         return [(int(i), None) for i in idle[choice <= 1]]
 
     def rows(self, robots: np.ndarray, n: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """One checked row of probabilities (idle, then each task) per robot of ``robots``."""
+        """One checked row of probabilities (idle, then each task) per robot of ``robots``.
+
+        A uniform rule gives one row (1, K + 1), the same for every robot: it broadcasts.
+        """
         m = self.model
         mech: Any = m.mechanism
+        if m.uniform and self.rule is not None:
+            # The compiled row is the kernel's own, which its steps use unchecked: equal to the
+            # mechanism's and summing to 1 (tests/test_tasks_model.py). One row, for every robot.
+            compiled.probabilities(self.rule, n, theta, float(m.n_present), self._row)
+            return self._row[None, :]
         if m.uniform:
-            if self.rule is not None:  # the compiled row, the kernel's own
-                compiled.probabilities(self.rule, n, theta, float(m.n_present), self._row)
-                row = self._row[None, :]
-            else:
-                row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
+            row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
             return np.repeat(check_rows(mech, row.reshape(1, -1), robots[:1]), robots.size, axis=0)
         k = robots.size
         ns, thetas = np.tile(n, (k, 1)), np.tile(theta, (k, 1))
