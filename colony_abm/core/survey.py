@@ -194,8 +194,9 @@ def target_cell(buf: np.ndarray, z: complex, leave_out: int) -> int:
         return best
     nearest, nearest_d = -1, math.inf
     for j in range(int(buf[CELLS])):
-        if j != leave_out and _distance(buf, j, z) < nearest_d:
-            nearest, nearest_d = j, _distance(buf, j, z)
+        d = _distance(buf, j, z) if j != leave_out else math.inf
+        if d < nearest_d:
+            nearest, nearest_d = j, d
     return nearest if nearest >= 0 else leave_out
 
 

@@ -23,9 +23,7 @@ def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable[..., float
     draws = np.empty(resamples)
     for b in range(resamples):
         draws[b] = statistic(*(a[rng.integers(0, a.size, a.size)] for a in arrays))
-    alpha = (1 - level) / 2
-    lower, upper = np.quantile(draws, [alpha, 1 - alpha])
-    return estimate, float(lower), float(upper)
+    return (estimate, *_percentiles(draws, level))
 
 
 def bootstrap_mean_ci(values: np.ndarray, seed: int = 0, resamples: int = 2000,
@@ -40,9 +38,14 @@ def bootstrap_mean_ci(values: np.ndarray, seed: int = 0, resamples: int = 2000,
         return math.nan, math.nan, math.nan
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     draws = a[rng.integers(0, a.size, (resamples, a.size))].mean(axis=1)
+    return (float(np.mean(a)), *_percentiles(draws, level))
+
+
+def _percentiles(draws: np.ndarray, level: float) -> tuple[float, float]:
+    """The percentile interval of the bootstrap ``draws`` at ``level``."""
     alpha = (1 - level) / 2
     lower, upper = np.quantile(draws, [alpha, 1 - alpha])
-    return float(np.mean(a)), float(lower), float(upper)
+    return float(lower), float(upper)
 
 
 def mean_difference(a: np.ndarray, b: np.ndarray) -> float:

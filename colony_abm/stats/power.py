@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize, stats
 
+from colony_abm.stats.proportions import newcombe_paired_difference
+
 
 def _z(alpha: float, sides: int) -> float:
     return float(stats.norm.ppf(1 - alpha / sides))
@@ -89,3 +91,16 @@ def detectable(power_of, target: float = 0.8, upper: float = 1.0) -> float:
 def detectable_mean(sd: float, n: int, target: float = 0.8, alpha: float = 0.05, sides: int = 2) -> float:
     """The smallest mean detectable with power ``target``: (z + z_power) sd / sqrt(n), closed form."""
     return float((_z(alpha, sides) + stats.norm.ppf(target)) * sd / np.sqrt(n))
+
+
+def paired_failures(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[float, float, float, float]:
+    """(P(a) - P(b), lower, upper, detectable) for paired binary outcomes ``a`` and ``b`` (run by run).
+
+    Newcombe's paired interval, and the smallest excess McNemar's test detects with
+    80 % power from the pairs' discordance (background 2 min(only a, only b) / pairs).
+    """
+    a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    both, only_a, only_b = int(np.sum(a & b)), int(np.sum(a & ~b)), int(np.sum(~a & b))
+    d, lo, hi = newcombe_paired_difference(both, only_a, only_b, a.size - both - only_a - only_b, level)
+    background = 2 * min(only_a, only_b) / a.size
+    return d, lo, hi, detectable(lambda e: paired_proportions_power(background, e, a.size))

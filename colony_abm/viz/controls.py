@@ -118,13 +118,7 @@ def numeric_parameters(name: str) -> dict[str, float]:
 
     Parameters whose default is not finite (NaN: "derived unless given") get no slider.
     """
-    mechanism = registry.build(name, {})
-    reverse = {v: k for k, v in getattr(type(mechanism), "aliases", {}).items()}
-    return {reverse.get(f.name, f.name): getattr(mechanism, f.name)
-            for f in dataclasses.fields(mechanism)
-            if isinstance(getattr(mechanism, f.name), int | float)
-            and not isinstance(getattr(mechanism, f.name), bool)
-            and math.isfinite(getattr(mechanism, f.name))}
+    return _numeric_fields(registry.build(name, {}))
 
 
 def task_parameters(name: str, params: Mapping[str, Any] | None = None) -> dict[str, float]:
@@ -140,12 +134,17 @@ def task_parameters(name: str, params: Mapping[str, Any] | None = None) -> dict[
 
 
 def _numeric_fields(section: Any) -> dict[str, float]:
-    """A section's finite numeric fields (not booleans) under their scenario keys."""
+    """A section's finite numeric fields (not booleans) under their scenario keys.
+
+    The key is the class's alias for the field (``aliases``: ``lambda`` for ``lam``), else the
+    field's own ``key``, else its name.
+    """
+    reverse = {v: k for k, v in getattr(type(section), "aliases", {}).items()}
     out = {}
     for f in dataclasses.fields(section):
         value = getattr(section, f.name)
         if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-            out[f.metadata.get("key") or f.name] = value
+            out[reverse.get(f.name) or f.metadata.get("key") or f.name] = value
     return out
 
 

@@ -40,8 +40,8 @@ import seaborn as sns
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
 from colony_abm.stats.bootstrap import bootstrap_mean_ci
-from colony_abm.stats.power import detectable, paired_proportions_power
-from colony_abm.stats.proportions import newcombe_difference, newcombe_paired_difference, wilson
+from colony_abm.stats.power import paired_failures
+from colony_abm.stats.proportions import newcombe_difference, wilson
 
 REFERENCE = "tasks_negative_feedback"
 POSITIVE = "tasks_positive_feedback"
@@ -133,13 +133,9 @@ def paired_differences(summary: pd.DataFrame, level: float = 0.95, margin: float
         pairs = part.set_index(keys)["failed"].to_frame("a").join(reference.rename("b"), how="inner")
         if pairs.empty:
             continue
-        a, b = pairs["a"].to_numpy(bool), pairs["b"].to_numpy(bool)
-        both, only_a, only_b = int(np.sum(a & b)), int(np.sum(a & ~b)), int(np.sum(~a & b))
-        d, lo, hi = newcombe_paired_difference(both, only_a, only_b, a.size - both - only_a - only_b, level)
-        background = 2 * min(only_a, only_b) / a.size
-        mdd = detectable(lambda e, n=a.size, bg=background: paired_proportions_power(bg, e, n))
+        d, lo, hi, mdd = paired_failures(pairs["a"].to_numpy(bool), pairs["b"].to_numpy(bool), level)
         label = verdict(lo, hi, margin) if k > 0 else ("fails without removal" if lo > 0 else "-")
-        rows.append({MECHANISM: mech, RECRUITED: int(k), "pairs": a.size, "difference": d, "lower": lo,
+        rows.append({MECHANISM: mech, RECRUITED: int(k), "pairs": len(pairs), "difference": d, "lower": lo,
                      "upper": hi, "detectable (80% power)": mdd, "verdict": label})
     return pd.DataFrame(rows)
 
