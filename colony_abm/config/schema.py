@@ -210,6 +210,19 @@ class Slips:
     log_of_negative: bool = spec(False, doc="real part of log of a negative number past c_a - kappa")
 
 
+ENGINE_KINDS = ("compiled", "agents")
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Which code takes the steps: the compiled kernel, or the Mesa agents' own ``Robot.step`` (the same run)."""
+
+    kind: str = spec("compiled", choices=ENGINE_KINDS,
+                      doc="compiled: the Numba kernel takes the steps between events (fast); agents: every "
+                          "robot's plain-Python Robot.step, the model to read (identical tables, slower; one "
+                          "task, broadcast information)")
+
+
 TASK_KINDS = ("forage", "survey")
 
 
@@ -257,6 +270,7 @@ class Scenario:
     recording: Recording = field(default_factory=Recording)
     slips: Slips = field(default_factory=Slips)
     tasks: Tasks = field(default_factory=Tasks)
+    engine: Engine = field(default_factory=Engine)
 
     @property
     def source_inner_radius(self) -> float:
@@ -334,6 +348,7 @@ def _check_whole(s: Scenario) -> None:
     _check_recruitments(s)
     _check_per_robot(s)
     _check_information(s)
+    _check_engine(s)
     for i, t in enumerate(s.recording.snapshots):
         where = f"recording.snapshots[{i}]"
         if check_type(where, t, float) < 0:
@@ -396,6 +411,18 @@ def _check_information(s: Scenario) -> None:
         bad = [x for x in pair if not 0 <= x < n]
         if bad:
             raise ScenarioError(f"{where}: robot ids must lie in 0..{n - 1}, got {bad[0]}")
+
+
+def _check_engine(s: Scenario) -> None:
+    """The agents engine runs one task on the broadcast signals (colony_abm.core.agents_engine)."""
+    if s.engine.kind != "agents":
+        return
+    if len(s.tasks.names) > 1:
+        raise ScenarioError(f"engine.kind: 'agents' runs a colony of one task (forage), got tasks.names = "
+                            f"{s.tasks.names!r}; use engine.kind = 'compiled'")
+    if s.information.model != "broadcast":
+        raise ScenarioError(f"engine.kind: 'agents' decides on the broadcast signals, got information.model = "
+                            f"{s.information.model!r}; use engine.kind = 'compiled'")
 
 
 def _check_mechanism(s: Scenario) -> None:

@@ -27,7 +27,7 @@ from colony_abm.config import (
     recruitments,
     with_mechanism,
 )
-from colony_abm.core import beliefs, foraging, human, kinematics, layout, processes, switching, timeline
+from colony_abm.core import agents_engine, beliefs, foraging, human, kinematics, layout, processes, switching, timeline
 from colony_abm.core.datacollection import Records, collecting
 from colony_abm.core.energy import Colony
 from colony_abm.core.information import Beliefs, beliefs_of
@@ -121,7 +121,10 @@ class ColonyModel(mesa.Model):
             self.recorder.add_columns(self.beliefs.columns)
             self.beliefs.start(self.swarm.state, self.swarm.z, self.n_active, self.theta())
         self._arrival: dict[int, simpy.Event] = {}  # a loaded robot's arrival, its delivery as callback
-        timeline.start(self)
+        if scenario.engine.kind == "agents":  # every step through Robot.step, in plain Python
+            agents_engine.start(self)
+        else:
+            timeline.start(self)
         self.datacollector: Any = Records(self) if datacollector is None else datacollector
         if datacollector is not None:
             self.env.process(collecting(self, datacollector))

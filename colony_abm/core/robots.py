@@ -10,20 +10,32 @@ gives every distance; :attr:`Swarm.xy` is the same memory as an (N, 2) view.
 A robot changes state only through :meth:`ColonyModel.switch` (the agent's
 :meth:`Robot.switch` is its door to it), which checks the switching graph and
 records the transition.
+
+:meth:`Robot.step` is the model to read: one robot's switching system for one
+step in plain Python. Under ``engine.kind = "agents"``
+(:mod:`colony_abm.core.agents_engine`) the robots take every step through it;
+the compiled kernel (:mod:`colony_abm.core.advance`) is its fast form, the same
+run bit for bit (tests/test_agents_engine.py).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import weakref
 from typing import TYPE_CHECKING
 
 import mesa
 import numpy as np
 
+from colony_abm.core import agents_safety
+from colony_abm.core.foraging import ARRIVE, NOTHING, PICKUP
+from colony_abm.core.separation import MOVABLE
 from colony_abm.core.switching import State
+from colony_abm.mechanisms import Decision, checked_probabilities
 
 if TYPE_CHECKING:
+    from colony_abm.core.agents_engine import Broadcast
     from colony_abm.core.model import ColonyModel
 
 
@@ -135,3 +147,190 @@ class Robot(mesa.Agent):
     def switch(self, to: State, cause: str, amount: float = np.nan) -> None:
         """Change state by ``cause`` (through :meth:`ColonyModel.switch`, which checks the graph and records it)."""
         self.model.switch(self.index, to, cause, amount)
+
+    # ------------------------------------------------------------ the robot's own step (engine.kind = "agents")
+
+    def step(self, broadcast: Broadcast) -> None:
+        """This robot's part of one step: its switching system, in plain Python.
+
+        The robots step one at a time in index order (the published order), each
+        seeing the robots before it already moved:
+
+        1. Idle: decide on the step's broadcast (:meth:`decide`): start foraging when
+           its decision draw is below the mechanism's chance; with
+           ``timing.draft_moves = "next_step"`` it switches after the move, having
+           stood still in it.
+        2. Plan (:meth:`plan`): Return heads home; Forage senses the nearest source
+           within h, else its remembered point, else a fresh random-walk point h away.
+        3. Move (:meth:`move`): through the barrier filter, or freely, the overlap
+           projection following once every robot has moved.
+
+        What the step raised is acted on once every robot has moved and settled
+        (:meth:`settle`), robot by robot in index order, by
+        ``ColonyModel.after_move``: a pick-up switches to Return with a noisy memory
+        of the source; an arrival fires the robot's delivery, a SimPy event, where
+        ``ColonyModel.deliver`` banks the energy and the robot re-decides (not
+        counting itself) whether to forage again.
+        """
+        if self.model.swarm.state[self.index] == State.IDLE:
+            self.decide(broadcast)
+        self.move(self.plan(), broadcast)
+
+    def decide(self, broadcast: Broadcast) -> None:
+        """Idle: start foraging when the step's decision draw is below this robot's chance.
+
+        Every robot that observes the same has the chance the broadcast carries (a
+        uniform mechanism, asked once); else it asks the mechanism with what it
+        observes itself: the broadcast n and theta, plus its own observation noise
+        (``observation``), and its own cost and attributes. A centralised authority
+        has chosen instead (``broadcast.assigned``: the robots it sends, each with
+        its target).
+        """
+        model, i = self.model, self.index
+        if broadcast.assigned is not None:
+            if i in broadcast.assigned:
+                broadcast.draft(model, i, broadcast.assigned[i])
+            return
+        chance = broadcast.chance if model.uniform else self.chance(broadcast)
+        broadcast.chances.append(chance)
+        if float(model.swarm.decision_draws[i]) < chance:
+            broadcast.draft(model, i, None)
+
+    def chance(self, broadcast: Broadcast) -> float:
+        """The mechanism's chance for this robot, from what it observes of the broadcast."""
+        model, i = self.model, self.index
+        n, theta = float(broadcast.n), broadcast.theta
+        if i in broadcast.noise:
+            obs = model.scenario.observation
+            eps_theta, eps_n = broadcast.noise[i]
+            theta = theta + obs.theta_noise * eps_theta
+            n = max(n + obs.n_noise * eps_n, 0.0)
+        robots = np.array([i])
+        attributes = {name: values[robots] for name, values in model.attributes.items()}
+        decision = Decision(robots, np.array([n]), np.array([theta]), broadcast.n_present,
+                            model.swarm.cost[robots], attributes)
+        return float(checked_probabilities(model.mechanism, decision)[0])
+
+    def plan(self) -> complex:
+        """The wanted displacement of this step, at most v_i dt long; notes a pick-up.
+
+        Return: straight for the colony centre. Forage: the nearest source within
+        h (forgetting the memory), else the remembered point, else a fresh random-walk
+        point h away in the direction of the step's walk draw, moved radially into the
+        annulus between nest and arena (remembered). A source within r + v_i dt is
+        picked up this step; a remembered point within v_i dt is reached and forgotten.
+        Idle (and Survey-free, removed) robots want to stay.
+        """
+        model, sw, i = self.model, self.model.swarm, self.index
+        s = model.scenario
+        state = sw.state[i]
+        z = complex(sw.z[i])
+        reach = float(sw.max_speed[i]) * model.dt
+        if state == State.RETURN:
+            return _toward(-z, reach)
+        if state != State.FORAGE:
+            return 0j
+        horizon = s.robots.sensing_horizon
+        j, dist = _nearest(z, model.sources.z.tolist())
+        fresh = False
+        if dist <= horizon:
+            target = complex(model.sources.z[j])
+            sw.has_memory[i] = False
+        elif sw.has_memory[i]:
+            target = complex(sw.memory[i])
+        else:
+            angle = 2.0 * math.pi * float(sw.uniforms[1, i])
+            step = complex(horizon * math.cos(angle), horizon * math.sin(angle))
+            target = _clamp_radius(z + step, s.arena.nest_radius, model.edge)
+            sw.memory[i] = target
+            sw.has_memory[i] = True
+            fresh = True
+        delta = target - z
+        if fresh and s.slips.polar_heading:  # the published slip: the point's polar angle, not its bearing
+            phase = math.atan2(target.imag, target.real)
+            want = complex(reach * math.cos(phase), reach * math.sin(phase))
+        else:
+            want = _toward(delta, reach)
+        if dist <= s.robots.radius + reach:
+            sw.event[i] = PICKUP
+            sw.event_source[i] = j
+        elif dist > horizon and abs(delta) <= reach:
+            sw.has_memory[i] = False
+        return want
+
+    def move(self, want: complex, broadcast: Broadcast) -> None:
+        """Move by ``want`` through the safety step (``safety.filter``).
+
+        cbf: the velocity nearest ``aim`` x want / dt that keeps the barrier to every
+        other robot present (as they stand now, or at the step's start with
+        ``safety.order = "simultaneous"``) and to the arena wall, capped at the
+        robot's own top speed; put back inside the wall if the step overshoots it.
+        overlap: the wanted move itself (the projection comes after every robot's).
+        """
+        model, sw, i = self.model, self.model.swarm, self.index
+        sw.points[2, i] = want
+        if sw.role[i] != MOVABLE:
+            return
+        safety, r = model.scenario.safety, model.scenario.robots
+        if safety.filter != "cbf":
+            if want != 0.0:
+                sw.z[i] = complex(sw.z[i]) + want
+            return
+        seen = sw.z.tolist() if safety.order == "index" else broadcast.start
+        a = want * (safety.aim / model.dt)
+        contact2 = 4.0 * r.radius * r.radius
+        u, length, feasible = agents_safety.filtered_velocity(i, a, seen, broadcast.roles, safety.gain, contact2,
+                                                              safety.speed_term * r.max_speed, model.edge)
+        if not feasible:
+            broadcast.infeasible += 1
+        speed = float(sw.max_speed[i])
+        if length > speed:
+            u *= speed / length
+        if u != 0.0:
+            sw.z[i] = agents_safety.into_circle(broadcast.start[i] + u * model.dt, model.edge)
+
+    def settle(self, broadcast: Broadcast) -> None:
+        """After every robot's move: pay for the metres moved (pushed too), and note an arrival home.
+
+        A returning robot arrives when its centre is inside the nest where it stands
+        now, or where it stood at the step's start (``timing.delivery = "next_step"``).
+        """
+        model, sw, i = self.model, self.model.swarm, self.index
+        start = broadcast.start[i]
+        if sw.role[i] == MOVABLE:
+            moved = abs(complex(sw.z[i]) - start)
+            sw.deficit[i] = float(sw.deficit[i]) + model.scenario.robots.cost_per_metre * moved
+            sw.distance[i] = float(sw.distance[i]) + moved
+        where = start if model.scenario.timing.delivery == "next_step" else complex(sw.z[i])
+        if sw.state[i] == State.RETURN and sw.event[i] == NOTHING and abs(where) <= model.scenario.arena.nest_radius:
+            sw.event[i] = ARRIVE
+
+
+def _toward(delta: complex, reach: float) -> complex:
+    """The displacement along ``delta``, capped at length ``reach``."""
+    d = abs(delta)
+    if d <= reach:
+        return delta
+    return delta * (reach / d)
+
+
+def _nearest(p: complex, sources: list[complex]) -> tuple[int, float]:
+    """The nearest source to ``p`` and its distance (the lowest index on ties; a source away is at infinity)."""
+    best, index = math.inf, -1
+    for j, q in enumerate(sources):
+        d = abs(q - p)
+        if d < best:
+            best, index = d, j
+    return index, best
+
+
+def _clamp_radius(p: complex, inner: float, outer: float) -> complex:
+    """``p`` moved along its ray from the origin into the annulus inner..outer."""
+    r = abs(p)
+    if r < 1e-12:
+        return complex(inner, 0.0)
+    if r < inner:
+        return p * (inner / r)
+    if r > outer:
+        return p * (outer / r)
+    return p
