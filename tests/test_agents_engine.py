@@ -121,3 +121,12 @@ def test_a_bad_engine_kind_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     line = refused(["run", "paper", "--set", "engine.kind=fast", "--out", str(tmp_path / "never")], capsys, tmp_path)
     assert "engine.kind" in line and "fast" in line
+
+
+def test_stepping_the_agents_model_as_a_viewer_does_gives_the_same_run():
+    ts_c, ev_c, _ = tables("compiled", 4, {})
+    model = ColonyModel(load("paper", {**SHORT, **HUMAN, "engine.kind": "agents"}), seed=4)
+    while model.running:
+        model.step()
+    pd.testing.assert_frame_equal(model.recorder.frame(), ts_c, check_exact=True)
+    pd.testing.assert_frame_equal(model.log.frame(), ev_c, check_exact=True)

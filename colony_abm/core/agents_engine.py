@@ -111,8 +111,8 @@ def tick(model: ColonyModel) -> None:
     model.deficit_total = total
     if broadcast.infeasible:
         model.unresolved_steps += 1
-    if broadcast.chances:
-        model.last_p = broadcast.chances[0] if model.uniform else float(np.mean(broadcast.chances))
+    if not (model.uniform or model.centralised):  # the colony's p: the mean of the deciding robots' chances
+        model.last_p = float(np.mean(broadcast.chances)) if broadcast.chances else math.nan
     model.after_move(broadcast.drafts)
 
 
@@ -123,17 +123,16 @@ def _broadcast(model: ColonyModel) -> Broadcast:
     if model.scenario.timing.redecision == "step_start":
         model._signal = (n, theta)  # what a robot delivering in this step re-decides with
     chance = math.nan
-    if model.uniform:
+    if model.uniform:  # asked once, as every robot would ask it; the colony's p even when nobody is idle
         chance = checked_probability(model.mechanism, n, theta, model.n_present)
         model.last_p = chance
     broadcast = Broadcast(n, theta, model.n_present, chance, sw.z.tolist(), sw.role.tolist())
-    idle = [robot.index for robot in model.robots if sw.state[robot.index] == State.IDLE]
     if model.centralised:
-        broadcast.assigned = dict(model.decide())  # sets the colony's p itself
-    elif not model.uniform:
-        model.last_p = math.nan  # nobody idle: nobody decides
-        if model.noisy and idle:
-            eps = model.rng.standard_normal((2, len(idle)))
+        broadcast.assigned = dict(model.decide())  # the authority's epoch (it records the colony's p)
+    elif model.noisy:
+        idle = [i for i, state in enumerate(sw.state.tolist()) if state == State.IDLE]
+        if idle:
+            eps = model.rng.standard_normal((2, len(idle)))  # theta's for every idle robot, then n's
             broadcast.noise = {i: (float(eps[0, k]), float(eps[1, k])) for k, i in enumerate(idle)}
     return broadcast
 

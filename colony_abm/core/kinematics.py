@@ -14,6 +14,10 @@ The whole step is one compiled call (:func:`step`): for the paper's 12 robots
 the cost of a call is dominated by dispatch, so the kernel takes few
 arguments: the swarm's blocks (see :class:`colony_abm.core.robots.Swarm`) and its constants,
 packed in one array built by :func:`constants`.
+
+This is the compiled form of the robots' own steps: the same rules for one robot
+in plain Python, the model to read, are :meth:`colony_abm.core.robots.Robot.step`
+(``engine.kind = "agents"``), equal to it bit for bit (tests/test_agents_engine.py).
 """
 
 from __future__ import annotations

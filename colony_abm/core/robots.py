@@ -219,7 +219,7 @@ class Robot(mesa.Agent):
         point h away in the direction of the step's walk draw, moved radially into the
         annulus between nest and arena (remembered). A source within r + v_i dt is
         picked up this step; a remembered point within v_i dt is reached and forgotten.
-        Idle (and Survey-free, removed) robots want to stay.
+        Idle robots want to stay put.
         """
         model, sw, i = self.model, self.model.swarm, self.index
         s = model.scenario
