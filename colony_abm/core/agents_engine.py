@@ -117,7 +117,7 @@ def tick(model: ColonyModel) -> None:
 
 
 def _broadcast(model: ColonyModel) -> Broadcast:
-    """The step's broadcast, with the colony's record of p for a step in which nobody decides."""
+    """The step's broadcast: the signals, one chance for all (uniform), the noise drawn, the authority's choice."""
     sw = model.swarm
     n, theta = model.n_active, model.theta()
     if model.scenario.timing.redecision == "step_start":
