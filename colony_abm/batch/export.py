@@ -87,10 +87,10 @@ def _column(column: pd.Series) -> np.ndarray:
 
 
 def to_netcdf(folder: str | Path, path: str | Path) -> Path:
-    """Write the store's Dataset to ``path`` (netCDF4); return the path."""
-    dataset = to_dataset(folder)
+    """Write the store's Dataset to ``path`` (netCDF4; a folder or a symlink there is refused first)."""
     path = Path(path)
-    safe_io.check_creatable(path, "--netcdf")
+    safe_io.check_out_file(path, "--netcdf")
+    dataset = to_dataset(folder)
     path.parent.mkdir(parents=True, exist_ok=True)
     safe_io.atomic_write(path, lambda tmp: dataset.to_netcdf(tmp, engine="netcdf4", format="NETCDF4"), "--netcdf")
     return path

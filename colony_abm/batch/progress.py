@@ -19,15 +19,15 @@ from tqdm import tqdm
 EVERY = 5.0  # seconds between two lines off a terminal
 
 
-def bar(total: int, initial: int, label: str, enabled: bool | None = None) -> Any:
-    """A progress display over ``total`` runs of which ``initial`` were already done.
+def bar(total: int, initial: int, label: str, enabled: bool | None = None, unit: str = "run") -> Any:
+    """A progress display over ``total`` runs (or other units: a long run's steps), ``initial`` of them done.
 
     ``enabled``: None chooses by stderr (a bar on a terminal, lines off one),
     True forces the bar, False shows nothing.
     """
     if enabled is None and not sys.stderr.isatty():
-        return Lines(total, initial, label)
-    return tqdm(total=total, initial=initial, desc=label, unit="run", disable=enabled is False,
+        return Lines(total, initial, label, unit=unit)
+    return tqdm(total=total, initial=initial, desc=label, unit=unit, disable=enabled is False,
                 file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
 
@@ -41,8 +41,8 @@ class Lines:
     """
 
     def __init__(self, total: int, initial: int, label: str, every: float = EVERY, file: TextIO | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        self.total, self.initial, self.done, self.label = total, initial, initial, label
+                 clock: Callable[[], float] = time.monotonic, unit: str = "run") -> None:
+        self.total, self.initial, self.done, self.label, self.unit = total, initial, initial, label, unit
         self.every, self.file, self.clock = every, file, clock
         self.start = self.last = clock()
         self.written = 0
@@ -67,7 +67,8 @@ class Lines:
         left = self.total - self.done
         eta = left / rate if rate > 0 else math.inf
         share = 100.0 * self.done / self.total if self.total else 100.0
-        line = f"{self.label}: {self.done}/{self.total} runs ({share:.1f} %), {rate:.1f} runs/s, ETA {_duration(eta)}"
+        line = (f"{self.label}: {self.done}/{self.total} {self.unit}s ({share:.1f} %), {rate:.1f} {self.unit}s/s, "
+                f"ETA {_duration(eta)}")
         return f"{line}; {self.postfix}" if self.postfix else line
 
     def _write(self, now: float) -> None:

@@ -112,7 +112,9 @@ def rebuild(store: Store, row: dict[str, Any]) -> StoredRun:
     replicate = int(named.pop(seeds.REPLICATE))
     plan = plan_of(manifest)
     base = base_of(manifest)
-    scenario = base.replace(plan.overrides(base, named))
+    # a tuning's key also names its trial (colony_abm.tune): the scenario is set by the searched parameters
+    given = {k: v for k, v in named.items() if k in manifest.get("factors", [])} if "tuning" in manifest else named
+    scenario = base.replace(plan.overrides(base, given))
     keep = has_timeseries(store)
     if scenario.recording.timeseries != keep:
         scenario = scenario.replace({"recording.timeseries": keep})
@@ -144,10 +146,14 @@ def has_timeseries(store: Store) -> bool:
     return any(p.get("timeseries_rows", 0) for p in store.manifest.get("parts", []))
 
 
+LABELS = ("role",)  # what a tuning's row says of its run (colony_abm.tune), not an outcome: kept as stored
+
+
 def summary_row(run: StoredRun, result: RunResult) -> dict[str, Any]:
     """The row the worker would store for ``result``: identity, factor cells, the flat summary."""
     row: dict[str, Any] = {"run": run.index, "key": run.key, "replicate": run.replicate, "seed": run.seed}
     row.update({name: design.column_value(value) for name, value in run.factors.items()})
+    row.update({name: run.row[name] for name in LABELS if name in run.row})
     row.update(flat(result.summary))
     return row
 

@@ -91,8 +91,9 @@ class Recorded(Protocol):
 class Store:
     """An experiment's output folder, open for reading or for adding results."""
 
-    def __init__(self, folder: str | Path) -> None:
+    def __init__(self, folder: str | Path, flag: str = "--out") -> None:
         self.folder = Path(folder)
+        self.flag = flag  # how messages name the store: --out when writing, RESULTS when replaying
         self.manifest: dict[str, Any] = {}
         self._buffer = ChunkResult()
         self._buffer_ts_rows = 0
@@ -105,26 +106,40 @@ class Store:
     # ------------------------------------------------------------ opening
 
     @classmethod
-    def open(cls, folder: str | Path) -> Store:
-        """An existing store, to read: it sees the committed parts and touches nothing."""
-        store = cls(folder)
+    def open(cls, folder: str | Path, flag: str = "--out") -> Store:
+        """An existing store, to read: it sees the committed parts and touches nothing.
+
+        The reading rule: a manifest of another :data:`FORMAT` is refused (one
+        line); a store of this format written by another colony_abm version is
+        read, and :meth:`version_note` says so (a replay may then differ).
+        """
+        store = cls(folder, flag)
         path = store.folder / MANIFEST
         store._refuse_links()
         if not path.is_file():
-            raise ScenarioError(f"--out: {store.folder} holds no experiment (no {MANIFEST})")
-        store.manifest = _manifest(path)
+            raise ScenarioError(f"{flag}: {store.folder} holds no experiment (no {MANIFEST})")
+        store.manifest = _manifest(path, flag)
         return store
+
+    def version_note(self) -> str | None:
+        """One line if the store was written by another colony_abm version than this one, else None."""
+        written = (self.manifest.get("versions") or {}).get("colony_abm")
+        current = versions().get("colony_abm")
+        if written is None or written == current:
+            return None
+        return (f"note: {self.folder} was written by colony_abm {written} (this is {current}); "
+                f"its tables are read as they are, a replay may differ")
 
     def _refuse_links(self) -> None:
         """Refuse a store whose folder, table folders or entries are symlinks."""
-        safe_io.refuse_symlink(self.folder, "--out")
+        safe_io.refuse_symlink(self.folder, self.flag)
         for name in (*TABLES, MANIFEST, LOCK):
-            safe_io.refuse_symlink(self.folder / name, "--out")
+            safe_io.refuse_symlink(self.folder / name, self.flag)
         for table in TABLES:
             folder = self.folder / table
             if folder.is_dir():
                 for entry in folder.iterdir():
-                    safe_io.refuse_symlink(entry, "--out")
+                    safe_io.refuse_symlink(entry, self.flag)
 
     @classmethod
     def prepare(cls, folder: str | Path, experiment: Recorded, resume: bool) -> Store:
@@ -155,8 +170,11 @@ class Store:
         if folder.is_dir() and any(folder.iterdir()):
             raise ScenarioError(f"--out: {folder} is not empty and holds no experiment")
         store = cls(folder)
-        for table in TABLES:
-            (folder / table).mkdir(parents=True, exist_ok=True)
+        try:
+            for table in TABLES:
+                (folder / table).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # /proc/x, a read-only mount: no resume can complete it (exit 2, not 3)
+            raise safe_io.OutputError(f"--out: cannot create {folder} ({safe_io.describe_os_error(exc)})") from None
         store._lock()
         store.manifest = {"format": FORMAT, "experiment": experiment.name,
                           "fingerprint": experiment.fingerprint(), "runs": len(experiment),
@@ -240,12 +258,12 @@ class Store:
         keys: set[str] = set()
         for table in ("summary", "errors"):
             for path in self._parts(table):
-                keys.update(_read_part(path, ["key"])["key"].tolist())
+                keys.update(_read_part(path, ["key"], self.flag)["key"].tolist())
         return keys
 
     def table(self, name: str) -> pd.DataFrame:
         """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
-        frames = [_read_part(p) for p in self._parts(name)]
+        frames = [_read_part(p, None, self.flag) for p in self._parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))
@@ -334,31 +352,31 @@ def _mechanisms(experiment: Experiment) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def open_store(folder: str | Path) -> Store:
-    """An experiment's output folder, to read its tables."""
-    return Store.open(folder)
+def open_store(folder: str | Path, flag: str = "--out") -> Store:
+    """An experiment's output folder, to read its tables (``flag``: how messages name it)."""
+    return Store.open(folder, flag)
 
 
-def _manifest(path: Path) -> dict[str, Any]:
+def _manifest(path: Path, flag: str = "--out") -> dict[str, Any]:
     """The store's manifest, checked for the keys a store needs."""
-    data = safe_io.read_json(path, "--out")
+    data = safe_io.read_json(path, flag)
     parts = data.get("parts")
     if data.get("format") != FORMAT or not isinstance(parts, list) or not all(
             isinstance(p, dict) and isinstance(p.get("part"), str) for p in parts):
-        raise ScenarioError(f"--out: {path} is not a colony_abm store manifest (format {FORMAT})")
+        raise ScenarioError(f"{flag}: {path} is not a colony_abm store manifest (format {FORMAT})")
     return data
 
 
-def _read_part(path: Path, columns: list[str] | None = None) -> pd.DataFrame:
+def _read_part(path: Path, columns: list[str] | None = None, flag: str = "--out") -> pd.DataFrame:
     """A committed part, or one line naming it if it is truncated, empty or not the store's."""
     try:
         frame = pd.read_parquet(path, columns=columns)
     except Exception as exc:  # pyarrow raises several kinds for a broken file
-        raise ScenarioError(f"--out: {path} is not a readable Parquet part ({type(exc).__name__}); "
+        raise ScenarioError(f"{flag}: {path} is not a readable Parquet part ({type(exc).__name__}); "
                             f"move it away and --resume redoes its runs") from None
     missing = [c for c in (columns or IDENTITY[:2]) if c not in frame.columns]
     if missing:
-        raise ScenarioError(f"--out: {path} is not a part of this store (no column {missing[0]!r})")
+        raise ScenarioError(f"{flag}: {path} is not a part of this store (no column {missing[0]!r})")
     return frame
 
 

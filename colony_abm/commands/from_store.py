@@ -36,7 +36,10 @@ def run_from_store(args: argparse.Namespace) -> int:
                             "(no SCENARIO, --seed or --set with it)")
     if args.run is None:
         raise ScenarioError("--from-store: give --run KEY (a run number or a key of the store's summary)")
-    store = open_store(args.from_store)
+    store = open_store(args.from_store, "--from-store")
+    note = store.version_note()
+    if note:
+        print(note, file=sys.stderr)
     summary = store.summary()
     stored = replay.find(store, args.run, summary)
     out = args.out or Path("results") / f"run-{store.manifest.get('experiment', 'batch')}-run{stored.index}"

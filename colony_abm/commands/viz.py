@@ -76,7 +76,10 @@ def _store_settings(args: argparse.Namespace) -> dict:
 
     if args.overrides or args.seed is not None:
         raise ScenarioError("viz RESULTS_DIR: the store gives each run's scenario and seed (no --set or --seed)")
-    store = open_store(Path(args.scenario))
+    store = open_store(Path(args.scenario), "RESULTS_DIR")
+    note = store.version_note()
+    if note:
+        print(note, file=sys.stderr)
     summary = store.summary()
     if summary.empty:
         raise ScenarioError(f"RESULTS_DIR: {args.scenario} holds no finished run yet")

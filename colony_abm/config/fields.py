@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import numbers
 import tomllib
 import typing
 from collections.abc import Callable, Mapping
@@ -86,6 +87,15 @@ def _hints(cls: type) -> dict[str, Any]:
 def kind_of(value: Any) -> str:
     """The type name a message shows for a bad value."""
     return type(value).__name__
+
+
+def check_seed(value: Any, where: str = "seed") -> int:
+    """A root seed: a non-negative integer (NumPy's too); a bool, a float (NaN included) or text is refused."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ScenarioError(f"{where}: must be a non-negative integer, got {kind_of(value)} {value!r:.60}")
+    if value < 0:
+        raise ScenarioError(f"{where}: must be a non-negative integer, got {value}")
+    return int(value)
 
 
 def check_value(where: str, value: Any, hint: Any, meta: Mapping[str, Any]) -> Any:

@@ -9,7 +9,7 @@ a :class:`~colony_abm.config.schema.Scenario`, plus dotted-key overrides
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -27,9 +27,10 @@ def presets() -> list[str]:
 
 
 def load(source: str | Path | Mapping[str, Any] | Scenario,
-         overrides: Mapping[str, Any] | None = None) -> Scenario:
+         overrides: Mapping[str, Any] | Iterable[tuple[str, Any]] | None = None) -> Scenario:
     """A scenario from a preset name, a TOML path (either ``@N`` for N robots), a mapping or a
-    Scenario, plus overrides."""
+    Scenario, plus overrides (see :func:`overrides_of`)."""
+    overrides = overrides_of(overrides)
     if isinstance(source, Scenario):
         scenario = source
     elif isinstance(source, Mapping):
@@ -37,6 +38,33 @@ def load(source: str | Path | Mapping[str, Any] | Scenario,
     else:
         scenario = _load_named(str(source))
     return scenario.replace(overrides) if overrides else scenario
+
+
+def overrides_of(given: Any) -> dict[str, Any]:
+    """Overrides as a dict of dotted keys: a mapping (``{"robots.count": 24}``) or (key, value) pairs
+    (``[("robots.count", 24)]``); None is none. Anything else (a ``"key=value"`` string: that is
+    ``--set``'s form, read by :func:`~colony_abm.config.fields.parse_override`) is one line naming
+    ``overrides``."""
+    if given is None:
+        return {}
+    if isinstance(given, Mapping):
+        pairs = list(given.items())
+    elif isinstance(given, str | bytes) or not isinstance(given, Iterable):
+        raise ScenarioError(f"overrides: must be a mapping of dotted keys such as {{'robots.count': 24}} or "
+                            f"(key, value) pairs, got {type(given).__name__} {given!r:.60}")
+    else:
+        pairs = list(given)
+    out: dict[str, Any] = {}
+    for i, pair in enumerate(pairs):
+        if isinstance(given, Mapping) or (isinstance(pair, tuple | list) and len(pair) == 2):
+            key = pair[0]
+        else:
+            raise ScenarioError(f"overrides[{i}]: must be a (key, value) pair such as ('robots.count', 24), "
+                                f"got {type(pair).__name__} {pair!r:.60}")
+        if not isinstance(key, str) or not key:
+            raise ScenarioError(f"overrides: a key must be a dotted name such as 'robots.count', got {key!r:.60}")
+        out[key] = pair[1]
+    return out
 
 
 def _load_named(text: str) -> Scenario:

@@ -313,6 +313,7 @@ def _check_whole(s: Scenario) -> None:
     """Rules that tie several fields together."""
     _check_name(s.name)
     limits.check_run_size(s.time.steps, s.robots.count)
+    _check_memory(s)
     limits.SNAPSHOTS.check("recording.snapshots", len(s.recording.snapshots))
     if s.arena.nest_radius >= s.arena.radius:
         raise ScenarioError(
@@ -339,6 +340,16 @@ def _check_whole(s: Scenario) -> None:
         if check_type(where, t, float) < 0:
             raise ScenarioError(f"{where}: must be >= 0, got {t}")
     _check_mechanism(s)
+
+
+def _check_memory(s: Scenario) -> None:
+    """The run's estimated memory (robots, rows, messages in flight, listed neighbours, survey cells), before
+    anything is allocated (:func:`colony_abm.runtime.limits.run_memory`)."""
+    info = s.information
+    latency_steps = math.ceil(info.latency / s.time.dt - 1e-9) if info.model != "broadcast" else 0
+    degree = info.neighbours if info.model == "local" and info.graph == "nearest" else 0
+    side = 2 * math.ceil((s.arena.radius - s.robots.radius) / s.tasks.survey.cell) if "survey" in s.tasks.names else 0
+    limits.check_run_memory(limits.run_memory(s.robots.count, s.time.steps, max(latency_steps, 0), degree, side))
 
 
 def _check_recruitments(s: Scenario) -> None:
@@ -426,7 +437,7 @@ def _check_tasks(s: Scenario) -> None:
     if len(names) > 1 and s.information.model != "broadcast":
         raise ScenarioError(f"information.model: a colony of several tasks decides on the broadcast signals "
                             f"(the beliefs of several tasks are not built yet), got {s.information.model!r}")
-    if s.survey_cells < 1 and "survey" in names:
+    if "survey" in names and s.survey_cells < 1:
         raise ScenarioError(f"tasks.survey.cell: no cell of side {s.tasks.survey.cell} has its centre "
                             f"inside the arena and outside the nest")
 

@@ -16,8 +16,14 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from colony_abm.config.fields import build_section, spec
+from colony_abm.config.fields import build_section, check_type, spec
 from colony_abm.errors import ScenarioError
+from colony_abm.runtime import limits
+
+# The options read as numbers, by analysis: each must be a finite number (``survive = "x"`` is one line).
+NUMBER_OPTIONS = {"claims": ("survive", "survival_effect", "cascade_effect", "robots_effect", "rho_effect"),
+                  "information": ("margin",), "tasks": ("margin",), "replay": ("max_failed",),
+                  "regions": ("boxes", "alpha", "mass_min", "min_coverage"), "sensitivity": ("resamples",)}
 
 
 @dataclass(frozen=True)
@@ -44,6 +50,12 @@ def load_recipe(path: str | Path | None) -> Recipe:
     recipe: Recipe = build_section(Recipe, data, "recipe.")
     if "analyses" not in data:
         recipe = replace(recipe, analyses=tuple(DEFAULT_ORDER))
+    for analysis, names in NUMBER_OPTIONS.items():
+        given = recipe.options.get(analysis, {})
+        for key in names:
+            if key in given:
+                where = f"recipe.options.{analysis}.{key}"
+                limits.check_number(where, check_type(where, given[key], float))
     for name in recipe.analyses:
         if name not in REGISTRY:
             raise ScenarioError(f"recipe.analyses: unknown analysis {name!r} (known: {', '.join(REGISTRY)})")

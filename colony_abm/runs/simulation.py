@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import platform
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -15,6 +16,7 @@ import pandas as pd
 from scipy.stats import spearmanr
 
 from colony_abm.config import Scenario, load
+from colony_abm.config.fields import check_seed
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, Snapshot
 from colony_abm.core.switching import ACTIVE
@@ -28,6 +30,8 @@ TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
 # lookup tables on the categorical codes (np.isin sorts its arguments: ten times slower here)
 _IS_TRANSITION = np.isin(np.arange(len(EVENT_KINDS)), [EVENT_KINDS.index(kind) for kind in TRANSITION_KINDS])
 _IS_ACTIVE = np.isin(np.arange(len(STATE_NAMES)), [STATE_NAMES.index(name) for name in ACTIVE_NAMES])
+CHECK_ROBOT_STEPS = 1_000_000  # a run longer than this (steps x robots) returns to Python every stride
+MAX_STRIDE = 500  # steps between two returns at most
 VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
              "matplotlib", "seaborn")
 
@@ -69,18 +73,49 @@ class RunResult:
 
 
 def run(scenario: str | Path | Scenario | dict = "paper", seed: int = 0,
-        overrides: dict[str, Any] | None = None, mechanism: Mechanism | None = None) -> RunResult:
+        overrides: Mapping[str, Any] | Iterable[tuple[str, Any]] | None = None,
+        mechanism: Mechanism | None = None, progress: Callable[[int], None] | None = None) -> RunResult:
     """Simulate one replicate of ``scenario`` with ``seed``.
 
     ``scenario`` is a preset name, a TOML path, a mapping or a Scenario;
-    ``overrides`` are dotted keys such as ``{"arena.radius": 40}``;
+    ``seed`` a non-negative integer; ``overrides`` dotted keys, as a mapping
+    (``{"arena.radius": 40}``) or (key, value) pairs (``[("arena.radius", 40)]``);
+    ``progress`` is told the steps done, every few hundred steps (a long run
+    returns to Python as often whether or not it is given, so that Ctrl-C and
+    SIGTERM stop it within a second or so: :func:`checkpoints`);
     ``mechanism`` an instance to run instead of the scenario's (e.g.
     ``MonotoneUtility(function=my_f)``): the result's scenario describes it.
     """
+    seed = check_seed(seed)
     resolved = load(scenario, overrides)
     model = ColonyModel(resolved, seed=seed, mechanism=mechanism)
+    stride = checkpoint_stride(resolved.robots.count)
+    if progress is not None or resolved.time.steps * resolved.robots.count > CHECK_ROBOT_STEPS:
+        model.env.process(checkpoints(model, stride, progress))
     model.run()
     return collect(model)
+
+
+def checkpoint_stride(robots: int) -> int:
+    """Steps between two returns to Python of a long run: at most :data:`CHECK_ROBOT_STEPS` robot-steps and
+    :data:`MAX_STRIDE` steps."""
+    return max(1, min(MAX_STRIDE, CHECK_ROBOT_STEPS // max(robots, 1)))
+
+
+def checkpoints(model: ColonyModel, stride: int, progress: Callable[[int], None] | None):
+    """A SimPy process that wakes between steps every ``stride`` steps, and reports the steps done.
+
+    The compiled kernel never starts a step at or after SimPy's next event, so
+    it returns to Python there: a SIGINT or SIGTERM is then raised (the stop
+    waits at most one stride, not the whole run), and ``progress`` is told. It
+    wakes half a step before a step's instant, where nothing of the model is
+    scheduled, and changes nothing: the run is the same, bit for bit.
+    """
+    env, dt = model.env, model.dt
+    for k in range(stride, model.n_steps, stride):
+        yield env.timeout(max((k - 0.5) * dt - env.now, 0.0))
+        if progress is not None:
+            progress(k)
 
 
 def collect(model: ColonyModel) -> RunResult:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from colony_abm.errors import ScenarioError
@@ -52,6 +53,7 @@ LEVELS = Limit("COLONY_ABM_MAX_LEVELS", 100_000, "levels")
 POINTS = Limit("COLONY_ABM_MAX_POINTS", 100_000, "design points")
 RUNS = Limit("COLONY_ABM_MAX_RUNS", 10_000_000, "runs")
 SNAPSHOTS = Limit("COLONY_ABM_MAX_SNAPSHOTS", 10_000, "snapshots")
+RUN_BYTES = Limit("COLONY_ABM_MAX_RUN_BYTES", 16 * 2**30, "bytes")
 
 
 def check_run_size(steps: int, robots: int) -> None:
@@ -59,6 +61,55 @@ def check_run_size(steps: int, robots: int) -> None:
     STEPS.check("time.steps", steps)
     ROBOTS.check("robots.count", robots)
     ROBOT_STEPS.check("time.steps x robots.count", steps * robots)
+
+
+# Bytes per unit of what a run allocates (measured: paper@N grows by about 0.66 KiB a robot).
+ROBOT_BYTES = 1024  # the swarm's arrays, its Mesa agent, its beliefs' rows and scratch
+STEP_BYTES = 256  # a recorded row (its columns, the belief columns), the energy trace, the snapshot marks
+MESSAGE_BYTES = 16  # delayed information: (n, theta) of one step in flight
+LINK_BYTES = 8  # local information, nearest graph: one listed neighbour of one robot
+CELL_BYTES = 56  # the survey's grid: a square cell's centre (complex), its distance tests, its lookup entry
+
+
+def run_memory(robots: int, steps: int, latency_steps: int = 0, degree: int = 0,
+               survey_side: int = 0) -> dict[str, float]:
+    """One run's estimated memory, in bytes per field that sizes it (what :func:`check_run_memory` checks).
+
+    ``latency_steps`` is the delayed broadcast's delay in steps, ``degree``
+    the neighbours listed per robot (nearest graph), ``survey_side`` the
+    cells along a side of the survey's square grid (0: no survey).
+    """
+    return {"robots.count": float(robots) * ROBOT_BYTES, "time.steps": float(steps) * STEP_BYTES,
+            "information.latency": (float(latency_steps) + 1) * MESSAGE_BYTES,
+            "information.neighbours": float(robots) * degree * LINK_BYTES,
+            "tasks.survey.cell": float(survey_side) ** 2 * CELL_BYTES}
+
+
+def check_run_memory(terms: Mapping[str, float]) -> None:
+    """A run's estimated memory (bytes per field that sizes an allocation) against :data:`RUN_BYTES`.
+
+    The refusal names the field of the largest term, the estimate and the
+    limit, before anything is allocated: ``information.latency: a run would
+    need about 26.2 TiB of memory (26.2 TiB of it
+    for this), over the limit of 16 GiB (set
+    COLONY_ABM_MAX_RUN_BYTES to raise it)``.
+    """
+    total = sum(terms.values())
+    if total > RUN_BYTES.value:
+        field = max(terms, key=lambda name: terms[name])
+        raise ScenarioError(f"{field}: a run would need about {size_text(total)} of memory "
+                            f"({size_text(terms[field])} of it for this), over the limit of "
+                            f"{size_text(RUN_BYTES.value)} (set {RUN_BYTES.env} to raise it, in bytes)")
+
+
+def size_text(size: float) -> str:
+    """Bytes as ``512 B``, ``3.2 MiB``, ``26.2 TiB``."""
+    units = ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB")
+    power = 0
+    while size >= 1024 and power < len(units) - 1:
+        size /= 1024
+        power += 1
+    return f"{size:.0f} {units[power]}" if power == 0 else f"{size:.1f} {units[power]}"
 
 
 def check_number(where: str, value: float) -> float:

@@ -153,7 +153,7 @@ class GameTask:
     cost: float = spec(1.0, doc="c_k")
     kappa: float = spec(0.25, doc="kappa_k")
     lam: float = spec(5.5, gt=0.0, key="lambda", doc="lambda_k > 0")
-    active: float = spec(0.0, ge=0.0, doc="robots already on the task (n_k)")
+    active: int = spec(0, ge=0, doc="robots already on the task (n_k, a whole number)")
 
 
 @dataclass(frozen=True)

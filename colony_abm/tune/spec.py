@@ -26,7 +26,8 @@ has the same seed (the seed key names the replicate only), so two trials
 differ by their parameters, not their luck. Trial 0 is the *reference*: the
 base scenario's own parameter values. Everything is checked before any run:
 an unknown parameter or output, a range the base scenario refuses, a budget
-smaller than two trials is one line naming the field.
+smaller than two trials, more runs than
+:data:`colony_abm.runtime.limits.RUNS` is one line naming the field.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from colony_abm.batch.design import Interval
 from colony_abm.config import Scenario, load
 from colony_abm.config.fields import REQUIRED, build_section, spec
 from colony_abm.errors import ScenarioError
-from colony_abm.runtime import safe_io
+from colony_abm.runtime import limits, safe_io
 
 TRIAL = "trial"
 ROLE = "role"  # "reference", "search", "confirm best", "confirm reference"
@@ -179,6 +180,7 @@ def _build(data: Mapping[str, Any], base_dir: Path) -> Tuning:
     budget = top.budget if "budget" in data else 20 * top.replicates
     if budget < 2 * top.replicates:
         raise ScenarioError(f"budget: must be an integer >= {2 * top.replicates} (two trials), got {budget}")
+    limits.RUNS.check("runs (budget + 2 x confirm)", budget + 2 * top.confirm)
     candidate = base_dir / top.scenario
     base = load(candidate if top.scenario.endswith(".toml") and candidate.is_file() else top.scenario)
     base = base.replace(factors.overrides(base, top.fixed)) if top.fixed else base
