@@ -33,7 +33,7 @@ COMMANDS = {
                 "colony_abm.batch.runner.execute"),
     "report": (["report", "OUT"], "colony_abm.report.load_results"),
     "presets": (["presets"], "colony_abm.config.loading.presets"),
-    "viz": (["viz", "paper", "--port", "18767"], "colony_abm.commands.viz.os.execv"),
+    "viz": (["viz", "paper", "--port", "18767"], "colony_abm.viz.serving.serve"),
 }
 
 

@@ -29,7 +29,7 @@ def test_the_viz_settings_reach_the_page(monkeypatch):
     for name in (app.ENV_VAR, "PYTHONWARNINGS", "SOLARA_CHECK_HOOKS"):  # restored after the test; run_viz sets them
         monkeypatch.setenv(name, "")
     launched = {}
-    monkeypatch.setattr(commands.os, "execv", lambda path, argv: launched.update(argv=argv))
+    monkeypatch.setattr("colony_abm.viz.serving.serve", lambda argv: launched.update(argv=argv) or 0)
     assert main(["viz", "paper", "--port", "8899", "--seed", "3", "--set", "robots.count=20"]) == 0
     argv = launched["argv"]
     assert argv[1:4] == ["-m", "solara", "run"] and argv[4] == "colony_abm.viz.app"
@@ -69,7 +69,7 @@ def test_a_store_and_its_run_reach_the_page(monkeypatch, store):
 
     for name in (app.ENV_VAR, "PYTHONWARNINGS", "SOLARA_CHECK_HOOKS"):
         monkeypatch.setenv(name, "")
-    monkeypatch.setattr(commands.os, "execv", lambda path, argv: None)
+    monkeypatch.setattr("colony_abm.viz.serving.serve", lambda argv: 0)
     key = '{"recruit.count":6,"regime":"unreachable","replicate":1}'
     assert main(["viz", str(store), "--run", key, "--port", "8898"]) == 0
     assert json.loads(commands.os.environ[app.ENV_VAR]) == {"store": str(store), "run": 4}

@@ -89,7 +89,7 @@ def test_the_viewer_opens_no_connection_except_on_loopback(tmp_path):
 
 def test_starting_it_turns_solaras_version_check_and_telemetry_off(monkeypatch):
     launched = {}
-    monkeypatch.setattr("colony_abm.commands.viz.os.execv", lambda path, argv: launched.update(argv=argv))
+    monkeypatch.setattr("colony_abm.viz.serving.serve", lambda argv: launched.update(argv=argv) or 0)
     monkeypatch.delenv("SOLARA_TELEMETRY_MIXPANEL_ENABLE", raising=False)
     monkeypatch.delenv("SOLARA_CHECK_HOOKS", raising=False)
     monkeypatch.setenv("PYTHONWARNINGS", "error::DeprecationWarning")
@@ -103,7 +103,7 @@ def test_starting_it_turns_solaras_version_check_and_telemetry_off(monkeypatch):
 
 
 def test_a_port_in_use_is_one_line_and_exit_2_before_solara_starts(capsys, monkeypatch):
-    monkeypatch.setattr("colony_abm.commands.viz.os.execv", lambda *a: pytest.fail("solara was started"))
+    monkeypatch.setattr("colony_abm.viz.serving.serve", lambda *a: pytest.fail("solara was started"))
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
@@ -114,7 +114,7 @@ def test_a_port_in_use_is_one_line_and_exit_2_before_solara_starts(capsys, monke
 
 
 def test_a_host_beyond_loopback_is_warned_about(capsys, monkeypatch):
-    monkeypatch.setattr("colony_abm.commands.viz.os.execv", lambda path, argv: None)
+    monkeypatch.setattr("colony_abm.viz.serving.serve", lambda argv: 0)
     assert main(["viz", "paper", "--host", "0.0.0.0", "--port", str(free_port())]) == 0
     assert "warning: --host 0.0.0.0" in capsys.readouterr().err
     assert serving.is_loopback("127.0.0.2") and serving.is_loopback("::1") and serving.is_loopback("localhost")

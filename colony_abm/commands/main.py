@@ -9,6 +9,7 @@ line and status 130 or 143, never a traceback. See docs/reliability.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -55,7 +56,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"colony-abm: interrupted ({interrupts.Interrupted(interrupts.signum_of(exc)).name})",
               file=sys.stderr)
+        if argv is None:  # the command itself: end now, without tearing down a large run's objects
+            _exit_now(interrupts.exit_status(exc))
         return interrupts.exit_status(exc)
+
+
+def _exit_now(status: int) -> typing.NoReturn:
+    """Flush the standard streams and end the process with ``status`` (its outputs are whole or absent:
+    a staged folder or a store part is moved into place only when complete)."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed or broken stream: nothing more to say
+            stream.flush()
+    os._exit(status)
 
 
 def _dispatch(args: argparse.Namespace) -> int:

@@ -88,7 +88,7 @@ def _store_settings(args: argparse.Namespace) -> dict:
 
 
 def run_viz(args: argparse.Namespace) -> int:
-    """Serve the live page with solara (replaces this process; Ctrl-C stops it)."""
+    """Serve the live page with solara, a child process (Ctrl-C or SIGTERM stops it: 130 / 143, one line)."""
     if Path(args.scenario).is_dir():
         settings = _store_settings(args)
     elif args.run is not None:
@@ -116,8 +116,7 @@ def run_viz(args: argparse.Namespace) -> int:
     print(f"colony-abm viz: serving http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
     command = [sys.executable, "-m", "solara", "run", "colony_abm.viz.app", "--production",
                "--no-open", "--no-check-version", "--host", args.host, "--port", str(args.port)]
-    os.execv(sys.executable, command)
-    return 0  # pragma: no cover - execv does not return
+    return serving.serve(command)
 
 
 def run_animate(args: argparse.Namespace) -> int:

@@ -30,7 +30,7 @@ TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
 # lookup tables on the categorical codes (np.isin sorts its arguments: ten times slower here)
 _IS_TRANSITION = np.isin(np.arange(len(EVENT_KINDS)), [EVENT_KINDS.index(kind) for kind in TRANSITION_KINDS])
 _IS_ACTIVE = np.isin(np.arange(len(STATE_NAMES)), [STATE_NAMES.index(name) for name in ACTIVE_NAMES])
-CHECK_ROBOT_STEPS = 1_000_000  # a run longer than this (steps x robots) returns to Python every stride
+CHECK_ROBOT_STEPS = 200_000  # a run longer than this (steps x robots) returns to Python every stride
 MAX_STRIDE = 500  # steps between two returns at most
 VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
              "matplotlib", "seaborn")

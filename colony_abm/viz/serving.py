@@ -6,6 +6,11 @@ off (:data:`OFFLINE_ENV`: it would report usage to Mixpanel and look up the
 server's public address), so the page is served with no connection leaving
 the machine, and quiet (:func:`quiet_env`). The port is checked free before solara starts, and a host that
 is not loopback is warned about: the page has no authentication.
+
+solara runs as a child process (:func:`serve`), not in place of the command,
+so the command keeps its exit contract whatever serves the page: Ctrl-C or
+SIGTERM stops the server and ends the command with one line and 130 or 143
+(solara's own "Aborted." and the server's shutdown lines are not shown).
 """
 
 from __future__ import annotations
@@ -13,6 +18,10 @@ from __future__ import annotations
 import errno
 import ipaddress
 import socket
+import subprocess
+import sys
+import threading
+from typing import IO
 
 from colony_abm.errors import ScenarioError
 
@@ -55,3 +64,47 @@ def check_port_free(host: str, port: int) -> None:
             if exc.errno == errno.EADDRINUSE:
                 raise ScenarioError(f"--port: {port} is in use on {host} (choose another with --port)") from None
             raise ScenarioError(f"--host: cannot listen on {host}:{port} ({exc.strerror})") from None
+
+
+STOP_SECONDS = 5.0  # a stopped server's grace before it is killed
+
+
+def serve(command: list[str]) -> int:
+    """Run the server ``command`` as a child in its own session; return its exit status.
+
+    The child's output is passed through until a stop. A terminal's Ctrl-C
+    reaches only this process (the child has its own session); SIGINT or
+    SIGTERM here (raised as :class:`~colony_abm.runtime.interrupts.Interrupted`
+    by the command's trap) silences the child's output, terminates it, kills it
+    after :data:`STOP_SECONDS`, and is raised again for the command's one line.
+    """
+    stopping = threading.Event()
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    pumps = [threading.Thread(target=_pump, args=(pipe, out, stopping), daemon=True)
+             for pipe, out in ((child.stdout, sys.stdout), (child.stderr, sys.stderr))]
+    for pump in pumps:
+        pump.start()
+    try:
+        status = child.wait()
+    except BaseException:
+        stopping.set()
+        child.terminate()
+        try:
+            child.wait(timeout=STOP_SECONDS)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+        raise
+    for pump in pumps:
+        pump.join(timeout=1.0)
+    return status
+
+
+def _pump(pipe: IO[bytes] | None, out: IO[str], stopping: threading.Event) -> None:
+    """Copy the child's lines to ``out`` until a stop (then read and drop them, so the child never blocks)."""
+    if pipe is None:
+        return
+    for line in pipe:
+        if not stopping.is_set():
+            out.write(line.decode("utf-8", "replace"))
+            out.flush()
