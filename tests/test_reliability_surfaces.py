@@ -242,3 +242,42 @@ def test_sigterm_stops_a_long_run_within_5_s_after_its_progress_lines_and_writes
     assert lines[-1] == "colony-abm: interrupted (SIGTERM)" and "Traceback" not in log.read_text()
     assert lines[0].startswith("paper@100000 (steps): ") and " steps (" in lines[0] and "steps/s, ETA" in lines[0]
     assert not (tmp_path / "o").exists() and [p.name for p in tmp_path.iterdir()] == ["log"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("signum", "status", "name"), [(2, 130, "SIGINT"), (15, 143, "SIGTERM")])
+def test_viz_stopped_keeps_the_exit_contract_whatever_serves_the_page(tmp_path, signum, status, name):
+    import socket
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    pytest.importorskip("solara")
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "colony_abm.commands.main", "viz", "paper", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=5).read()
+                break
+            except OSError:
+                time.sleep(0.5)
+        proc.send_signal(signum)  # the parent only, as a terminal's Ctrl-C reaches it
+        assert proc.wait(timeout=15) == status
+    finally:
+        proc.kill()
+    assert proc.stderr.read().decode() == f"colony-abm: interrupted ({name})\n"
+    with pytest.raises(OSError):  # the server went with it
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
+
+
+def test_compare_refuses_more_runs_than_the_limit_after_resizing(tmp_path, capsys):
+    err = refused(["compare", "--replicates", "1000000000", "--out", str(tmp_path / "o"), "--workers", "1"], capsys,
+                  tmp_path)
+    assert "runs (design points x replicates): " in err and "(set COLONY_ABM_MAX_RUNS to raise it)" in err
