@@ -45,9 +45,10 @@ def run_from_store(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / f"run-{store.manifest.get('experiment', 'batch')}-run{stored.index}"
     safe_io.check_out_folder(out, "--out", force=args.force)
     scenario = stored.scenario.replace({"recording.timeseries": True})
+    from colony_abm.commands.progress import with_progress
     from colony_abm.runs.simulation import run as simulate
 
-    result = simulate(scenario, seed=stored.seed)
+    result = with_progress(lambda progress: simulate(scenario, seed=stored.seed, progress=progress), scenario)
     row = replay.summary_row(stored, result)
     differs = replay.differences(stored.row, row)
     provenance = {"store": str(args.from_store), "run": stored.index, "key": stored.key,

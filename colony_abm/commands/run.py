@@ -4,16 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
+from colony_abm.commands.progress import with_progress
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
-
-if TYPE_CHECKING:
-    from colony_abm.config import Scenario
-    from colony_abm.runs.simulation import RunResult
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -57,7 +52,7 @@ def _run(args: argparse.Namespace) -> int:
 
     for note in build_mechanism(scenario).notes():
         print(f"note: {note}", file=sys.stderr)
-    result = _with_progress(lambda progress: run(scenario, seed=args.seed, progress=progress), scenario)
+    result = with_progress(lambda progress: run(scenario, seed=args.seed, progress=progress), scenario)
     with safe_io.staged_folder(out, force=args.force) as staging:
         result.write(staging, figures=not args.no_figures)
     s = result.summary
@@ -68,20 +63,3 @@ def _run(args: argparse.Namespace) -> int:
     print(f"wrote {out}/")
     return 0
 
-
-def _with_progress(simulate: Callable[[Callable[[int], None] | None], RunResult], scenario: Scenario) -> RunResult:
-    """A long run (over CHECK_ROBOT_STEPS robot-steps) shows its steps as a batch shows its runs: a bar on a
-    terminal, a line every 5 s off one (a log); a short run shows nothing."""
-    from colony_abm.batch import progress
-    from colony_abm.runs.simulation import CHECK_ROBOT_STEPS
-
-    if scenario.time.steps * scenario.robots.count <= CHECK_ROBOT_STEPS:
-        return simulate(None)
-    with progress.bar(scenario.time.steps, 1, f"{scenario.name} (steps)", unit="step") as shown:
-        done = [1]
-
-        def tell(steps: int) -> None:
-            shown.update(steps - done[0])
-            done[0] = steps
-
-        return simulate(tell)
