@@ -18,8 +18,8 @@ def with_progress(simulate: Callable[[Callable[[int], None] | None], RunResult],
 
     if scenario.time.steps * scenario.robots.count <= CHECK_ROBOT_STEPS:
         return simulate(None)
-    with progress.bar(scenario.time.steps, 1, f"{scenario.name} (steps)", unit="step") as shown:
-        done = [1]
+    with progress.bar(scenario.time.steps, 0, f"{scenario.name} (steps)", unit="step") as shown:
+        done = [0]
 
         def tell(steps: int) -> None:
             shown.update(steps - done[0])
