@@ -36,15 +36,19 @@ def run_from_store(args: argparse.Namespace) -> int:
                             "(no SCENARIO, --seed or --set with it)")
     if args.run is None:
         raise ScenarioError("--from-store: give --run KEY (a run number or a key of the store's summary)")
-    store = open_store(args.from_store)
+    store = open_store(args.from_store, "--from-store")
+    note = store.version_note()
+    if note:
+        print(note, file=sys.stderr)
     summary = store.summary()
     stored = replay.find(store, args.run, summary)
     out = args.out or Path("results") / f"run-{store.manifest.get('experiment', 'batch')}-run{stored.index}"
     safe_io.check_out_folder(out, "--out", force=args.force)
     scenario = stored.scenario.replace({"recording.timeseries": True})
+    from colony_abm.commands.progress import with_progress
     from colony_abm.runs.simulation import run as simulate
 
-    result = simulate(scenario, seed=stored.seed)
+    result = with_progress(lambda progress: simulate(scenario, seed=stored.seed, progress=progress), scenario)
     row = replay.summary_row(stored, result)
     differs = replay.differences(stored.row, row)
     provenance = {"store": str(args.from_store), "run": stored.index, "key": stored.key,

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from colony_abm.commands.progress import with_progress
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
 
@@ -51,7 +52,7 @@ def _run(args: argparse.Namespace) -> int:
 
     for note in build_mechanism(scenario).notes():
         print(f"note: {note}", file=sys.stderr)
-    result = run(scenario, seed=args.seed)
+    result = with_progress(lambda progress: run(scenario, seed=args.seed, progress=progress), scenario)
     with safe_io.staged_folder(out, force=args.force) as staging:
         result.write(staging, figures=not args.no_figures)
     s = result.summary
@@ -61,3 +62,4 @@ def _run(args: argparse.Namespace) -> int:
           f"{s['mean_n_active']:.2f} (n* {s['mean_n_star']:.2f})")
     print(f"wrote {out}/")
     return 0
+
