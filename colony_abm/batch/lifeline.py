@@ -123,8 +123,15 @@ def _is_forkserver() -> bool:
 
 
 def _guard_forkserver() -> None:
+    """In a forkserver: die with the batch parent, and hand every forked worker the stop flag's handler.
+
+    The forkserver ignores SIGINT itself but restores, in each worker it forks, the handler in
+    force after its preloads: with ``_on_stop`` there, a SIGINT that reaches a worker before its
+    initialiser runs sets the flag instead of raising KeyboardInterrupt in whatever it is doing.
+    """
     if _is_forkserver():
         parent_death_signal()
+        signal.signal(signal.SIGINT, _on_stop)
 
 
 _guard_forkserver()
