@@ -83,7 +83,8 @@ LAYERS = [  # a package may import its own layer and those below it, never one a
     {"colony_abm.config", "colony_abm.mechanisms", "colony_abm.core"},
     {"colony_abm.theory"},
     {"colony_abm.runs"},
-    {"colony_abm.batch", "colony_abm.stats", "colony_abm.viz", "colony_abm.report", "colony_abm.tune"},
+    {"colony_abm.batch", "colony_abm.stats", "colony_abm.viz", "colony_abm.report", "colony_abm.tune",
+     "colony_abm.fit"},
     {"colony_abm.commands"},
 ]
 
