@@ -19,7 +19,7 @@ def paper_run(tmp_path_factory):
     """A `paper` replicate (seed 0), written as a run folder."""
     folder = tmp_path_factory.mktemp("fit") / "p0"
     result = colony_abm.run("paper", seed=0)
-    result.write(folder)
+    result.write(folder, figures=False)
     return folder, result
 
 
@@ -210,3 +210,12 @@ def test_a_profile_interval_holds_the_estimate():
     found = estimate.fit("positive_feedback_best_response", obs)
     assert np.all(found.low < found.values) and np.all(found.values < found.high)
     assert found.low[0] < 0.7 < found.high[0] and found.low[2] < 0.1 < found.high[2]
+
+
+def test_a_thresholds_run_is_named_thresholds_and_its_range_is_the_robots_own():
+    result = colony_abm.run("paper", seed=2, overrides={"mechanism.name": "response_threshold"})
+    obs = observations.checked(observations.from_frames(result.timeseries, result.events, result.scenario.to_dict()))
+    fits = compare.compare(obs, intervals=False)
+    assert compare.best(fits) == "response_threshold"
+    low, width = {f.rule.name: f for f in fits}["response_threshold"].values
+    assert 0.3 <= low and low + width <= 0.7  # the drawn thresholds lie inside the uniform [0.3, 0.7]

@@ -145,8 +145,15 @@ def _no_feedback_starts(obs: Observations) -> list[np.ndarray]:
 
 
 def _population_starts(obs: Observations) -> list[np.ndarray]:
+    """Per robot: ranges [L, H] that meet every robot's interval (A_i, B_i]; else quantiles of the signal."""
     s = 1.0 - obs.theta
-    return [np.array([float(np.quantile(s, q)), w]) for q in (0.05, 0.3) for w in (0.1, 0.5)]
+    out = [np.array([float(np.quantile(s, q)), w]) for q in (0.05, 0.3) for w in (0.1, 0.5)]
+    if not obs.per_robot:
+        return out
+    a, b = _threshold_bounds(obs)
+    low = float(np.min(b[np.isfinite(b)], initial=float(s.min())))
+    high = float(np.max(a[np.isfinite(a)], initial=float(s.max())))
+    return [np.array([low - d, max(high - low, 0.0) + 2 * d]) for d in (1e-3, 0.02, 0.1)] + out
 
 
 def _negative_scenario(v: np.ndarray) -> dict[str, float]:
