@@ -218,4 +218,4 @@ def test_a_thresholds_run_is_named_thresholds_and_its_range_is_the_robots_own():
     fits = compare.compare(obs, intervals=False)
     assert compare.best(fits) == "response_threshold"
     low, width = {f.rule.name: f for f in fits}["response_threshold"].values
-    assert 0.3 <= low and low + width <= 0.7  # the drawn thresholds lie inside the uniform [0.3, 0.7]
+    assert low >= 0.3 and low + width <= 0.7  # the drawn thresholds lie inside the uniform [0.3, 0.7]
