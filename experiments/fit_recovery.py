@@ -138,7 +138,7 @@ def _columns() -> list[str]:
 
 def tables(out: Path) -> str:
     """The study's tables in Markdown: bias and coverage, identification, record length."""
-    data = pd.read_csv(out, keep_default_na=False, na_values=[""])
+    data = pd.read_csv(out)
     data = data[data["skipped"].isna()]
     lines = ["| mechanism | parameter | colonies | mean bias | median bias | 95 % coverage | median width |",
              "| --- | --- | --- | --- | --- | --- | --- |"]

@@ -118,15 +118,17 @@ def _negative_starts(obs: Observations) -> list[np.ndarray]:
     """
     started, stayed = obs.drafts > 0, obs.drafts < obs.deciders
     lowest = float(np.max(obs.theta[stayed], initial=float(obs.theta.min())))
-    out = []
-    for a in (lowest + 1e-4, lowest + 0.01, lowest + 0.05, lowest + 0.2, lowest + 1.0):
+    feasible, other = [], []
+    for a in lowest + np.array([1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 0.01, 0.05, 0.2, 1.0]):
         gap = a - obs.theta
         below = started & (gap > 0)
         floor = float(np.max(gap[below] * np.exp(obs.n[below] + 1.0), initial=1e-3))
         ceiling = float(np.min(gap[stayed] * np.exp(obs.n_present[stayed] + 1.0), initial=1e6))
-        lam = math.sqrt(floor * ceiling) if floor < ceiling else floor * 1.01
-        out.append(np.array([lam, a]))
-    return out
+        if floor < ceiling:
+            feasible.append(np.array([math.sqrt(floor * ceiling), float(a)]))
+        else:
+            other.append(np.array([floor * 1.01, float(a)]))
+    return feasible[:5] if feasible else other[:5]
 
 
 def _positive_starts(obs: Observations) -> list[np.ndarray]:
