@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from colony_abm.batch import calibration, design, factors, outputs, regimes, sampling, seeds
+from colony_abm.batch import calibration, design, factors, outputs, regimes, sampling, seeds, viability
 from colony_abm.config import Scenario, load, shipped
 from colony_abm.config.fields import build_section, spec
 from colony_abm.errors import ScenarioError
@@ -101,6 +101,7 @@ class ExperimentFile:
     common_random_numbers: list[str] = spec([], doc="factors left out of the seed (seeds.py)")
     regimes: dict = spec({}, doc="the levels of a factor regime (regimes.py)")
     calibration: dict = spec({}, doc="for a factor tuning (calibration.py)")
+    viability: dict = spec({}, doc="for a factor tuning with the level viable (viability.py)")
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,7 @@ class Experiment:
     plan: regimes.Plan = field(default_factory=regimes.Plan)
     calibration: calibration.Settings | None = None
     sensitivity: sampling.Spec | None = None  # a saltelli or morris design: what regenerates its sample
+    viability: viability.Settings | None = None
 
     def __len__(self) -> int:
         return design.count_runs(self.points, self.replicates)
@@ -148,6 +150,15 @@ class Experiment:
         return self.plan.calibration is None and any(
             p.get(regimes.TUNING) == "calibrated" for p in self.points)
 
+    @property
+    def needs_viability(self) -> bool:
+        """Whether some point is ``tuning = "viable"`` and the values are not known yet."""
+        return self.plan.viability is None and any(p.get(regimes.TUNING) == viability.TUNING for p in self.points)
+
+    def with_viability(self, values: Mapping[str, Any]) -> Experiment:
+        """The experiment with its viability values known (from the manifest or a search)."""
+        return dataclasses.replace(self, plan=dataclasses.replace(self.plan, viability=values))
+
     def with_calibration(self, values: Mapping[str, Any]) -> Experiment:
         """The experiment with its calibrated values known (from the manifest or a calibration)."""
         return dataclasses.replace(self, plan=dataclasses.replace(self.plan, calibration=values))
@@ -167,6 +178,8 @@ class Experiment:
             data["regimes"] = self.plan.regimes
         if self.calibration is not None:
             data["calibration"] = dataclasses.asdict(self.calibration)
+        if self.viability is not None:
+            data["viability"] = dataclasses.asdict(self.viability)
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=repr).encode()).hexdigest()
 
 
@@ -211,8 +224,13 @@ def _build(data: Mapping[str, Any], base_dir: Path, where: str) -> Experiment:
         calibration.check_mechanisms(_levels(points, "mechanism") or [base.mechanism.name])
     if not tuned and "calibration" in data:
         raise ScenarioError("calibration: only with a factor tuning that has the level \"calibrated\"")
+    viable = any(p.get(regimes.TUNING) == viability.TUNING for p in points)
+    if viable:
+        calibration.check_mechanisms(_levels(points, "mechanism") or [base.mechanism.name])
+    elif "viability" in data:
+        raise ScenarioError("viability: only with a factor tuning that has the level \"viable\"")
     experiment = Experiment(given.name, base, chosen.kind, points, given.replicates, given.seed, given.output,
-                            common, plan, settings)
+                            common, plan, settings, viability=viability.settings(given.viability) if viable else None)
     _validate_points(experiment)
     return _with_sensitivity(experiment, given.design, factor_specs)
 

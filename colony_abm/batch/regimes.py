@@ -18,7 +18,9 @@ that is also a factor of the design.
 ``tuning``: levels ``"default"`` (the mechanism's parameters as given) and
 ``"calibrated"`` (its calibration parameter set to the value found by
 :mod:`colony_abm.batch.calibration` for the run's regime, read from the
-store's manifest ``calibration``).
+store's manifest ``calibration``), and ``"viable"`` (the parameters found by
+:mod:`colony_abm.batch.viability`: the least effort whose intact colony
+survives, read from the manifest ``viability``).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from colony_abm.mechanisms import registry
 
 REGIME = "regime"
 TUNING = "tuning"
-TUNINGS = ("default", "calibrated")
+TUNINGS = ("default", "calibrated", "viable")
 NO_REGIME = "none"  # the calibration's regime name when the design has no regime factor
 PARAMS = "mechanism.params."
 
@@ -50,6 +52,7 @@ class Plan:
 
     regimes: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     calibration: Mapping[str, Mapping[str, Mapping[str, Any]]] | None = None
+    viability: Mapping[str, Mapping[str, Mapping[str, Any]]] | None = None
 
     def overrides(self, base: Scenario, point: Mapping[str, Any]) -> dict[str, Any]:
         """The scenario overrides of ``point`` (factors, then its regime, then its tuning)."""
@@ -64,18 +67,25 @@ class Plan:
         if point.get(TUNING, "default") == "calibrated" and self.calibration is not None:
             record = self._record(regime, name)
             params[record["parameter"]] = record["value"]
+        if point.get(TUNING) == "viable" and self.viability is not None:
+            params.update(self._tuned(self.viability, "viability", regime, name)["params"])
         if params != dict(base.mechanism.params) or name != base.mechanism.name:
             out["mechanism.name"], out["mechanism.params"] = name, params
         return out
 
     def _record(self, regime: str | None, mechanism: str) -> Mapping[str, Any]:
-        key = NO_REGIME if regime is None else regime
         if self.calibration is None:
             raise ScenarioError(f"tuning: {mechanism} is calibrated, but no calibration was run")
+        return self._tuned(self.calibration, "calibrated", regime, mechanism)
+
+    @staticmethod
+    def _tuned(table: Mapping[str, Mapping[str, Mapping[str, Any]]], what: str, regime: str | None,
+               mechanism: str) -> Mapping[str, Any]:
+        key = NO_REGIME if regime is None else regime
         try:
-            return self.calibration[key][mechanism]
+            return table[key][mechanism]
         except KeyError:
-            raise ScenarioError(f"tuning: no calibrated value for {mechanism} in regime {key!r}") from None
+            raise ScenarioError(f"tuning: no {what} value for {mechanism} in regime {key!r}") from None
 
 
 def reached(overrides: Mapping[str, Any], mechanism: str) -> dict[str, Any]:

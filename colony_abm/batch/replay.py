@@ -131,9 +131,9 @@ def base_of(manifest: dict[str, Any]) -> Scenario:
 
 
 def plan_of(manifest: dict[str, Any]) -> Plan:
-    """The regimes' overrides and the calibrated values, from the manifest."""
+    """The regimes' overrides, the calibrated and the viability values, from the manifest."""
     regimes = {name: spec["overrides"] for name, spec in (manifest.get("regimes") or {}).items()}
-    return Plan(regimes, manifest.get("calibration"))
+    return Plan(regimes, manifest.get("calibration"), manifest.get("viability"))
 
 
 def has_timeseries(store: Store) -> bool:

@@ -28,7 +28,7 @@ from typing import Any
 
 import pandas as pd
 
-from colony_abm.batch import calibration, executors, progress
+from colony_abm.batch import calibration, executors, progress, viability
 from colony_abm.batch.chunking import Chunking, round_trip
 from colony_abm.batch.experiment import Experiment, Run, load_experiment
 from colony_abm.batch.store import Store
@@ -92,6 +92,7 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         store.part_size = part_size
         ran = 0
         try:
+            exp = _viable(exp, store, found.executor, show_progress)
             exp = _calibrated(exp, store, found.executor, show_progress)
             skip = store.finished_keys()
             latency = 0.0 if chunk_size else round_trip(found.executor)
@@ -133,6 +134,19 @@ def _calibrated(exp: Experiment, store: Store, executor: Executor, show_progress
         store.record("calibration_seconds", round(time.perf_counter() - start, 3))
         store.record("calibration", values)
     return exp.with_calibration(values)
+
+
+def _viable(exp: Experiment, store: Store, executor: Executor, show_progress: bool | None) -> Experiment:
+    """The experiment with its viability values: the manifest's (a resumed job), or searched once now."""
+    if not exp.needs_viability:
+        return exp
+    values = store.manifest.get("viability")
+    if values is None:
+        start = time.perf_counter()
+        values = viability.tune(exp, executor, show_progress)
+        store.record("viability_seconds", round(time.perf_counter() - start, 3))
+        store.record("viability", values)
+    return exp.with_viability(values)
 
 
 def _backend(executor: str | Executor, workers: int | None, scheduler: str | None,

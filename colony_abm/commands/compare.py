@@ -1,15 +1,18 @@
-"""The main job: the feedback comparison (the cascade experiment) and its report.
+"""The main job: the resilience comparison (the cascade experiment) and its report.
 
-``colony-abm compare`` runs the shipped experiment ``cascade`` (``experiments/cascade.toml``, docs/experiment.md:
-three regimes x six mechanisms x two tunings x seven removal counts x two
-choices, on common random numbers) at a default size that finishes within 15
-minutes on a 2-core machine: first the calibration (each mechanism tuned to
-negative feedback's baseline effort, in each regime; kept in the store's
-manifest), then the runs, keeping a decimated copy of the time series for the
-energy figure, then the report with the shipped recipe ``cascade`` (``analysis/cascade.toml``).
-Both ship with the package, so the command works from any directory.
-``--full`` runs the file's own replicate count (200 a cell). An interrupted
-job resumes with ``--resume`` (the calibration is not redone).
+``colony-abm compare`` runs the shipped experiment ``cascade`` (``experiments/cascade.toml``,
+docs/comparison.md): first viability tuning (each mechanism, per regime, tuned to
+the least effort whose intact colony survives, then confirmed on fresh seeds;
+kept in the store's manifest), then the runs (0, N/4, N/2 and 3N/4 of the robots
+removed, at random or foragers first, on common random numbers), keeping a
+decimated copy of the time series, then the report with the shipped recipe
+``cascade`` (``analysis/cascade.toml``), whose folder holds ``viability.csv``
+and ``tolerance.csv``. Both ship with the package, so the command works from
+any directory. ``--regime NAME:KEY=VALUE,...`` (repeatable) replaces the
+experiment's regimes, ``--mechanisms A,B`` restricts its mechanisms (negative
+feedback is always kept, as the reference); ``--replicates`` scales every stage
+(the viability seeds with it). ``--full`` runs the file's own replicate count.
+An interrupted job resumes with ``--resume`` (the tuning is not redone).
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from colony_abm.config import shipped
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
 
-DEFAULT_REPLICATES = 20  # 504 cells: 10,080 runs, plus 3,000 to 5,112 calibration runs
+DEFAULT_REPLICATES = 40  # 144 cells: 5,760 runs, after at most 8,000 viability runs (the file's seeds are for 40)
+REFERENCE = "negative_feedback"
 KEEP_EVERY = 30  # time-series steps kept for the energy figure (every 30 s)
 
 
@@ -45,24 +49,80 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     where.add_argument("--dask-local", type=int, default=None, metavar="N",
                        help="start a local Dask cluster of N workers")
+    p.add_argument("--regime", action="append", default=None, metavar="NAME:KEY=VALUE[,KEY=VALUE...]",
+                   help="a regime of your own (repeatable): replaces the experiment's regimes")
+    p.add_argument("--mechanisms", default=None, metavar="A,B,...",
+                   help="only these mechanisms (negative_feedback is always kept, as the reference)")
     p.add_argument("--resume", action="store_true", help="complete an interrupted comparison")
     p.set_defaults(handler=run)
 
 
-def experiment_spec(path: Path, replicates: int | None) -> dict[str, Any]:
-    """The experiment of ``path``, resized to ``replicates`` (None: as written), keeping a decimated series."""
+def experiment_spec(path: Path, replicates: int | None, regimes: list[str] | None = None,
+                    mechanisms: str | None = None) -> dict[str, Any]:
+    """The experiment of ``path``, resized to ``replicates`` (None: as written), keeping a decimated series.
+
+    The ``[viability]`` seed counts are written for :data:`DEFAULT_REPLICATES` and scale with the
+    replicates. ``regimes`` (``--regime`` values) replace the file's regimes, ``mechanisms``
+    (``--mechanisms``) its mechanism levels.
+    """
     spec = safe_io.read_toml(path, "--experiment")
     if replicates is not None:
         if replicates < 1:
             raise ScenarioError(f"--replicates: must be a positive integer, got {replicates}")
         spec["replicates"] = replicates
         spec["name"] = f"{spec.get('name', path.stem)}-{replicates}"
+    if isinstance(spec.get("viability"), dict):
+        scale = spec.get("replicates", DEFAULT_REPLICATES) / DEFAULT_REPLICATES
+        for key in ("seeds", "confirm"):
+            if isinstance(spec["viability"].get(key), int):
+                spec["viability"][key] = max(2, round(spec["viability"][key] * scale))
+    if regimes:
+        parsed = dict(parse_regime(text) for text in regimes)
+        spec["regimes"] = parsed
+        spec.setdefault("factors", {})["regime"] = list(parsed)
+    if mechanisms is not None:
+        spec.setdefault("factors", {})["mechanism"] = parse_mechanisms(mechanisms)
     spec["output"] = {"timeseries": "decimated", "every": KEEP_EVERY}
     spec.setdefault("scenario", "paper")
     scenario = spec["scenario"]
     if isinstance(scenario, str) and scenario.endswith(".toml") and not Path(scenario).is_absolute():
         spec["scenario"] = str(path.parent / scenario)
     return spec
+
+
+def parse_regime(text: str) -> tuple[str, dict[str, Any]]:
+    """``NAME:KEY=VALUE[,KEY=VALUE...]`` as (name, {key: value}); a value is read as TOML (1.5, true,
+    "text"), else kept as text. Raise ScenarioError naming what is wrong."""
+    import tomllib
+
+    name, sep, rest = text.partition(":")
+    if not sep or not name.strip() or not rest.strip():
+        raise ScenarioError(f"--regime: expected NAME:KEY=VALUE[,KEY=VALUE...], got {text!r}")
+    overrides: dict[str, Any] = {}
+    for item in rest.split(","):
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip() or not value.strip():
+            raise ScenarioError(f"--regime {name}: expected KEY=VALUE, got {item!r}")
+        try:
+            overrides[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            overrides[key.strip()] = value.strip()
+    return name.strip(), overrides
+
+
+def parse_mechanisms(text: str) -> list[str]:
+    """``A,B,...`` as the mechanism levels, negative feedback first; raise ScenarioError on a bad name."""
+    from colony_abm.mechanisms import registry
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ScenarioError(f"--mechanisms: expected A,B,..., got {text!r}")
+    for name in names:
+        try:
+            registry.get(name)
+        except ScenarioError as exc:
+            raise ScenarioError(f"--mechanisms: {exc}") from None
+    return list(dict.fromkeys([REFERENCE, *names]))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
     experiment = shipped.resolve("experiments", args.experiment, "--experiment")
     load_experiment(experiment)  # the file valid as written, before it is resized
     replicates = None if args.full else (args.replicates or DEFAULT_REPLICATES)
-    spec = experiment_spec(experiment, replicates)
+    spec = experiment_spec(experiment, replicates, args.regime, args.mechanisms)
+    load_experiment(spec, base_dir=experiment.parent)  # the regimes and mechanisms given, checked before any run
     out = args.out or Path("results") / ("compare-full" if args.full else "compare-quick")
     cli_checks.report_folder(out / "report")
     outcome = execute(spec, out, workers=args.workers, scheduler=args.scheduler,
