@@ -98,6 +98,14 @@ def resized(opts: Settings, replicates: int, default_replicates: int) -> Setting
                                confirm=max(2, round(opts.confirm * scale)))
 
 
+def fewest_to_pass(viable_low: float) -> int:
+    """The fewest confirmation runs whose Wilson lower bound reaches ``viable_low`` when all survive."""
+    n = 2
+    while wilson(n, n)[0] < viable_low:
+        n += 1
+    return n
+
+
 def seed_list(root_seed: int, stage: str, count: int) -> list[int]:
     """The common seeds of a stage ("tuning" or "confirmation"): disjoint stages, no run's key."""
     return [seeds.run_seed(root_seed, json.dumps({"viability": stage, "i": i})) for i in range(count)]

@@ -72,10 +72,7 @@ def experiment_spec(path: Path, replicates: int | None, regimes: list[str] | Non
         spec["replicates"] = replicates
         spec["name"] = f"{spec.get('name', path.stem)}-{replicates}"
     if isinstance(spec.get("viability"), dict):
-        scale = spec.get("replicates", DEFAULT_REPLICATES) / DEFAULT_REPLICATES
-        for key in ("seeds", "confirm"):
-            if isinstance(spec["viability"].get(key), int):
-                spec["viability"][key] = max(2, round(spec["viability"][key] * scale))
+        _scale_viability(spec["viability"], spec.get("replicates", DEFAULT_REPLICATES) / DEFAULT_REPLICATES)
     if regimes:
         parsed = dict(parse_regime(text) for text in regimes)
         spec["regimes"] = parsed
@@ -88,6 +85,19 @@ def experiment_spec(path: Path, replicates: int | None, regimes: list[str] | Non
     if isinstance(scenario, str) and scenario.endswith(".toml") and not Path(scenario).is_absolute():
         spec["scenario"] = str(path.parent / scenario)
     return spec
+
+
+def _scale_viability(table: dict[str, Any], scale: float) -> None:
+    """The viability seed counts times ``scale``; the confirmation never below the fewest seeds whose
+    Wilson lower bound, all surviving, reaches ``viable_low`` (below that nothing could be viable)."""
+    from colony_abm.batch import viability
+
+    for key in ("seeds", "confirm"):
+        if isinstance(table.get(key), int):
+            table[key] = max(2, round(table[key] * scale))
+    low = table.get("viable_low", viability.Settings.viable_low)
+    if isinstance(table.get("confirm"), int) and isinstance(low, float) and 0 < low < 1:
+        table["confirm"] = max(table["confirm"], viability.fewest_to_pass(low))
 
 
 def parse_regime(text: str) -> tuple[str, dict[str, Any]]:

@@ -29,6 +29,8 @@ class Section:
     tables: list[tuple[str, pd.DataFrame]] = field(default_factory=list)
     figures: list[Figure] = field(default_factory=list)
     results: dict[str, Any] = field(default_factory=dict)  # numbers later sections may reuse
+    files: dict[str, pd.DataFrame] = field(default_factory=dict)  # name.csv written beside the report
+    appendix: bool = False  # rendered after the main body, under "Appendices"
 
 
 @dataclass

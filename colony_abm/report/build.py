@@ -16,6 +16,7 @@ from colony_abm.report.data import ResultSet
 from colony_abm.report.recipe import Recipe, load_recipe
 from colony_abm.report.render import render_all
 
+STYLE = {**sns.axes_style("whitegrid"), **sns.plotting_context("notebook")}
 ALL_MECHANISMS = ("negative_feedback", "monotone_utility", "positive_feedback",
                   "positive_feedback_best_response", "no_feedback", "response_threshold", "centralised")
 
@@ -41,20 +42,23 @@ def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
     from colony_abm.report.analyses import DEFAULT_ORDER, REGISTRY
 
     context = Context(options=recipe.options, palette=palette(data.mechanisms), seed=recipe.seed)
-    sns.set_theme(style="whitegrid", context="notebook")
     chosen = recipe.analyses != tuple(DEFAULT_ORDER)  # a recipe that names its sections, not "every one"
     out = []
-    for name in recipe.analyses:
+    appendix = set(recipe.appendices) - set(recipe.analyses)
+    for name in (*recipe.analyses, *recipe.appendices):
         analysis = REGISTRY[name]()
         if analysis.applies(data):
-            produced = analysis.run(data, context)
+            with plt.rc_context(STYLE):  # the report's look, local: no global pyplot state changed
+                produced = analysis.run(data, context)
             produced = produced if isinstance(produced, list) else [produced]
             for figure in (f for section in produced for f in section.figures):
                 plt.close(figure.figure)
+            for section in produced:
+                section.appendix = section.appendix or name in appendix
             context.earlier[name] = produced[0]
             out.extend(produced)
         elif chosen and hasattr(analysis, "declined"):
-            out.append(Section(analysis.title, analysis.declined(data)))
+            out.append(Section(analysis.title, analysis.declined(data), appendix=name in appendix))
     return out
 
 

@@ -28,6 +28,7 @@ class Recipe:
     analyses: tuple[str, ...] = spec((), doc="the analyses, in order (default: every one, in the registry's order)")
     seed: int = spec(0, doc="seeds every bootstrap of the report")
     options: dict[str, dict] = spec({}, doc="[options.NAME]: one analysis's options")
+    appendices: tuple[str, ...] = spec((), doc="analyses rendered after the main body, as appendices")
 
 
 def load_recipe(path: str | Path | None) -> Recipe:
@@ -44,7 +45,7 @@ def load_recipe(path: str | Path | None) -> Recipe:
     recipe: Recipe = build_section(Recipe, data, "recipe.")
     if "analyses" not in data:
         recipe = replace(recipe, analyses=tuple(DEFAULT_ORDER))
-    for name in recipe.analyses:
+    for name in (*recipe.analyses, *recipe.appendices):
         if name not in REGISTRY:
             raise ScenarioError(f"recipe.analyses: unknown analysis {name!r} (known: {', '.join(REGISTRY)})")
     return recipe

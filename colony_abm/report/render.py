@@ -28,6 +28,18 @@ figcaption{font-size:.85em;color:#555}.supported{background:#d5f5e3}.not-support
 """
 
 
+APPENDICES = "Appendices"
+
+
+def ordered(sections: list[Section]) -> list[Section]:
+    """The main body's sections first, then the appendices, each in the recipe's order."""
+    return [s for s in sections if not s.appendix] + [s for s in sections if s.appendix]
+
+
+def first_appendix(sections: list[Section]) -> Section | None:
+    return next((s for s in sections if s.appendix), None)
+
+
 def _png(fig: Figure) -> bytes:
     buffer = io.BytesIO()
     fig.figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
@@ -37,7 +49,9 @@ def _png(fig: Figure) -> bytes:
 def markdown(title: str, sections: list[Section], folder: Path, images: dict[str, bytes]) -> str:
     """The report as Markdown; figures are written as PNG files into ``folder``."""
     out = [f"# {title}", ""]
-    for section in sections:
+    for section in ordered(sections):
+        if section.appendix and section is first_appendix(sections):
+            out += [f"# {APPENDICES}", ""]
         out += [f"## {section.title}", "", section.text, ""]
         for caption, table in section.tables:
             out += [f"**{caption}**", "", _md_table(table), ""]
@@ -67,7 +81,9 @@ def _cell(value: object, column: object = "") -> str:
 def to_html(title: str, sections: list[Section], images: dict[str, bytes]) -> str:
     """The report as one self-contained HTML page."""
     body = [f"<h1>{html.escape(title)}</h1>"]
-    for section in sections:
+    for section in ordered(sections):
+        if section.appendix and section is first_appendix(sections):
+            body.append(f"<h1>{APPENDICES}</h1>")
         body.append(f"<h2>{html.escape(section.title)}</h2>")
         body.append(_paragraphs(section.text))
         for caption, table in section.tables:
@@ -117,6 +133,9 @@ def render_all(title: str, sections: list[Section], folder: Path) -> tuple[Path,
     for s in sections:
         for fig in s.figures:
             plt.close(fig.figure)
+    for s in sections:
+        for name, table in s.files.items():
+            table.to_csv(folder / f"{name}.csv", index=False)
     md = folder / "report.md"
     md.write_text(markdown(title, sections, folder, images))
     page = folder / "report.html"

@@ -1,5 +1,6 @@
 """The analyses a report can hold, registered by name."""
 
+from colony_abm.report.analyses.answer import Answer
 from colony_abm.report.analyses.attribution import Attribution
 from colony_abm.report.analyses.claims import Claims
 from colony_abm.report.analyses.effects import EffectSizes
@@ -19,7 +20,7 @@ from colony_abm.report.analyses.survival import Survival
 from colony_abm.report.analyses.tasks import TwoTasks
 from colony_abm.report.analyses.tuning import TuningResult
 
-REGISTRY = {cls.name: cls for cls in (Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
+REGISTRY = {cls.name: cls for cls in (Answer, Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
                                        EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Sensitivity,
                                        FailureRegions, TuningResult, Claims, InformationTolerance, TwoTasks,
                                        Replay, Notes)}

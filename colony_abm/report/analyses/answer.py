@@ -1,0 +1,221 @@
+"""The answer first: which mechanisms are viable, which tolerates most removals at what effort, any cascade.
+
+Reads the runs tuned for viability (:mod:`colony_abm.report.tolerance`) and the
+manifest's viability records. Three sections: *The answer* (at most 200 words,
+one figure: survival against the number removed, a panel per regime and choice,
+a line per viable mechanism with its Wilson band; one table: per mechanism its
+viability, tuned value, intact confirmation survival, tolerance and effort;
+it also writes ``viability.csv`` and ``tolerance.csv``), *Claims* (one compact
+table, rules below it) and, as an appendix, the paired differences.
+
+Claim rules (per regime; a mechanism that is not viable gets none):
+
+- **Tolerates N/2** (a viable mechanism, each choice): supported if the
+  survival lower bound at the count N/2 is >= ``bound`` (0.8); not supported
+  if the upper bound is below it; else inconclusive, with the smallest drop
+  detectable with 80 % power.
+- **Survives less than negative feedback** (where negative feedback is
+  viable): supported if at some count and choice the paired difference is < 0
+  with Holm-adjusted McNemar p < 0.05; not supported by the *equivalence
+  rule* (margin ``margin``, 0.1) if every paired interval lies above -margin;
+  else inconclusive.
+- **Cascade** (n-driven: survival lower when the foragers are removed first
+  than at random): supported if at some count foragers_first minus random is
+  < 0 with Holm p < 0.05; not supported by the equivalence rule if every
+  interval lies above -margin (a failure then is a threshold shift, not a
+  cascade); else inconclusive.
+
+A claim with no data is "not tested".
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import matplotlib.figure
+import pandas as pd
+from matplotlib.artist import Artist
+
+from colony_abm.report import tolerance as tol
+from colony_abm.report.base import Context, Figure, Section
+from colony_abm.report.data import ResultSet
+
+WORDS = 200
+SUPPORTED, NOT_SUPPORTED, INCONCLUSIVE, NOT_TESTED = "supported", "not supported", "inconclusive", "not tested"
+CHOICES = ("random", "foragers_first")
+
+
+class Answer:
+    """The answer section, the claims, and the paired differences (appendix)."""
+
+    name: ClassVar[str] = "answer"
+    title: ClassVar[str] = "The answer"
+
+    def applies(self, data: ResultSet) -> bool:
+        return bool(data.manifest.get("viability"))
+
+    def declined(self, data: ResultSet) -> str:
+        return "Not run: the experiment has no viability tuning (a factor `tuning` with the level `viable`)."
+
+    def run(self, data: ResultSet, context: Context) -> list[Section]:
+        bound = float(context.option(self.name, "bound", tol.BOUND))
+        margin = float(context.option(self.name, "margin", 0.1))
+        viability = tol.viability_table(data.manifest)
+        cells = tol.cells(data)
+        per = tol.per_mechanism(cells, viability, bound)
+        diffs = tol.differences(data)
+        robots = int((data.manifest.get("base_scenario") or {}).get("robots", {}).get("count", 12))
+        claims = claim_table(viability, cells, diffs, robots, bound, margin)
+        main = Section(self.title, answer_text(viability, per, cells, claims, robots),
+                       tables=[("Per regime and mechanism: viability and removal tolerance "
+                                f"(largest count removed whose survival lower bound >= {bound:g})",
+                                summary_table(viability, per))],
+                       figures=[survival_figure(cells, context.palette)],
+                       files={"viability": viability, "tolerance": cells},
+                       results={"per_mechanism": per, "claims": claims})
+        rules = (f"Rules: *tolerates N/2*: supported if the Wilson lower bound at {robots // 2} removed is >= "
+                 f"{bound:g}, not supported if its upper bound is below; *survives less than negative "
+                 "feedback* and *cascade* (foragers_first minus random): supported if some paired difference is "
+                 "< 0 with Holm-adjusted McNemar p < 0.05; not supported by the **equivalence rule** (margin "
+                 f"{margin:g}) if every paired 95 % interval lies above -{margin:g}; otherwise inconclusive, with "
+                 "the smallest drop detectable with 80 % power. Not viable: no claim. No data: not tested.")
+        claims_section = Section("Claims", rules, tables=[("Claims, per regime", claims)])
+        appendix = Section("Paired survival differences", "Runs paired by their shared seed (common random "
+                           "numbers across mechanisms and choices); Newcombe's paired interval; McNemar's exact "
+                           "test, Holm over each regime's family.",
+                           tables=[("Paired differences", diffs)] if len(diffs) else [], appendix=True)
+        return [main, claims_section, appendix]
+
+
+def _interval(k: int, n: int, low: float, high: float) -> str:
+    return f"{k}/{n} [{low:.2f}, {high:.2f}]"
+
+
+def _tol(value: float) -> str:
+    return "none" if math.isnan(value) else str(int(value))
+
+
+def summary_table(viability: pd.DataFrame, per: pd.DataFrame) -> pd.DataFrame:
+    """One row per (regime, mechanism): viable, tuned value, intact survival, tolerance per choice, effort."""
+    rows = []
+    for v in viability.itertuples(index=False):
+        mine = per[(per["regime"] == v.regime) & (per["mechanism"] == v.mechanism)]
+        by_choice = dict(zip(mine["choice"], mine["tolerance"], strict=True))
+        row = {"regime": v.regime, "mechanism": v.mechanism, "viable": "viable" if v.viable else "not viable here",
+               "tuned": f"{v.parameter.removeprefix('mechanism.params.')} = {v.value}",
+               "intact survival (confirmation)": _interval(v.intact_survived, v.intact_runs, v.intact_low,
+                                                           v.intact_high),
+               "effort (robot-s)": f"{v.effort:,.0f}"}
+        for choice in CHOICES:
+            row[f"tolerance ({choice})"] = _tol(by_choice[choice]) if v.viable and choice in by_choice else "-"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _verdict(diffs: pd.DataFrame, margin: float) -> tuple[str, str]:
+    if diffs.empty:
+        return NOT_TESTED, "no paired runs"
+    worst = diffs.loc[diffs["difference"].idxmin()]
+    where = f"{worst['difference']:+.2f} [{worst['low']:.2f}, {worst['high']:.2f}] at {int(worst['count'])}"
+    decided = diffs[(diffs["difference"] < 0) & (diffs["p (Holm)"] < 0.05)]
+    if len(decided):
+        first = decided.loc[decided["difference"].idxmin()]
+        return SUPPORTED, (f"{first['difference']:+.2f} [{first['low']:.2f}, {first['high']:.2f}] at "
+                           f"{int(first['count'])} removed")
+    if (diffs["low"] > -margin).all():
+        return NOT_SUPPORTED, f"every interval above -{margin:g} (worst {where})"
+    return INCONCLUSIVE, f"worst {where}; detectable with 80 % power: {diffs['detectable'].max():.2f}"
+
+
+def claim_table(viability: pd.DataFrame, cells: pd.DataFrame, diffs: pd.DataFrame, robots: int,
+                bound: float, margin: float) -> pd.DataFrame:
+    """The compact claims table: per regime and viable mechanism, its three claims."""
+    from colony_abm.stats.power import detectable, one_proportion_power
+
+    rows = []
+    half = robots // 2
+    for v in viability[viability["viable"]].itertuples(index=False):
+        mine = cells[(cells["regime"] == v.regime) & (cells["mechanism"] == v.mechanism) & (cells["count"] == half)]
+        for c in mine.itertuples(index=False):
+            if c.low >= bound:
+                verdict, evidence = SUPPORTED, _interval(c.survived, c.runs, c.low, c.high)
+            elif c.high < bound:
+                verdict, evidence = NOT_SUPPORTED, _interval(c.survived, c.runs, c.low, c.high)
+            else:
+                drop = detectable(lambda e, n=c.runs: one_proportion_power(bound, e, n), upper=1.0 - bound)
+                verdict = INCONCLUSIVE
+                power = "no rise detectable at this size" if math.isnan(drop) else f"detectable: +{drop:.2f}"
+                evidence = f"{_interval(c.survived, c.runs, c.low, c.high)}; {power}"
+            rows.append({"regime": v.regime, "mechanism": v.mechanism, "verdict": verdict, "evidence": evidence,
+                         "claim": f"tolerates {half} removed ({c.choice})"})
+        if mine.empty:
+            rows.append({"regime": v.regime, "mechanism": v.mechanism, "claim": f"tolerates {half} removed",
+                         "verdict": NOT_TESTED, "evidence": "no runs at that count"})
+        for label, comparison in (("survives less than negative feedback", f"{v.mechanism} - {tol.REFERENCE}"),
+                                  ("cascade: foragers first worse than random", "foragers_first - random")):
+            if label.startswith("survives") and v.mechanism == tol.REFERENCE:
+                continue
+            part = diffs[(diffs["regime"] == v.regime) & (diffs["comparison"] == comparison)
+                         & (diffs["mechanism"] == v.mechanism)] if len(diffs) else diffs
+            verdict, evidence = _verdict(part, margin)
+            rows.append({"regime": v.regime, "mechanism": v.mechanism, "claim": label, "verdict": verdict,
+                         "evidence": evidence})
+    return pd.DataFrame(rows, columns=["regime", "mechanism", "claim", "verdict", "evidence"])
+
+
+def answer_text(viability: pd.DataFrame, per: pd.DataFrame, cells: pd.DataFrame, claims: pd.DataFrame,
+                robots: int) -> str:
+    """At most :data:`WORDS` words: per regime, the viable mechanisms, the most tolerant and any cascade."""
+    out = []
+    for regime, part in viability.groupby("regime", sort=False):
+        viable = part[part["viable"]]
+        lost = ", ".join(part.loc[~part["viable"], "mechanism"]) or "none"
+        if viable.empty:
+            out.append(f"- **{regime}**: no mechanism is viable (intact survival lower bound below the bar).")
+            continue
+        mine = per[per["regime"] == regime].groupby("mechanism", sort=False).agg(
+            worst=("tolerance", lambda t: t.fillna(-1).min()), effort=("effort", "first")).reset_index()
+        best = mine.sort_values(["worst", "effort"], ascending=[False, True]).iloc[0]
+        top = cells[(cells["regime"] == regime) & (cells["mechanism"] == best["mechanism"])]
+        at = top[top["count"] == top["count"].max()].sort_values("low").iloc[0]
+        cascades = claims[(claims["regime"] == regime) & claims["claim"].str.startswith("cascade")
+                          & (claims["verdict"] == SUPPORTED)]
+        cascade = ("cascade (foragers first worse): " + "; ".join(
+            f"{r.mechanism} {r.evidence}" for r in cascades.itertuples(index=False))) if len(cascades) \
+            else "no failure is shown to be a cascade"
+        worst = "no count (not even 0) established" if best["worst"] < 0 else f"{int(best['worst'])} of {robots}"
+        out.append(f"- **{regime}**: viable {len(viable)} of {len(part)} (not viable: {lost}). Most tolerant: "
+                   f"**{best['mechanism']}**, tolerates {worst} removed whichever go, at "
+                   f"{best['effort']:,.0f} robot-s (at {int(at['count'])} removed, {at['choice']}: "
+                   f"{at['survived']}/{at['runs']} [{at['low']:.2f}, {at['high']:.2f}]); {cascade}.")
+    return "\n".join(out)
+
+
+def survival_figure(cells: pd.DataFrame, palette: dict) -> Figure:
+    """Survival against the number removed: a panel per (choice, regime), a line per mechanism, Wilson bands."""
+    regimes = list(dict.fromkeys(cells["regime"])) or ["none"]
+    fig = matplotlib.figure.Figure(figsize=(3.6 * len(regimes) + 2.2, 6.0), layout="constrained")
+    axes = fig.subplots(len(CHOICES), len(regimes), sharex=True, sharey=True, squeeze=False)
+    handles: dict[str, Artist] = {}
+    for i, choice in enumerate(CHOICES):
+        for j, regime in enumerate(regimes):
+            ax = axes[i][j]
+            part = cells[(cells["regime"] == regime) & cells["choice"].isin([choice, tol.NONE])]
+            for mechanism, line in part.groupby("mechanism", sort=False):
+                line = line.sort_values("count")
+                colour = palette.get(mechanism)
+                y = line["survived"] / line["runs"]
+                (handle,) = ax.plot(line["count"], y, marker="o", color=colour, label=mechanism)
+                ax.fill_between(line["count"], line["low"], line["high"], color=colour, alpha=0.15, linewidth=0)
+                handles.setdefault(mechanism, handle)
+            ax.set_ylim(-0.02, 1.02)
+            ax.set_title(f"{regime}, {choice.replace('_', ' ')}", fontsize=10)
+            if i == len(CHOICES) - 1:
+                ax.set_xlabel("robots removed at 600 s")
+            if j == 0:
+                ax.set_ylabel("survival (all runs)")
+    fig.legend(list(handles.values()), list(handles), loc="outside right center", frameon=False)
+    return Figure("survival_vs_removed", fig, "Survival against the number of robots removed (all runs of a "
+                  "cell, pre-removal failures included), per regime (columns) and choice (rows), viable "
+                  "mechanisms only; shaded: Wilson 95 % intervals.")

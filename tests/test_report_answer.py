@@ -1,0 +1,116 @@
+"""The answer first: viable mechanisms only get a resilience verdict; tolerance.csv and viability.csv."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from colony_abm.report import ResultSet, build_report
+from colony_abm.report import tolerance as tol
+from colony_abm.report.analyses.answer import WORDS, Answer
+from colony_abm.report.base import Context
+from colony_abm.report.recipe import Recipe
+
+MECHANISMS = ("negative_feedback", "positive_feedback", "no_feedback")
+COUNTS = (0, 3, 6, 9)
+RUNS = 40
+
+
+def _record(survived: int, viable: bool) -> dict:
+    return {"parameter": "kappa", "value": 0.1, "params": {"kappa": 0.1}, "effort": 9000.0,
+            "intact_survived": survived, "intact_runs": 80, "intact_low": 0.9 if viable else 0.1,
+            "intact_high": 1.0 if viable else 0.3, "viable": viable}
+
+
+def constructed() -> ResultSet:
+    """Negative feedback survives every removal; positive feedback dies when foragers go; no_feedback dies."""
+    rows = []
+    for mechanism in MECHANISMS:
+        for count in COUNTS:
+            for choice in ("random", "foragers_first"):
+                for rep in range(RUNS):
+                    if mechanism == "negative_feedback":
+                        alive = True
+                    elif mechanism == "positive_feedback":
+                        alive = count < 6 or choice == "random"
+                    else:
+                        alive = False
+                    early = mechanism == "no_feedback" and rep % 2 == 0
+                    rows.append({"regime": "unreachable", "tuning": "viable", "mechanism": mechanism,
+                                 "recruit.count": count, "recruit.choice": choice, "replicate": rep,
+                                 "seed": 1000 * count + rep, "survived": alive,
+                                 "failure_time": math.nan if alive else (300.0 if early else 1200.0),
+                                 "mean_n_active": 4.0})
+    viability = {"unreachable": {"negative_feedback": _record(80, True), "positive_feedback": _record(79, True),
+                                 "no_feedback": _record(10, False)}}
+    manifest = {"viability": viability,
+                "base_scenario": {"robots": {"count": 12}, "human": {"recruitments": [{"time": 600.0}]}}}
+    return ResultSet(pd.DataFrame(rows), manifest=manifest)
+
+
+def test_a_mechanism_that_is_not_viable_gets_no_resilience_verdict():
+    data = constructed()
+    main, claims, _ = Answer().run(data, Context(palette={m: (0, 0, 0) for m in MECHANISMS}))
+    table = claims.tables[0][1]
+    assert "no_feedback" not in set(table["mechanism"])
+    assert set(table["mechanism"]) == {"negative_feedback", "positive_feedback"}
+    row = main.tables[0][1].set_index("mechanism").loc["no_feedback"]
+    assert row["viable"] == "not viable here" and row["tolerance (random)"] == "-"
+    assert "no_feedback" not in set(main.files["tolerance"]["mechanism"])
+    assert "no_feedback" not in set(tol.differences(data)["mechanism"])
+
+
+def test_the_cascade_is_told_from_a_threshold_shift_and_tolerance_read_per_choice():
+    data = constructed()
+    per = tol.per_mechanism(tol.cells(data), tol.viability_table(data.manifest)).set_index(["mechanism", "choice"])
+    assert per.loc[("negative_feedback", "random"), "tolerance"] == 9
+    assert per.loc[("positive_feedback", "random"), "tolerance"] == 9
+    assert per.loc[("positive_feedback", "foragers_first"), "tolerance"] == 3
+    claims = Answer().run(data, Context())[1].tables[0][1].set_index(["mechanism", "claim"])
+    assert claims.loc[("positive_feedback", "cascade: foragers first worse than random"), "verdict"] == "supported"
+    # negative feedback: identical survival whichever go, the equivalence rule (margin 0.1) decides
+    assert claims.loc[("negative_feedback", "cascade: foragers first worse than random"), "verdict"] == \
+        "not supported"
+
+
+def test_count_zero_is_one_cell_counting_each_run_once_with_its_pre_removal_failures():
+    data = constructed()
+    cells = tol.cells(data)
+    assert list(cells.columns) == tol.TOLERANCE_COLUMNS
+    zero = cells[cells["count"] == 0]
+    assert list(zero["choice"]) == ["none", "none"] and (zero["runs"] == RUNS).all()  # shared seeds: one run
+    assert not cells.duplicated(subset=["regime", "mechanism", "choice", "count"]).any()
+    viability = tol.viability_table(data.manifest)
+    assert list(viability.columns) == tol.VIABILITY_COLUMNS
+    assert viability.set_index("mechanism").loc["negative_feedback", "parameter"] == "mechanism.params.kappa"
+    early = tol.pre_removal(data.summary, 600.0)
+    assert early.sum() == 4 * 2 * RUNS // 2  # no_feedback's even replicates fail at 300 s
+
+
+def test_the_report_opens_with_the_answer_and_writes_both_files(tmp_path):
+    build_report(constructed(), tmp_path, Recipe(title="t", analyses=("answer",), appendices=("survival",)))
+    text = (tmp_path / "report.md").read_text()
+    assert text.splitlines()[2] == "## The answer"
+    answer = text.split("## The answer", 1)[1].split("**Per regime", 1)[0]
+    assert len(answer.split()) <= WORDS
+    assert text.index("# Appendices") > text.index("## Claims")
+    assert len(text[:text.index("# Appendices")].splitlines()) <= 400
+    per = tol.tolerance(tmp_path)
+    assert list(per.columns) == tol.PER_MECHANISM_COLUMNS and len(per) == 4
+    assert np.isfinite(per["effort"]).all()
+
+
+@pytest.mark.slow
+def test_compare_with_a_regime_and_mechanisms_of_ones_own_writes_both_csv_files(tmp_path):
+    from colony_abm.commands.main import main
+
+    out = tmp_path / "o"
+    assert main(["compare", "--regime", "x:energy.trickle_loss=0.11", "--mechanisms", "positive_feedback",
+                 "--replicates", "4", "--out", str(out), "--workers", "1"]) == 0
+    viability = pd.read_csv(out / "report" / "viability.csv")
+    assert set(viability["mechanism"]) == {"negative_feedback", "positive_feedback"}
+    assert set(viability["regime"]) == {"x"}
+    assert list(pd.read_csv(out / "report" / "tolerance.csv").columns) == tol.TOLERANCE_COLUMNS
