@@ -245,7 +245,7 @@ def test_the_calibration_table_says_which_values_reached_the_target():
     ('analyses = ["failures"]\n', "recipe.analyses: unknown analysis 'failures'"),
     ('seed = "x"\n', "recipe.seed: must be an integer, got str 'x'"),
     ('options = {failure = 3}\n', "recipe.options.failure: must be a table, got int 3"),
-    ('colour = "red"\n', r"recipe.colour: unknown key \(known here: title, analyses, seed, options\)"),
+    ('colour = "red"\n', r"recipe.colour: unknown key \(known here: title, analyses, seed, options, appendices\)"),
 ])
 def test_a_bad_recipe_is_one_line_naming_the_field(tmp_path, text, message):
     from colony_abm.errors import ScenarioError

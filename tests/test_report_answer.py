@@ -114,3 +114,25 @@ def test_compare_with_a_regime_and_mechanisms_of_ones_own_writes_both_csv_files(
     assert set(viability["mechanism"]) == {"negative_feedback", "positive_feedback"}
     assert set(viability["regime"]) == {"x"}
     assert list(pd.read_csv(out / "report" / "tolerance.csv").columns) == tol.TOLERANCE_COLUMNS
+
+
+def test_the_attribution_counts_each_run_once():
+    from colony_abm.report.analyses.attribution import Attribution
+
+    data = constructed()
+    data.summary["failure_kind"] = np.where(data.summary["survived"], "survived", "capacity")
+    section = Attribution().run(data, Context())
+    table = section.tables[0][1]
+    runs = table.filter(like="runs").iloc[:, 0] if table.filter(like="runs").shape[1] else None
+    # 3 counts x 2 choices + count 0 once = 7 cells of 40 runs per mechanism, not 8
+    assert runs is not None and set(runs.astype(int)) == {7 * RUNS}
+
+
+def test_a_regression_term_from_separation_is_flagged_not_printed_as_an_effect():
+    from colony_abm.report.analyses.failure import FailureProbability
+
+    section = FailureProbability().run(constructed(), Context(palette={m: (0, 0, 0) for m in MECHANISMS}))
+    terms = next(t for caption, t in section.tables if caption.startswith("Logistic")).set_index("term")
+    assert terms.loc["mechanism=no_feedback", "coef"].startswith("separation")  # every no_feedback run failed
+    assert terms.loc["mechanism=no_feedback", "95% interval"] == "-"
+    assert not terms.loc["mechanism=positive_feedback", "coef"].startswith("separation")

@@ -96,6 +96,16 @@ def with_roles(summary: pd.DataFrame, manifest: dict[str, Any]) -> pd.DataFrame:
     return df
 
 
+def distinct_runs(summary: pd.DataFrame) -> pd.DataFrame:
+    """Each run once: with nobody removed the choices coincide, so rows of one (slice, mechanism level,
+    count 0) that share their seed (common random numbers across choices) are one run, kept once."""
+    if not {"seed", RECRUITED, LEVEL} <= set(summary):
+        return summary
+    zero = summary[RECRUITED] == 0
+    twice = summary[zero].duplicated(subset=[SLICE, LEVEL, "seed"])
+    return summary.drop(index=twice[twice].index)
+
+
 def strata(summary: pd.DataFrame) -> list[str]:
     """The optional stratifying factors (``regime``, ``tuning``) the summary has."""
     return [c for c in STRATA if c in summary]

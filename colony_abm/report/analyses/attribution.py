@@ -15,7 +15,7 @@ import pandas as pd
 
 from colony_abm.report.analyses.regime import REGIME, with_regime
 from colony_abm.report.base import Context, Section
-from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
+from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet, distinct_runs
 from colony_abm.stats.proportions import wilson
 from colony_abm.theory.attribution import FAILURES, IDLE_ROBOTS, KINDS
 
@@ -68,7 +68,8 @@ class Attribution:
         return "failure_kind" in data.summary
 
     def run(self, data: ResultSet, context: Context) -> Section:
-        summary, source = with_regime(data.summary, context.option(self.name, "parameter", None))
+        # each run once: the count-0 runs of two choices that share their seed are one run
+        summary, source = with_regime(distinct_runs(data.summary), context.option(self.name, "parameter", None))
         groups = [REGIME] if source else []
         pooled = attribution_table(summary, [MECHANISM, *groups], context.level)
         cells = attribution_table(summary, [MECHANISM, *groups, RECRUITED], context.level)

@@ -124,7 +124,11 @@ class FailureProbability:
             design[slice_] = (agg[SLICE] == slice_).astype(float)
         if agg[RECRUITED].nunique() > 1:
             design["recruited"] = agg[RECRUITED].astype(float)
-        return firth_logistic(design, agg["sum"].to_numpy(), agg["size"].to_numpy())
+        fit = firth_logistic(design, agg["sum"].to_numpy(), agg["size"].to_numpy())
+        if fit is not None:
+            fit.table["separated"] = [term in separated_terms(design, agg["sum"], agg["size"])
+                                      for term in fit.table.index]
+        return fit
 
     def _exact_tests(self, table: pd.DataFrame) -> pd.DataFrame | None:
         if REFERENCE not in set(table[MECHANISM]):
@@ -147,12 +151,32 @@ class FailureProbability:
         return out.round({"P(fail)": 3, "P(fail) reference": 3, "difference": 3})
 
 
+def separated_terms(design: pd.DataFrame, events: pd.Series, trials: pd.Series) -> set[str]:
+    """The 0/1 terms whose rows all fail or all survive: their estimate comes from separation
+    (maximum likelihood would put it at infinity; Firth's penalty alone makes it finite)."""
+    out = set()
+    for term in design.columns:
+        column = design[term]
+        if term == "intercept" or not column.isin([0.0, 1.0]).all():
+            continue
+        on = column.to_numpy() == 1.0
+        k, n = float(events[on].sum()), float(trials[on].sum())
+        if n and k in (0.0, n):
+            out.add(term)
+    return out
+
+
 def regression_table(fit) -> pd.DataFrame:
-    """A Firth fit as a table: term, coefficient, its standard error, interval and p-value."""
+    """A Firth fit as a table: term, coefficient, its standard error, interval and p-value; a term whose
+    estimate comes from separation is flagged, its coefficient not printed as an effect."""
     t = fit.table
-    return pd.DataFrame({"term": t.index, "coef": t["coef"].round(4).to_numpy(), "se": t["se"].round(4).to_numpy(),
-                         "95% interval": [f"[{lo:.3f}, {hi:.3f}]" for lo, hi in zip(t["lower"], t["upper"],
-                                                                                    strict=True)],
+    separated = t["separated"].to_numpy(bool) if "separated" in t else np.zeros(len(t), bool)
+    flag = "separation: every run of this term's rows failed or survived; no finite effect"
+    return pd.DataFrame({"term": t.index,
+                         "coef": [flag if s else f"{c:.4g}" for s, c in zip(separated, t["coef"], strict=True)],
+                         "se": t["se"].round(4).to_numpy(),
+                         "95% interval": ["-" if s else f"[{lo:.3f}, {hi:.3f}]"
+                                          for s, lo, hi in zip(separated, t["lower"], t["upper"], strict=True)],
                          "p": t["p_value"].to_numpy()})
 
 
