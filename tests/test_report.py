@@ -120,13 +120,24 @@ def test_the_energy_curve_of_a_set_with_failed_runs_has_no_drop_to_zero_and_no_s
                                                              "positive_feedback": lambda k, c: 0.5})
     failed = set(data.summary.loc[~data.summary["survived"], "key"]) & set(data.timeseries["key"])
     assert len(failed) > 10, "the set has failed runs with time series, each ending off the grid"
+    from colony_abm.report.analyses.energy import aligned, curve as mean_curve
+
     section = EnergyOverTime().run(data, Context(palette={}))
     grid = np.arange(0.0, 1800.0 + 1e-9, 30)
+    s = data.summary
+    for mechanism in ("negative_feedback", "positive_feedback"):  # the alignment, over a mechanism's runs
+        runs = s[s["mechanism"] == mechanism]
+        pooled = mean_curve(aligned(data.timeseries[data.timeseries["key"].isin(runs["key"])], runs))
+        assert pooled["t"].to_numpy() == pytest.approx(grid), "only the common grid's times"
+        assert pooled["mean"].min() > 10, "no time point held by a dying run alone"
+        assert np.abs(np.diff(pooled["mean"])).max() < 6, "no spike"
+        assert pooled["alive"].iloc[-1] < 1
     for curve in section.results["curves"].values():
-        assert curve["t"].to_numpy() == pytest.approx(grid), "only the common grid's times"
-        assert curve["mean"].min() > 10, "no time point held by a dying run alone"
-        assert np.abs(np.diff(curve["mean"])).max() < 6, "no spike"
-        assert curve["alive"].iloc[-1] < 1
+        assert curve["t"].to_numpy() == pytest.approx(grid)
+    assert any(curve["alive"].iloc[-1] < 1 for curve in section.results["curves"].values())
+    # a curve per (slice, mechanism, number removed, choice): never pooled over the count
+    assert {len(key) for key in section.results["curves"]} == {4}
+    assert len({key[2] for key in section.results["curves"]}) == data.summary["recruited"].nunique()
 
 
 def test_failed_runs_count_as_zero_after_their_failure_on_the_common_grid():
@@ -166,9 +177,12 @@ def test_the_failure_regression_on_separated_groups_has_finite_estimates_and_no_
 
     section = FailureProbability().run(result_set(runs=30, **TRUE), Context(palette={}))
     fit = section.results["regression"]
-    assert np.isfinite(fit.table.to_numpy()).all() and (fit.table["se"] > 0).all()
+    numbers = fit.table[["coef", "se", "lower", "upper", "p_value"]]
+    assert np.isfinite(numbers.to_numpy()).all() and (fit.table["se"] > 0).all()
     table = dict(section.tables)[next(c for c, _ in section.tables if "Firth" in c)]
     assert (table["p"] > 0).all()
+    assert fit.table["separated"].dtype == bool  # a separated term is flagged, its estimate not shown as an effect
+    assert (table.loc[fit.table["separated"].to_numpy(), "95% interval"] == "-").all()
 
 
 def test_the_notes_section_exists_and_states_every_rule_power_and_reason(tmp_path):

@@ -99,10 +99,15 @@ def to_html(title: str, sections: list[Section], images: dict[str, bytes]) -> st
 
 
 def _paragraphs(text: str) -> str:
-    items = [line[2:] for line in text.splitlines() if line.startswith("- ")]
-    if items and len(items) == len([x for x in text.splitlines() if x.strip()]):
-        return "<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>"
-    return "".join(f"<p>{_inline(p)}</p>" for p in text.split("\n\n") if p.strip())
+    """Blocks separated by a blank line: a block of "- " lines is a list, any other a paragraph."""
+    out = []
+    for block in (b for b in text.split("\n\n") if b.strip()):
+        lines = [x for x in block.splitlines() if x.strip()]
+        if all(line.startswith("- ") for line in lines):
+            out.append("<ul>" + "".join(f"<li>{_inline(line[2:])}</li>" for line in lines) + "</ul>")
+        else:
+            out.append(f"<p>{_inline(block)}</p>")
+    return "".join(out)
 
 
 def _inline(text: str) -> str:

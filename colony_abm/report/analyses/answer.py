@@ -166,8 +166,12 @@ def claim_table(viability: pd.DataFrame, cells: pd.DataFrame, diffs: pd.DataFram
 
 def answer_text(viability: pd.DataFrame, per: pd.DataFrame, cells: pd.DataFrame, claims: pd.DataFrame,
                 robots: int) -> str:
-    """At most :data:`WORDS` words: per regime, the viable mechanisms, the most tolerant and any cascade."""
-    out = []
+    """At most :data:`WORDS` words: per regime, the viable mechanisms, the most tolerant and any cascade.
+
+    Tolerance here is the worse of the two choices; effort in thousands of robot-seconds, intact.
+    """
+    out = ["Tolerance: robots removed (of the choices, the worse) whose survival lower bound is >= 0.8; "
+           "effort: intact robot-seconds of foraging.", ""]
     for regime, part in viability.groupby("regime", sort=False):
         viable = part[part["viable"]]
         lost = ", ".join(part.loc[~part["viable"], "mechanism"]) or "none"
@@ -184,11 +188,16 @@ def answer_text(viability: pd.DataFrame, per: pd.DataFrame, cells: pd.DataFrame,
         cascade = ("cascade (foragers first worse): " + "; ".join(
             f"{r.mechanism} {r.evidence}" for r in cascades.itertuples(index=False))) if len(cascades) \
             else "no failure is shown to be a cascade"
-        worst = "no count (not even 0) established" if best["worst"] < 0 else f"{int(best['worst'])} of {robots}"
-        out.append(f"- **{regime}**: viable {len(viable)} of {len(part)} (not viable: {lost}). Most tolerant: "
-                   f"**{best['mechanism']}**, tolerates {worst} removed whichever go, at "
-                   f"{best['effort']:,.0f} robot-s (at {int(at['count'])} removed, {at['choice']}: "
-                   f"{at['survived']}/{at['runs']} [{at['low']:.2f}, {at['high']:.2f}]); {cascade}.")
+        def shown(t: float) -> str:
+            return "none" if t < 0 else str(int(t))
+
+        others = ", ".join(f"{r.mechanism} {shown(r.worst)} ({r.effort / 1000:.1f}k)"
+                           for r in mine.itertuples(index=False) if r.mechanism != best["mechanism"])
+        out.append(f"- **{regime}** (viable {len(viable)} of {len(part)}; not viable here: {lost}): most tolerant "
+                   f"**{best['mechanism']}**, {shown(best['worst'])} of {robots} removed whichever go (at "
+                   f"{int(at['count'])}, {at['choice']}: {at['survived']}/{at['runs']} [{at['low']:.2f}, "
+                   f"{at['high']:.2f}]), {best['effort'] / 1000:.1f}k robot-s; others: {others or 'none'}. "
+                   f"{cascade[0].upper() + cascade[1:]}.")
     return "\n".join(out)
 
 

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
+from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import MECHANISM, SLICE, ResultSet
+from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, distinct_runs
 
 
 def aligned(ts: pd.DataFrame, summary: pd.DataFrame, column: str = "system_energy") -> pd.DataFrame:
@@ -58,38 +59,57 @@ class EnergyOverTime:
         s = data.summary
         ts = data.series[data.series["key"].isin(s["key"])]
         slices = sorted(s[SLICE].unique())
-        fig, axes = plt.subplots(len(slices), 1, figsize=(7.5, 4.0 * len(slices)), squeeze=False)
+        counts = sorted(int(c) for c in s[RECRUITED].unique())
+        shown = "foragers_first" if (s[CHOICE] == "foragers_first").any() else None
+        fig = matplotlib.figure.Figure(figsize=(2.9 * len(counts) + 2.4, 2.6 * len(slices) + 0.6),
+                                       layout="constrained")
+        axes = fig.subplots(len(slices), len(counts), sharex=True, sharey=True, squeeze=False)
         rows, curves = [], {}
-        for ax, slice_ in zip(axes[:, 0], slices, strict=True):
-            for mech in data.mechanisms:
-                runs = s[(s[MECHANISM] == mech) & (s[SLICE] == slice_)]
-                part = ts[ts["key"].isin(runs["key"])]
-                if part.empty:
-                    continue
-                c = curve(aligned(part, runs))
-                curves[(slice_, mech)] = c
-                colour = context.palette.get(mech)
-                ax.plot(c["t"], c["mean"], color=colour, lw=1.5, label=mech)
-                ax.fill_between(c["t"], c["lo"], c["hi"], color=colour, alpha=0.15)
-                rows.append({**({} if slice_ == "all" else {SLICE: slice_}), "mechanism": mech,
-                             "runs": part["key"].nunique(),
-                             "time-mean system energy": round(float(c["mean"].mean()), 2),
-                             "alive at the end": f"{c['alive'].iloc[-1]:.0%}"})
-            for i, t in enumerate(self._recruit_times(data)):
-                ax.axvline(t, color="#2e86c1", lw=1.2, ls="--", label="recruitment" if i == 0 else None)
-            ax.axhline(0, color="black", lw=0.8)
-            title = "System energy: mean and central 95% of runs"
-            ax.set(xlabel="time (s)", ylabel="system energy J - Σ deficits (units)",
-                   title=title if slice_ == "all" else f"{title}\n{slice_}")
-            ax.legend(fontsize=8)
-        fig.tight_layout()
+        handles: dict[str, Artist] = {}
+        recruit = self._recruit_times(data)
+        for i, slice_ in enumerate(slices):
+            for j, count in enumerate(counts):
+                ax = axes[i][j]
+                for mech in data.mechanisms:
+                    cell = s[(s[MECHANISM] == mech) & (s[SLICE] == slice_) & (s[RECRUITED] == count)]
+                    # with nobody removed the choices are one cell: each run once, as choice "none"
+                    groups = ([(c, cell[cell[CHOICE] == c]) for c in sorted(cell[CHOICE].unique())] if count
+                              else [("none", distinct_runs(cell))])
+                    for choice, runs in groups:
+                        part = ts[ts["key"].isin(runs["key"])]
+                        if part.empty:
+                            continue
+                        c = curve(aligned(part, runs))
+                        curves[(slice_, mech, count, choice)] = c
+                        rows.append({**({} if slice_ == "all" else {SLICE: slice_}), "mechanism": mech,
+                                     "removed": count, "choice": choice, "runs": part["key"].nunique(),
+                                     "time-mean system energy": round(float(c["mean"].mean()), 2),
+                                     "alive at the end": f"{c['alive'].iloc[-1]:.0%}"})
+                        if count and shown is not None and choice != shown:
+                            continue
+                        colour = context.palette.get(mech)
+                        (line,) = ax.plot(c["t"], c["mean"], color=colour, lw=1.3)
+                        ax.fill_between(c["t"], c["lo"], c["hi"], color=colour, alpha=0.10, linewidth=0)
+                        handles.setdefault(mech, line)
+                for t in recruit:
+                    ax.axvline(t, color="#2e86c1", lw=1.0, ls="--")
+                ax.axhline(0, color="black", lw=0.8)
+                ax.set_title(f"{slice_.replace('regime=', '').split(',')[0]}, {count} removed", fontsize=9)
+                if i == len(slices) - 1:
+                    ax.set_xlabel("time (s)")
+                if j == 0:
+                    ax.set_ylabel("system energy")
+        fig.legend(list(handles.values()), list(handles), loc="outside right center", frameon=False)
         text = ("Runs are aligned on the recorder's common time grid. A failed colony counts as 0 from its "
                 "failure on (it has no energy left), so each line is the mean over all runs of the mechanism "
                 "at every time; a failed run's last row, written at the instant of failure, is not a time "
-                "point of its own. Bands hold the central 95% of runs, failed ones included.")
+                "point of its own. Bands hold the central 95% of runs, failed ones included. One panel per "
+                "slice and number removed (never pooled over the count)"
+                + (f"; removals shown: {shown} (the table has every choice)." if shown else "."))
         return Section(self.title, text, [("Time-mean system energy", pd.DataFrame(rows))],
-                       [Figure("energy_over_time", fig, "System energy per mechanism (failed runs count as 0 "
-                               "after failure); dashed: recruitment.")], results={"curves": curves})
+                       [Figure("energy_over_time", fig, "System energy per mechanism, a panel per slice (rows) and "
+                               "number removed (columns); failed runs count as 0 after failure; dashed: removal.")],
+                       results={"curves": curves})
 
     def _recruit_times(self, data: ResultSet) -> list[float]:
         col = "recruitment0_time"

@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import seaborn as sns
+from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, SLICE, ResultSet
@@ -38,8 +39,8 @@ class Survival:
         section = Section(self.title)
         t, failed = durations(s)
         slices = sorted(s[SLICE].unique())
-        fig, axes = plt.subplots(1, len(slices), figsize=(7.5 * min(len(slices), 2), 4.2), squeeze=False,
-                                 sharey=True)
+        fig, axes = plt.subplots(1, len(slices), figsize=(3.8 * len(slices) + 2.4, 3.8), squeeze=False,
+                                 sharey=True, layout="constrained")
         rows, tests, floor = [], [], 1.0
         for ax, slice_ in zip(axes[0], slices, strict=True):
             in_slice = (s[SLICE] == slice_).to_numpy()
@@ -54,9 +55,7 @@ class Survival:
                              "runs": int(mask.sum()), "failures": int(failed[mask].sum()),
                              "survival at end": float(curve["survival"].iloc[-1]),
                              "band": f"[{curve['lower'].iloc[-1]:.3f}, {curve['upper'].iloc[-1]:.3f}]"})
-            title = "Kaplan-Meier survival per mechanism (all recruitments pooled)"
-            ax.set(xlabel="time (s)", title=title if slice_ == "all" else f"{title}\n{slice_}")
-            ax.legend(fontsize=8, loc="lower left")
+            ax.set(xlabel="time (s)", title="all runs" if slice_ == "all" else slice_.replace("regime=", ""))
             table = self._log_rank(s[in_slice], t[in_slice], failed[in_slice], data.mechanisms)
             if table is not None:
                 tests.append((slice_, table))
@@ -65,9 +64,14 @@ class Survival:
         for ax in axes[0]:
             ax.set_ylim(*zoomed(floor))
         axes[0, 0].set_ylabel("fraction of colonies alive")
-        fig.tight_layout()
+        shared: dict[str, Artist] = {}
+        for ax in axes[0]:
+            for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+                shared.setdefault(label, handle)
+        fig.legend(list(shared.values()), list(shared), loc="outside right center", frameon=False, fontsize=8)
         section.figures.insert(0, Figure("survival_by_mechanism", fig, f"Kaplan-Meier estimates with "
-                                         f"{context.level:.0%} log(-log) bands." + zoom_note(floor)))
+                                         f"{context.level:.0%} log(-log) bands, a panel per slice, every number "
+                                         "removed together (the per-count curves follow)." + zoom_note(floor)))
         section.tables.append(("Survival at the end of the runs", pd.DataFrame(rows)))
         failures = int(failed.sum())
         section.text = (f"{failures} of {len(s)} colonies failed. A run that survived to its horizon is "
