@@ -120,10 +120,9 @@ def cells(data: ResultSet) -> pd.DataFrame:
     bounds = [wilson(int(k), int(n)) for k, n in zip(out["survived"], out["runs"], strict=True)]
     out["low"], out["high"] = [b[0] for b in bounds], [b[1] for b in bounds]
     out = out.astype({"survived": int, "runs": int, "pre_removal_failures": int, "count": int})
-    order = {REFERENCE: 0}
-    out = out.sort_values([REGIME, MECHANISM, "count", CHOICE],
-                          key=lambda c: c.map(lambda v: order.get(v, 1)) if c.name == MECHANISM else c,
-                          kind="stable")
+    order = {m: i for i, m in enumerate(data.mechanisms)}  # negative feedback first, as everywhere
+    out = out.sort_values([MECHANISM, "count", CHOICE],
+                          key=lambda c: c.map(order) if c.name == MECHANISM else c, kind="stable")
     regimes = list(dict.fromkeys(data.summary[REGIME].astype(str))) if REGIME in data.summary else [NONE]
     out["_r"] = out[REGIME].map({r: i for i, r in enumerate(regimes)})
     return out.sort_values("_r", kind="stable")[TOLERANCE_COLUMNS].reset_index(drop=True)

@@ -219,6 +219,7 @@ def survival_figure(cells: pd.DataFrame, palette: dict) -> Figure:
                 ax.fill_between(line["count"], line["low"], line["high"], color=colour, alpha=0.15, linewidth=0)
                 handles.setdefault(mechanism, handle)
             ax.set_ylim(-0.02, 1.02)
+            ax.set_xticks(sorted(int(c) for c in cells["count"].unique()))
             ax.set_title(f"{regime}, {choice.replace('_', ' ')}", fontsize=10)
             if i == len(CHOICES) - 1:
                 ax.set_xlabel("robots removed at 600 s")
