@@ -120,7 +120,8 @@ def test_the_energy_curve_of_a_set_with_failed_runs_has_no_drop_to_zero_and_no_s
                                                              "positive_feedback": lambda k, c: 0.5})
     failed = set(data.summary.loc[~data.summary["survived"], "key"]) & set(data.timeseries["key"])
     assert len(failed) > 10, "the set has failed runs with time series, each ending off the grid"
-    from colony_abm.report.analyses.energy import aligned, curve as mean_curve
+    from colony_abm.report.analyses.energy import aligned
+    from colony_abm.report.analyses.energy import curve as mean_curve
 
     section = EnergyOverTime().run(data, Context(palette={}))
     grid = np.arange(0.0, 1800.0 + 1e-9, 30)

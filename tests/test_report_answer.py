@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -136,3 +137,36 @@ def test_a_regression_term_from_separation_is_flagged_not_printed_as_an_effect()
     assert terms.loc["mechanism=no_feedback", "coef"].startswith("separation")  # every no_feedback run failed
     assert terms.loc["mechanism=no_feedback", "95% interval"] == "-"
     assert not terms.loc["mechanism=positive_feedback", "coef"].startswith("separation")
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--regime", "x"], "--regime: expected NAME:KEY=VALUE"),
+    (["--regime", "x:energy.trickle_loss"], "--regime x: expected KEY=VALUE"),
+    (["--regime", "x:energy.nope=1"], "energy.nope"),
+    (["--mechanisms", "nobody"], "--mechanisms: .*nobody"),
+    (["--mechanisms", ","], "--mechanisms: expected A,B"),
+])
+def test_bad_regimes_or_mechanisms_are_one_line_and_exit_2(argv, message, tmp_path, capsys):
+    from colony_abm.commands.main import main
+
+    assert main(["compare", *argv, "--replicates", "1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(message, err)
+    assert not (tmp_path / "o").exists()  # refused before any run
+
+
+def test_own_regimes_replace_the_experiments_and_negative_feedback_is_always_kept():
+    from colony_abm.batch import load_experiment
+    from colony_abm.commands.compare import experiment_spec, parse_regime
+    from colony_abm.config import shipped
+
+    assert parse_regime("x:energy.trickle_loss=0.11,mechanism.params.kappa=0") == \
+        ("x", {"energy.trickle_loss": 0.11, "mechanism.params.kappa": 0})
+    path = shipped.resolve("experiments", "cascade", "--experiment")
+    spec = experiment_spec(path, 4, ["x:energy.trickle_loss=0.11"], "positive_feedback")
+    exp = load_experiment(spec, base_dir=path.parent)
+    assert {p["regime"] for p in exp.points} == {"x"}
+    assert [m for m in dict.fromkeys(p["mechanism"] for p in exp.points)] == ["negative_feedback",
+                                                                               "positive_feedback"]
+    assert exp.viability.seeds == 4 and exp.viability.confirm == 22  # scaled, confirmation floored at 22
+    assert exp.scenario(exp.points[0]).energy.trickle_loss == 0.11
