@@ -12,7 +12,7 @@ from colony_abm.commands.compare import DEFAULT_REPLICATES, experiment_spec
 CASCADE = Path(__file__).parent.parent / "experiments" / "cascade.toml"
 MECHANISMS = ["negative_feedback", "positive_feedback", "positive_feedback_best_response", "no_feedback",
               "response_threshold", "centralised"]
-CELLS = 3 * 6 * 1 * 4 * 2
+CELLS = 3 * 6 * 2 * 4 * 2
 
 
 def raw() -> dict:
@@ -23,7 +23,7 @@ def test_it_crosses_regimes_mechanisms_tunings_counts_and_choices():
     factors = raw()["factors"]
     assert factors["regime"] == ["paper", "unreachable", "gamma"]
     assert factors["mechanism"] == MECHANISMS  # each positive-feedback variant on its own
-    assert factors["tuning"] == ["viable"]  # tuned per regime to survive intact (batch/viability.py)
+    assert factors["tuning"] == ["viable", "calibrated"]  # tuned to survive intact; the effort-matched lens
     assert factors["recruit.choice"] == ["random", "foragers_first"]
 
 
@@ -67,8 +67,8 @@ def test_runs_differing_only_in_mechanism_tuning_or_choice_share_their_seed():
 
 def test_the_sizes_and_their_precision():
     exp = load_experiment(CASCADE)
-    assert len(exp) == CELLS * raw()["replicates"] == 28_800
+    assert len(exp) == CELLS * raw()["replicates"] == 57_600
     assert 1.96 * math.sqrt(0.25 / raw()["replicates"]) < 0.07  # a cell's failure probability, worst case
     quick = load_experiment(experiment_spec(CASCADE, DEFAULT_REPLICATES), base_dir=CASCADE.parent)
-    assert len(quick) == CELLS * DEFAULT_REPLICATES == 5_760
-    assert quick.needs_viability and not quick.needs_calibration
+    assert len(quick) == CELLS * DEFAULT_REPLICATES == 11_520
+    assert quick.needs_viability and quick.needs_calibration

@@ -111,3 +111,34 @@ def test_the_kappa_range_keeps_the_regimes_theory_verdict():
 def test_bad_viability_settings_are_refused(table, message):
     with pytest.raises(ScenarioError, match=message):
         load_experiment(spec(viability=table))
+
+
+def test_the_effort_matched_lens_calibrates_to_the_viable_reference(monkeypatch):
+    from colony_abm.batch import calibration
+
+    monkeypatch.setattr(viability, "evaluate", Synthetic())
+    seen = []
+
+    def effort(job):  # the reference's effort grows with its lambda; the others' with kappa
+        scenario, _ = job
+        seen.append(dict(scenario.mechanism.params))
+        params = scenario.mechanism.params
+        return float(params.get("lambda", 5.5)) if scenario.mechanism.name == "negative_feedback" \
+            else 10.0 * (float(params.get("kappa", 0.25)) + 1.0)
+
+    monkeypatch.setattr(calibration, "mean_measure", effort)
+    exp = load_experiment(spec(regimes={"unreachable": {"mechanism.params.kappa": 0.0}},
+                               factors={"regime": ["unreachable"], "mechanism": ["negative_feedback",
+                                                                                 "positive_feedback"],
+                                        "tuning": ["viable", "calibrated"], "recruit.count": [0]},
+                               calibration={"seeds": 4}))
+    values = viability.tune(exp)
+    values["unreachable"]["negative_feedback"]["viable"] = True  # as if confirmed
+    lam = values["unreachable"]["negative_feedback"]["value"]
+    records = calibration.calibrate(exp.with_viability(values))["unreachable"]
+    assert records["negative_feedback"]["baseline"] == pytest.approx(lam)  # the viable colony's effort
+    assert records["negative_feedback"]["params"] == {"lambda": lam}
+    tuned = exp.with_viability(values).with_calibration({"unreachable": records})
+    reference = tuned.scenario({"regime": "unreachable", "mechanism": "negative_feedback", "tuning": "calibrated",
+                                "recruit.count": 0})
+    assert reference.mechanism.params["lambda"] == lam  # its calibrated runs are its viable ones

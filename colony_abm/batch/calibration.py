@@ -24,6 +24,12 @@ tolerance, the one nearest the default (the smallest change that reaches the
 target); if none is, the one closest to the baseline, with ``reached`` false.
 All mechanisms' evaluations of a step are submitted together, so the
 executor's workers share them.
+
+With viability tuning in the same experiment (:mod:`colony_abm.batch.viability`),
+the reference is the *viable* reference mechanism of the regime (its tuned
+parameters), where it is viable: the effort matched is that of a colony that
+lives. The reference's own calibrated record then carries those parameters
+(``params``), so its calibrated runs are its viable ones.
 """
 
 from __future__ import annotations
@@ -137,11 +143,15 @@ def calibrate(experiment: Any, executor: Executor | None = None,
     cells = tasks(experiment)
     seed_values = seed_list(experiment.seed, opts.seeds)
     references = {}
+    viable = viable_reference(experiment, opts.reference)
     for regime in dict.fromkeys(r for r, _ in cells):
         base = next(s for (r, _), s in cells.items() if r == regime)
         own = regimes.reached(experiment.plan.regimes.get(regime, {}), opts.reference)
         references[regime] = cells.get((regime, opts.reference)) or base.replace(
             {"mechanism.name": opts.reference, "mechanism.params": own})
+        if regime in viable:
+            params = {**references[regime].mechanism.params, **viable[regime]}
+            references[regime] = references[regime].replace({"mechanism.params": params})
     searched = [(cell, scenario) for cell, scenario in cells.items() if cell[1] != opts.reference]
     most = len(references) + sum(len(_Search(cell, scenario, 0.0, opts).grid_values()) + opts.steps
                                  for cell, scenario in searched)
@@ -165,10 +175,20 @@ def calibrate(experiment: Any, executor: Executor | None = None,
             name, _ = parameter(mechanism)
             value = default_value(scenario, name)
             record = _record(name, value, value, baselines[regime], baselines[regime], opts, 1)
+            if regime in viable:
+                record["params"] = dict(viable[regime])
+                record["reference_tuning"] = "viable"
         else:
             record = searches[(regime, mechanism)].result()
         out.setdefault(regime, {})[mechanism] = record
     return out
+
+
+def viable_reference(experiment: Any, reference: str) -> dict[str, dict[str, float]]:
+    """{regime: the reference's tuned params} where the experiment's viability made it viable."""
+    table = getattr(experiment.plan, "viability", None) or {}
+    return {regime: dict(mechanisms[reference]["params"]) for regime, mechanisms in table.items()
+            if reference in mechanisms and mechanisms[reference].get("viable")}
 
 
 def _record(name: str, value: float, default: float, baseline: float, achieved: float,

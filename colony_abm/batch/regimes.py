@@ -67,6 +67,7 @@ class Plan:
         if point.get(TUNING, "default") == "calibrated" and self.calibration is not None:
             record = self._record(regime, name)
             params[record["parameter"]] = record["value"]
+            params.update(record.get("params") or {})  # the reference, when it is its viable self
         if point.get(TUNING) == "viable" and self.viability is not None:
             params.update(self._tuned(self.viability, "viability", regime, name)["params"])
         if params != dict(base.mechanism.params) or name != base.mechanism.name:

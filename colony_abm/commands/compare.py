@@ -26,7 +26,7 @@ from colony_abm.config import shipped
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
 
-DEFAULT_REPLICATES = 40  # 144 cells: 5,760 runs, after at most 8,000 viability runs (the file's seeds are for 40)
+DEFAULT_REPLICATES = 40  # 288 cells: 11,520 runs, after the viability and calibration runs (their seeds are for 40)
 REFERENCE = "negative_feedback"
 KEEP_EVERY = 30  # time-series steps kept for the energy figure (every 30 s)
 
@@ -71,8 +71,11 @@ def experiment_spec(path: Path, replicates: int | None, regimes: list[str] | Non
             raise ScenarioError(f"--replicates: must be a positive integer, got {replicates}")
         spec["replicates"] = replicates
         spec["name"] = f"{spec.get('name', path.stem)}-{replicates}"
+    scale = spec.get("replicates", DEFAULT_REPLICATES) / DEFAULT_REPLICATES
     if isinstance(spec.get("viability"), dict):
-        _scale_viability(spec["viability"], spec.get("replicates", DEFAULT_REPLICATES) / DEFAULT_REPLICATES)
+        _scale_viability(spec["viability"], scale)
+    if isinstance(spec.get("calibration"), dict) and isinstance(spec["calibration"].get("seeds"), int):
+        spec["calibration"]["seeds"] = max(2, round(spec["calibration"]["seeds"] * scale))
     if regimes:
         parsed = dict(parse_regime(text) for text in regimes)
         spec["regimes"] = parsed

@@ -71,16 +71,26 @@ def viability_table(manifest: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=VIABILITY_COLUMNS)
 
 
-def tuned_runs(data: ResultSet) -> pd.DataFrame:
-    """The runs of the viability tuning, with a ``regime`` column ("none" without one), viable mechanisms only."""
+def tuned_runs(data: ResultSet, tuning: str = VIABLE) -> pd.DataFrame:
+    """The runs of one tuning, with a ``regime`` column ("none" without one).
+
+    ``viable`` (the default): the viable mechanisms only. Another tuning (``calibrated``, the second lens):
+    only in regimes where the reference is viable, and without the reference (its runs are its viable ones).
+    """
     summary = data.summary
-    if TUNING in summary and (summary[TUNING] == VIABLE).any():
-        summary = summary[summary[TUNING] == VIABLE]
+    if TUNING in summary and (summary[TUNING] == tuning).any():
+        summary = summary[summary[TUNING] == tuning]
+    elif tuning != VIABLE:
+        return summary.iloc[0:0]
     summary = summary.assign(**{REGIME: summary[REGIME].astype(str) if REGIME in summary else NONE})
     verdicts = viability_table(data.manifest)
     if len(verdicts):
         keep = set(map(tuple, verdicts.loc[verdicts["viable"], ["regime", "mechanism"]].to_numpy()))
-        summary = summary[[(r, m) in keep for r, m in zip(summary[REGIME], summary[MECHANISM], strict=True)]]
+        if tuning == VIABLE:
+            summary = summary[[(r, m) in keep for r, m in zip(summary[REGIME], summary[MECHANISM], strict=True)]]
+        else:
+            alive = {r for r, m in keep if m == REFERENCE}
+            summary = summary[summary[REGIME].isin(alive) & (summary[MECHANISM] != REFERENCE)]
     return summary
 
 
@@ -107,9 +117,10 @@ def with_choice(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([once.assign(**{CHOICE: NONE}), runs[~zero]], ignore_index=True)
 
 
-def cells(data: ResultSet) -> pd.DataFrame:
-    """``tolerance.csv``: one row per (regime, mechanism, choice, count) of the viable mechanisms."""
-    runs = tuned_runs(data)
+def cells(data: ResultSet, tuning: str = VIABLE) -> pd.DataFrame:
+    """``tolerance.csv``: one row per (regime, mechanism, choice, count) of the viable mechanisms
+    (``tuning``: another tuning's runs, as :func:`tuned_runs` selects them)."""
+    runs = tuned_runs(data, tuning)
     if runs.empty:
         return pd.DataFrame(columns=TOLERANCE_COLUMNS)
     runs = with_choice(runs)

@@ -85,7 +85,38 @@ class Answer:
                            "numbers across mechanisms and choices); Newcombe's paired interval; McNemar's exact "
                            "test, Holm over each regime's family.",
                            tables=[("Paired differences", diffs)] if len(diffs) else [], appendix=True)
-        return [main, claims_section, appendix]
+        lens = second_lens(data, bound)
+        return [main, claims_section, *([lens] if lens is not None else []), appendix]
+
+
+def second_lens(data: ResultSet, bound: float) -> Section | None:
+    """The effort-matched comparison (tuning ``calibrated``), where the reference is viable; None without it."""
+    cells = tol.cells(data, "calibrated")
+    if cells.empty:
+        return None
+    per = tol.per_mechanism(cells, pd.DataFrame(columns=tol.VIABILITY_COLUMNS), bound)
+    records = data.manifest.get("calibration") or {}
+    rows = []
+    for (regime, mechanism), part in per.groupby(["regime", "mechanism"], sort=False):
+        record = (records.get(regime) or {}).get(mechanism, {})
+        intact = cells[(cells["regime"] == regime) & (cells["mechanism"] == mechanism) & (cells["count"] == 0)]
+        row = {"regime": regime, "mechanism": mechanism,
+               "calibrated": f"{record.get('parameter', '?')} = {record.get('value', math.nan):.4g}",
+               "active robots (target)": f"{record.get('achieved', math.nan):.2f} "
+                                         f"({record.get('baseline', math.nan):.2f})",
+               "intact survival": "; ".join(_interval(int(r.survived), int(r.runs), r.low, r.high)
+                                            for r in intact.itertuples(index=False))}
+        for choice in CHOICES:
+            value = part.loc[part["choice"] == choice, "tolerance"]
+            row[f"tolerance ({choice})"] = _tol(float(value.iloc[0])) if len(value) else "-"
+        rows.append(row)
+    text = ("A second lens, not the answer: each mechanism calibrated (one parameter) to keep the time-mean "
+            "active robots of the *viable* negative feedback of its regime with nobody removed, within 5 % on "
+            "common seeds (batch/calibration.py), shown only where negative feedback is viable; these "
+            "colonies need not be viable themselves (their intact survival is shown). The reference's own "
+            "runs are the main table's.")
+    return Section("Second lens: at negative feedback's effort", text,
+                   tables=[("Effort-matched tolerance (tuning calibrated)", pd.DataFrame(rows))])
 
 
 def _interval(k: int, n: int, low: float, high: float) -> str:
