@@ -170,3 +170,21 @@ def test_own_regimes_replace_the_experiments_and_negative_feedback_is_always_kep
                                                                                "positive_feedback"]
     assert exp.viability.seeds == 4 and exp.viability.confirm == 22  # scaled, confirmation floored at 22
     assert exp.scenario(exp.points[0]).energy.trickle_loss == 0.11
+
+
+def test_compensation_uses_only_controls_alive_over_the_window():
+    from colony_abm.report.controls import AFTER, extra_foragers
+
+    rows = []
+    for rep, control_alive in ((0, True), (1, False)):
+        rows.append({"mechanism": "negative_feedback", "recruit.count": 0, "recruit.choice": "random",
+                     "replicate": rep, "seed": rep, "survived": control_alive,
+                     "failure_time": math.nan if control_alive else 1500.0, "recruitment0_time": 600.0,
+                     AFTER: 4.0 if control_alive else 1.0})
+        rows.append({"mechanism": "negative_feedback", "recruit.count": 6, "recruit.choice": "random",
+                     "replicate": rep, "seed": rep, "survived": True, "failure_time": math.nan,
+                     "recruitment0_time": 600.0, AFTER: 3.0})
+    data = ResultSet(pd.DataFrame(rows))
+    extra = extra_foragers(data.summary, pd.Series(12, index=data.summary.index))
+    assert list(extra["replicate"]) == [0]  # replicate 1's control died at 1500 s: no control
+    assert extra["E"].iloc[0] == pytest.approx(3.0 - 4.0 * 6 / 12)

@@ -19,8 +19,11 @@ positive when the remaining robots forage more than they would have
 (compensation), negative when they forage less (a positive-feedback
 withdrawal). A - C, the foragers lost outright, is reported beside it.
 Runs that recruited several times, or failed before the recruitment, are left
-out. E is averaged per replicate (its runs share one control), and the
-replicate means are the units of the bootstrap.
+out, and so are controls that did not stay alive over the whole window (a
+control that died after t_r forages less because it died, not because its
+robots held back): a run whose control died has no control. E is averaged per
+replicate (its runs share one control), and the replicate means are the units
+of the bootstrap.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ def extra_foragers(summary: pd.DataFrame, robots: pd.Series) -> pd.DataFrame:
     early = (~s["survived"]) & (s["failure_time"] < s["recruitment0_time"]) if "failure_time" in s else False
     s = s[~early]
     keys = [SLICE, MECHANISM, "replicate"]
-    controls = s[s[RECRUITED] == 0]
+    controls = s[(s[RECRUITED] == 0) & s["survived"].astype(bool)]  # alive over the whole window
     by_choice = controls.groupby([*keys, CHOICE])[AFTER].mean()
     any_choice = controls.groupby(keys)[AFTER].mean()
     runs = s[s[RECRUITED] > 0].copy()
