@@ -188,3 +188,13 @@ def test_compensation_uses_only_controls_alive_over_the_window():
     extra = extra_foragers(data.summary, pd.Series(12, index=data.summary.index))
     assert list(extra["replicate"]) == [0]  # replicate 1's control died at 1500 s: no control
     assert extra["E"].iloc[0] == pytest.approx(3.0 - 4.0 * 6 / 12)
+
+
+def test_a_regime_sharing_another_regimes_confirmation_runs_says_so():
+    from colony_abm.report.analyses.answer import same_runs
+
+    record = _record(80, True)
+    manifest = {"viability": {"unreachable": {"negative_feedback": record},
+                              "gamma": {"negative_feedback": dict(record),
+                                        "positive_feedback": {**record, "effort": 1.0}}}}
+    assert same_runs(manifest) == {("gamma", "negative_feedback"): "unreachable"}

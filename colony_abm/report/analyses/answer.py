@@ -70,7 +70,7 @@ class Answer:
         main = Section(self.title, answer_text(viability, per, cells, claims, robots),
                        tables=[("Per regime and mechanism: viability and removal tolerance "
                                 f"(largest count removed whose survival lower bound >= {bound:g})",
-                                summary_table(viability, per))],
+                                summary_table(viability, per, same_runs(data.manifest)))],
                        figures=[survival_figure(cells, context.palette)],
                        files={"viability": viability, "tolerance": cells},
                        results={"per_mechanism": per, "claims": claims})
@@ -127,16 +127,40 @@ def _tol(value: float) -> str:
     return "none" if math.isnan(value) else str(int(value))
 
 
-def summary_table(viability: pd.DataFrame, per: pd.DataFrame) -> pd.DataFrame:
-    """One row per (regime, mechanism): viable, tuned value, intact survival, tolerance per choice, effort."""
+def same_runs(manifest: dict) -> dict[tuple[str, str], str]:
+    """(regime, mechanism) -> the earlier regime whose confirmation runs it shares (the same scenario on
+    the same seeds, run once: the same tuned value, survivals and effort)."""
+    import json
+
+    seen: dict[tuple[str, str], str] = {}
+    out = {}
+    for regime, mechanisms in (manifest.get("viability") or {}).items():
+        for mechanism, record in mechanisms.items():
+            key = (mechanism, json.dumps([record.get("params"), record.get("intact_survived"),
+                                          record.get("intact_runs"), record.get("effort")], sort_keys=True))
+            if key in seen:
+                out[(regime, mechanism)] = seen[key]
+            else:
+                seen[key] = regime
+    return out
+
+
+def summary_table(viability: pd.DataFrame, per: pd.DataFrame,
+                  shared: dict[tuple[str, str], str] | None = None) -> pd.DataFrame:
+    """One row per (regime, mechanism): viable, tuned value, intact survival, tolerance per choice, effort.
+
+    A row whose tuning shares another regime's runs says so (its intact survival is not new evidence).
+    """
     rows = []
+    shared = shared or {}
     for v in viability.itertuples(index=False):
         mine = per[(per["regime"] == v.regime) & (per["mechanism"] == v.mechanism)]
         by_choice = dict(zip(mine["choice"], mine["tolerance"], strict=True))
         row = {"regime": v.regime, "mechanism": v.mechanism, "viable": "viable" if v.viable else "not viable here",
                "tuned": f"{v.parameter.removeprefix('mechanism.params.')} = {v.value}",
                "intact survival (confirmation)": _interval(v.intact_survived, v.intact_runs, v.intact_low,
-                                                           v.intact_high),
+                                                           v.intact_high)
+               + (f" (the runs of {shared[(v.regime, v.mechanism)]})" if (v.regime, v.mechanism) in shared else ""),
                "effort (robot-s)": f"{v.effort:,.0f}"}
         for choice in CHOICES:
             row[f"tolerance ({choice})"] = _tol(by_choice[choice]) if v.viable and choice in by_choice else "-"
