@@ -34,6 +34,7 @@ class Recipe:
     analyses: tuple[str, ...] = spec((), doc="the analyses, in order (default: every one, in the registry's order)")
     seed: int = spec(0, doc="seeds every bootstrap of the report")
     options: dict[str, dict] = spec({}, doc="[options.NAME]: one analysis's options")
+    appendices: tuple[str, ...] = spec((), doc="analyses rendered after the main body, as appendices")
 
 
 def load_recipe(path: str | Path | None) -> Recipe:
@@ -56,7 +57,7 @@ def load_recipe(path: str | Path | None) -> Recipe:
             if key in given:
                 where = f"recipe.options.{analysis}.{key}"
                 limits.check_number(where, check_type(where, given[key], float))
-    for name in recipe.analyses:
+    for name in (*recipe.analyses, *recipe.appendices):
         if name not in REGISTRY:
             raise ScenarioError(f"recipe.analyses: unknown analysis {name!r} (known: {', '.join(REGISTRY)})")
     return recipe
