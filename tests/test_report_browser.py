@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from browser import ARTIFACTS, page
 from synthetic import result_set
 from test_report import TRUE
@@ -9,6 +10,8 @@ from test_report import TRUE
 from colony_abm.report import build_report
 from colony_abm.report.analyses.claims import evaluate
 from colony_abm.report.base import Context
+
+pytestmark = pytest.mark.system
 
 VERDICTS = {"supported", "not supported", "inconclusive"}
 
