@@ -10,12 +10,33 @@ The packages, bottom to top (each imports only from its own layer and those belo
 ``stats``, ``report`` and ``viz``; ``commands`` (the command line).
 """
 
-from importlib import metadata
+from __future__ import annotations
 
-from colony_abm.config import Scenario, load
-from colony_abm.runs.check import check_mechanism
-from colony_abm.runs.simulation import RunResult, run
+import importlib
+from importlib import metadata
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from colony_abm.config import Scenario, load
+    from colony_abm.runs.check import check_mechanism
+    from colony_abm.runs.simulation import RunResult, run
 
 __version__ = metadata.version("colony_abm")
 
 __all__ = ["RunResult", "Scenario", "__version__", "check_mechanism", "load", "run"]
+
+# The API's names, imported at first use (so that `colony-abm --help` need not load the simulation).
+_HOMES = {"RunResult": "colony_abm.runs.simulation", "run": "colony_abm.runs.simulation",
+          "check_mechanism": "colony_abm.runs.check", "Scenario": "colony_abm.config", "load": "colony_abm.config"}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOMES:
+        raise AttributeError(f"module 'colony_abm' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_HOMES[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_HOMES])

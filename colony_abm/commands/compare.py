@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from colony_abm.commands import checks as cli_checks
-from colony_abm.config import shipped
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
 
@@ -70,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     from colony_abm.batch import load_experiment
     from colony_abm.batch.runner import execute
     from colony_abm.commands.report import write_report
+    from colony_abm.config import shipped
     from colony_abm.report import load_results
     from colony_abm.report.recipe import load_recipe
 

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from colony_abm.config import Scenario
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import limits, safe_io
+
+if TYPE_CHECKING:
+    from colony_abm.config import Scenario
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
