@@ -5,9 +5,10 @@
     result.summary["survived"]
 
 The packages, bottom to top (each imports only from its own layer and those below):
-``runtime`` and ``errors``; ``config``, ``mechanisms`` and ``core`` (the simulation);
-``theory`` (the game and the regimes); ``runs`` (one replicate end to end); ``batch``,
-``stats``, ``report`` and ``viz``; ``commands`` (the command line).
+``runtime``, ``errors`` and ``fields`` (the validation engine); ``mechanisms``; ``config``
+(a scenario, its mechanism looked up in the registry); ``core`` (the simulation); ``theory``
+(the game and the regimes); ``runs`` (one replicate end to end); ``stats``; ``batch``,
+``report``, ``tune`` and ``viz``; ``commands`` (the command line).
 """
 
 from __future__ import annotations

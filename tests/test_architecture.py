@@ -79,11 +79,14 @@ def test_the_graph_sees_imports_inside_functions():
 
 
 LAYERS = [  # a package may import its own layer and those below it, never one above
-    {"colony_abm.errors", "colony_abm.runtime"},
-    {"colony_abm.config", "colony_abm.mechanisms", "colony_abm.core"},
+    {"colony_abm.errors", "colony_abm.runtime", "colony_abm.fields"},
+    {"colony_abm.mechanisms"},  # the decision rules, their parameters validated by fields
+    {"colony_abm.config"},  # a scenario: its mechanism looked up in the registry
+    {"colony_abm.core"},  # the simulation of a scenario
     {"colony_abm.theory"},
     {"colony_abm.runs"},
-    {"colony_abm.batch", "colony_abm.stats", "colony_abm.viz", "colony_abm.report", "colony_abm.tune"},
+    {"colony_abm.stats"},
+    {"colony_abm.batch", "colony_abm.viz", "colony_abm.report", "colony_abm.tune"},
     {"colony_abm.commands"},
 ]
 
@@ -99,3 +102,11 @@ def _layer(module: str) -> int:
 def test_a_module_imports_nothing_from_a_layer_above_its_own(name):
     above = sorted(t for t in imports_of(name) if t != "colony_abm" and _layer(t) > _layer(name))
     assert above == [], f"{name} (layer {_layer(name)}) imports {above}"
+
+
+def test_the_layers_order_what_used_to_cross():
+    # the scenario looks its mechanism up (config above mechanisms), the simulation runs a scenario
+    # (core above config), and the statistics need nothing of batch (stats below it)
+    order = ["colony_abm.fields", "colony_abm.mechanisms.registry", "colony_abm.config.schema", "colony_abm.core.model"]
+    assert [_layer(m) for m in order] == sorted({_layer(m) for m in order})
+    assert _layer("colony_abm.stats.sensitivity") < _layer("colony_abm.batch.sampling")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from colony_abm import load
+from colony_abm.config import geometry
 from colony_abm.config.scaling import scaled, split_name
 from colony_abm.core import layout
 from colony_abm.errors import ScenarioError
@@ -78,7 +79,7 @@ def test_many_robots_start_in_the_nest_a_body_width_apart(n):
 
 def test_more_robots_than_the_nest_holds_is_refused(paper):
     with pytest.raises(ScenarioError, match=r"robots\.count"):
-        paper.replace({"robots.count": layout.capacity(5.0, 0.25) + 1})
+        paper.replace({"robots.count": geometry.capacity(5.0, 0.25) + 1})
 
 
 # ---------------------------------------------------------------- a colony with a survey (issue 16)

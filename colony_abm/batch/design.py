@@ -18,7 +18,7 @@
 Every factor's values have one kind: numbers (floats if any level is a
 float), booleans, or text (strings, and tables and lists, which the summary
 stores as JSON text). The ``[design]`` table, a range and a sampled factor are
-sections of the validation engine (:mod:`colony_abm.config.fields`), checked
+sections of the validation engine (:mod:`colony_abm.fields`), checked
 field by field.
 """
 
@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 
 from colony_abm.batch import sampling, seeds
-from colony_abm.config.fields import REQUIRED, Number, build_section, spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import REQUIRED, Number, build_section, spec
 from colony_abm.runtime import limits
 
 KINDS = ("grid", "lhs", "sobol", *sampling.KINDS)

@@ -36,7 +36,7 @@ An experiment file is TOML (see ``experiments/cascade.toml``)::
 Without it every factor enters the seed, as before.
 
 Loading checks everything before any run starts: the file's keys go through
-the validation engine (:class:`ExperimentFile`, :mod:`colony_abm.config.fields`),
+the validation engine (:class:`ExperimentFile`, :mod:`colony_abm.fields`),
 and every design point is turned into a scenario through the scenario's
 validation, so an unknown key or factor, a bad value or an unknown mechanism is
 one line naming it. Batch runs take no arena snapshots (``recording.snapshots``
@@ -55,8 +55,8 @@ from typing import Any
 
 from colony_abm.batch import calibration, design, factors, outputs, regimes, sampling, seeds
 from colony_abm.config import Scenario, load, shipped
-from colony_abm.config.fields import build_section, spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import build_section, spec
 from colony_abm.runtime import limits, safe_io
 
 TIMESERIES = ("none", "all", "decimated")

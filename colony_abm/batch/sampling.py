@@ -25,6 +25,7 @@ import numpy as np
 
 from colony_abm.batch import seeds
 from colony_abm.errors import ScenarioError
+from colony_abm.stats.sensitivity import problem
 
 KINDS = ("saltelli", "morris")
 DEFAULT_LEVELS = 4
@@ -62,11 +63,6 @@ class Spec:
         """The spec a manifest recorded."""
         return cls(str(data["kind"]), int(data["count"]), tuple(data["factors"]), int(data["seed"]),
                    int(data.get("levels", DEFAULT_LEVELS)), tuple(data.get("outputs", ())))
-
-
-def problem(d: int) -> dict[str, Any]:
-    """SALib's problem over the unit cube of ``d`` factors (named x0, x1, ...)."""
-    return {"num_vars": d, "names": [f"x{i}" for i in range(d)], "bounds": [[0.0, 1.0]] * d}
 
 
 def unit_sample(kind: str, d: int, count: int, root_seed: int, levels: int = DEFAULT_LEVELS) -> np.ndarray:

@@ -3,7 +3,7 @@
 :func:`load` is the one way in: a preset name (see :func:`presets`), a TOML
 path, either followed by ``@N`` for the colony scaled to N robots, a mapping or
 a :class:`~colony_abm.config.schema.Scenario`, plus dotted-key overrides
-(``--set`` strings parsed by :func:`~colony_abm.config.fields.parse_override`).
+(``--set`` strings parsed by :func:`~colony_abm.fields.parse_override`).
 """
 
 from __future__ import annotations

@@ -20,9 +20,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from colony_abm.config.fields import build_section, check_type, kind_of, set_dotted, spec
-from colony_abm.core import layout, survey
+from colony_abm.config import geometry
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import build_section, check_type, kind_of, set_dotted, spec
 from colony_abm.mechanisms import registry
 from colony_abm.mechanisms.contract import Mechanism as MechanismType
 from colony_abm.runtime import limits
@@ -266,8 +266,8 @@ class Scenario:
 
     @property
     def survey_cells(self) -> int:
-        """How many cells the survey task's grid has (see :mod:`colony_abm.core.survey`)."""
-        return survey.cell_centres(self.tasks.survey.cell, self.arena.radius - self.robots.radius,
+        """How many cells the survey task's grid has (see :mod:`colony_abm.config.geometry`)."""
+        return geometry.cell_centres(self.tasks.survey.cell, self.arena.radius - self.robots.radius,
                                    self.arena.nest_radius).size
 
     def to_dict(self) -> dict[str, Any]:
@@ -319,7 +319,7 @@ def _check_whole(s: Scenario) -> None:
             f"arena.nest_radius: must be < arena.radius ({s.arena.radius}), got {s.arena.nest_radius}")
     if s.robots.radius * 2 >= s.arena.radius:
         raise ScenarioError(f"robots.radius: too large for the arena, got {s.robots.radius}")
-    room = layout.capacity(s.arena.nest_radius, s.robots.radius)
+    room = geometry.capacity(s.arena.nest_radius, s.robots.radius)
     if s.robots.count > room:
         raise ScenarioError(
             f"robots.count: {s.robots.count} robots do not fit in the nest of radius "

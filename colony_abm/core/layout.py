@@ -11,26 +11,9 @@ and a colony that fits on one circle starts exactly as the paper's did.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-
-def rings(nest_radius: float, robot_radius: float) -> list[tuple[float, int]]:
-    """The circles (radius, capacity) available inside the nest, outermost first."""
-    pitch = 4.0 * robot_radius
-    out = []
-    rho = nest_radius - 2.0 * robot_radius
-    while rho > 0.0:
-        capacity = max(1, math.floor(2.0 * math.pi * rho / pitch)) if rho >= pitch else 1
-        out.append((rho, capacity))
-        rho -= pitch
-    return out
-
-
-def capacity(nest_radius: float, robot_radius: float) -> int:
-    """How many robots can start in the nest."""
-    return sum(c for _, c in rings(nest_radius, robot_radius))
+from colony_abm.config.geometry import rings
 
 
 def start_positions(n: int, nest_radius: float, robot_radius: float) -> np.ndarray:

@@ -31,6 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
+from colony_abm.config.geometry import cell_centres
 from colony_abm.core.switching import State
 
 SURVEY = int(State.SURVEY)
@@ -40,15 +41,6 @@ SURVEY = int(State.SURVEY)
  TARGET, PATROLLED, STOP, CHOSEN, TRACE, HEADER) = range(21)
 # what start_of_step found: nothing for Python, surveyors to stop, the survey failed
 QUIET, STOPS, FAILED = 0, 1, 2
-
-
-def cell_centres(side: float, radius: float, nest_radius: float) -> np.ndarray:
-    """The centres (complex) of the grid's cells inside the arena and outside the nest, row by row."""
-    half = math.ceil(radius / side)
-    offsets = (np.arange(-half, half) + 0.5) * side  # cell k spans [k side, (k + 1) side)
-    grid = (offsets[None, :] + 1j * offsets[:, None]).ravel()
-    keep = (np.abs(grid) < radius) & (np.abs(grid) > nest_radius)
-    return grid[keep]
 
 
 class SurveyField:

@@ -15,8 +15,8 @@ import importlib
 from collections.abc import Mapping
 from typing import Any
 
-from colony_abm.config.fields import build_section
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import build_section
 from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.contract import Mechanism
 from colony_abm.mechanisms.multitask.centralised import TasksCentralised

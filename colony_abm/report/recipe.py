@@ -16,13 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from colony_abm.config.fields import build_section, spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import build_section, spec
 
 
 @dataclass(frozen=True)
 class Recipe:
-    """A report recipe: its keys checked by the validation engine (:mod:`colony_abm.config.fields`)."""
+    """A report recipe: its keys checked by the validation engine (:mod:`colony_abm.fields`)."""
 
     title: str = spec("colony_abm report", doc="the report's title")
     analyses: tuple[str, ...] = spec((), doc="the analyses, in order (default: every one, in the registry's order)")

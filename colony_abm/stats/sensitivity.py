@@ -27,12 +27,17 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from colony_abm.batch import sampling
 from colony_abm.errors import ScenarioError
+
+
+def problem(d: int) -> dict[str, Any]:
+    """SALib's problem over the unit cube of ``d`` factors (named x0, x1, ...), which samples and estimators share."""
+    return {"num_vars": d, "names": [f"x{i}" for i in range(d)], "bounds": [[0.0, 1.0]] * d}
 
 
 def point_outputs(summary: pd.DataFrame, output: pd.Series, replicates: int, points: int) -> np.ndarray:
@@ -67,7 +72,7 @@ def sobol_indices(names: Sequence[str], y: np.ndarray, resamples: int = 200, lev
         return _constant(names, ("S1", "ST"))
     with warnings.catch_warnings():  # a bootstrap resample of few points may be constant: its index is 0
         warnings.filterwarnings("ignore", message="Constant values encountered")
-        found = sobol.analyze(sampling.problem(d), y, calc_second_order=False, num_resamples=resamples,
+        found = sobol.analyze(problem(d), y, calc_second_order=False, num_resamples=resamples,
                               conf_level=level, seed=_generator(seed))
     table = pd.DataFrame({"factor": list(names)})
     for index in ("S1", "ST"):
@@ -88,7 +93,7 @@ def morris_effects(names: Sequence[str], unit: np.ndarray, y: np.ndarray, levels
                             f"got {y.size}")
     if np.ptp(y) == 0:
         return _constant(names, ("mu", "mu*", "sigma"))
-    found = morris.analyze(sampling.problem(d), unit, y, num_resamples=resamples, conf_level=level,
+    found = morris.analyze(problem(d), unit, y, num_resamples=resamples, conf_level=level,
                            num_levels=levels, seed=_generator(seed))
     conf = np.asarray(found["mu_star_conf"], dtype=float)
     return pd.DataFrame({"factor": list(names), "mu": np.asarray(found["mu"], dtype=float),

@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from colony_abm.config.fields import REQUIRED, build_section, spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import REQUIRED, build_section, spec
 from colony_abm.mechanisms.multitask.contract import distinct_names
 from colony_abm.mechanisms.multitask.equilibrium import TaskEquilibrium
 from colony_abm.mechanisms.multitask.negative_feedback import NegativeTask, TasksNegativeFeedback

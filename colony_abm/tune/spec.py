@@ -42,8 +42,8 @@ from typing import Any
 from colony_abm.batch import design, factors, outputs, regimes, sampling
 from colony_abm.batch.design import Interval
 from colony_abm.config import Scenario, load
-from colony_abm.config.fields import REQUIRED, build_section, spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import REQUIRED, build_section, spec
 from colony_abm.runtime import safe_io
 
 TRIAL = "trial"

@@ -36,8 +36,8 @@ from typing import ClassVar
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from colony_abm.config.fields import spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import spec
 from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment
 from colony_abm.mechanisms.multitask.contract import (
     MultiTaskCentralised,

@@ -21,7 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from colony_abm.config.fields import spec
+from colony_abm.fields import spec
 from colony_abm.mechanisms.multitask.contract import MultiTaskDecentralised, distinct_names
 from colony_abm.mechanisms.multitask.equilibrium import TaskEquilibrium, solve
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback

@@ -28,7 +28,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.integrate import quad
 
-from colony_abm.config.fields import spec
+from colony_abm.fields import spec
 from colony_abm.mechanisms.multitask.contract import MultiTaskDecentralised, distinct_names
 from colony_abm.mechanisms.positive_feedback import PositiveFeedbackBestResponse, normal_cdf
 

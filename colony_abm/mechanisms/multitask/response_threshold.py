@@ -25,8 +25,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from colony_abm.config.fields import spec
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import spec
 from colony_abm.mechanisms.multitask.contract import MultiTaskDecentralised, TaskDecision, distinct_names
 from colony_abm.mechanisms.response_threshold import ResponseThreshold
 
