@@ -21,6 +21,7 @@ import copy
 import dataclasses
 import functools
 import tomllib
+import types
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import field
@@ -79,8 +80,30 @@ def _section(where: str, value: Any, section: Any) -> Any:
 
 @functools.cache
 def _hints(cls: type) -> dict[str, Any]:
-    """The resolved type hints of ``cls``, once per class (a mechanism is built every replicate)."""
-    return typing.get_type_hints(cls)
+    """The resolved type hints of ``cls``, once per class (a mechanism is built every replicate).
+
+    A field whose type the engine cannot check is a mistake in the section, refused (TypeError).
+    """
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if not _checkable(hints[f.name]):
+            raise TypeError(f"{cls.__name__}.{f.name}: the validation engine cannot check a {hints[f.name]!r}")
+    return hints
+
+
+def _checkable(hint: Any) -> bool:
+    """Whether :func:`check_type` checks values of ``hint`` (the types of the module's docstring)."""
+    if hint in (bool, int, float, str, list, tuple, dict, Any, type(None)) or hint == Number:
+        return True
+    if dataclasses.is_dataclass(hint) or hint is Callable or typing.get_origin(hint) is Callable:
+        return True
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (types.UnionType, typing.Union):  # X | None only
+        others = [a for a in args if a is not type(None)]
+        return len(others) == 1 and _checkable(others[0])
+    if origin in (list, tuple):
+        return all(_checkable(a) for a in args if a is not Ellipsis)
+    return origin is dict and args[0] is str and _checkable(args[1])
 
 
 def kind_of(value: Any) -> str:
@@ -131,7 +154,18 @@ def check_type(where: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: must be a string, got {kind_of(value)} {value!r}")
         return value
+    if hint is Any:
+        return value
     origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (types.UnionType, typing.Union):  # X | None (Number is checked above)
+        if value is None and type(None) in args:
+            return None
+        (kind,) = [a for a in args if a is not type(None)]
+        return check_type(where, value, kind)
+    if hint is Callable or origin is Callable:
+        if not callable(value):
+            raise ScenarioError(f"{where}: must be a function, got {kind_of(value)} {value!r}")
+        return value
     if hint in (list, tuple) or origin in (list, tuple):
         if not isinstance(value, list | tuple):
             raise ScenarioError(f"{where}: must be a list, got {kind_of(value)} {value!r}")
@@ -143,7 +177,7 @@ def check_type(where: str, value: Any, hint: Any) -> Any:
         if len(args) < 2:
             return dict(value)
         return {key: _item(f"{where}.{key}", item, args[1]) for key, item in value.items()}
-    return value
+    raise TypeError(f"{where}: the validation engine cannot check a {hint!r}")
 
 
 def _items(where: str, items: list[Any], kind: Any) -> list[Any]:

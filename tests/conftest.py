@@ -14,6 +14,7 @@ from colony_abm.core.model import ColonyModel
 from colony_abm.core.processes import SAMPLE, At
 
 CHECKOUT = pytest.StashKey[set[str] | None]()
+WORKERS = 2  # the default run's processes: the 2 cores it is sized for
 
 # Under CI (CI=true) hypothesis draws the same examples every run, so a submission's CI is the run
 # a developer can repeat with CI=true; elsewhere it explores new examples each time.
@@ -32,6 +33,34 @@ def checkout_changes(root: Path) -> set[str] | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return set(done.stdout.splitlines()) if done.returncode == 0 else None
+
+
+def _is_the_default_run(config: pytest.Config) -> bool:
+    """Whether pytest was asked for the default selection: no test paths, no -m, -k or -n of its own."""
+    args = [str(a) for a in config.invocation_params.args]
+    chosen = any(a in ("-m", "-k", "-n", "--numprocesses") or a.startswith(("-m", "-k", "-n", "--numprocesses="))
+                 for a in args)
+    return not chosen and not any(not a.startswith("-") for a in args)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config: pytest.Config) -> None:
+    """The default run takes two worker processes (pytest-xdist, one per core of the machine it is sized
+    for), each test file on one worker so that its module fixtures are built once; a run of chosen
+    tests, or of a marker's (system, slow), stays in one process. Without pytest-xdist: one process."""
+    if hasattr(config, "workerinput") or not config.pluginmanager.has_plugin("xdist"):
+        return
+    if _is_the_default_run(config):
+        config.option.numprocesses, config.option.dist = WORKERS, "loadfile"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Before workers start, the compiled kernels are built (or loaded) once, so that workers load them
+    from Numba's on-disk cache instead of each compiling them (about a minute on a fresh clone)."""
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        from colony_abm.core.warm import kernels
+
+        kernels()
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:

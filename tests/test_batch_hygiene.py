@@ -23,6 +23,8 @@ from test_batch_kill import EXPERIMENT, recorded
 from colony_abm.batch import load_experiment, open_store, run_experiment
 from colony_abm.batch.runner import execute
 
+pytestmark = pytest.mark.system  # real signals to a batch in another process, then resume
+
 ORPHAN_SECONDS = 5.0
 
 

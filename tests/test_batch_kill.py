@@ -10,8 +10,11 @@ import sys
 import time
 
 import pandas as pd
+import pytest
 
 from colony_abm.batch import load_experiment, open_store, run_experiment
+
+pytestmark = pytest.mark.system  # a batch in another process killed at several points, then resumed
 
 EXPERIMENT = """
 name = "killable"

@@ -78,11 +78,13 @@ def test_the_local_pool_gives_the_serial_table(serial_table, tmp_path):
     pd.testing.assert_frame_equal(pooled, serial_table)
 
 
+@pytest.mark.system  # a Dask cluster's worker processes
 def test_a_dask_local_cluster_gives_the_serial_table(serial_table, dask_local, tmp_path):
     table = run_experiment(spec(), tmp_path / "out", executor=dask_local.executor, workers=2)
     pd.testing.assert_frame_equal(table, serial_table)
 
 
+@pytest.mark.system  # a Dask cluster's worker processes
 def test_the_command_runs_on_a_dask_scheduler(serial_table, dask_local, tmp_path, capsys):
     path = tmp_path / "small.toml"
     path.write_text('name = "small"\nseed = 5\nreplicates = 2\n[set]\n"time.horizon" = 60.0\n'

@@ -39,6 +39,7 @@ def test_the_user_is_told_when_the_parameters_break_an_assumption(tmp_path, caps
     assert "note: Assumption 2 fails" in capsys.readouterr().err
 
 
+@pytest.mark.system  # the command in its own process
 @pytest.mark.parametrize(("args", "field"), [
     (["paper", "--set", "arena.radus=3"], "arena.radus: unknown key"),
     (["paper", "--set", "arena.radius=wide"], "arena.radius: must be a number"),
@@ -58,6 +59,7 @@ def test_bad_input_is_one_line_exit_2_no_traceback_no_output_folder(tmp_path, ar
     assert not out.exists()
 
 
+@pytest.mark.system  # the command in its own process
 def test_a_reader_that_stops_early_ends_the_command_quietly_with_sigpipes_status():
     child = subprocess.Popen([sys.executable, "-m", "colony_abm.commands.main", "mechanisms"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pandas as pd
+import pytest
 
 from colony_abm import run
 
@@ -25,6 +26,7 @@ for safety in ("cbf", "overlap"):
 """
 
 
+@pytest.mark.system  # two processes
 def test_same_seed_gives_identical_tables_in_two_processes(short, tmp_path):
     """Two fresh interpreters: nothing a first run leaves in a process (a cache, a generator) can make them agree."""
     scenario = tmp_path / "short.json"

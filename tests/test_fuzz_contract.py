@@ -24,6 +24,8 @@ from hypothesis import strategies as st
 
 from colony_abm.config import schema as sc
 
+pytestmark = pytest.mark.system  # a long fuzz of every command's bad input
+
 CASES: Counter = Counter()
 EXAMPLES = 300
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,

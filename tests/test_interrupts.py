@@ -55,6 +55,7 @@ def test_a_stop_in_any_command_is_one_line_and_its_status(command, raiser, statu
     assert "Traceback" not in captured.out + captured.err
 
 
+@pytest.mark.system  # a real compare in its own process
 def test_ctrl_c_in_a_real_compare_is_one_line_and_leaves_no_process(tmp_path):
     (tmp_path / "exp.toml").write_text('replicates = 400\n[set]\n"time.steps" = 601\n"time.horizon" = 600.0\n'
                                        '[factors]\n"recruit.count" = [0, 2, 4, 6]\n')

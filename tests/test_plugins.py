@@ -110,6 +110,7 @@ def serial_table(experiment, tmp_path_factory):
     return table
 
 
+@pytest.mark.system  # the command in its own process
 def test_the_command_runs_a_plugin_on_the_local_pool_as_in_one_process(experiment, serial_table, tmp_path):
     """As a user runs it: the module found through PYTHONPATH, in every pool worker."""
     out = tmp_path / "out"
@@ -121,6 +122,7 @@ def test_the_command_runs_a_plugin_on_the_local_pool_as_in_one_process(experimen
     pd.testing.assert_frame_equal(open_store(out).summary(), serial_table)
 
 
+@pytest.mark.system  # the command in its own process
 def test_the_command_runs_a_plugin_on_a_dask_local_cluster_as_in_one_process(experiment, serial_table, tmp_path):
     out = tmp_path / "out"
     assert main(["batch", str(experiment), "--out", str(out), "--dask-local", "2"]) == 0

@@ -70,6 +70,7 @@ def test_run_onto_an_earlier_run_is_refused_and_force_replaces_it_whole(tmp_path
     assert not leftovers(tmp_path)
 
 
+@pytest.mark.system  # a real full disk (a tmpfs)
 def test_a_full_disk_during_run_leaves_nothing_and_a_rerun_with_room_is_identical(tmpfs, tmp_path, capsys):
     disk = tmpfs(300_000)  # the run's tables fit, its figures do not
     out = disk / "run"
@@ -98,6 +99,7 @@ def test_a_simulated_enospc_during_run_is_one_line_and_leaves_nothing(tmp_path, 
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.system  # a real full disk (a tmpfs)
 def test_a_full_disk_during_batch_is_exit_3_and_resume_with_room_is_identical(tmpfs, tmp_path, capsys):
     path = tmp_path / "full.toml"
     path.write_text(EXPERIMENT)

@@ -8,7 +8,6 @@ import pytest
 
 from colony_abm.stats.bootstrap import bootstrap_ci, bootstrap_mean_ci, mean_difference
 from colony_abm.stats.proportions import fisher_exact, holm, wilson
-from colony_abm.stats.regression import logistic
 from colony_abm.stats.survival import kaplan_meier, log_rank
 
 # Freireich et al. (1963) remission times of leukaemia patients (weeks), the worked example of
@@ -69,21 +68,6 @@ def test_fisher_exact_and_holm():
     assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
 
 
-def test_logistic_regression_on_one_binary_factor_recovers_the_group_log_odds():
-    design = pd.DataFrame({"intercept": [1.0, 1.0], "treated": [0.0, 1.0]})
-    fit = logistic(design, np.array([20, 45]), np.array([100, 100]))
-    assert fit.converged and not fit.separated
-    assert fit.table.loc["intercept", "coef"] == pytest.approx(np.log(20 / 80), abs=1e-8)
-    assert fit.table.loc["treated", "coef"] == pytest.approx(np.log(45 / 55) - np.log(20 / 80), abs=1e-8)
-    se = np.sqrt(1 / 20 + 1 / 80 + 1 / 45 + 1 / 55)  # Woolf's standard error of a log odds ratio
-    assert fit.table.loc["treated", "se"] == pytest.approx(se, abs=1e-6)
-
-
-def test_logistic_regression_reports_separation():
-    design = pd.DataFrame({"intercept": [1.0, 1.0], "treated": [0.0, 1.0]})
-    assert logistic(design, np.array([0, 30]), np.array([30, 30])).separated
-
-
 def test_bootstrap_is_reproducible_by_seed_and_covers_the_truth():
     rng = np.random.default_rng(5)
     a, b = rng.normal(1.0, 1.0, 200), rng.normal(0.0, 1.0, 200)
@@ -129,7 +113,7 @@ def test_firth_on_separated_data_is_finite_and_maximises_the_jeffreys_penalised_
     from colony_abm.stats.firth import firth_logistic
 
     design, y, m = _separated()
-    assert logistic(design, y, m).separated  # the MLE does not exist here
+    assert not y[design['positive'] == 0].any()  # no failure at all in one arm: the MLE does not exist
     fit = firth_logistic(design, y, m)
     assert fit.converged and np.isfinite(fit.table.to_numpy()).all()
     assert (fit.table["se"] > 0).all()

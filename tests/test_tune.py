@@ -57,6 +57,7 @@ def test_replicates_share_their_seeds_across_trials(tmp_path):
     assert (seeds == 1).all() and record["trial"].nunique() == 5 and record["key"].is_unique
 
 
+@pytest.mark.system  # a search in its own process, killed
 def test_a_killed_search_resumes_to_the_same_record(tmp_path):
     path = tuning_file(tmp_path, budget=300)
     whole = tmp_path / "whole"

@@ -8,8 +8,9 @@ Layout of an output folder::
     errors/part-000001.parquet       one row per run that raised (key, error, traceback)
     timeseries/part-000001.parquet   the runs' timeseries, if the experiment keeps them
 
-The rule that loses nothing: every file is written to a temporary name and
-moved into place with ``os.replace`` (atomic), so a file is whole or absent.
+The rule that loses nothing: every file is written through
+:func:`colony_abm.runtime.safe_io.atomic_write` (a temporary sibling, flushed,
+moved into place with ``os.replace``), so a file is whole or absent.
 Part N's timeseries and errors are written first and its summary last: the
 summary part is the commit. On opening, temporary files and the companions of
 an uncommitted part are deleted, and the finished keys are read back from the
@@ -211,13 +212,13 @@ class Store:
     def _tidy(self) -> None:
         committed = {p.name for p in (self.folder / "summary").glob("part-*.parquet")}
         for path in self.folder.iterdir():
-            if path.name.endswith(TMP) and path.is_file():
+            if _temporary(path) and path.is_file():
                 path.unlink()  # a manifest write cut short
         for table in TABLES:
             folder = self.folder / table
             folder.mkdir(exist_ok=True)
             for path in folder.iterdir():
-                if path.name.endswith(TMP) or (table != "summary" and path.name not in committed):
+                if _temporary(path) or (table != "summary" and path.name not in committed):
                     path.unlink()  # never a link's target: _refuse_links ran first
         self.manifest["parts"] = [self._describe(name) for name in sorted(committed)]
         self._write_manifest()
@@ -322,7 +323,7 @@ class Store:
         self.manifest["done"] = sum(p["runs"] + p["failed"] for p in self.manifest["parts"])
         self.manifest["failed"] = sum(p["failed"] for p in self.manifest["parts"])
         text = json.dumps(self.manifest, indent=1) + "\n"
-        _atomic(self.folder / MANIFEST, lambda tmp: tmp.write_text(text))
+        safe_io.atomic_write(self.folder / MANIFEST, lambda tmp: tmp.write_text(text))
 
 
 def _mechanisms(experiment: Experiment) -> list[str]:
@@ -375,23 +376,9 @@ def _rows(path: Path) -> int:
 
 
 def _write(frame: pd.DataFrame, path: Path) -> None:
-    _atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
+    safe_io.atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False))
 
 
-def _atomic(path: Path, write) -> None:
-    """Write through a temporary file, flushed to disk, then move it into place.
-
-    A stale temporary file (or a symlink planted under its name) is removed
-    first, never written through; a failed write removes the temporary file.
-    """
-    tmp = path.with_name(path.name + TMP)
-    safe_io.refuse_symlink(path, "--out")
-    tmp.unlink(missing_ok=True)
-    try:
-        write(tmp)
-        with open(tmp, "rb") as handle:
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+def _temporary(path: Path) -> bool:
+    """A write cut short: safe_io's temporary sibling, or the ``.tmp`` name of stores written before it."""
+    return safe_io.TMP_MARK in path.name or path.name.endswith(TMP)

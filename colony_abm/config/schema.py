@@ -50,9 +50,9 @@ class Robots:
     cost_per_metre: float = spec(0.01, ge=0, doc="energy deficit per metre moved")
     after_delivery: str = spec("redecide", choices=("redecide", "idle"),
                                 doc="redecide: the mechanism decides at once; idle: always Idle")
-    costs: list = spec([], doc="per-robot cost c_a (heterogeneous robots, Remark 4); empty: the mechanism's")
+    costs: list[float] = spec([], doc="per-robot cost c_a (heterogeneous robots, Remark 4); empty: the mechanism's")
     cost_spread: float = spec(0.0, ge=0, doc="per-robot c_a drawn uniformly in c_a +- spread")
-    speeds: list = spec([], doc="per-robot maximum speed, m/s; empty: max_speed for all")
+    speeds: list[float] = spec([], doc="per-robot maximum speed, m/s; empty: max_speed for all")
     speed_spread: float = spec(0.0, ge=0, doc="per-robot speed drawn uniformly in max_speed +- spread")
 
 
@@ -96,7 +96,7 @@ class Mechanism:
     """Which allocation mechanism the idle robots use, and its parameters."""
 
     name: str = spec("negative_feedback", doc="a registered mechanism name")
-    params: dict = spec({"cost": 1.0, "kappa": 0.25, "lambda": 5.5},
+    params: dict[str, Any] = spec({"cost": 1.0, "kappa": 0.25, "lambda": 5.5},
                          doc="the mechanism's own parameters")
 
 
@@ -123,7 +123,7 @@ class Information:
     radius: float = spec(5.0, gt=0, doc="local, disc: communication radius, m (>= the arena's diameter: "
                                          "everyone hears everyone)")
     neighbours: int = spec(4, ge=1, doc="local, nearest: k, the robots each robot hears")
-    edges: list = spec([], doc="local, given: [i, j] pairs of robot indices (0-based), undirected")
+    edges: list[list[int]] = spec([], doc="local, given: [i, j] pairs of robot indices (0-based), undirected")
     estimate: str = spec("count", choices=("count", "gossip"),
                           doc="local: n as the active robots heard, scaled by robots present / robots "
                               "heard; or gossip averaging of the active fraction")
@@ -180,7 +180,7 @@ class Recruitment:
     time: float = spec(900.0, ge=0, doc="when, s")
     count: int = spec(6, ge=0, doc="how many robots")
     choice: str = spec("random", choices=RECRUIT_CHOICES, doc="which robots")
-    ids: list = spec([], doc="robot indices (0-based) for choice = 'ids'")
+    ids: list[int] = spec([], doc="robot indices (0-based) for choice = 'ids'")
 
 
 @dataclass(frozen=True)
@@ -197,7 +197,7 @@ class Recording:
 
     timeseries: bool = spec(True, doc="keep one row per step")
     every: int = spec(1, ge=1, doc="keep every k-th timeseries row (and the last); events are all kept")
-    snapshots: list = spec([800.0, 901.0], doc="times of arena snapshots, s (after the end: not taken)")
+    snapshots: list[float] = spec([800.0, 901.0], doc="times of arena snapshots, s (after the end: not taken)")
 
 
 @dataclass(frozen=True)
@@ -233,7 +233,7 @@ class Survey:
 class Tasks:
     """The tasks the colony must keep up (docs/tasks.md, Simulating several tasks)."""
 
-    names: list = spec(["forage"], doc="the colony's tasks, the energy store ('forage') first; "
+    names: list[str] = spec(["forage"], doc="the colony's tasks, the energy store ('forage') first; "
                                        "with more than one, the mechanism must be a multi-task one")
     survey: Survey = field(default_factory=Survey)
 

@@ -41,12 +41,13 @@ import numpy as np
 from numba import njit
 
 from colony_abm.core import draws, spatial
+from colony_abm.core.switching import State
 
 BROADCAST, DELAYED, LOCAL = 0, 1, 2
 DISC, NEAREST, GIVEN = 0, 1, 2
 COUNT, GOSSIP = 0, 1
 BEACON, CARRIED = 0, 1
-IDLE, FORAGE, RETURN, REMOVED = 0, 1, 2, 3
+IDLE, FORAGE, RETURN, REMOVED = int(State.IDLE), int(State.FORAGE), int(State.RETURN), int(State.REMOVED)
 
 # the settings (and state, and statistics) array
 (MODEL, DELAY, LOSS, GRAPH, RADIUS, K, ESTIMATE, MIX, THETA_SOURCE, BEACON_RANGE, COMPLETE, DT, LOST,

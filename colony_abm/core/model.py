@@ -47,7 +47,8 @@ from colony_abm.mechanisms import (
 )
 from colony_abm.mechanisms.contract import ColonyView
 
-IDLE, FORAGE, RETURN, REMOVED, SURVEY = (int(s) for s in State)
+IDLE, FORAGE, RETURN, REMOVED, SURVEY = (int(State.IDLE), int(State.FORAGE), int(State.RETURN),
+                                     int(State.REMOVED), int(State.SURVEY))
 _STATES = tuple(State)  # a state by its code (the codes are 0, 1, ... in order): cheaper than State(code)
 
 

@@ -7,10 +7,10 @@ step in Python through the model, phase by phase, as SimPy orders them
 (:mod:`colony_abm.core.processes`): the drafts, pick-ups and arrivals of
 its tick (deliveries fire at DELIVERY), then its TRICKLE and its SAMPLE.
 Every event goes through the model and its event log, as before; only the
-steps in which nothing happens are never seen by Python. When nothing is
-due in SimPy's queue up to the step the kernel stopped at, the clock is
-moved there directly (what yielding the tick's alarm would do, at once). A step the kernel
-stops at is never partly replayed: each phase is done once, by one side.
+steps in which nothing happens are never seen by Python. The clock reaches
+the step the kernel stopped at through the tick's alarm, as every instant
+does (SimPy's public API only). A step the kernel stops at is never partly
+replayed: each phase is done once, by one side.
 """
 
 from __future__ import annotations
@@ -52,11 +52,7 @@ def steps(model: ColonyModel) -> Generator[Event, None, None]:
             model.check_failure()
             return
         if s != k:
-            t = s * dt
-            if env.peek() > t:  # nothing is due up to t: the alarm would ring at once, so move the clock
-                env._now = t
-            else:
-                yield alarm.at(t, TICK)
+            yield alarm.at(s * dt, TICK)
         k = s
         if why == advance.DECIDE:  # Python decides at step s; the kernel then moves it
             drafts = kernel.drafts() if kernel.decides else model.decide()

@@ -1,1 +1,1 @@
-"""Statistics for batch results: survival curves, proportions, regression, bootstrap."""
+"""Statistics for batch results: survival curves, proportions, Firth's regression, power, bootstrap."""

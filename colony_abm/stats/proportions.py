@@ -1,4 +1,4 @@
-"""Proportions: Wilson score intervals, exact comparisons, multiple-comparison correction."""
+"""Proportions: Wilson score intervals (scipy's), exact comparisons, multiple-comparison correction."""
 
 from __future__ import annotations
 
@@ -7,18 +7,14 @@ from scipy import stats
 
 
 def wilson(successes: int, trials: int, level: float = 0.95) -> tuple[float, float]:
-    """The Wilson score interval for a binomial proportion.
+    """The Wilson score interval for a binomial proportion (scipy's ``binomtest``, method ``wilson``).
 
-    (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), p = successes/trials.
+    (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), p = successes/trials; no trials: [0, 1].
     """
     if trials <= 0:
         return (0.0, 1.0)
-    z = stats.norm.ppf(0.5 + level / 2)
-    p = successes / trials
-    denom = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    interval = stats.binomtest(int(successes), int(trials)).proportion_ci(confidence_level=level, method="wilson")
+    return (float(interval.low), float(interval.high))
 
 
 def fisher_exact(a_successes: int, a_trials: int, b_successes: int, b_trials: int) -> float:
