@@ -54,17 +54,17 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
         config.option.numprocesses, config.option.dist = WORKERS, "loadfile"
 
 
-def pytest_configure(config: pytest.Config) -> None:
-    """Before workers start, the compiled kernels are built (or loaded) once, so that workers load them
-    from Numba's on-disk cache instead of each compiling them (about a minute on a fresh clone)."""
-    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Note the checkout's state; before workers start (pytest-xdist starts them after this hook), build
+    the compiled kernels (or load them) once, so that workers load them from Numba's on-disk cache
+    instead of each compiling them (about a minute on a fresh clone)."""
+    config = session.config
+    config.stash[CHECKOUT] = checkout_changes(Path(config.rootpath))
+    workers = getattr(config.option, "numprocesses", None)
+    if workers and not hasattr(config, "workerinput") and not config.option.collectonly:
         from colony_abm.core.warm import kernels
 
         kernels()
-
-
-def pytest_sessionstart(session: pytest.Session) -> None:
-    session.config.stash[CHECKOUT] = checkout_changes(Path(session.config.rootpath))
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
