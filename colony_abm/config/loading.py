@@ -3,7 +3,7 @@
 :func:`load` is the one way in: a preset name (see :func:`presets`), a TOML
 path, either followed by ``@N`` for the colony scaled to N robots, a mapping or
 a :class:`~colony_abm.config.schema.Scenario`, plus dotted-key overrides
-(``--set`` strings parsed by :func:`~colony_abm.config.fields.parse_override`).
+(``--set`` strings parsed by :func:`~colony_abm.fields.parse_override`).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def load(source: str | Path | Mapping[str, Any] | Scenario,
 def overrides_of(given: Any) -> dict[str, Any]:
     """Overrides as a dict of dotted keys: a mapping (``{"robots.count": 24}``) or (key, value) pairs
     (``[("robots.count", 24)]``); None is none. Anything else (a ``"key=value"`` string: that is
-    ``--set``'s form, read by :func:`~colony_abm.config.fields.parse_override`) is one line naming
+    ``--set``'s form, read by :func:`~colony_abm.fields.parse_override`) is one line naming
     ``overrides``."""
     if given is None:
         return {}
