@@ -59,7 +59,7 @@ def test_robots_working_but_jammed_at_the_nest_is_a_congestion_failure():
     # home deadlock at the nest's edge (no delivery after t = 366 s): enough robots, none delivering
     s = kind({"mechanism.params": {"kappa": 0.0, "lambda": 1000.0}, "human.recruitments": []}, seed=5)
     assert not s["survived"] and s["failure_kind"] == "congestion"
-    assert s["descent_mean_active"] >= theory.capacity(colony_abm.load("paper")).fresh_limit
+    assert s["descent_mean_active"] >= theory.capacity(colony_abm.load("paper")).needed(fresh=True)
     assert s["descent_mean_idle"] >= attribution.IDLE_ROBOTS  # idle robots too: not a coordination failure
 
 

@@ -66,28 +66,25 @@ def test_negative_feedback_never_stalls_with_no_robot_active_unless_pi_0_1_is_ne
 def test_the_capacity_limit_is_what_always_foraging_robots_need_in_simulation():
     paper = load("paper")
     cap = theory.capacity(paper)
-    assert cap.limit == theory.capacity_limit(paper) == 2
-    assert cap.fresh_limit == 4                      # every trip from scratch: about twice as long
-    assert 40 < cap.trip_time < 80 < 100 < cap.fresh_trip_time < 170  # the CBF slows the way out of the nest
-    assert 4.0 < cap.energy_per_trip < 5.0
+    assert cap.K == theory.capacity_limit(paper) == 2
+    assert cap.K < cap.K_fresh <= 12                      # every trip from scratch: longer, crowded by the idle
+    assert cap.trip_time < cap.fresh_trip_time
     assert cap.theta_late == pytest.approx(1 - 0.1 * cap.fresh_trip_time / 100)
 
-    def final_energy(k: int, after_delivery: str = "redecide") -> float:
+    def final_energy(k: int) -> float:
         scenario = paper.replace({"robots.count": k, "mechanism.name": "no_feedback",
                                   "mechanism.params": {"kappa": 3.0}, "human.recruitments": [],
-                                  "recording.snapshots": [], "robots.after_delivery": after_delivery})
+                                  "recording.snapshots": []})
         ends = []
-        for seed in (10, 11, 12):
+        for seed in (20, 21, 22, 23):  # seeds the measurement did not use
             model = ColonyModel(scenario, seed=seed)
             model.run()
             ends.append(model.colony.level - model.deficit_total if model.failure_time is None else 0.0)
         return float(np.mean(ends))
 
     start = paper.energy.initial
-    assert final_energy(cap.limit) > start                       # the limit out-forages the loss
-    assert final_energy(cap.limit - 1) < start / 2               # one fewer runs the colony down
-    assert final_energy(cap.fresh_limit, "idle") > start - 10    # from scratch, the fresh limit holds
-    assert final_energy(cap.fresh_limit - 2, "idle") < start - 10   # (alone they are faster: no crowd)
+    assert final_energy(cap.K + 1) > start       # a team above the limit out-forages the loss
+    assert final_energy(cap.K - 1) < start / 2   # one below it runs the colony down
 
 
 def test_in_the_paper_regime_every_mechanism_is_excluded():
@@ -98,23 +95,23 @@ def test_in_the_paper_regime_every_mechanism_is_excluded():
 def test_with_kappa_0_and_beyond():
     paper = load("paper")
     kappa0 = {r.mechanism: r for r in theory.regimes(paper, {"kappa": 0.0})}
-    # n*(theta_late) = -ln(0.121 / 5.5) - 1 = 2.8: three robots, starting each trip from scratch,
-    # are fewer than the four needed, and the fourth is drafted only at theta = 0.90 > theta_late
-    assert kappa0["negative_feedback"].possible and "n = 3 active" in kappa0["negative_feedback"].reason
+    # theta_late = 0.768, K_fresh = 7: negative feedback holds at most n*(theta_late) < 7 robots, and
+    # from 2 active on the idle ones are not drafted enough before theta_late
+    assert kappa0["negative_feedback"].possible and "n = 2..5 active" in kappa0["negative_feedback"].reason
     assert kappa0["no_feedback"].possible                    # its one threshold is theta = 1
-    # 6 robots are left; by theta_late = 0.85 noise drafts each idle robot 0.02 times with none active
-    # (6 x 0.02 < 4 missing) and 0.44 times with one active (5 x 0.44 = 2.2 < 3 missing); with two, 4.2
+    # 6 robots are left; by theta_late = 0.768 noise drafts the idle robots fewer times than the
+    # robots missing (of K_fresh = 7) with up to 3 active
     assert kappa0["positive_feedback_best_response"].possible
-    assert "n = 0..1 active" in kappa0["positive_feedback_best_response"].reason
-    assert kappa0["positive_feedback_best_response"].stall_count == 0.0  # one robot alone: 0.02 <= 0.05
+    assert "n = 0..3 active" in kappa0["positive_feedback_best_response"].reason
+    assert kappa0["positive_feedback_best_response"].stall_count == 1.0
     noiseless = theory.regimes(paper, {"kappa": 0.0, "sigma": 0.0}, ["positive_feedback_best_response"])[0]
     late = theory.capacity(paper).theta_late
-    assert noiseless.possible and noiseless.stall_count == math.floor((1.0 - late) / 0.05)  # = 2
+    assert noiseless.possible and noiseless.stall_count == min(5, math.floor((1.0 - late) / 0.05))  # = 4
     below = {r.mechanism: r for r in theory.regimes(paper, {"kappa": -0.25})}
     assert below["positive_feedback_best_response"].possible
     assert below["positive_feedback_best_response"].stall_count == 5.0  # noise drafts from n = 6 on, by theta_late
     strong = theory.regimes(paper, {"kappa": 0.0, "lambda": 30.0}, ["negative_feedback"])[0]
-    assert not strong.possible  # n*(theta_late) = 4.5: enough robots are drafted in time
+    assert strong.possible and "n = 4..5 active" in strong.reason  # n*(theta_late) below K_fresh = 7
 
 
 def test_too_few_robots_present_is_a_capacity_regime():

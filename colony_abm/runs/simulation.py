@@ -166,7 +166,7 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
         present_at_failure=model.n_present, capacity_limit=regime.capacity_limit,
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
         floor=scenario.energy.trickle_loss * cap.fresh_trip_time, trip_time=cap.fresh_trip_time, states=states,
-        enough=cap.fresh_limit)
+        enough=cap.needed(fresh=True))
     params = scenario.mechanism.params
     return {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
             "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,

@@ -9,10 +9,11 @@ as against a *capacity* failure (the robots present cannot out-forage the loss):
   (probability >= 1 - ``EPSILON_P``) whatever the count n of others active.
   At or above it nobody stays idle, so if it lies below theta_late every
   failure is a capacity failure;
-- :func:`capacity_limit`: the fewest robots whose foraging out-paces the
-  trickle loss, from a short simulation of always-foraging robots (their
-  trip time and energy per trip); :func:`capacity` also gives the limit for
-  robots that start every trip from scratch (as a robot just drafted does);
+- :func:`capacity_limit`: K, the fewest robots whose foraging out-paces the
+  trickle loss and their own movement, measured by simulating teams of
+  always-foraging robots (:mod:`colony_abm.theory.capacity`); :func:`capacity`
+  also gives K_fresh, for robots that start every trip from scratch (as a
+  robot just drafted does), and theta_late;
 - :func:`stall_count`: the largest n such that, with at most n others active,
   an idle robot is (almost surely) not drafted before theta reaches a given
   value: its expected number of drafts while theta climbs there at the
@@ -46,13 +47,11 @@ from colony_abm.mechanisms.no_feedback import NoFeedback
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
 from colony_abm.mechanisms.response_threshold import ResponseThreshold
 from colony_abm.mechanisms.utilities import MonotoneUtility
+from colony_abm.theory.capacity import NO_TEAM, Capacity, measure
 
 EPSILON_P = 1e-6         # "probability 1" for the noisy games: at least 1 - EPSILON_P per step
 EPSILON_DRAFTS = 0.05    # a stall: at most this many expected drafts of one idle robot
 PAPER_PACE = 0.1 * (1800.0 / 1799.0) / 100.0  # theta's rise per step from the trickle alone, in paper
-CALIBRATION_SEEDS = (0, 1)
-CALIBRATION_CROWD = 48        # at most this many robots in the calibration colony
-CALIBRATION_HORIZON = 1800.0  # s, at least
 _Z = NormalDist().inv_cdf(1.0 - EPSILON_P)
 
 
@@ -72,26 +71,6 @@ class CascadeRegime:
         """One line: ``name: cascade possible|excluded: reason``."""
         verdict = "cascade possible" if self.possible else "cascade excluded"
         return f"{self.mechanism}: {verdict}: {self.reason}"
-
-
-@dataclass(frozen=True)
-class Capacity:
-    """What always-foraging robots achieve in a scenario's world (see :func:`capacity`).
-
-    ``limit`` is for robots that keep foraging (and their memory of a
-    source) trip after trip; ``fresh_limit`` for robots that start every
-    trip from scratch (idle after each delivery, memory cleared), as a robot
-    just drafted does. theta_late = 1 - loss * fresh_trip_time / J_max: a
-    robot drafted later cannot bring energy home before the colony fails.
-    """
-
-    trip_time: float         # robot-seconds per delivery, foraging on
-    energy_per_trip: float   # source energy minus deficit, per delivery
-    rate: float              # energy per robot-second, foraging on
-    limit: int               # fewest robots with limit * rate >= trickle loss
-    fresh_trip_time: float   # robot-seconds per delivery, from scratch every trip
-    fresh_limit: int
-    theta_late: float        # at least 0
 
 
 # ---------------------------------------------------------------- dominance
@@ -220,12 +199,8 @@ def _stalled_counts(mechanism: Any, n_present: int, needed: int, theta: float, p
 
 
 def capacity_limit(scenario: Scenario) -> int:
-    """The fewest robots that can out-forage the trickle loss (robots present + 1 if none can).
-
-    Estimated by :func:`capacity` for the robots present after the
-    scenario's recruitments: limit = ceil(loss / rate per active robot).
-    """
-    return capacity(scenario).limit
+    """K, the fewest robots that forage on and out-forage the loss (robots + 1 if no team of them does)."""
+    return capacity(scenario).needed()
 
 
 def present_after_recruitments(scenario: Scenario) -> int:
@@ -234,21 +209,8 @@ def present_after_recruitments(scenario: Scenario) -> int:
 
 
 def capacity(scenario: Scenario) -> Capacity:
-    """Trip times, energy per trip and the capacity limits, from simulating teams that always forage.
-
-    The scenario's colony (at most CALIBRATION_CROWD robots) is simulated
-    with k robots always foraging and the rest idle in the nest (crowding
-    it, as in a real colony), with no trickle loss and no human, so the run
-    never fails, for the scenario's horizon (at least CALIBRATION_HORIZON,
-    with its step) and each of CALIBRATION_SEEDS: once with the foragers
-    foraging on after each delivery, once with them idle after each (memory
-    cleared) and drafted again at the next step. rate = energy delivered /
-    (k * time), limit = ceil(loss / rate); from k = 1, k is set to the
-    limit found and measured again (a bigger team crowds itself) until it is
-    stable (at most four rounds). Cached per world (the scenario without its
-    mechanism, human, recording and observation).
-    """
-    return _by_identity(_SEEN_CAPACITY, scenario, lambda: _capacity(_world_key(scenario)))
+    """:func:`colony_abm.theory.capacity.measure` of ``scenario``, remembered for this scenario object."""
+    return _by_identity(_SEEN_CAPACITY, scenario, lambda: measure(scenario))
 
 
 _SEEN_CAPACITY: dict[int, tuple[Scenario, Any]] = {}
@@ -268,72 +230,6 @@ def _by_identity(memo: dict[int, tuple[Scenario, Any]], scenario: Scenario, comp
         memo.pop(next(iter(memo)))
     memo[id(scenario)] = (scenario, value)
     return value
-
-
-def _world_key(scenario: Scenario) -> str:
-    data = scenario.to_dict()
-    for section in ("name", "mechanism", "human", "recording", "observation"):
-        data.pop(section, None)
-    data["robots"] = {k: v for k, v in data["robots"].items() if k not in ("costs", "cost_spread")}
-    return json.dumps(data, sort_keys=True, default=str)
-
-
-@lru_cache(maxsize=64)
-def _capacity(key: str) -> Capacity:
-    world = json.loads(key)
-    on = _limit(world, "redecide")
-    fresh = _limit(world, "idle")
-    trip = fresh[1]
-    late = max(0.0, 1.0 - world["energy"]["trickle_loss"] * trip / world["energy"]["capacity"]) \
-        if math.isfinite(trip) else 0.0
-    return Capacity(on[1], on[2], on[3], on[0], fresh[1], fresh[0], late)
-
-
-def _limit(world: dict, after_delivery: str) -> tuple[int, float, float, float]:
-    """(limit, trip time, energy per trip, rate) for foragers that ``after_delivery`` (redecide or idle)."""
-    loss, robots = float(world["energy"]["trickle_loss"]), int(world["robots"]["count"])
-    crowd = min(robots, CALIBRATION_CROWD)
-    team, seen = 1, {}
-    for _ in range(4):
-        if team not in seen:
-            seen[team] = _measure(world, team, crowd, after_delivery)
-        trips, delivered, robot_seconds = seen[team]
-        rate = delivered / robot_seconds if robot_seconds > 0 else 0.0
-        limit = max(1, math.ceil(loss / rate - 1e-12)) if rate > 0 else robots + 1
-        if limit == team or limit > crowd:
-            break
-        team = limit
-    trip = robot_seconds / trips if trips else math.inf
-    return min(limit, robots + 1), trip, (delivered / trips if trips else 0.0), rate
-
-
-def _measure(world: dict, team: int, crowd: int, after_delivery: str) -> tuple[int, float, float]:
-    """Deliveries, energy delivered and robot-seconds of ``team`` foragers among ``crowd`` robots."""
-    from colony_abm.config import from_mapping
-    from colony_abm.core.model import ColonyModel
-
-    data = json.loads(json.dumps(world))
-    data["robots"].update(count=crowd, costs=[], cost_spread=0.0, speeds=[], after_delivery=after_delivery)
-    data["energy"].update(trickle_loss=0.0, initial=data["energy"]["capacity"])
-    # thresholds on the signal s in (0, 1]: 2 forages always, -1 never
-    always = [2.0] * team + [-1.0] * (crowd - team)
-    data["mechanism"] = {"name": "response_threshold", "params": {"thresholds": always}}
-    data["recording"] = {"timeseries": False, "every": 1, "snapshots": []}
-    data["human"] = {"recruitments": []}
-    dt = data["time"]["horizon"] / (data["time"]["steps"] - 1)
-    if data["time"]["horizon"] < CALIBRATION_HORIZON:  # a short run would see too few trips
-        steps = math.ceil(CALIBRATION_HORIZON / dt) + 1
-        data["time"].update(horizon=dt * (steps - 1), steps=steps)
-    scenario = from_mapping(data)
-    trips, delivered, seconds = 0, 0.0, 0.0
-    for seed in CALIBRATION_SEEDS:
-        model = ColonyModel(scenario, seed=seed)
-        model.run()
-        amounts = [e.amount for e in model.log.rows if e.kind == "delivery"]
-        trips += len(amounts)
-        delivered += sum(amounts)
-        seconds += team * model.t_end
-    return trips, delivered, seconds
 
 
 # ---------------------------------------------------------------- the regime
@@ -359,28 +255,31 @@ def cascade_regime(mechanism: Any, scenario: Scenario) -> CascadeRegime:
     try:
         dominance = forage_dominance(mechanism, present)
         stall = stall_count(mechanism, present, cap.theta_late, pace)
-        stalled = _stalled_counts(mechanism, present, cap.fresh_limit, cap.theta_late, pace)
+        stalled = _stalled_counts(mechanism, present, cap.needed(fresh=True), cap.theta_late, pace)
     except Exception as exc:  # no probability(), or one that rejects a theta: never break a run
         return CascadeRegime(name, feedback, False, "no theory for this mechanism (probing its "
-                             f"probability failed: {type(exc).__name__})", math.nan, math.nan, cap.limit)
+                             f"probability failed: {type(exc).__name__})", math.nan, math.nan, cap.needed())
     late = f"theta_late = {cap.theta_late:.3f}"
 
     def regime(possible: bool, reason: str) -> CascadeRegime:
-        return CascadeRegime(name, feedback, possible, reason, dominance, stall, cap.limit)
+        return CascadeRegime(name, feedback, possible, reason, dominance, stall, cap.needed())
 
-    if present < cap.limit:
-        return regime(False, f"{present} robots present, fewer than the capacity limit {cap.limit}: "
+    if cap.K is None:
+        return regime(False, NO_TEAM.format(n=cap.robots) + ": every failure is a capacity failure")
+    if present < cap.K:
+        return regime(False, f"{present} robots present, fewer than the capacity limit {cap.K}: "
                              "every failure is a capacity failure")
     if dominance < cap.theta_late:
         return regime(False, f"foraging dominant from theta = {dominance:.3f}, below {late}: "
                              "every idle robot is drafted in time")
+    fresh = cap.needed(fresh=True)
     if not stalled:
         return regime(False, f"forage dominance at theta = {_fmt(dominance)} is out of reach ({late}), but "
-                             f"at every count below {cap.fresh_limit} (the robots needed when each trip "
+                             f"at every count below {fresh} (the robots needed when each trip "
                              "starts from scratch) idle robots are drafted")
     where = _counts(stalled)
     return regime(True, f"forage dominance at theta = {_fmt(dominance)} is out of reach ({late}) and with "
-                        f"{where} active (fewer than the {cap.fresh_limit} needed when each trip starts "
+                        f"{where} active (fewer than the {fresh} needed when each trip starts "
                         "from scratch) idle robots stay idle")
 
 
