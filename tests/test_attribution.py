@@ -63,46 +63,88 @@ def test_robots_working_but_jammed_at_the_nest_is_a_congestion_failure():
     assert s["descent_mean_idle"] >= attribution.IDLE_ROBOTS  # idle robots too: not a coordination failure
 
 
-def test_enough_active_robots_outrank_idle_ones():
-    states = _steps([0.0, 100.0], idle=[2, 2], active=[5, 5])
-    args = dict(failure_time=300.0, scheduled_removal=False, first_take=None, present_at_failure=7,
-                capacity_limit=2, energy=np.linspace(50, 0, 301), dt=1.0, floor=5.0, trip_time=50.0,
-                states=states)
-    assert attribute(**args, enough=4).kind == "congestion"
-    assert attribute(**args, enough=6).kind == "coordination"
-    assert attribute(**args).kind == "coordination"  # no K_fresh given: never congestion
-
-
 def _steps(times, idle, active=None) -> Counts:
     idle = np.asarray(idle, dtype=float)
     return Counts(np.asarray(times, dtype=float), idle,
                   np.zeros_like(idle) if active is None else np.asarray(active, dtype=float))
 
 
-RULE = dict(scheduled_removal=True, first_take=100.0, present_at_failure=6, capacity_limit=2, dt=1.0,
-            floor=12.0, trip_time=120.0)
+# a constructed run: loss 0.1, floor 10 (the final window is the last 100 s), T_fresh 150 s (the stall span),
+# 10 robots present, K = 2, K_fresh = 7, J_max = 100, failure at t = 500 (dt = 1 s)
+RULE = dict(scheduled_removal=False, first_take=None, present_at_failure=10, capacity_limit=2, dt=1.0,
+            floor=10.0, trip_time=150.0, enough=7, source_energy=5.0, loss=0.1, capacity=100.0, held=2.0)
 
 
-def _energy(fail_at: int) -> np.ndarray:
-    return np.linspace(50.0, 0.0, fail_at + 1)   # a steady descent to 0 at the failing step
+def _energy(slope: float = 0.1, fail_at: int = 500) -> np.ndarray:
+    """System energy falling at ``slope`` a second to 0 at the failing step."""
+    return slope * (fail_at - np.arange(fail_at + 1, dtype=float))
 
 
-def test_the_rule_counts_idle_robots_in_the_trip_before_the_energy_fell_through_the_floor():
-    energy = _energy(500)            # below the floor of 12 from step 381: window [261, 380]
-    idle_then = attribute(failure_time=500.0, energy=energy, states=_steps([0, 250, 390], [3, 1, 0]), **RULE)
-    assert idle_then.kind == "coordination" and idle_then.descent_mean_idle == pytest.approx(1.0)
-    busy = attribute(failure_time=500.0, energy=energy, states=_steps([0, 250], [3, 0]), **RULE)
-    assert busy.kind == "capacity" and busy.descent_mean_idle == 0.0
-    too_late = attribute(failure_time=500.0, energy=energy, states=_steps([0, 250, 381], [3, 0, 5]), **RULE)
-    assert too_late.kind == "capacity"   # idle only once drafting could no longer help
+def _kind(idle_until: float | None = None, idle_from: float | None = None, active: float = 5.0, **given) -> str:
+    """The kind of the constructed run with an idle robot present before ``idle_until`` or after ``idle_from``."""
+    if idle_from is not None:
+        states = _steps([0.0, idle_from], idle=[0, 1], active=[active, active])
+    elif idle_until is not None:
+        states = _steps([0.0, idle_until], idle=[1, 0], active=[active, active])
+    else:
+        states = _steps([0.0], idle=[3], active=[active])
+    args = {**RULE, "energy": _energy(), "failure_time": 500.0, "states": states, **given}
+    return attribute(**args).kind
+
+
+def test_idle_robots_for_most_of_the_final_window_is_coordination_and_its_boundaries():
+    assert _kind() == "coordination"                     # three idle robots throughout
+    assert _kind(idle_from=420.0) == "coordination"     # an idle robot for 80 of the last 100 s
+    assert _kind(idle_from=421.0) == "unattributed"     # 79 s
+    assert _kind(idle_until=420.0) == "capacity"        # idle only for the first 20 s of the window
+    assert _kind(idle_until=421.0) == "unattributed"    # 21 s
+    assert _kind(idle_until=300.0) == "capacity"        # every robot working in the window
+
+
+def test_the_robots_own_movement_draining_the_system_is_own_cost():
+    steep = _energy(0.3)  # the system falls 30 units in the last 100 s: 20 of them movement, 10 trickle
+    assert _kind(energy=steep, held=15.0) == "own_cost"            # the colony still holds 15 >= 10
+    assert _kind(energy=steep, held=9.9) == "coordination"         # holds too little, and nothing came in
+    deliveries = np.array([420.0, 440.0])                          # 10 units in: they pay for the trickle alone
+    assert _kind(energy=steep, deliveries=deliveries) == "own_cost"
+    assert _kind(energy=steep, deliveries=deliveries[:1]) == "coordination"  # 5 units: less than the trickle
+    assert _kind(energy=_energy(0.1), held=50.0) == "coordination"  # the trickle alone drained it: not own cost
+    assert _kind(energy=steep, held=50.0, loss=math.nan) == "coordination"   # no loss given: the rule is off
+
+
+def test_working_robots_that_stop_delivering_are_congestion_and_its_boundaries():
+    busy = dict(idle_until=0.0, active=8.0, trip_time=100.0, source_energy=2.0)  # 8 active (>= K_fresh = 7): 8 due
+    assert _kind(**busy) == "congestion"
+    assert _kind(**busy, deliveries=np.array([410.0, 420.0, 430.0])) == "congestion"       # 3 < 4
+    assert _kind(**busy, deliveries=np.array([410.0, 420.0, 430.0, 440.0])) == "capacity"  # 4: not stalled
+    assert _kind(idle_until=0.0, active=6.0, trip_time=100.0) == "capacity"   # 6 < K_fresh, < 0.9 x 10
+    # fewer robots than K_fresh exist: congestion still reachable once nearly all of them (0.9) are active
+    assert _kind(idle_until=0.0, active=6.0, trip_time=100.0, present_at_failure=6, enough=13) == "congestion"
+    assert _kind(idle_until=0.0, active=5.0, trip_time=100.0, present_at_failure=6, enough=13) == "capacity"
+    late = {"scheduled_removal": True, "first_take": 401.0}   # less than a trip from scratch since the take
+    assert _kind(**busy, **late) == "capacity"
+    assert _kind(**busy, scheduled_removal=True, first_take=400.0) == "congestion"
+    assert _kind(**{**busy, "trip_time": math.inf}) == "capacity"  # no trip from scratch ever ends: no stall
 
 
 def test_the_rule_in_order_survived_pre_removal_capacity():
-    energy, states = _energy(50), _steps([0], [4])
-    assert attribute(failure_time=None, energy=energy, states=states, **RULE).kind == "survived"
-    assert attribute(failure_time=50.0, energy=energy, states=states, **RULE).kind == "pre_removal"
-    few = {**RULE, "present_at_failure": 1}
-    assert attribute(failure_time=150.0, energy=_energy(150), states=states, **few).kind == "capacity"
+    states = _steps([0], [4])
+    base = {**RULE, "energy": _energy(), "states": states, "scheduled_removal": True, "first_take": 100.0}
+    assert attribute(**{**base, "failure_time": None}).kind == "survived"
+    assert attribute(**{**base, "failure_time": 50.0}).kind == "pre_removal"
+    assert attribute(**{**base, "failure_time": 500.0, "present_at_failure": 1}).kind == "capacity"
+    assert attribute(**{**base, "failure_time": 500.0}).kind == "coordination"
+
+
+def test_every_failure_after_the_removal_gets_exactly_one_kind_and_the_evidence_is_kept():
+    verdict = attribute(**{**RULE, "energy": _energy(0.3), "failure_time": 500.0, "held": 15.0,
+                           "states": _steps([0.0], idle=[3], active=[5])})
+    found = verdict.evidence
+    assert verdict.kind in attribution.FAILURES and found.length == 100.0
+    assert found.trickle_drain == pytest.approx(10.0) and found.movement_drain == pytest.approx(20.0)
+    assert found.idle_share == 1.0 and verdict.descent_mean_idle == 3.0
+    assert set(verdict.columns()) == {f"descent_{name}" for name in attribution.EVIDENCE}
+    assert attribution.classify(found) == verdict.kind
 
 
 def test_idle_and_active_counts_from_the_events_match_the_timeseries():

@@ -90,4 +90,5 @@ def test_the_line_has_the_stated_form():
 def test_sizes_are_every_k_then_a_grid_ending_at_n():
     assert capacity.sizes(5) == [1, 2, 3, 4, 5]
     grid = capacity.sizes(100)
-    assert grid[:24] == list(range(1, 25)) and grid[-1] == 100 and grid == sorted(set(grid))
+    assert capacity.sizes(48)[:24] == list(range(1, 25)) and capacity.sizes(48)[-1] == 48
+    assert grid == [1, 2, 4, 8, 16, 32, 64, 100]

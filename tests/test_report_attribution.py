@@ -44,8 +44,8 @@ def data() -> ResultSet:
 def _cascade_possible(mech: str, kappa: float, count: int, capsys) -> bool:
     assert main(["game", mech, "--cascade", "--set", f"kappa={kappa}", "--set", f"recruit.count={count}",
                  "--set", "recruit.choice=foragers_first"]) == 0
-    line = capsys.readouterr().out.strip()
-    assert line.startswith(f"{mech}: cascade ")
+    first, line = capsys.readouterr().out.strip().splitlines()
+    assert first.startswith("capacity: K = ") and line.startswith(f"{mech}: cascade ")
     return line.startswith(f"{mech}: cascade possible")
 
 

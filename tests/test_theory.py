@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -122,7 +123,9 @@ def test_too_few_robots_present_is_a_capacity_regime():
 
 def test_the_game_command_prints_one_cascade_line_per_mechanism(capsys):
     assert main(["game", "--cascade"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
+    first, *lines = capsys.readouterr().out.strip().splitlines()
+    assert re.fullmatch(r"capacity: K = \d+ \[\d+, \d+\], K_fresh = \d+ \[\d+, \d+\], "
+                        r"theta_late = \d\.\d+ \[\d\.\d+, \d\.\d+\]", first)
     assert len(lines) == len(names()) and all("cascade excluded" in line for line in lines)
     assert main(["game", "--cascade", "--set", "kappa=-0.25", "--set", "recruit.count=6"]) == 0
     out = capsys.readouterr().out
@@ -146,3 +149,11 @@ def test_response_thresholds_shifted_below_the_late_signal_can_leave_robots_idle
     assert shifted.possible and shifted.dominance_theta == pytest.approx(1 - (0.3 - 0.3375))
     (default,) = theory.regimes(paper, {}, ["response_threshold"])
     assert not default.possible and default.dominance_theta == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize("setting", [["--set", "energy.trickle_loss=0.15"], ["--set", "sources.energy=3"],
+                                     ["--set", "robots.count=24", "--set", "arena.radius=40"]])
+def test_the_cascade_command_runs_on_the_issues_scenarios_and_starts_with_the_capacity(setting, capsys):
+    assert main(["game", "--cascade", *setting]) == 0
+    first, *lines = capsys.readouterr().out.strip().splitlines()
+    assert first.startswith("capacity: K = ") and len(lines) == len(names())

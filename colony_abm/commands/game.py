@@ -43,9 +43,11 @@ def _game(args: argparse.Namespace) -> int:
     if args.tasks is not None:
         return _tasks_game(args)
     params, scenario = _game_inputs(args)
+    if args.mechanism is None and not args.cascade:
+        raise ScenarioError("game: give a MECHANISM, or --cascade for every mechanism")
+    if args.cascade:  # first line: the measured capacity limits (colony_abm.theory.capacity)
+        print(theory.capacity(scenario).line())
     if args.mechanism is None:
-        if not args.cascade:
-            raise ScenarioError("game: give a MECHANISM, or --cascade for every mechanism")
         for regime in theory.regimes(scenario, params):
             print(regime.line())
         return 0

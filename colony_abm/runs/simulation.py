@@ -23,6 +23,7 @@ from colony_abm.theory import attribution
 from colony_abm.theory import regimes as theory
 
 ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
+_DELIVERY = EVENT_KINDS.index("delivery")
 
 TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
 # lookup tables on the categorical codes (np.isin sorts its arguments: ten times slower here)
@@ -157,7 +158,8 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
     scenario = model.scenario
     regime = theory.regime_for(scenario, model.mechanism)
     cap = theory.capacity(scenario)
-    takes = events["t"].to_numpy()[is_recruit]
+    times = events["t"].to_numpy()
+    takes = times[is_recruit]
     last = model.step_at(model.t_end)
     verdict = attribution.attribute(
         failure_time=model.failure_time,
@@ -165,12 +167,14 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
         first_take=float(takes[0]) if takes.size else None,
         present_at_failure=model.n_present, capacity_limit=regime.capacity_limit,
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
-        floor=scenario.energy.trickle_loss * cap.fresh_trip_time, trip_time=cap.fresh_trip_time, states=states,
-        enough=cap.needed(fresh=True))
+        floor=attribution.WINDOW_SHARE * scenario.energy.capacity, trip_time=cap.fresh_trip_time, states=states,
+        enough=cap.needed(fresh=True), deliveries=times[events["kind"].array.codes == _DELIVERY],
+        source_energy=scenario.sources.energy, loss=scenario.energy.trickle_loss, held=float(model.colony.level),
+        capacity=scenario.energy.capacity)
     params = scenario.mechanism.params
     return {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
             "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
-            "descent_mean_active": verdict.descent_mean_active,
+            "descent_mean_active": verdict.descent_mean_active, **verdict.columns(),
             "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
             "capacity_limit": int(regime.capacity_limit)}
 

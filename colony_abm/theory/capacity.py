@@ -34,7 +34,10 @@ for the trickle and for its own movement (the deficits its robots run up).
   before the colony fails; ``theta_late_interval`` from T_fresh's interval;
 - ``teams``, ``fresh_teams``: one :class:`Team` per k measured (every k from 1
   up to ``LINEAR``, then a grid growing by ``GROWTH`` with bisection for the
-  first k that covers; up to the first k whose lower bound covers the loss, or N);
+  first k that covers; up to the first k whose lower bound covers the loss, or N;
+  above ``LARGE`` robots a doubling grid and ``LARGE_SEEDS`` only, to keep a
+  colony of hundreds measurable in minutes: its K is exact where the net rate
+  rises with k, its intervals wider);
 - ``trip_time`` / ``fresh_trip_time``: robot-seconds per delivery at K / K_fresh;
 - ``trip_times_memory``: the durations (s) of the trips from memory (from a
   delivery to the robot's next, its first trip left out) at team K;
@@ -68,6 +71,8 @@ LEVEL = 0.95
 MODES = ("redecide", "idle")   # forage on (memory kept); idle after each delivery (from scratch)
 LINEAR = 24        # every team size up to this one is measured; above it a grid
 GROWTH = 1.25      # the grid's ratio
+LARGE = 48         # above this many robots: a doubling grid from 1 and LARGE_SEEDS seeds (time)
+LARGE_SEEDS = SEEDS[:3]
 NO_TEAM = "no team of at most {n} robots out-forages the loss"
 
 
@@ -178,10 +183,14 @@ def _limit(teams: list[Team]) -> tuple[int | None, tuple[int | None, int | None]
 
 
 def sizes(robots: int) -> list[int]:
-    """The team sizes tried, in order: every k up to LINEAR, then a grid growing by GROWTH, then N."""
-    out = list(range(1, min(robots, LINEAR) + 1))
+    """The team sizes tried, in order: every k up to LINEAR, then a grid growing by GROWTH, then N.
+
+    Above LARGE robots: 1, 2, 4, ... doubling, then N (the bisection fills the last gap).
+    """
+    out = list(range(1, min(robots, LINEAR if robots <= LARGE else 1) + 1))
+    growth = GROWTH if robots <= LARGE else 2.0
     while out[-1] < robots:
-        out.append(min(robots, max(out[-1] + 1, math.ceil(out[-1] * GROWTH))))
+        out.append(min(robots, max(out[-1] + 1, math.ceil(out[-1] * growth))))
     return out
 
 
@@ -271,7 +280,7 @@ def _runs(world: str, robots: int, k: int, mode: str) -> _Runs:
         data["time"].update(horizon=dt * (steps - 1), steps=steps)
     scenario = from_mapping(data)
     deliveries, distance, seconds, trips = [], [], [], []
-    for seed in SEEDS:
+    for seed in SEEDS if robots <= LARGE else LARGE_SEEDS:
         model = ColonyModel(scenario, seed=seed)
         model.run()
         deliveries.append(sum(1 for e in model.log.rows if e.kind == "delivery"))
