@@ -199,3 +199,20 @@ def test_the_new_columns_survive_a_batch_store(tmp_path):
     assert pd.api.types.is_string_dtype(summary["failure_kind"]) or summary["failure_kind"].dtype == object
     assert set(summary["failure_kind"]) <= set(attribution.KINDS)
     assert summary["cascade_possible"].dtype == bool and summary["dominance_theta"].dtype == np.float64
+
+
+def test_the_sensitivity_counts_every_run_once_per_setting_and_moves_the_boundary_runs():
+    def run(**given) -> dict:
+        verdict = attribute(**{**RULE, "energy": _energy(), "failure_time": 500.0,
+                               "states": _steps([0.0, given.pop("idle_from")], idle=[0, 1], active=[5, 5]), **given})
+        return {"failure_kind": verdict.kind, **verdict.columns()}
+
+    rows = [run(idle_from=420.0), run(idle_from=415.0), run(idle_from=460.0),
+            {"failure_kind": "survived", **attribution.Attribution("survived", math.nan).columns()}]
+    table = attribution.sensitivity(pd.DataFrame(rows)).set_index("threshold")
+    assert (table[list(attribution.KINDS)].sum(axis=1) == 4).all()
+    assert table.loc["default", ["coordination", "unattributed", "survived"]].tolist() == [2, 1, 1]
+    assert table.loc["idle_share +0.1", "coordination"] == 0    # 0.8 and 0.85 fall below 0.9
+    assert table.loc["idle_share -0.1", "coordination"] == 2    # 0.4 stays below 0.7
+    assert table.loc["working_share +0.1", "capacity"] == 0
+    assert table.loc["idle_share +0.1", "value"] == pytest.approx(0.9)

@@ -248,3 +248,40 @@ def classify(found: Evidence, settings: Settings = SETTINGS) -> str:
 def effort_per_energy(robot_energy_spent: float, energy_delivered: float) -> float:
     """Robot energy spent per unit of energy delivered (NaN if nothing was delivered)."""
     return robot_energy_spent / energy_delivered if energy_delivered > 0 else math.nan
+
+
+SENSITIVITY_STEP = 0.1   # each threshold moved by this much (a share), down and up
+
+
+def reclassify(summary: pd.DataFrame, settings: Settings = SETTINGS) -> pd.Series:
+    """Each run's ``failure_kind`` again under ``settings``, from its ``descent_*`` evidence columns.
+
+    Runs without evidence (survived, pre_removal, capacity by count) keep their kind.
+    """
+    kinds = summary["failure_kind"].astype(str).copy()
+    judged = summary["descent_length"].notna() if "descent_length" in summary else pd.Series(False, summary.index)
+    for i in np.flatnonzero(judged.to_numpy()):
+        row = summary.iloc[i]
+        found = Evidence(**{name: float(row[f"descent_{name}"]) for name in EVIDENCE})
+        kinds.iloc[i] = classify(found, settings)
+    return kinds
+
+
+def sensitivity(summary: pd.DataFrame, step: float = SENSITIVITY_STEP) -> pd.DataFrame:
+    """Counts per kind at the default thresholds and with each one moved by -step and +step.
+
+    One row per setting: ``threshold`` (``default`` or ``name -step`` / ``name +step``),
+    ``value``, then the count of each kind of :data:`KINDS`. Shares are clipped to [0, 1].
+    """
+    rows = [("default", math.nan, SETTINGS)]
+    for field in dataclasses.fields(Settings):
+        base = getattr(SETTINGS, field.name)
+        for sign in (-1, 1):
+            value = min(1.0, max(0.0, base + sign * step))
+            rows.append((f"{field.name} {'+' if sign > 0 else '-'}{step:g}", value,
+                         dataclasses.replace(SETTINGS, **{field.name: value})))
+    out = []
+    for label, value, settings in rows:
+        counts = reclassify(summary, settings).value_counts()
+        out.append({"threshold": label, "value": value, **{k: int(counts.get(k, 0)) for k in KINDS}})
+    return pd.DataFrame(out)

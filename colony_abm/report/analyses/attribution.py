@@ -17,7 +17,7 @@ from colony_abm.report.analyses.regime import REGIME, with_regime
 from colony_abm.report.base import Context, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
 from colony_abm.stats.proportions import wilson
-from colony_abm.theory.attribution import FAILURES, IDLE_ROBOTS, KINDS
+from colony_abm.theory.attribution import FAILURES, IDLE_ROBOTS, KINDS, sensitivity
 
 RULE = (
     "**The rule.** A run *survived*, or failed *pre_removal* (before the first recruitment that took "
@@ -89,6 +89,9 @@ class Attribution:
                                    "excluded (the runs' own verdicts)",
                                    _shown(section.results["by_theory"]).drop(columns=["theory: cascade possible"])))
         section.tables.append(("Failure kinds per design point", _shown(cells)))
+        if "descent_length" in summary:  # the counts with each threshold of the rules moved (theory.attribution)
+            moved = section.results["sensitivity"] = sensitivity(summary)
+            section.tables.append(("Sensitivity: failure kinds with each threshold moved", moved))
         return section
 
 
