@@ -124,6 +124,8 @@ def test_working_robots_that_stop_delivering_are_congestion_and_its_boundaries()
     late = {"scheduled_removal": True, "first_take": 401.0}   # less than a trip from scratch since the take
     assert _kind(**busy, **late) == "capacity"
     assert _kind(**busy, scheduled_removal=True, first_take=400.0) == "congestion"
+    assert _kind(**{**busy, "trip_time": 260.0}) == "congestion"  # 3.08 due: a stall
+    assert _kind(**{**busy, "trip_time": 270.0}) == "capacity"    # 2.96 due: none of them is chance
     assert _kind(**{**busy, "trip_time": math.inf}) == "capacity"  # no trip from scratch ever ends: no stall
 
 

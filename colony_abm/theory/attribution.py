@@ -34,7 +34,9 @@ held at the failure (= the deficits then).
    (enough to hold the colony from scratch, or nearly all there are:
    reachable whenever the robots exist), yet they delivered fewer than
    ``stall_share`` [0.5] of the deliveries they would make at one per T_fresh
-   each: with the CBF filter, robots jammed at the nest's edge;
+   each, of which at least ``min_expected`` [3] were due (fewer are not told
+   from chance: none of 3 due has probability 0.05): with the CBF filter,
+   robots jammed at the nest's edge;
 6. ``coordination``: an idle robot was present for at least ``idle_share``
    [0.8] of the window (idle robots stayed idle while the energy fell
    through the floor);
@@ -73,13 +75,14 @@ EVIDENCE = ("length", "since_origin", "idle_share", "mean_idle", "mean_active", 
 
 @dataclass(frozen=True)
 class Settings:
-    """The thresholds of the rules (module docstring), each a share."""
+    """The thresholds of the rules (module docstring): shares, and a count of deliveries."""
 
     idle_share: float = 0.8      # coordination: an idle robot present for at least this share of the window
     working_share: float = 0.2   # capacity: an idle robot present for at most this share
     crowd_share: float = 0.9     # congestion: of the robots present, when K_fresh is more
     stall_share: float = 0.5     # congestion: deliveries below this share of the expected
     held_share: float = 0.1      # own cost: J held at the failure, a share of J_max
+    min_expected: float = 3.0    # congestion: judged only where at least this many deliveries were due
 
 
 SETTINGS = Settings()
@@ -235,7 +238,8 @@ def classify(found: Evidence, settings: Settings = SETTINGS) -> str:
     if found.movement_drain > found.trickle_drain and (found.delivered_energy >= found.trickle_drain or held):
         return "own_cost"
     needed = min(found.fresh_limit, settings.crowd_share * found.present)
-    stalled = found.deliveries < settings.stall_share * found.expected_deliveries
+    due = found.expected_deliveries >= settings.min_expected
+    stalled = due and found.deliveries < settings.stall_share * found.expected_deliveries
     if found.mean_active >= needed and found.since_origin >= found.trip_time and stalled:
         return "congestion"
     if found.idle_share >= settings.idle_share:
@@ -250,7 +254,8 @@ def effort_per_energy(robot_energy_spent: float, energy_delivered: float) -> flo
     return robot_energy_spent / energy_delivered if energy_delivered > 0 else math.nan
 
 
-SENSITIVITY_STEP = 0.1   # each threshold moved by this much (a share), down and up
+SENSITIVITY_STEP = 0.1   # each share moved by this much, down and up
+SENSITIVITY_COUNT = 1.0  # and min_expected by this many deliveries
 
 
 def reclassify(summary: pd.DataFrame, settings: Settings = SETTINGS) -> pd.Series:
@@ -267,18 +272,21 @@ def reclassify(summary: pd.DataFrame, settings: Settings = SETTINGS) -> pd.Serie
     return kinds
 
 
-def sensitivity(summary: pd.DataFrame, step: float = SENSITIVITY_STEP) -> pd.DataFrame:
-    """Counts per kind at the default thresholds and with each one moved by -step and +step.
+def sensitivity(summary: pd.DataFrame, step: float = SENSITIVITY_STEP,
+                count: float = SENSITIVITY_COUNT) -> pd.DataFrame:
+    """Counts per kind at the default thresholds and with each one moved down and up.
 
+    Shares by ``step`` (clipped to [0, 1]), ``min_expected`` by ``count``.
     One row per setting: ``threshold`` (``default`` or ``name -step`` / ``name +step``),
-    ``value``, then the count of each kind of :data:`KINDS`. Shares are clipped to [0, 1].
+    ``value``, then the count of each kind of :data:`KINDS`.
     """
     rows = [("default", math.nan, SETTINGS)]
     for field in dataclasses.fields(Settings):
         base = getattr(SETTINGS, field.name)
+        move = count if field.name == "min_expected" else step
         for sign in (-1, 1):
-            value = min(1.0, max(0.0, base + sign * step))
-            rows.append((f"{field.name} {'+' if sign > 0 else '-'}{step:g}", value,
+            value = base + sign * move if field.name == "min_expected" else min(1.0, max(0.0, base + sign * step))
+            rows.append((f"{field.name} {'+' if sign > 0 else '-'}{move:g}", value,
                          dataclasses.replace(SETTINGS, **{field.name: value})))
     out = []
     for label, value, settings in rows:
