@@ -72,6 +72,8 @@ def test_attribution_counts_every_run_once_and_splits_by_regime(data):
     assert "**The rule.**" in section.text and "0.5 robots were idle" in section.text
     by_theory = section.results["by_theory"]
     assert set(by_theory["theory"]) == {"possible", "excluded"} and by_theory["runs"].sum() == len(data.summary)
+    moved = section.results["sensitivity"]   # every threshold moved down and up, every run counted each time
+    assert len(moved) == 13 and (moved[list(KINDS)].sum(axis=1) == len(data.summary)).all()
 
 
 def test_the_coordination_share_is_among_post_removal_failures_with_a_wilson_interval():
