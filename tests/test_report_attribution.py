@@ -44,8 +44,8 @@ def data() -> ResultSet:
 def _cascade_possible(mech: str, kappa: float, count: int, capsys) -> bool:
     assert main(["game", mech, "--cascade", "--set", f"kappa={kappa}", "--set", f"recruit.count={count}",
                  "--set", "recruit.choice=foragers_first"]) == 0
-    line = capsys.readouterr().out.strip()
-    assert line.startswith(f"{mech}: cascade ")
+    first, line = capsys.readouterr().out.strip().splitlines()
+    assert first.startswith("capacity: K = ") and line.startswith(f"{mech}: cascade ")
     return line.startswith(f"{mech}: cascade possible")
 
 
@@ -72,6 +72,8 @@ def test_attribution_counts_every_run_once_and_splits_by_regime(data):
     assert "**The rule.**" in section.text and "0.5 robots were idle" in section.text
     by_theory = section.results["by_theory"]
     assert set(by_theory["theory"]) == {"possible", "excluded"} and by_theory["runs"].sum() == len(data.summary)
+    moved = section.results["sensitivity"]   # every threshold moved down and up, every run counted each time
+    assert len(moved) == 13 and (moved[list(KINDS)].sum(axis=1) == len(data.summary)).all()
 
 
 def test_the_coordination_share_is_among_post_removal_failures_with_a_wilson_interval():
