@@ -247,9 +247,13 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
 
 
 def _world_key(scenario: Scenario) -> str:
-    """What the simulated dynamics depend on: the scenario without what only enters the rates."""
+    """What the simulated dynamics depend on: the scenario without what only enters the rates.
+
+    The engine is left out too: both engines give identical runs, so the teams are always
+    simulated by the compiled one (the agents engine would take minutes for the same numbers).
+    """
     data = scenario.to_dict()
-    for section in ("name", "mechanism", "human", "recording", "observation", "information"):
+    for section in ("name", "mechanism", "human", "recording", "observation", "information", "engine"):
         data.pop(section, None)
     data["robots"] = {k: v for k, v in data["robots"].items()
                       if k not in ("costs", "cost_spread", "cost_per_metre", "after_delivery")}
