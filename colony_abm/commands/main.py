@@ -16,12 +16,12 @@ import typing
 from collections.abc import Sequence
 
 import colony_abm
-from colony_abm.commands import batch, compare, game, listing, report, run, tune, viz
+from colony_abm.commands import batch, compare, game, listing, meanfield, report, run, tune, viz
 from colony_abm.errors import ColonyError
 from colony_abm.runtime import interrupts, safe_io
 
 EXIT_BAD_INPUT = 2
-COMMANDS = (run, listing, batch, report, compare, game, tune, viz)  # each adds its parsers with a handler
+COMMANDS = (run, listing, batch, report, compare, game, meanfield, tune, viz)  # each adds its parsers with a handler
 
 
 class _Parser(argparse.ArgumentParser):

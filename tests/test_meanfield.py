@@ -1,0 +1,173 @@
+"""The mean-field model (colony_abm.theory.meanfield; docs/theory.md, "The mean-field model")."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from colony_abm.commands.main import main
+from colony_abm.config import load
+from colony_abm.mechanisms.contract import Decentralised
+from colony_abm.theory import meanfield as mf
+from colony_abm.theory import regimes
+
+# trip legs of the paper's order of magnitude, without simulating (s, s, s, deficit / s)
+RATES = mf.Rates.constant(120.0, 30.0, 25.0, 0.007)
+
+
+@dataclass(frozen=True)
+class AlwaysForage(Decentralised):
+    """Every idle robot starts at once, every delivering robot forages on: no feedback at all."""
+
+    name: ClassVar[str] = "always_forage"
+
+    def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
+        return 1.0
+
+
+def _model(mechanism: str, **params: float) -> mf.MeanField:
+    scenario = load("paper", {"mechanism.name": mechanism,
+                              **{f"mechanism.params.{k}": v for k, v in params.items()}})
+    return mf.model(scenario, measured=RATES)
+
+
+CASES = [("negative_feedback", {}), ("negative_feedback", {"kappa": 0.0}), ("positive_feedback", {}),
+         ("positive_feedback_best_response", {}), ("response_threshold", {}), ("monotone_utility", {})]
+
+
+@pytest.mark.parametrize(("mechanism", "params"), CASES)
+def test_fixed_points_satisfy_the_map_to_1e_9(mechanism: str, params: dict) -> None:
+    model = _model(mechanism, **params)
+    points = [p for present in (6, 12) for p in mf.fixed_points(model, present)]
+    assert points, "every case has a surviving fixed point"
+    for p in points:
+        assert np.max(np.abs(model.step(p.state, p.present) - p.state)) <= 1e-9
+        assert 0 <= p.active <= p.present
+        assert 0 < mf.system_energy(p.state) <= 100.0
+        assert p.theta == pytest.approx(1 - mf.system_energy(p.state) / 100.0)
+
+
+def _distance_after(model: mf.MeanField, point: mf.FixedPoint, steps: int) -> tuple[float, float]:
+    """|x - x*| at the start and after ``steps`` of the map from x* plus a small push of energy and searchers."""
+    push = np.array([1e-3, 0.0, 0.0, 1e-2, 0.0, 0.0, 0.0])
+    x = tuple(float(v) for v in point.state + push)
+    for _ in range(steps):
+        x = model.advance(x, point.present)
+        if x[3] - x[4] - x[5] - x[6] <= 0:
+            return float(np.max(np.abs(push))), math.inf
+    return float(np.max(np.abs(push))), float(np.max(np.abs(np.array(x) - point.state)))
+
+
+@pytest.mark.parametrize(("mechanism", "params"), CASES)
+def test_stability_matches_the_map_from_a_perturbed_start(mechanism: str, params: dict) -> None:
+    model = _model(mechanism, **params)
+    for point in mf.fixed_points(model, 12):
+        start, end = _distance_after(model, point, 6000)
+        if point.stable:
+            assert end < 0.01 * start, (point.theta, point.eigenvalues)
+        else:
+            assert end > 10 * start, (point.theta, point.eigenvalues)
+
+
+def test_some_fixed_point_is_unstable_and_one_is_stable() -> None:
+    """Both verdicts occur in CASES, so the stability test above checks both directions."""
+    kinds = {p.stable for m, params in CASES for p in mf.fixed_points(_model(m, **params), 12)}
+    assert kinds == {True, False}
+
+
+def _energy_slope(model: mf.MeanField, team: int) -> float:
+    """System energy gained per second by ``team`` robots that always forage (store unbounded)."""
+    x = tuple(float(v) for v in model.initial())
+    steps = 4 * model.scenario.time.steps
+    trace = []
+    for _ in range(steps):
+        x = model.advance(x, float(team))
+        trace.append(x[3] - x[4] - x[5] - x[6])
+    half = steps // 2
+    return (trace[-1] - trace[half]) / ((steps - 1 - half) * model.dt)
+
+
+@pytest.mark.parametrize("after_delivery", ["redecide", "idle"])
+def test_always_foraging_energy_balance_gives_the_capacity_limit(after_delivery: str) -> None:
+    """With the measured legs and no feedback, the smallest team whose energy does not fall is K (K_fresh)."""
+    scenario = load("paper", {"robots.after_delivery": after_delivery, "energy.capacity": 1e9,
+                              "energy.initial": 1e6})
+    cap = regimes.capacity(load("paper"))
+    model = mf.model(scenario, AlwaysForage(), mf.rates(load("paper")))
+    limit = next(k for k in range(1, 13) if _energy_slope(model, k) >= 0)
+    assert limit == (cap.limit if after_delivery == "redecide" else cap.fresh_limit)
+
+
+def test_the_two_point_rule_is_the_mechanisms_own_at_whole_counts() -> None:
+    model = _model("negative_feedback")
+    nf = model.rule.mechanism
+    for n in (0, 2, 3, 5):
+        for theta in (0.3, 0.6, 0.7):
+            assert model.rule.draft(float(n), theta, 12.0) == pytest.approx(nf.probability(n, theta, 12))
+            assert model.rule.stay(float(n), theta, 12.0) == pytest.approx(nf.probability(max(n - 1, 0), theta, 12))
+
+
+def test_thresholds_are_a_quenched_population() -> None:
+    """response_threshold: the robots whose threshold is crossed forage, the others stay idle."""
+    model = _model("response_threshold")
+    eligible = model.rule.mechanism.equilibrium(0.6, 12)   # 12 x the fraction crossed at theta = 0.6
+    assert model.rule.draft(0.0, 0.6, 12.0) == pytest.approx(eligible / 12)
+    assert model.rule.draft(eligible, 0.6, 12.0) == 0.0
+    assert model.rule.stay(eligible / 2, 0.6, 12.0) == 1.0
+
+
+def test_removals_take_robots_and_their_deficits() -> None:
+    x = np.array([2.0, 1.0, 1.0, 40.0, 0.2, 0.1, 0.3])
+    y, left = mf.remove(x, 12.0, 6.0, "random")
+    assert left == 6.0 and mf.active(y) == pytest.approx(2.0) and y[3] == 40.0
+    assert y[4:].sum() == pytest.approx(0.3)
+    y, left = mf.remove(x, 12.0, 3.0, "foragers_first")
+    assert mf.active(y) == pytest.approx(1.0) and left - mf.active(y) == pytest.approx(8.0)
+    y, left = mf.remove(x, 12.0, 9.0, "idle_first")
+    assert left - mf.active(y) == pytest.approx(0.0) and mf.active(y) == pytest.approx(3.0)
+
+
+def test_removing_every_robot_fails_and_removing_none_survives() -> None:
+    table = mf.survival_by_count(_model("negative_feedback"))
+    assert list(table["count"]) == list(range(13))
+    assert table.survived.iloc[0] and not table.survived.iloc[-1]
+    assert mf.tolerance(_model("negative_feedback"), table=table) == int(table[table.survived]["count"].max())
+
+
+def test_phase_map_covers_the_grid_and_refuses_an_unknown_parameter() -> None:
+    model = _model("negative_feedback")
+    table = mf.phase_map(model, "kappa", [-0.25, 0.5], "lambda", [1.0, 10.0])
+    assert len(table) == 4 and set(table.columns) == {"kappa", "lambda", "survived"}
+    with pytest.raises(mf.ScenarioError, match="'gain' is not a parameter"):
+        mf.phase_map(model, "gain", [0.1], "lambda", [1.0])
+
+
+def test_centralised_has_no_mean_field_rule() -> None:
+    with pytest.raises(mf.ScenarioError, match="not a decentralised"):
+        mf.model(load("paper", {"mechanism.name": "centralised"}), measured=RATES)
+
+
+def test_command_writes_the_tables_and_figures(tmp_path, capsys) -> None:
+    out = tmp_path / "mf"
+    assert main(["meanfield", "paper", "--phase-size", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "predicted time-mean active robots" in printed and "predicted tolerance" in printed
+    assert list(pd.read_csv(out / "trajectory.csv").columns) == ["t", "theta", "idle", "searching",
+                                                                 "returning", "energy"]
+    assert list(pd.read_csv(out / "fixed_points.csv").columns) == ["present", "theta", "active", "stable"]
+    for name in ("trajectory.png", "bifurcation.png", "phase_map.png"):
+        assert (out / name).stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv", [["--mechanism", "centralised"], ["--phase", "kappa=1:0", "--phase", "lambda=1:2"],
+                                  ["--phase", "kappa=0:1"], ["--set", "arena.radius=-1"]])
+def test_command_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv: list[str]) -> None:
+    assert main(["meanfield", "paper", *argv, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("colony-abm: error:") and "\n" not in err
+    assert not (tmp_path / "x").exists()
