@@ -13,8 +13,8 @@ import pytest
 from colony_abm.commands.main import main
 from colony_abm.config import load
 from colony_abm.mechanisms.contract import Decentralised
+from colony_abm.theory import capacity
 from colony_abm.theory import meanfield as mf
-from colony_abm.theory import regimes
 
 # trip legs of the paper's order of magnitude, without simulating (s, s, s, deficit / s)
 RATES = mf.Rates.constant(120.0, 30.0, 25.0, 0.007)
@@ -97,10 +97,10 @@ def test_always_foraging_energy_balance_gives_the_capacity_limit(after_delivery:
     """With the measured legs and no feedback, the smallest team whose energy does not fall is K (K_fresh)."""
     scenario = load("paper", {"robots.after_delivery": after_delivery, "energy.capacity": 1e9,
                               "energy.initial": 1e6})
-    cap = regimes.capacity(load("paper"))
+    cap = capacity.measure(load("paper"))
     model = mf.model(scenario, AlwaysForage(), mf.rates(load("paper")))
     limit = next(k for k in range(1, 13) if _energy_slope(model, k) >= 0)
-    assert limit == (cap.limit if after_delivery == "redecide" else cap.fresh_limit)
+    assert limit == (cap.K if after_delivery == "redecide" else cap.K_fresh)
 
 
 def test_the_two_point_rule_is_the_mechanisms_own_at_whole_counts() -> None:

@@ -11,7 +11,8 @@ One step, from the state at its start (theta = 1 - (J - D) / J_max, n = Sf + Sm 
   from memory), a returning robot delivers with probability dt / T_return;
 - a delivering robot re-decides with p(n - 1, theta, N) (``after_delivery = "redecide"``): it
   searches again from memory, or goes idle (always idle with ``after_delivery = "idle"``);
-- every active robot adds cost_rate dt to its deficit, which travels with it and is paid from
+- every active robot adds its cost rate dt to its deficit (one rate searching from scratch, one
+  searching from memory or returning), which travels with it and is paid from
   the delivery: J <- min(J_max, J - loss dt + E deliveries - the deficits delivered).
 
 The colony fails when J - D <= 0. Trip times and the movement cost come
@@ -24,7 +25,6 @@ quenched population: the robots whose threshold is crossed, N x its
 from __future__ import annotations
 
 import bisect
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -57,7 +57,8 @@ class Rates:
     For each team size in ``teams`` (robots active): ``search_fresh`` from a
     draft to a pickup, ``search_memory`` from a delivery (foraging on) to the
     next pickup, ``return_time`` from a pickup to the delivery, ``cost_rate``
-    the deficit an active robot adds per second. Between team sizes they are
+    the deficit a robot searching from memory or returning adds per second,
+    ``cost_fresh`` one searching from scratch. Between team sizes they are
     interpolated linearly, beyond them held at the end values.
     """
 
@@ -66,14 +67,15 @@ class Rates:
     search_memory: tuple[float, ...]
     return_time: tuple[float, ...]
     cost_rate: tuple[float, ...]
+    cost_fresh: tuple[float, ...]
 
     @staticmethod
     def constant(search_fresh: float, search_memory: float, return_time: float, cost_rate: float) -> Rates:
-        """The same legs whatever the number active."""
-        return Rates((1.0,), (search_fresh,), (search_memory,), (return_time,), (cost_rate,))
+        """The same legs whatever the number active (one cost rate for every leg)."""
+        return Rates((1.0,), (search_fresh,), (search_memory,), (return_time,), (cost_rate,), (cost_rate,))
 
-    def at(self, n: float) -> tuple[float, float, float, float]:
-        """(search_fresh, search_memory, return_time, cost_rate) with n robots active."""
+    def at(self, n: float) -> tuple[float, float, float, float, float]:
+        """(search_fresh, search_memory, return_time, cost_rate, cost_fresh) with n robots active."""
         teams = self.teams
         if n <= teams[0] or len(teams) == 1:
             k, f = 0, 0.0
@@ -84,7 +86,7 @@ class Rates:
             f = (n - teams[k]) / (teams[k + 1] - teams[k])
         j = min(k + 1, len(teams) - 1)
         return tuple(a[k] + f * (a[j] - a[k]) for a in  # type: ignore[return-value]
-                     (self.search_fresh, self.search_memory, self.return_time, self.cost_rate))
+                     (self.search_fresh, self.search_memory, self.return_time, self.cost_rate, self.cost_fresh))
 
     def trip(self, n: float, fresh: bool = False) -> float:
         """A whole trip's mean with n active: search (from scratch or memory) and return."""
@@ -92,77 +94,52 @@ class Rates:
         return (legs[0] if fresh else legs[1]) + legs[2]
 
 
-def team_sizes(robots: int) -> tuple[int, ...]:
-    """The team sizes measured: 1, 2, 3, 4, 6, 8, 12, ... up to the robots (at most the calibration crowd)."""
-    from colony_abm.theory import regimes
-
-    top = min(robots, regimes.CALIBRATION_CROWD)
-    grid = [k for k in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48) if k < top]
-    return (*grid, top)
-
-
 def rates(scenario: Scenario) -> Rates:
     """The trip legs and the cost rate of ``scenario``'s world against the team size.
 
-    Teams of k robots always foraging among the scenario's robots (the
-    others idle in the nest), as the capacity measurement simulates them
-    (theory.regimes), on its seeds: foraging on after each delivery (trips
-    from memory) and idle after each (from scratch, re-drafted the next step).
-    A trip is robot-seconds per delivery, made non-decreasing in k
-    (pool-adjacent-violators, weighted by deliveries: a bigger team crowds
-    itself); the cost rate is a memory trip's deficit per second. The
-    return leg is the mean distance from a source to the nest's edge (sources
-    at radius sqrt(U) (R - r_in) + r_in: mean r_in + 2 (R - r_in) / 3) at
-    the mean speed of an active robot (deficit per second / cost per
-    metre), at most half a memory trip; the searches are the rest (less
-    one idle step from scratch).
+    From the capacity measurement (:func:`colony_abm.theory.capacity.measure`):
+    its teams of k robots always foraging among the scenario's robots,
+    foraging on after each delivery (trips from memory) and idle after each
+    (from scratch). A trip is the team's robot-seconds per delivery, made
+    interpolated linearly between the team sizes measured; the cost rate is
+    the movement cost per delivery over the trip of the teams that forage on,
+    the fresh cost rate what is left of a fresh team's cost per delivery after
+    the return leg, over the search. The return leg is
+    the mean distance from a source to the nest's edge (sources at radius
+    sqrt(U) (R - r_in) + r_in: mean r_in + 2 (R - r_in) / 3) at the mean
+    speed of an active robot (cost rate / cost per metre), at most half a
+    trip from memory; the searches are the rest (less one idle step from scratch).
+    Beyond the largest team measured the legs are held at its values.
     """
-    from colony_abm.theory import regimes
+    from colony_abm.theory import capacity
 
-    return _rates(regimes._world_key(scenario), team_sizes(scenario.robots.count))
-
-
-@functools.lru_cache(maxsize=32)
-def _rates(world_key: str, teams: tuple[int, ...]) -> Rates:
-    import json
-
-    from colony_abm.theory import regimes
-
-    world = json.loads(world_key)
-    crowd = min(int(world["robots"]["count"]), regimes.CALIBRATION_CROWD)
-    rows = []
-    for k in teams:
-        on, anew = regimes._measure(world, k, crowd, "redecide"), regimes._measure(world, k, crowd, "idle")
-        if on[0] and anew[0]:
-            rows.append((k, on[2] / on[0], on[1] / on[0], on[0], anew[2] / anew[0], anew[0]))
-    if not rows:
-        raise ScenarioError("scenario: always-foraging robots delivered nothing in the calibration runs: "
-                            "the mean-field model has no trip time")
-    ks, mem, per_trip, mem_n, fresh, fresh_n = (np.array(c, dtype=np.float64) for c in zip(*rows, strict=True))
-    mem, fresh = _non_decreasing(mem, mem_n), _non_decreasing(fresh, fresh_n)
-    energy, per_metre = float(world["sources"]["energy"]), float(world["robots"]["cost_per_metre"])
-    cost = np.maximum(0.0, (energy - per_trip) / mem)
-    speed = np.where(cost > 0, cost / per_metre if per_metre > 0 else 1.0, float(world["robots"]["max_speed"]))
-    inner = float(world["sources"]["inner_radius"])
-    inner = 2.0 * float(world["robots"]["sensing_horizon"]) if inner < 0 else inner
-    radius = float(world["arena"]["radius"])
-    distance = inner + 2.0 * (radius - inner) / 3.0 - float(world["arena"]["nest_radius"])
-    dt = float(world["time"]["horizon"]) / (int(world["time"]["steps"]) - 1)
+    cap = capacity.measure(scenario)
+    on = [t for t in cap.teams if math.isfinite(t.trip_time) and math.isfinite(t.cost_per_trip)]
+    fresh = [t for t in cap.fresh_teams if math.isfinite(t.trip_time)]
+    if not on or not fresh:
+        raise ScenarioError(f"{scenario.name}: always-foraging robots delivered nothing in the capacity "
+                            "measurement: the mean-field model has no trip time")
+    ks = np.array(sorted({float(t.size) for t in on + fresh}))
+    mem = _on_grid(ks, on, [t.trip_time for t in on])
+    anew = _on_grid(ks, fresh, [t.trip_time for t in fresh])
+    cost = np.maximum(0.0, _on_grid(ks, on, [t.cost_per_trip / t.trip_time for t in on]))
+    fresh_cost = _on_grid(ks, fresh, [t.cost_per_trip if math.isfinite(t.cost_per_trip) else 0.0 for t in fresh])
+    per_metre = scenario.robots.cost_per_metre
+    speed = np.where(cost > 0, cost / per_metre if per_metre > 0 else 1.0, scenario.robots.max_speed)
+    inner = scenario.sources.inner_radius
+    inner = 2.0 * scenario.robots.sensing_horizon if inner < 0 else inner
+    distance = inner + 2.0 * (scenario.arena.radius - inner) / 3.0 - scenario.arena.nest_radius
+    dt = scenario.time.dt
     back = np.minimum(np.maximum(distance / speed, dt), 0.5 * mem)
-    return Rates(tuple(ks.tolist()), tuple(np.maximum(fresh - back - dt, dt).tolist()),
-                 tuple(np.maximum(mem - back, dt).tolist()), tuple(back.tolist()), tuple(cost.tolist()))
+    search = np.maximum(anew - back - dt, dt)
+    cost_fresh = np.maximum(0.0, (fresh_cost - cost * back) / search)
+    return Rates(tuple(ks.tolist()), tuple(search.tolist()), tuple(np.maximum(mem - back, dt).tolist()),
+                 tuple(back.tolist()), tuple(cost.tolist()), tuple(cost_fresh.tolist()))
 
 
-def _non_decreasing(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """The weighted least-squares non-decreasing fit (pool adjacent violators)."""
-    blocks: list[list[float]] = []  # [mean, weight, count]
-    for v, w in zip(values.tolist(), weights.tolist(), strict=True):
-        blocks.append([v, w, 1])
-        while len(blocks) > 1 and blocks[-2][0] > blocks[-1][0]:
-            b = blocks.pop()
-            a = blocks[-1]
-            a[0], a[1], a[2] = (a[0] * a[1] + b[0] * b[1]) / (a[1] + b[1]), a[1] + b[1], a[2] + b[2]
-    return np.array([b[0] for b in blocks for _ in range(int(b[2]))])
+def _on_grid(ks: np.ndarray, teams: Sequence[Any], values: Sequence[float]) -> np.ndarray:
+    """``values`` of ``teams`` at the sizes ``ks`` (linear between sizes, the end values beyond)."""
+    return np.interp(ks, np.array([float(t.size) for t in teams]), np.asarray(values, dtype=np.float64))
 
 
 # ---------------------------------------------------------------- the draft rule
@@ -243,12 +220,12 @@ class MeanField:
     def dt(self) -> float:
         return self.scenario.time.dt
 
-    def legs(self, n: float) -> tuple[float, float, float, float]:
+    def legs(self, n: float) -> tuple[float, float, float, float, float]:
         """Per-step chances of a pickup (from scratch, from memory) and of a delivery, and the deficit a
         step, with n active (a leg whose mean is T ends with chance dt / T: its mean is T exactly)."""
-        fresh, memory, back, cost = self.rates.at(n)
+        fresh, memory, back, cost, cost_fresh = self.rates.at(n)
         dt = self.dt
-        return min(1.0, dt / fresh), min(1.0, dt / memory), min(1.0, dt / back), cost * dt
+        return min(1.0, dt / fresh), min(1.0, dt / memory), min(1.0, dt / back), cost * dt, cost_fresh * dt
 
     def step(self, x: np.ndarray, present: float) -> np.ndarray:
         """The expected state one step later (x as STATE)."""
@@ -262,9 +239,9 @@ class MeanField:
         theta = 1.0 - (j - df - dm - dr) / s.energy.capacity
         drafts = (present - n) * self.rule.draft(n, theta, present)
         stay = self.rule.stay(n, theta, present) if self.redecide else 0.0
-        qf, qm, qr, cost = self.legs(n)
+        qf, qm, qr, cost, cost_f = self.legs(n)
         home = qr * r
-        df_, dm_, dr_ = df + cost * sf, dm + cost * sm, dr + cost * r
+        df_, dm_, dr_ = df + cost_f * sf, dm + cost * sm, dr + cost * r
         energy = min(s.energy.capacity, j - s.energy.trickle_loss * self.dt + home * s.sources.energy - qr * dr_)
         return (sf - qf * sf + drafts, sm - qm * sm + home * stay, r + qf * sf + qm * sm - home,
                 energy, df_ * (1 - qf), dm_ * (1 - qm), dr_ * (1 - qr) + qf * df_ + qm * dm_)
@@ -443,7 +420,7 @@ class FixedPoint:
 
 def _idle_balance(mf: MeanField, n: float, theta: float, present: float) -> float:
     """Drafts less the robots going idle, a step, in the stationary flows at fixed (n, theta)."""
-    qf, qm, qr, _ = mf.legs(n)
+    qf, qm, qr, _, _ = mf.legs(n)
     pr = mf.rule.stay(n, theta, present) if mf.redecide else 0.0
     deliveries = n / ((1 - pr) / qf + pr / qm + 1 / qr)
     return (present - n) * mf.rule.draft(n, theta, present) - deliveries * (1 - pr)
@@ -451,12 +428,12 @@ def _idle_balance(mf: MeanField, n: float, theta: float, present: float) -> floa
 
 def _stationary(mf: MeanField, n: float, theta: float, present: float) -> tuple[np.ndarray, float]:
     """The state of the stationary flows with n active at theta, and its deliveries a step."""
-    qf, qm, qr, c = mf.legs(n)
+    qf, qm, qr, c, cf = mf.legs(n)
     pr = mf.rule.stay(n, theta, present) if mf.redecide else 0.0
     deliveries = n / ((1 - pr) / qf + pr / qm + 1 / qr)
     sf, sm, r = deliveries * (1 - pr) / qf, deliveries * pr / qm, deliveries / qr
-    df, dm = c * sf * (1 - qf) / qf, c * sm * (1 - qm) / qm
-    dr = (c * r * (1 - qr) + c * sf + c * sm) / qr
+    df, dm = cf * sf * (1 - qf) / qf, c * sm * (1 - qm) / qm
+    dr = (c * r * (1 - qr) + cf * sf + c * sm) / qr
     j = mf.scenario.energy.capacity * (1 - theta) + df + dm + dr
     return np.array([sf, sm, r, j, df, dm, dr]), deliveries
 
@@ -501,7 +478,8 @@ def _root(mf: MeanField, lo: float, hi: float, theta: float, present: float) -> 
     s = mf.scenario
     n = float(brentq(lambda v: _idle_balance(mf, v, theta, present), lo, hi, xtol=1e-9))
     y, deliveries = _stationary(mf, n, theta, present)
-    gain = deliveries * s.sources.energy - mf.dt * s.energy.trickle_loss - mf.legs(n)[3] * n
+    _, _, _, c, cf = mf.legs(n)
+    gain = deliveries * s.sources.energy - mf.dt * s.energy.trickle_loss - cf * y[0] - c * (y[1] + y[2])
     return n, gain, y
 
 
