@@ -7,7 +7,8 @@ For each scenario below and every decentralised mechanism:
   ``mean n_active`` over the same window, over seeds 0..S-1 (runs that failed
   before 600 s are left out and counted);
 - tolerance: the model's (the largest count removed at the scenario's removal
-  time, choice random, after which the map survives to the horizon) against the
+  time, choice random, after which the map survives to the horizon; and
+  ``sustained``, after which it goes on surviving) against the
   agents': for counts 0, 1, ... removed at that time on the same seeds 0..S-1
   (common random numbers across counts), the largest count whose survival
   Wilson 95 % lower bound is >= 0.8. Counts are scanned upward and the scan
@@ -133,8 +134,10 @@ def predicted(label: str, mechanism: str) -> dict:
     started = time.perf_counter()
     mf = meanfield.model(meanfield.intact(s))
     active = meanfield.simulate(mf, removals=[]).mean_active()
-    tol = meanfield.tolerance(meanfield.model(s, measured=mf.rates))
-    return {"predicted_active": active, "predicted_tolerance": tol, "model_seconds": time.perf_counter() - started}
+    table = meanfield.survival_by_count(meanfield.model(s, measured=mf.rates))
+    return {"predicted_active": active, "predicted_tolerance": meanfield.tolerance(mf, table=table),
+            "predicted_sustained": meanfield.tolerance(mf, True, table),
+            "model_seconds": time.perf_counter() - started}
 
 
 def main() -> None:
@@ -164,7 +167,8 @@ def main() -> None:
     table["relative_error"] = (table.predicted_active - table.agents_active) / table.agents_active
     table.to_csv(args.out / "table.csv", index=False)
     print(table[["scenario", "mechanism", "predicted_active", "agents_active", "relative_error",
-                 "predicted_tolerance", "agents_tolerance", "intact_failed_before_600"]]
+                 "predicted_tolerance", "predicted_sustained", "agents_tolerance", "intact_failed_before_600",
+                 "model_seconds"]]
           .to_string(index=False, float_format="%.3f"))
 
 
