@@ -22,7 +22,7 @@ from colony_abm.errors import ColonyError
 from colony_abm.runtime import interrupts, safe_io
 
 EXIT_BAD_INPUT = 2
-COMMANDS = (run, listing, batch, report, compare, game, meanfield, tune, viz, fit)  # each adds its parsers with a handler
+COMMANDS = (run, listing, batch, report, compare, game, meanfield, tune, viz, fit)  # each adds its parsers
 
 
 class _Parser(argparse.ArgumentParser):
