@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -14,6 +16,13 @@ from colony_abm.core.model import ColonyModel
 from colony_abm.core.processes import SAMPLE, At
 
 CHECKOUT = pytest.StashKey[set[str] | None]()
+# Measurements cached on disk (colony_abm.runtime.cache) go to a folder of this test run's own, never the
+# user's cache: each run measures afresh, and its workers and subprocesses share the folder (inherited).
+if "COLONY_ABM_CACHE" not in os.environ:
+    os.environ["COLONY_ABM_CACHE"] = tempfile.mkdtemp(prefix="colony-abm-test-cache-")
+    OWN_CACHE: str | None = os.environ["COLONY_ABM_CACHE"]
+else:
+    OWN_CACHE = None
 WORKERS = 2  # the default run's processes: the 2 cores it is sized for
 
 # Under CI (CI=true) hypothesis draws the same examples every run, so a submission's CI is the run
@@ -69,6 +78,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     """A test run that leaves files in the checkout fails: tests write under ``tmp_path`` only."""
+    if OWN_CACHE is not None and not hasattr(session.config, "workerinput"):
+        shutil.rmtree(OWN_CACHE, ignore_errors=True)
     before = session.config.stash.get(CHECKOUT, None)
     after = checkout_changes(Path(session.config.rootpath)) if before is not None else None
     left = sorted(after - before) if after is not None and before is not None else []

@@ -92,3 +92,15 @@ def test_sizes_are_every_k_then_a_grid_ending_at_n():
     grid = capacity.sizes(100)
     assert capacity.sizes(48)[:24] == list(range(1, 25)) and capacity.sizes(48)[-1] == 48
     assert grid == [1, 2, 4, 8, 16, 32, 64, 100]
+
+
+def test_a_second_process_reads_the_measurement_from_the_disk_cache_unchanged(tmp_path, monkeypatch):
+    monkeypatch.setenv("COLONY_ABM_CACHE", str(tmp_path))
+    scenario = load("paper").replace({"robots.count": 5, "human.recruitments": []})
+    capacity._runs.cache_clear()
+    first = measure(scenario)
+    stored = sorted(tmp_path.glob("capacity-*.json"))
+    assert stored  # every team's runs written
+    capacity._runs.cache_clear()  # as a new process would start
+    monkeypatch.setattr(capacity, "_simulate", lambda *a: pytest.fail("simulated again"))
+    assert measure(scenario) == first

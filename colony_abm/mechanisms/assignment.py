@@ -46,8 +46,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, linear_sum_assignment, milp
-from scipy.sparse import csr_array, eye, hstack, kron
 
 from colony_abm.mechanisms.contract import MechanismError
 
@@ -78,6 +76,8 @@ def total_cost(weights: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float
 
 def by_assignment(weights: np.ndarray, m: int, cap: int) -> Plan:
     """Exact, polynomial: the square assignment matrix of the module docstring."""
+    from scipy.optimize import linear_sum_assignment  # at first use: scipy.optimize takes 0.2 s to import
+
     n, f = weights.shape
     slots, idle, fillers = f * cap, n - m, f * cap - m
     matrix = np.zeros((n + fillers, slots + idle))
@@ -90,6 +90,9 @@ def by_assignment(weights: np.ndarray, m: int, cap: int) -> Plan:
 
 def by_milp(weights: np.ndarray, m: int, cap: int, time_limit: float = 10.0) -> Plan:
     """The integer program itself, by HiGHS (sparse constraints, binary variables)."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import csr_array, eye, hstack, kron
+
     n, f = weights.shape
     per_robot = kron(eye(n, format="csr"), csr_array(np.ones((1, f))), format="csr")
     per_source = kron(csr_array(np.ones((1, n))), eye(f, format="csr"), format="csr")

@@ -57,13 +57,15 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from colony_abm.config import Scenario
+from colony_abm.runtime import cache
 
 SEEDS = tuple(range(12))
 HORIZON = 1800.0   # s, at least (the scenario's horizon if longer): a trip from scratch takes minutes
@@ -73,6 +75,7 @@ LINEAR = 24        # every team size up to this one is measured; above it a grid
 GROWTH = 1.25      # the grid's ratio
 LARGE = 48         # above this many robots: a doubling grid from 1 and LARGE_SEEDS seeds (time)
 LARGE_SEEDS = SEEDS[:3]
+CODE = ("fields.py", "config/*.py", "mechanisms/*.py", "core/*.py", "theory/capacity.py")  # what the runs depend on
 NO_TEAM = "no team of at most {n} robots out-forages the loss"
 
 
@@ -242,7 +245,7 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
     spread = float(values.std(ddof=1)) / math.sqrt(len(values)) if len(values) > 1 else 0.0
     if spread == 0.0:
         return mean, mean
-    half = float(stats.t.ppf(0.5 + LEVEL / 2, len(values) - 1)) * spread
+    half = float(special.stdtrit(len(values) - 1, 0.5 + LEVEL / 2)) * spread  # Student's t quantile
     return mean - half, mean + half
 
 
@@ -264,7 +267,22 @@ def _world_key(scenario: Scenario) -> str:
 
 @lru_cache(maxsize=512)
 def _runs(world: str, robots: int, k: int, mode: str) -> _Runs:
-    """Simulate a team of k among ``robots`` in ``world`` for every seed (the module docstring's runs)."""
+    """A team of k among ``robots`` in ``world`` for every seed: from the on-disk cache
+    (:mod:`colony_abm.runtime.cache`, keyed by the inputs and the simulation's code), or simulated now."""
+    seeds = SEEDS if robots <= LARGE else LARGE_SEEDS
+    name = cache.key("capacity", [world, robots, k, mode, list(seeds), HORIZON], CODE)
+    stored = cache.get(name)
+    if stored is not None:
+        return _Runs(np.asarray(stored["deliveries"], dtype=np.float64), np.asarray(stored["distance"]),
+                     np.asarray(stored["seconds"]), tuple(stored["trips"]))
+    runs = _simulate(world, robots, k, mode, seeds)
+    cache.put(name, {"deliveries": runs.deliveries.tolist(), "distance": runs.distance.tolist(),
+                     "seconds": runs.seconds.tolist(), "trips": list(runs.trips)})
+    return runs
+
+
+def _simulate(world: str, robots: int, k: int, mode: str, seeds: Sequence[int]) -> _Runs:
+    """Simulate a team of k among ``robots`` in ``world`` for each of ``seeds`` (the module docstring's runs)."""
     from colony_abm.config import from_mapping
     from colony_abm.core.model import ColonyModel
 
@@ -284,7 +302,7 @@ def _runs(world: str, robots: int, k: int, mode: str) -> _Runs:
         data["time"].update(horizon=dt * (steps - 1), steps=steps)
     scenario = from_mapping(data)
     deliveries, distance, seconds, trips = [], [], [], []
-    for seed in SEEDS if robots <= LARGE else LARGE_SEEDS:
+    for seed in seeds:
         model = ColonyModel(scenario, seed=seed)
         model.run()
         deliveries.append(sum(1 for e in model.log.rows if e.kind == "delivery"))

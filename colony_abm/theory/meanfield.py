@@ -85,8 +85,9 @@ class Rates:
             k = bisect.bisect_right(teams, n) - 1
             f = (n - teams[k]) / (teams[k + 1] - teams[k])
         j = min(k + 1, len(teams) - 1)
-        return tuple(a[k] + f * (a[j] - a[k]) for a in  # type: ignore[return-value]
-                     (self.search_fresh, self.search_memory, self.return_time, self.cost_rate, self.cost_fresh))
+        sf, sm, rt, cr, cf = self.search_fresh, self.search_memory, self.return_time, self.cost_rate, self.cost_fresh
+        return (sf[k] + f * (sf[j] - sf[k]), sm[k] + f * (sm[j] - sm[k]), rt[k] + f * (rt[j] - rt[k]),
+                cr[k] + f * (cr[j] - cr[k]), cf[k] + f * (cf[j] - cf[k]))
 
     def trip(self, n: float, fresh: bool = False) -> float:
         """A whole trip's mean with n active: search (from scratch or memory) and return."""
