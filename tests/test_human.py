@@ -96,6 +96,20 @@ def test_a_recruitment_in_a_run_follows_its_policy(paper, choice):
     assert (taken["from_state"].isin(want)).sum() == expected
 
 
+@pytest.mark.parametrize("policy", ["random", "foragers_first", "idle_first"])
+def test_taking_nobody_draws_nothing(policy):
+    rng, untouched = np.random.default_rng(3), np.random.default_rng(3)
+    assert choose(policy, 0, STATE, rng).size == 0
+    assert rng.random() == untouched.random()
+
+
+def test_a_recruitment_of_nobody_is_the_same_run_whatever_its_policy(paper):
+    tables = [run(paper, seed=11, overrides={"human.recruitments": [{"time": 600.0, "count": 0, "choice": c}]})
+              for c in ("random", "foragers_first", "idle_first")]
+    for other in tables[1:]:
+        assert other.timeseries.equals(tables[0].timeseries) and other.events.equals(tables[0].events)
+
+
 def test_recruited_robots_leave_with_their_deficits_and_never_deliver(paper):
     ids = [0, 1, 2, 3, 4, 5]
     event = {"time": 600.0, "count": 6, "choice": "ids", "ids": ids}

@@ -29,6 +29,8 @@ def choose(policy: str, count: int, state: np.ndarray, rng: np.random.Generator,
         wanted = np.asarray(ids or [], dtype=np.int64)
         return wanted[state[wanted] != State.REMOVED]
     count = min(count, present.size)
+    if count <= 0:  # nobody taken: no draw either, so that every policy leaves the run as it was
+        return np.zeros(0, dtype=np.int64)
     if policy == "random":
         return np.sort(rng.choice(present, size=count, replace=False))
     here = state[present]
