@@ -1,11 +1,15 @@
-"""The claims are refutable: a known cascade is called supported, its absence not supported."""
+"""The claims are refutable: a known cascade is called supported, its absence not supported.
+
+Power is shown only beside an undecided claim (the smallest effect detectable with 80 % power); a
+claim with no data is "not tested".
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from synthetic import result_set
 
-from colony_abm.report.analyses.claims import INCONCLUSIVE, NOT_SUPPORTED, SUPPORTED, evaluate
+from colony_abm.report.analyses.claims import INCONCLUSIVE, NOT_SUPPORTED, NOT_TESTED, SUPPORTED, evaluate
 from colony_abm.report.base import Context
 
 BOTH = ("negative_feedback", "positive_feedback", "positive_feedback_best_response")
@@ -52,7 +56,9 @@ def test_a_known_cascade_is_supported_and_its_absence_is_not():
     assert "McNemar" in cascade["evidence"] and "Firth log-OR" in cascade["evidence"]
     absent = by[("positive_feedback_best_response", False)]
     assert "theory excludes a cascade: expected not supported, as found" in absent["evidence"]
-    assert 0.5 < float(absent["power"]) < 1  # 72 pairs against a 0.10 excess: 0.78
+    assert absent["detectable (80 % power)"] == "-", "a decided claim shows no power"
+    assert "power" not in absent["evidence"]
+    assert "equivalence rule (margin 0.1)" in absent["rule"]
 
 
 def test_capacity_failures_are_not_counted_as_a_cascade():
@@ -95,8 +101,9 @@ def test_an_inconclusive_cascade_states_its_power():
                                                          "positive_feedback": lambda k, c: 0.3})
     (row,) = cascade_rows(data).values()
     assert row["verdict"] == INCONCLUSIVE
-    assert "decides neither way; power" in row["evidence"] and "against a 0.10 excess" in row["evidence"]
-    assert float(row["power"]) < 0.8
+    assert "decides neither way" in row["evidence"]
+    assert "smallest effect detectable with 80 % power" in row["evidence"]
+    assert 0.1 < float(row["detectable (80 % power)"]) <= 1  # 9 pairs detect only a large excess
 
 
 def test_compensation_is_measured_against_no_removal_controls_not_by_the_share():
@@ -110,7 +117,7 @@ def test_compensation_is_measured_against_no_removal_controls_not_by_the_share()
         INCONCLUSIVE, NOT_SUPPORTED)
     data = result_set(runs=24, recruited=(3, 6), compensation={"negative_feedback": 0.6})
     row = evaluate(data, Context()).set_index("claim").filter(like="compensates", axis=0).iloc[0]
-    assert row["verdict"] == INCONCLUSIVE and "no no-removal controls" in row["evidence"]
+    assert row["verdict"] == NOT_TESTED and "no no-removal controls" in row["evidence"]
 
 
 def test_a_report_of_regimes_never_pools_them(tmp_path):
@@ -139,3 +146,19 @@ def test_the_claims_section_shows_each_cascade_rows_model_with_no_zero_standard_
     assert models["claim"].nunique() == 4 and set(models["term"]) == {"intercept", "positive", "count",
                                                                       "positive:count"}
     assert (models["se"] > 0).all() and models["coef"].notna().all()
+
+
+def test_only_an_undecided_claim_shows_power_and_one_without_data_is_not_tested():
+    """Every section that prints claims writes them by one rule (report/verdicts.py)."""
+    data = result_set(runs=20, p_fail={"negative_feedback": lambda k, c: 0.0, "positive_feedback": lambda k, c: 0.2},
+                      gap=0.0, cost_rho=None)
+    table = evaluate(data, Context(seed=0))
+    assert {SUPPORTED, INCONCLUSIVE, NOT_TESTED} <= set(table["verdict"])
+    for row in table.to_dict("records"):
+        shown = row["detectable (80 % power)"]
+        assert (shown != "-") == (row["verdict"] == INCONCLUSIVE), row
+        if row["verdict"] != INCONCLUSIVE:
+            assert "power" not in row["evidence"], row
+    heterogeneity = table[table["claim"].str.startswith("Heterogeneous")].iloc[0]
+    assert heterogeneity["verdict"] == NOT_TESTED and heterogeneity["evidence"].startswith("no data")
+    assert "inconclusive" not in heterogeneity["evidence"]

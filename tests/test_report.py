@@ -10,7 +10,7 @@ import pytest
 from synthetic import result_set
 
 from colony_abm.report import build_report
-from colony_abm.report.analyses.claims import INCONCLUSIVE, NOT_SUPPORTED, SUPPORTED, evaluate
+from colony_abm.report.analyses.claims import INCONCLUSIVE, NOT_SUPPORTED, NOT_TESTED, SUPPORTED, evaluate
 from colony_abm.report.analyses.provenance import _levels
 from colony_abm.report.base import Context
 from colony_abm.report.data import RECRUITED, with_roles
@@ -53,12 +53,13 @@ def test_claims_are_inconclusive_on_too_little_or_ambiguous_data():
     assert set(v.values()) == {INCONCLUSIVE}, v
 
 
-def test_a_claim_without_its_data_is_inconclusive_and_says_why():
+def test_a_claim_without_its_data_is_not_tested_and_says_why():
     data = result_set(mechanisms=("negative_feedback",), **{**TRUE, "cost_rho": None})
     table = evaluate(data, Context())
     row = table[table["claim"].str.contains("cascades")].iloc[0]
-    assert row["verdict"] == INCONCLUSIVE and row["evidence"].startswith("no data")
-    assert _pick(verdicts(data), "Heterogeneous") == INCONCLUSIVE
+    assert row["verdict"] == NOT_TESTED and row["evidence"].startswith("no data")
+    assert row["detectable (80 % power)"] == "-"
+    assert _pick(verdicts(data), "Heterogeneous") == NOT_TESTED
     assert _pick(verdicts(data), "Negative feedback survives") == SUPPORTED
 
 
@@ -195,7 +196,7 @@ def test_the_notes_section_exists_and_states_every_rule_power_and_reason(tmp_pat
     notes = text[text.index("Notes: the rules of the claims"):]
     for title, _ in RULES.values():
         assert title.split(":")[0] in notes
-    assert "Each verdict, its rule, its power and its reason" in notes and "power" in notes
+    assert "Each verdict, its rule and its reason (undecided: what was detectable)" in notes
 
 
 def test_the_provenance_shows_the_mechanisms_parameters_and_the_calibration():

@@ -198,3 +198,16 @@ def test_a_regime_sharing_another_regimes_confirmation_runs_says_so():
                               "gamma": {"negative_feedback": dict(record),
                                         "positive_feedback": {**record, "effort": 1.0}}}}
     assert same_runs(manifest) == {("gamma", "negative_feedback"): "unreachable"}
+
+
+def test_the_answers_claims_show_power_only_when_undecided_and_name_the_equivalence_rule():
+    claims = Answer().run(constructed(), Context())[1].tables[0][1]
+    decided = claims[claims["verdict"].isin(["supported", "not supported"])]
+    assert len(decided) and not decided["evidence"].str.contains("power").any()
+    equivalent = claims[(claims["verdict"] == "not supported") & claims["claim"].str.startswith("cascade")]
+    assert equivalent["evidence"].str.startswith("equivalence rule (margin 0.1)").all() and len(equivalent)
+    few = constructed()
+    few.summary = few.summary[few.summary["replicate"] < 5]  # 5 runs a cell: 5/5 alive decides nothing
+    claims = Answer().run(few, Context())[1].tables[0][1]
+    undecided = claims[claims["verdict"] == "inconclusive"]
+    assert len(undecided) and undecided["evidence"].str.contains("detectable with 80 % power").all()

@@ -24,7 +24,7 @@ h1{border-bottom:2px solid #2e86c1;padding-bottom:.2em}h2{margin-top:1.8em;color
 table{border-collapse:collapse;margin:.8em 0;font-size:.85em}th,td{border:1px solid #ccc;padding:3px 7px}
 th{background:#eef4fa}figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:.85em;color:#555}.supported{background:#d5f5e3}.not-supported{background:#fadbd8}
-.inconclusive{background:#fcf3cf}code{background:#f4f4f4;padding:0 3px}
+.inconclusive{background:#fcf3cf}.not-tested{background:#eeeeee}code{background:#f4f4f4;padding:0 3px}
 """
 
 

@@ -25,7 +25,9 @@ Claim rules (per regime; a mechanism that is not viable gets none):
   interval lies above -margin (a failure then is a threshold shift, not a
   cascade); else inconclusive.
 
-A claim with no data is "not tested".
+A claim with no data is "not tested". Verdicts are written as in every section
+that prints claims (:mod:`colony_abm.report.verdicts`): power only beside an
+undecided one.
 """
 
 from __future__ import annotations
@@ -40,9 +42,17 @@ from matplotlib.artist import Artist
 from colony_abm.report import tolerance as tol
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import ResultSet
+from colony_abm.report.verdicts import (
+    INCONCLUSIVE,
+    NOT_SUPPORTED,
+    NOT_TESTED,
+    SUPPORTED,
+    decide,
+    equivalence_rule,
+    undecided_note,
+)
 
 WORDS = 200
-SUPPORTED, NOT_SUPPORTED, INCONCLUSIVE, NOT_TESTED = "supported", "not supported", "inconclusive", "not tested"
 CHOICES = ("random", "foragers_first")
 
 
@@ -174,13 +184,14 @@ def _verdict(diffs: pd.DataFrame, margin: float) -> tuple[str, str]:
     worst = diffs.loc[diffs["difference"].idxmin()]
     where = f"{worst['difference']:+.2f} [{worst['low']:.2f}, {worst['high']:.2f}] at {int(worst['count'])}"
     decided = diffs[(diffs["difference"] < 0) & (diffs["p (Holm)"] < 0.05)]
-    if len(decided):
+    result = decide(bool(len(decided)), bool((diffs["low"] > -margin).all()))
+    if result == SUPPORTED:
         first = decided.loc[decided["difference"].idxmin()]
-        return SUPPORTED, (f"{first['difference']:+.2f} [{first['low']:.2f}, {first['high']:.2f}] at "
-                           f"{int(first['count'])} removed")
-    if (diffs["low"] > -margin).all():
-        return NOT_SUPPORTED, f"every interval above -{margin:g} (worst {where})"
-    return INCONCLUSIVE, f"worst {where}; detectable with 80 % power: {diffs['detectable'].max():.2f}"
+        return result, (f"{first['difference']:+.2f} [{first['low']:.2f}, {first['high']:.2f}] at "
+                        f"{int(first['count'])} removed")
+    if result == NOT_SUPPORTED:
+        return result, f"{equivalence_rule(margin)}: every interval above -{margin:g} (worst {where})"
+    return result, f"worst {where}" + undecided_note(result, float(diffs["detectable"].max()), sign="-")
 
 
 def claim_table(viability: pd.DataFrame, cells: pd.DataFrame, diffs: pd.DataFrame, robots: int,
@@ -193,15 +204,10 @@ def claim_table(viability: pd.DataFrame, cells: pd.DataFrame, diffs: pd.DataFram
     for v in viability[viability["viable"]].itertuples(index=False):
         mine = cells[(cells["regime"] == v.regime) & (cells["mechanism"] == v.mechanism) & (cells["count"] == half)]
         for c in mine.itertuples(index=False):
-            if c.low >= bound:
-                verdict, evidence = SUPPORTED, _interval(c.survived, c.runs, c.low, c.high)
-            elif c.high < bound:
-                verdict, evidence = NOT_SUPPORTED, _interval(c.survived, c.runs, c.low, c.high)
-            else:
-                drop = detectable(lambda e, n=c.runs: one_proportion_power(bound, e, n), upper=1.0 - bound)
-                verdict = INCONCLUSIVE
-                power = "no rise detectable at this size" if math.isnan(drop) else f"detectable: +{drop:.2f}"
-                evidence = f"{_interval(c.survived, c.runs, c.low, c.high)}; {power}"
+            verdict = decide(c.low >= bound, c.high < bound)
+            rise = detectable(lambda e, n=c.runs: one_proportion_power(bound, e, n), upper=1.0 - bound) \
+                if verdict == INCONCLUSIVE else math.nan
+            evidence = _interval(c.survived, c.runs, c.low, c.high) + undecided_note(verdict, rise, sign="+")
             rows.append({"regime": v.regime, "mechanism": v.mechanism, "verdict": verdict, "evidence": evidence,
                          "claim": f"tolerates {half} removed ({c.choice})"})
         if mine.empty:

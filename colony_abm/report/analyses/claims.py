@@ -1,17 +1,18 @@
 """The paper's testable claims, each framed so that the data could refute it.
 
 Every row has a statistic with its 95 % interval, a verdict (``supported``,
-``not supported`` or ``inconclusive``) from a rule stated in advance, the
-power of the rule's test against a stated effect (the smallest effect that
-matters, a recipe option), and the reason for its verdict: an inconclusive
-row says why ("power 0.31 against a 0.10 excess with 24 runs per cell"), and
-a row without its data says what is missing. The rules (``RULES``) are
-printed in the report's notes section. A comparison is never pooled over
+``not supported``, ``inconclusive``, or ``not tested`` when the experiment has
+no data for it) from a rule stated in advance, and the reason for its verdict.
+Verdicts are written by :mod:`colony_abm.report.verdicts`, as in every section
+that prints claims: only an inconclusive row shows power, as the smallest
+effect detectable with 80 % power at its runs; a decided row shows none; a
+rule that decides by excluding effects beyond a margin is named the
+equivalence rule, with its margin. A row without its data says what is
+missing. The rules (``RULES``) are printed in the report's notes section. A comparison is never pooled over
 regimes or tunings (``slice``) nor over the positive-feedback variants.
 
-Recipe options, ``[options.claims]``: ``survive`` (0.8), ``survival_effect``
-(0.1), ``cascade_effect`` (0.10), ``robots_effect`` (0.25 robots),
-``rho_effect`` (0.1).
+Recipe options, ``[options.claims]``: ``survive`` (0.8), ``cascade_effect``
+(0.10, the cascade rows' equivalence margin).
 """
 
 from __future__ import annotations
@@ -29,12 +30,23 @@ from colony_abm.report.base import Context, Section
 from colony_abm.report.cascade import excess
 from colony_abm.report.controls import extra_foragers, per_replicate
 from colony_abm.report.data import MECHANISM, RECRUITED, SLICE, TUNING, ResultSet
-from colony_abm.report.format import format_p, format_power, p_equals
+from colony_abm.report.format import format_p, p_equals
+from colony_abm.report.verdicts import (
+    DETECTABLE,
+    INCONCLUSIVE,
+    NOT_SUPPORTED,
+    NOT_TESTED,
+    SUPPORTED,
+    decide,
+    detectable_text,
+    equivalence_rule,
+    undecided_note,
+)
 from colony_abm.stats.bootstrap import bootstrap_ci
-from colony_abm.stats.power import detectable_mean, mean_power, one_proportion_power
+from colony_abm.stats.power import detectable, detectable_mean, one_proportion_power
 from colony_abm.stats.proportions import wilson
 
-SUPPORTED, NOT_SUPPORTED, INCONCLUSIVE = "supported", "not supported", "inconclusive"
+__all__ = ["INCONCLUSIVE", "NOT_SUPPORTED", "NOT_TESTED", "SUPPORTED", "Claim", "Claims", "evaluate"]
 NEGATIVE = "negative_feedback"
 POSITIVE = ("positive_feedback", "positive_feedback_best_response")
 
@@ -42,9 +54,8 @@ RULES = {
     "survival": ("Negative feedback survives the loss of half the robots",
                  "Negative-feedback runs that recruited N/2 robots (or the nearest count above), per regime, "
                  "default tuning: survival fraction with its Wilson interval. Supported if the lower bound is "
-                 ">= `survive`; not supported if the upper bound is below it. Power: of the one-sided test "
-                 "that survival exceeds `survive` when it is `survive` + `survival_effect` (arcsine "
-                 "approximation)."),
+                 ">= `survive`; not supported if the upper bound is below it. Inconclusive: the smallest "
+                 "departure from `survive` detectable with 80 % power (arcsine approximation)."),
     "cascade": ("A positive-feedback variant cascades: more failures than negative feedback after removals",
                 "Per slice (regime, tuning) and per positive variant, never pooled: runs that recruited at "
                 "least one robot (foragers first when the experiment has that policy), pre-removal failures "
@@ -52,18 +63,20 @@ RULES = {
                 "failure. Statistic: the excess P(outcome | positive) - P(outcome | negative) over all counts "
                 "(balanced cells: the mean over counts), with Newcombe's paired score interval when runs are "
                 "paired by common random numbers (test: exact McNemar), else his independent one (test: "
-                "Fisher). Supported if the lower bound is > 0 (an excess); not supported if the upper bound "
-                "is < `cascade_effect` (the data exclude an excess that large). Where theory excludes a "
+                "Fisher). Supported if the lower bound is > 0 (an excess); not supported by the equivalence "
+                "rule (margin `cascade_effect`) if the upper bound is < `cascade_effect` (the data exclude "
+                "an excess that large). Where theory excludes a "
                 "cascade for the variant in that regime (`cascade_possible` false), the expected verdict is "
                 "not supported; where it allows one, supported. The mechanism x count model (Firth's "
                 "logistic regression of the outcome on positive, the centred count and their product) shows "
-                "whether the excess grows with the count. Power: McNemar's (Connor) or the two-proportion "
-                "test's (arcsine) against an excess of `cascade_effect`."),
+                "whether the excess grows with the count (a term whose estimate comes from separation is "
+                "flagged, not printed as an effect). Inconclusive: the smallest excess detectable with 80 % "
+                "power, McNemar's (Connor) or the two-proportion test's (arcsine)."),
     "hysteresis": ("More robots forage than the equilibrium predicts (hysteresis)",
                    "Negative feedback, per regime, default tuning: mean over runs of (time-mean n_active - "
                    "time-mean n*), percentile bootstrap interval. Supported if the lower bound is > 0; not "
-                   "supported if the upper bound is <= 0. Power: of the test of mean 0 against a gap of "
-                   "`robots_effect` robots, at the observed spread."),
+                   "supported if the upper bound is <= 0. Inconclusive: the smallest gap detectable with 80 % "
+                   "power, at the observed spread."),
     "compensation": ("After a removal the remaining robots forage more than they would have (negative "
                      "feedback compensates); under positive feedback, less",
                      "Absolute foragers against no-removal controls (colony_abm/report/controls.py): per "
@@ -72,11 +85,13 @@ RULES = {
                      "the same window. Mean of the per-replicate means of E, percentile bootstrap over "
                      "replicates. Negative feedback: supported if the lower bound is > 0, not supported if "
                      "the upper bound is <= 0. A positive variant: supported if the upper bound is < 0, not "
-                     "supported if the lower bound is >= 0. Power: against |E| = `robots_effect` robots."),
+                     "supported if the lower bound is >= 0. Inconclusive: the smallest |E| detectable with 80 % "
+                     "power."),
     "capable": ("Heterogeneous robots: the capable (lower-cost) forage first",
                 "Runs with a `cost_start_correlation` (Spearman correlation of a robot's cost with when it "
                 "first foraged): mean with a bootstrap interval. Supported if the lower bound is > 0; not "
-                "supported if the upper bound is <= 0. Power: against a mean of `rho_effect`."),
+                "supported if the upper bound is <= 0. Inconclusive: the smallest mean detectable with 80 % "
+                "power."),
 }
 
 
@@ -91,29 +106,30 @@ class Claim:
     verdict: str
     evidence: str
     rule: str = ""
-    power: float = float("nan")
+    detectable: float = float("nan")  # the smallest effect detectable with 80 % power at its runs
     reason: str = ""
     model: pd.DataFrame | None = None  # the cascade rows' mechanism x count model (Firth), term by term
+    unit: str = ""  # of ``detectable``
+
+    @property
+    def shown_detectable(self) -> str:
+        """The detectable column: a value only when the claim is undecided."""
+        return detectable_text(self.verdict, self.detectable, self.unit)
 
 
-def verdict(supported: bool, refuted: bool) -> str:
-    """``supported`` if its rule holds, ``not supported`` if the refuting one does, else ``inconclusive``."""
-    return SUPPORTED if supported else NOT_SUPPORTED if refuted else INCONCLUSIVE
-
-
-def reason(result: str, interval: tuple[float, float], power: float, effect: str, units: str) -> str:
-    """Why the verdict is what it is, with the test's power against the stated effect."""
+def reason(result: str, interval: tuple[float, float], smallest: float, units: str, unit: str = "") -> str:
+    """Why the verdict is what it is; an undecided one adds the smallest effect detectable with 80 % power."""
     lo, hi = interval
     if result == INCONCLUSIVE:
-        return (f"the interval [{lo:.3f}, {hi:.3f}] decides neither way; power {format_power(power)} "
-                f"against {effect} with {units}")
-    return f"the interval [{lo:.3f}, {hi:.3f}] decides it; power {format_power(power)} against {effect} with {units}"
+        return (f"the interval [{lo:.3f}, {hi:.3f}] decides neither way with {units}"
+                + undecided_note(result, smallest, unit))
+    return f"the interval [{lo:.3f}, {hi:.3f}] decides it ({units})"
 
 
 def missing(claim: str, why: str, rule: str = "") -> Claim:
-    """A claim the experiment cannot test, and why."""
-    return Claim(claim, "-", np.nan, (np.nan, np.nan), INCONCLUSIVE, f"no data: {why}", rule, np.nan,
-                 f"cannot run: {why}")
+    """A claim the experiment cannot test (verdict ``not tested``), and why."""
+    return Claim(claim, "-", np.nan, (np.nan, np.nan), NOT_TESTED, f"no data: {why}", rule, np.nan,
+                 f"not tested: {why}")
 
 
 def _label(text: str, slice_: str) -> str:
@@ -127,7 +143,6 @@ def _default_tuning(s: pd.DataFrame) -> pd.DataFrame:
 def survives_half(data: ResultSet, context: Context) -> list[Claim]:
     text, _ = RULES["survival"]
     threshold = context.option("claims", "survive", 0.8)
-    effect = context.option("claims", "survival_effect", 0.1)
     s = _default_tuning(data.summary.assign(N=robots_total(data).to_numpy()))
     negative = s[(s[MECHANISM] == NEGATIVE) & (s[RECRUITED] >= s["N"] / 2)]
     if negative.empty:
@@ -138,13 +153,14 @@ def survives_half(data: ResultSet, context: Context) -> list[Claim]:
         runs = part[part[RECRUITED] == part[RECRUITED].min()]  # exactly half, or the nearest level above
         k, total = int(runs["survived"].sum()), len(runs)
         lo, hi = wilson(k, total, context.level)
-        result = verdict(lo >= threshold, hi < threshold)
-        power = one_proportion_power(threshold, min(effect, 1 - threshold), total, sides=2)
-        why = reason(result, (lo, hi), power, f"survival {min(1.0, threshold + effect):.2f}", f"{total} runs")
+        result = decide(lo >= threshold, hi < threshold)
+        smallest = detectable(lambda e, n=total: one_proportion_power(threshold, e, n, sides=2),
+                              upper=1.0 - threshold)
+        why = reason(result, (lo, hi), smallest, f"{total} runs")
         out.append(Claim(_label(text, slice_), f"survival fraction at {int(runs[RECRUITED].iloc[0])} recruited "
                          f"(Wilson), threshold {threshold}", k / total, (lo, hi), result,
                          f"{k} of {total} runs survived; {why}", f"lower >= {threshold}; upper < {threshold}",
-                         power, why))
+                         smallest, why))
     return out
 
 
@@ -155,7 +171,7 @@ def cascades(data: ResultSet, context: Context) -> list[Claim]:
     variants = [v for v in POSITIVE if v in data.mechanisms]
     if not variants or NEGATIVE not in data.mechanisms:
         return [missing(text, "needs positive- and negative-feedback runs that recruited robots",
-                        f"lower > 0; upper < {effect}")]
+                        f"lower > 0; {equivalence_rule(effect)}: upper < {effect}")]
     out = []
     for slice_, part in s.groupby(SLICE):
         for variant in variants:
@@ -165,13 +181,13 @@ def cascades(data: ResultSet, context: Context) -> list[Claim]:
 
 def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, context: Context) -> Claim:
     claim = _label(f"{variant} cascades: more failures than negative feedback after removals", slice_)
-    rule = f"lower > 0; upper < {effect}"
+    rule = f"lower > 0; {equivalence_rule(effect)}: upper < {effect}"
     e = excess(part, variant, effect, context.level)
     if e is None:
         return missing(claim, f"no {variant} and negative-feedback runs that recruited robots here", rule)
-    result = verdict(e.lower > 0, e.upper < effect)
+    result = decide(e.lower > 0, e.upper < effect)
     units = f"{e.n_positive} vs {e.n_negative} runs" + (" (paired)" if e.paired else "")
-    why = reason(result, (e.lower, e.upper), e.power, f"a {effect:.2f} excess", units)
+    why = reason(result, (e.lower, e.upper), e.detectable, units)
     expected = {"allows": SUPPORTED, "excludes": NOT_SUPPORTED}.get(e.theory)
     evidence = [f"outcome {e.outcome}: {e.events_positive}/{e.n_positive} {variant} against "
                 f"{e.events_negative}/{e.n_negative} negative feedback ({e.choices}; "
@@ -196,16 +212,15 @@ def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, c
     if expected is not None:
         evidence.append(f"theory {e.theory} a cascade: expected {expected}, "
                         f"{'as found' if result == expected else 'found ' + result}")
-    evidence.append(f"detectable excess at 80% power {e.detectable:.3f}; {why}")
+    evidence.append(why)
     statistic = f"excess P({e.outcome}), {variant} - negative ({'paired ' if e.paired else ''}Newcombe)"
     terms = None if e.model is None else regression_table(e.model)
-    return Claim(claim, statistic, e.excess, (e.lower, e.upper), result, "; ".join(evidence), rule, e.power, why,
-                 terms)
+    return Claim(claim, statistic, e.excess, (e.lower, e.upper), result, "; ".join(evidence), rule, e.detectable,
+                 why, terms)
 
 
 def more_than_equilibrium(data: ResultSet, context: Context) -> list[Claim]:
     text, _ = RULES["hysteresis"]
-    effect = context.option("claims", "robots_effect", 0.25)
     s = _default_tuning(data.summary)
     runs = s[s[MECHANISM] == NEGATIVE]
     if runs.empty or not {"mean_n_active", "mean_n_star"} <= set(s):
@@ -217,29 +232,24 @@ def more_than_equilibrium(data: ResultSet, context: Context) -> list[Claim]:
             out.append(missing(_label(text, slice_), "fewer than 2 runs with n*", "lower > 0; upper <= 0"))
             continue
         out.append(_mean_claim(_label(text, slice_), "mean of time-mean n_active - n* (bootstrap)", gap,
-                               effect, " robots", context.seed + 11 + i, positive=True,
+                               " robots", context.seed + 11 + i, positive=True,
                                extra=f"{np.mean(gap > 0):.0%} of {gap.size} runs above n*"))
     return out
 
 
-def _mean_claim(claim: str, statistic: str, values: np.ndarray, effect: float, unit: str, seed: int,
+def _mean_claim(claim: str, statistic: str, values: np.ndarray, unit: str, seed: int,
                 positive: bool, extra: str, units: str = "runs") -> Claim:
-    """A claim on the sign of a mean: bootstrap interval, power against ``effect`` at the observed spread."""
+    """A claim on the sign of a mean: bootstrap interval; undecided, the smallest mean detectable at its spread."""
     est, lo, hi = bootstrap_ci((values,), np.mean, seed=seed)
-    result = verdict(lo > 0, hi <= 0) if positive else verdict(hi < 0, lo >= 0)
-    sd = float(np.std(values, ddof=1))
-    power = mean_power(effect, sd, values.size)
-    why = reason(result, (lo, hi), power, f"a mean of {'' if positive else '-'}{effect}{unit}",
-                 f"{values.size} {units}")
+    result = decide(lo > 0, hi <= 0) if positive else decide(hi < 0, lo >= 0)
+    smallest = detectable_mean(float(np.std(values, ddof=1)), values.size)
+    why = reason(result, (lo, hi), smallest, f"{values.size} {units}", unit)
     rule = "lower > 0; upper <= 0" if positive else "upper < 0; lower >= 0"
-    return Claim(claim, statistic, est, (lo, hi), result,
-                 f"{extra}; detectable at 80% power {detectable_mean(sd, values.size):.3f}{unit}; {why}",
-                 rule, power, why)
+    return Claim(claim, statistic, est, (lo, hi), result, f"{extra}; {why}", rule, smallest, why, unit=unit)
 
 
 def compensation(data: ResultSet, context: Context) -> list[Claim]:
     text, _ = RULES["compensation"]
-    effect = context.option("claims", "robots_effect", 0.25)
     s = data.summary
     if "recruitment0_after_mean_n_active" not in s or NEGATIVE not in data.mechanisms:
         return [missing(text, "needs negative-feedback runs with recruitments", "lower > 0; upper <= 0")]
@@ -258,7 +268,7 @@ def compensation(data: ResultSet, context: Context) -> list[Claim]:
                                "lower > 0; upper <= 0"))
             continue
         out.append(_mean_claim(_label(claim, slice_), "extra foragers E = A - C (N - k)/N, mean per "
-                               "replicate (bootstrap)", values, effect, " robots", context.seed + 13 + i,
+                               "replicate (bootstrap)", values, " robots", context.seed + 13 + i,
                                positive=mech == NEGATIVE,
                                extra=f"foragers lost outright A - C {part['lost'].mean():+.2f}",
                                units="replicates"))
@@ -267,13 +277,12 @@ def compensation(data: ResultSet, context: Context) -> list[Claim]:
 
 def capable_first(data: ResultSet, context: Context) -> list[Claim]:
     text, _ = RULES["capable"]
-    effect = context.option("claims", "rho_effect", 0.1)
     s = data.summary
     if "cost_start_correlation" not in s or s["cost_start_correlation"].notna().sum() < 2:
         return [missing(text, "no heterogeneous-cost runs (column cost_start_correlation)",
                         "lower > 0; upper <= 0")]
     rho = s["cost_start_correlation"].dropna().to_numpy()
-    return [_mean_claim(text, "mean Spearman(cost, first start time) (bootstrap)", rho, effect, "",
+    return [_mean_claim(text, "mean Spearman(cost, first start time) (bootstrap)", rho, "",
                         context.seed + 19, positive=True, extra=f"{rho.size} runs")]
 
 
@@ -287,11 +296,12 @@ def claims(data: ResultSet, context: Context) -> list[Claim]:
 
 
 def table(rows: list[Claim]) -> pd.DataFrame:
-    """The claims table: claim, statistic, estimate, interval, verdict, power, rule, evidence."""
+    """The claims table: claim, statistic, estimate, interval, verdict, detectable (only where undecided),
+    rule, evidence."""
     return pd.DataFrame([{
         "claim": c.claim, "statistic": c.statistic, "estimate": round(c.estimate, 4),
         "95% interval": "-" if np.isnan(c.interval[0]) else f"[{c.interval[0]:.4f}, {c.interval[1]:.4f}]",
-        "verdict": c.verdict, "power": format_power(c.power), "rule": c.rule, "evidence": c.evidence}
+        "verdict": c.verdict, DETECTABLE: c.shown_detectable, "rule": c.rule, "evidence": c.evidence}
         for c in rows])
 
 
@@ -320,6 +330,8 @@ class Claims:
                            pd.concat(models, ignore_index=True)))
         return Section(self.title, "Each verdict follows a rule stated in advance (section *Notes: the rules "
                        "of the claims*, at the end of this report): *supported* when the interval clears the "
-                       "claim, *not supported* when it excludes it, *inconclusive* otherwise, with the reason "
-                       "and the test's power against the stated effect. The power column is that power.",
+                       "claim, *not supported* when it excludes it (the cascade rows by the equivalence rule, "
+                       "margin `cascade_effect`), *inconclusive* otherwise, *not tested* where the experiment "
+                       "has no data for it. Only an inconclusive row shows power: the smallest effect "
+                       "detectable with 80 % power at its runs (a decided row shows none).",
                        tables, results={"table": shown, "claims": rows})
