@@ -282,3 +282,25 @@ def test_a_recipe_without_analyses_runs_every_one_in_the_registrys_order(tmp_pat
     recipe = load_recipe(path)
     assert (recipe.title, recipe.analyses, recipe.seed) == ("Mine", tuple(DEFAULT_ORDER), 4)
     assert recipe.options == {"claims": {"survive": 0.7}}
+
+
+def test_the_survival_figures_are_small_multiples_with_one_legend_outside_the_axes():
+    """Never pooled over the count removed: a panel per (slice, count); one figure legend, no axes' own."""
+    from colony_abm.report.analyses.survival import Survival
+
+    data = result_set(runs=6, **TRUE)
+    section = Survival().run(data, Context(palette={"negative_feedback": "C0", "positive_feedback": "C1"}))
+    main = section.figures[0]
+    assert main.name == "survival_by_mechanism"
+    assert len(main.figure.axes) == data.summary[RECRUITED].nunique()  # one slice: a panel per count
+    for fig in section.figures:
+        assert len(fig.figure.legends) == 1 and all(ax.get_legend() is None for ax in fig.figure.axes)
+
+
+def test_the_energy_figure_has_a_panel_per_count_and_one_legend_outside_the_axes():
+    from colony_abm.report.analyses.energy import EnergyOverTime
+
+    data = result_set(runs=4, with_timeseries=True, **TRUE)
+    (fig,) = EnergyOverTime().run(data, Context()).figures
+    assert len(fig.figure.axes) == data.summary[RECRUITED].nunique()
+    assert len(fig.figure.legends) == 1 and all(ax.get_legend() is None for ax in fig.figure.axes)
