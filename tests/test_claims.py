@@ -162,3 +162,39 @@ def test_only_an_undecided_claim_shows_power_and_one_without_data_is_not_tested(
     heterogeneity = table[table["claim"].str.startswith("Heterogeneous")].iloc[0]
     assert heterogeneity["verdict"] == NOT_TESTED and heterogeneity["evidence"].startswith("no data")
     assert "inconclusive" not in heterogeneity["evidence"]
+
+
+def test_a_cascade_rows_log_odds_from_separation_is_flagged_not_printed_as_an_effect():
+    """Negative feedback never fails: the Firth log-OR exists only by the penalty."""
+    from colony_abm.report.analyses.claims import Claims
+
+    data = result_set(runs=24, p_fail={"negative_feedback": lambda k, c: 0.0,
+                                       "positive_feedback": lambda k, c: min(1.0, 0.1 * k)})
+    (row,) = cascade_rows(data).values()
+    assert "Firth log-OR: from separation" in row["evidence"]
+    assert "Firth log-OR at the mean count" not in row["evidence"]
+    models = dict(Claims().run(data, Context()).tables)
+    terms = next(t for c, t in models.items() if "mechanism x count" in c).set_index("term")
+    assert terms.loc["positive", "coef"].startswith("separation") and terms.loc["positive", "95% interval"] == "-"
+
+
+def test_slices_holding_the_same_runs_make_one_claim():
+    """Negative feedback's calibrated runs are its viable ones (the calibration's reference): one row."""
+    import pandas as pd
+
+    from colony_abm.report import ResultSet
+    from colony_abm.report.data import distinct_runs
+
+    one = result_set(runs=20, p_fail={"negative_feedback": lambda k, c: 0.0, "positive_feedback": lambda k, c: 0.2})
+    s = one.summary.drop(columns=["slice", "mechanism_level"])
+    s["mechanism_params"] = s["mechanism"].map({"negative_feedback": "lambda=5.5", "positive_feedback": "kappa=0"})
+    calibrated = s.assign(tuning="calibrated")
+    calibrated.loc[calibrated["mechanism"] == "positive_feedback", "mechanism_params"] = "kappa=0.3"
+    data = ResultSet(pd.concat([s.assign(tuning="viable"), calibrated], ignore_index=True), manifest=one.manifest)
+    table = evaluate(data, Context(seed=0))
+    survives = table[table["claim"].str.startswith("Negative feedback survives")]
+    assert list(survives["claim"]) == ["Negative feedback survives the loss of half the robots "
+                                       "[tuning=viable; the same runs as tuning=calibrated]"]
+    assert table["claim"].str.contains("cascades").sum() == 2  # positive feedback differs between tunings
+    once = distinct_runs(data.summary)
+    assert (once["mechanism"] == "negative_feedback").sum() == len(distinct_runs(one.summary)) // 2

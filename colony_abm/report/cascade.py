@@ -20,7 +20,8 @@ when the experiment has that policy, else every policy):
 - the mechanism x count model: Firth's logistic regression of the outcome on
   positive (0/1), the count (centred) and their product; its ``positive`` term
   is the log odds ratio at the mean count, its product term how the excess
-  grows with the count.
+  grows with the count. Where one mechanism's runs all had the outcome or none
+  did, both terms come from separation (report/separation.py) and are flagged.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED
+from colony_abm.report.separation import separated_terms
 from colony_abm.stats.firth import FirthFit, firth_logistic
 from colony_abm.stats.power import detectable, paired_proportions_power, two_proportions_power
 from colony_abm.stats.proportions import fisher_exact, mcnemar, newcombe_difference, newcombe_paired_difference
@@ -156,4 +158,10 @@ def model(part: pd.DataFrame, y: pd.Series, variant: str) -> FirthFit | None:
         centre = grouped[RECRUITED].astype(float).mean()
         design["count"] = grouped[RECRUITED].astype(float) - centre
         design["positive:count"] = design["positive"] * design["count"]
-    return firth_logistic(design, grouped["sum"].to_numpy(), grouped["size"].to_numpy())
+    fit = firth_logistic(design, grouped["sum"].to_numpy(), grouped["size"].to_numpy())
+    if fit is not None:
+        separated = separated_terms(design, grouped["sum"], grouped["size"])
+        if "positive" in separated and "positive:count" in design:
+            separated.add("positive:count")  # the reference's slope is not identified either
+        fit.table["separated"] = [term in separated for term in fit.table.index]
+    return fit

@@ -98,12 +98,46 @@ def with_roles(summary: pd.DataFrame, manifest: dict[str, Any]) -> pd.DataFrame:
 
 def distinct_runs(summary: pd.DataFrame) -> pd.DataFrame:
     """Each run once: with nobody removed the choices coincide, so rows of one (slice, mechanism level,
-    count 0) that share their seed (common random numbers across choices) are one run, kept once."""
+    count 0) that share their seed (common random numbers across choices) are one run, kept once; and
+    rows of different tunings that are the same scenario on the same seed (:func:`run_identity`:
+    negative feedback's calibrated runs are its viable ones) are one run, kept once."""
     if not {"seed", RECRUITED, LEVEL} <= set(summary):
         return summary
     zero = summary[RECRUITED] == 0
     twice = summary[zero].duplicated(subset=[SLICE, LEVEL, "seed"])
-    return summary.drop(index=twice[twice].index)
+    summary = summary.drop(index=twice[twice].index)
+    if TUNING in summary and "mechanism_params" in summary:
+        summary = summary[~run_identity(summary).duplicated()]
+    return summary
+
+
+def run_identity(summary: pd.DataFrame) -> pd.Series:
+    """Per row, what makes it the run it is whatever its tuning is called: regime, mechanism level and
+    resolved parameters, count, choice, replicate and seed (equal identities are the same simulation)."""
+    columns = [c for c in (REGIME, LEVEL, "mechanism_params", RECRUITED, CHOICE, "replicate", "seed")
+               if c in summary]
+    return summary[columns].astype(str).agg("|".join, axis=1)
+
+
+def once_per_runs(summary: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, str]]:
+    """The rows of each slice whose runs are not an earlier slice's runs, and {dropped slice: kept slice}.
+
+    Two slices holding the same runs (negative feedback under ``tuning`` viable and calibrated: the
+    calibration's reference is the viable colony) are one comparison; it is shown once.
+    """
+    if summary.empty or SLICE not in summary:
+        return summary, {}
+    identity = run_identity(summary)
+    seen: dict[frozenset[str], str] = {}
+    same: dict[str, str] = {}
+    main = ("tuning=default", "tuning=viable")  # of two slices with the same runs, these keep them
+    for slice_ in sorted(summary[SLICE].unique(), key=lambda label: (not any(m in label for m in main), label)):
+        runs = frozenset(identity[summary[SLICE] == slice_])
+        if runs in seen:
+            same[slice_] = seen[runs]
+        else:
+            seen[runs] = slice_
+    return summary[~summary[SLICE].isin(list(same))], same
 
 
 def strata(summary: pd.DataFrame) -> list[str]:

@@ -29,7 +29,7 @@ from colony_abm.report.analyses.failure import regression_table
 from colony_abm.report.base import Context, Section
 from colony_abm.report.cascade import excess
 from colony_abm.report.controls import extra_foragers, per_replicate
-from colony_abm.report.data import MECHANISM, RECRUITED, SLICE, TUNING, ResultSet
+from colony_abm.report.data import MECHANISM, RECRUITED, SLICE, TUNING, ResultSet, once_per_runs
 from colony_abm.report.format import format_p, p_equals
 from colony_abm.report.verdicts import (
     DETECTABLE,
@@ -132,8 +132,22 @@ def missing(claim: str, why: str, rule: str = "") -> Claim:
                  f"not tested: {why}")
 
 
-def _label(text: str, slice_: str) -> str:
-    return text if slice_ == "all" else f"{text} [{slice_}]"
+def _label(text: str, slice_: str, twins: dict[str, list[str]] | None = None) -> str:
+    same = (twins or {}).get(slice_)
+    where = slice_ + (f"; the same runs as {', '.join(same)}" if same else "")
+    return text if slice_ == "all" else f"{text} [{where}]"
+
+
+def _once(runs: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, list[str]]]:
+    """The runs with each slice whose runs are another's left out, and {kept slice: the slices it stands for}.
+
+    A claim on the same runs is one claim: negative feedback's calibrated runs are its viable ones.
+    """
+    kept, same = once_per_runs(runs)
+    twins: dict[str, list[str]] = {}
+    for dropped, slice_ in same.items():
+        twins.setdefault(slice_, []).append(dropped)
+    return kept, twins
 
 
 def _default_tuning(s: pd.DataFrame) -> pd.DataFrame:
@@ -144,7 +158,8 @@ def survives_half(data: ResultSet, context: Context) -> list[Claim]:
     text, _ = RULES["survival"]
     threshold = context.option("claims", "survive", 0.8)
     s = _default_tuning(data.summary.assign(N=robots_total(data).to_numpy()))
-    negative = s[(s[MECHANISM] == NEGATIVE) & (s[RECRUITED] >= s["N"] / 2)]
+    s, twins = _once(s[s[MECHANISM] == NEGATIVE])
+    negative = s[s[RECRUITED] >= s["N"] / 2]
     if negative.empty:
         return [missing(text, "no negative-feedback runs that recruited half the robots",
                         "survival >= survive")]
@@ -157,7 +172,7 @@ def survives_half(data: ResultSet, context: Context) -> list[Claim]:
         smallest = detectable(lambda e, n=total: one_proportion_power(threshold, e, n, sides=2),
                               upper=1.0 - threshold)
         why = reason(result, (lo, hi), smallest, f"{total} runs")
-        out.append(Claim(_label(text, slice_), f"survival fraction at {int(runs[RECRUITED].iloc[0])} recruited "
+        out.append(Claim(_label(text, slice_, twins), f"survival fraction at {int(runs[RECRUITED].iloc[0])} recruited "
                          f"(Wilson), threshold {threshold}", k / total, (lo, hi), result,
                          f"{k} of {total} runs survived; {why}", f"lower >= {threshold}; upper < {threshold}",
                          smallest, why))
@@ -173,14 +188,18 @@ def cascades(data: ResultSet, context: Context) -> list[Claim]:
         return [missing(text, "needs positive- and negative-feedback runs that recruited robots",
                         f"lower > 0; {equivalence_rule(effect)}: upper < {effect}")]
     out = []
+    compared = {v: _once(s[s[MECHANISM].isin([v, NEGATIVE])]) for v in variants}
     for slice_, part in s.groupby(SLICE):
         for variant in variants:
-            out.append(_cascade_row(part, variant, slice_, effect, context))
+            runs, twins = compared[variant]
+            if slice_ in set(runs[SLICE]) or not part[MECHANISM].isin([variant, NEGATIVE]).any():
+                out.append(_cascade_row(part, variant, slice_, effect, context, twins))
     return out
 
 
-def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, context: Context) -> Claim:
-    claim = _label(f"{variant} cascades: more failures than negative feedback after removals", slice_)
+def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, context: Context,
+                 twins: dict[str, list[str]] | None = None) -> Claim:
+    claim = _label(f"{variant} cascades: more failures than negative feedback after removals", slice_, twins)
     rule = f"lower > 0; {equivalence_rule(effect)}: upper < {effect}"
     e = excess(part, variant, effect, context.level)
     if e is None:
@@ -199,7 +218,11 @@ def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, c
             lo, hi = wilson(k, n, context.level)
             shares.append(f"{who} {k}/{n}" + (f" [{lo:.2f}, {hi:.2f}]" if n else ""))
         evidence.append("failures attributed to coordination: " + ", ".join(shares))
-    if e.model is not None:
+    separated = e.model is not None and bool(e.model.table.get("separated", pd.Series(False)).any())
+    if separated:
+        evidence.append("Firth log-OR: from separation (one mechanism's runs all had the outcome or none did), "
+                        "no finite effect")
+    elif e.model is not None:
         t = e.model.table
         evidence.append("Firth log-OR at the mean count "
                         f"{t.loc['positive', 'coef']:+.2f} [{t.loc['positive', 'lower']:.2f}, "
@@ -222,16 +245,16 @@ def _cascade_row(part: pd.DataFrame, variant: str, slice_: str, effect: float, c
 def more_than_equilibrium(data: ResultSet, context: Context) -> list[Claim]:
     text, _ = RULES["hysteresis"]
     s = _default_tuning(data.summary)
-    runs = s[s[MECHANISM] == NEGATIVE]
+    runs, twins = _once(s[s[MECHANISM] == NEGATIVE])
     if runs.empty or not {"mean_n_active", "mean_n_star"} <= set(s):
         return [missing(text, "no negative-feedback runs with n_active and n*", "lower > 0; upper <= 0")]
     out = []
     for i, (slice_, part) in enumerate(runs.groupby(SLICE)):
         gap = (part["mean_n_active"] - part["mean_n_star"]).dropna().to_numpy()
         if gap.size < 2:
-            out.append(missing(_label(text, slice_), "fewer than 2 runs with n*", "lower > 0; upper <= 0"))
+            out.append(missing(_label(text, slice_, twins), "fewer than 2 runs with n*", "lower > 0; upper <= 0"))
             continue
-        out.append(_mean_claim(_label(text, slice_), "mean of time-mean n_active - n* (bootstrap)", gap,
+        out.append(_mean_claim(_label(text, slice_, twins), "mean of time-mean n_active - n* (bootstrap)", gap,
                                " robots", context.seed + 11 + i, positive=True,
                                extra=f"{np.mean(gap > 0):.0%} of {gap.size} runs above n*"))
     return out
@@ -256,18 +279,20 @@ def compensation(data: ResultSet, context: Context) -> list[Claim]:
     if not (s[RECRUITED] == 0).any():
         return [missing(text, "no no-removal controls (runs with count 0)", "lower > 0; upper <= 0")]
     units = per_replicate(extra_foragers(s, robots_total(data)))
+    once = {m: _once(s[s[MECHANISM] == m]) for m in (NEGATIVE, *POSITIVE)}
     out = []
     for i, ((slice_, mech), part) in enumerate(units.groupby([SLICE, MECHANISM])):
-        if mech != NEGATIVE and mech not in POSITIVE:
-            continue
+        if mech not in once or slice_ not in set(once[mech][0][SLICE]):
+            continue  # not a feedback mechanism, or the same runs as another slice's
+        twins = once[mech][1]
         claim = ("Negative feedback compensates: the remaining robots forage more than they would have"
                  if mech == NEGATIVE else f"{mech}: the remaining robots forage less than they would have")
         values = part["E"].dropna().to_numpy()
         if values.size < 2:
-            out.append(missing(_label(claim, slice_), "fewer than 2 replicates with a control",
+            out.append(missing(_label(claim, slice_, twins), "fewer than 2 replicates with a control",
                                "lower > 0; upper <= 0"))
             continue
-        out.append(_mean_claim(_label(claim, slice_), "extra foragers E = A - C (N - k)/N, mean per "
+        out.append(_mean_claim(_label(claim, slice_, twins), "extra foragers E = A - C (N - k)/N, mean per "
                                "replicate (bootstrap)", values, " robots", context.seed + 13 + i,
                                positive=mech == NEGATIVE,
                                extra=f"foragers lost outright A - C {part['lost'].mean():+.2f}",

@@ -18,12 +18,14 @@ from __future__ import annotations
 import itertools
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
+from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet
+from colony_abm.report.separation import separated_terms
 from colony_abm.stats.firth import firth_logistic
 from colony_abm.stats.proportions import fisher_exact, holm, wilson
 
@@ -86,27 +88,35 @@ class FailureProbability:
     def _plot(self, table: pd.DataFrame, data: ResultSet, context: Context) -> Figure:
         choices = sorted(table[CHOICE].unique())
         slices = sorted(table[SLICE].unique())
-        fig, axes = plt.subplots(len(slices), len(choices), figsize=(4.6 * len(choices), 3.8 * len(slices)),
-                                 squeeze=False, sharey=True)
+        fig = matplotlib.figure.Figure(figsize=(3.6 * len(choices) + 2.6, 2.6 * len(slices) + 0.6),
+                                       layout="constrained")
+        axes = fig.subplots(len(slices), len(choices), squeeze=False, sharex=True, sharey=True)
+        handles: dict[str, Artist] = {}
         for (row, slice_), (col, choice) in itertools.product(enumerate(slices), enumerate(choices)):
             ax = axes[row, col]
-            for mech in data.mechanisms:
+            for i, mech in enumerate(data.mechanisms):
                 part = table[(table[MECHANISM] == mech) & (table[CHOICE] == choice)
                              & (table[SLICE] == slice_)].sort_values(RECRUITED)
                 if part.empty:
                     continue
                 colour = context.palette.get(mech)
-                ax.errorbar(part[RECRUITED], part["p_fail"],
-                            yerr=np.maximum(0.0, [part["p_fail"] - part["lower"], part["upper"] - part["p_fail"]]),
-                            marker="o", ms=4, capsize=2, lw=1.3, color=colour, label=mech)
-            title = f"choice: {choice}" if slice_ == "all" else f"{slice_}\nchoice: {choice}"
-            ax.set(title=title, xlabel="robots recruited", ylim=(-0.03, 1.03))
+                dodge = 0.12 * (i - (len(data.mechanisms) - 1) / 2)  # intervals side by side, not on top
+                drawn = ax.errorbar(part[RECRUITED] + dodge, part["p_fail"],
+                                    yerr=np.maximum(0.0, [part["p_fail"] - part["lower"],
+                                                          part["upper"] - part["p_fail"]]),
+                                    marker="o", ms=4, capsize=2, lw=1.3, color=colour, label=mech)
+                handles.setdefault(mech, drawn)
+            label = "" if slice_ == "all" else slice_.replace("regime=", "").replace("tuning=", "") + ", "
+            ax.set_title(f"{label}{choice.replace('_', ' ')}", fontsize=8)
+            ax.set_ylim(-0.03, 1.03)
+            if row == len(slices) - 1:
+                ax.set_xlabel("robots recruited")
             if col == 0:
                 ax.set_ylabel("P(colony fails)")
-        axes[0, -1].legend(fontsize=7, loc="upper left")
-        fig.tight_layout()
+        fig.legend(list(handles.values()), list(handles), loc="outside right center", frameon=False, fontsize=8)
         return Figure("failure_probability", fig,
-                      f"Failure probability with {context.level:.0%} Wilson intervals.")
+                      f"Failure probability with {context.level:.0%} Wilson intervals, a panel per slice and choice "
+                      "(mechanisms drawn a little apart at each count).")
 
     def _regression(self, summary: pd.DataFrame):
         grouped = summary.assign(failed=~summary["survived"]).groupby([SLICE, MECHANISM, CHOICE, RECRUITED])["failed"]
@@ -149,21 +159,6 @@ class FailureProbability:
         out = pd.DataFrame(rows)
         out["p (Holm)"] = holm(out["p"].tolist())
         return out.round({"P(fail)": 3, "P(fail) reference": 3, "difference": 3})
-
-
-def separated_terms(design: pd.DataFrame, events: pd.Series, trials: pd.Series) -> set[str]:
-    """The 0/1 terms whose rows all fail or all survive: their estimate comes from separation
-    (maximum likelihood would put it at infinity; Firth's penalty alone makes it finite)."""
-    out = set()
-    for term in design.columns:
-        column = design[term]
-        if term == "intercept" or not column.isin([0.0, 1.0]).all():
-            continue
-        on = column.to_numpy() == 1.0
-        k, n = float(events[on].sum()), float(trials[on].sum())
-        if n and k in (0.0, n):
-            out.add(term)
-    return out
 
 
 def regression_table(fit) -> pd.DataFrame:
