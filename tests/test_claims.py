@@ -178,12 +178,12 @@ def test_a_cascade_rows_log_odds_from_separation_is_flagged_not_printed_as_an_ef
     assert terms.loc["positive", "coef"].startswith("separation") and terms.loc["positive", "95% interval"] == "-"
 
 
-def test_slices_holding_the_same_runs_make_one_claim():
-    """Negative feedback's calibrated runs are its viable ones (the calibration's reference): one row."""
+def two_tunings():
+    """Negative feedback's calibrated runs are its viable ones (the calibration's reference); positive
+    feedback's two tunings differ."""
     import pandas as pd
 
     from colony_abm.report import ResultSet
-    from colony_abm.report.data import distinct_runs
 
     one = result_set(runs=20, p_fail={"negative_feedback": lambda k, c: 0.0, "positive_feedback": lambda k, c: 0.2})
     s = one.summary.drop(columns=["slice", "mechanism_level"])
@@ -191,6 +191,14 @@ def test_slices_holding_the_same_runs_make_one_claim():
     calibrated = s.assign(tuning="calibrated")
     calibrated.loc[calibrated["mechanism"] == "positive_feedback", "mechanism_params"] = "kappa=0.3"
     data = ResultSet(pd.concat([s.assign(tuning="viable"), calibrated], ignore_index=True), manifest=one.manifest)
+    return one, data
+
+
+def test_slices_holding_the_same_runs_make_one_claim_and_one_row():
+    from colony_abm.report.analyses.failure import FailureProbability
+    from colony_abm.report.data import distinct_runs
+
+    one, data = two_tunings()
     table = evaluate(data, Context(seed=0))
     survives = table[table["claim"].str.startswith("Negative feedback survives")]
     assert list(survives["claim"]) == ["Negative feedback survives the loss of half the robots "
@@ -198,3 +206,7 @@ def test_slices_holding_the_same_runs_make_one_claim():
     assert table["claim"].str.contains("cascades").sum() == 2  # positive feedback differs between tunings
     once = distinct_runs(data.summary)
     assert (once["mechanism"] == "negative_feedback").sum() == len(distinct_runs(one.summary)) // 2
+    caption, cells = FailureProbability().run(data, Context()).tables[0]
+    shown = cells[cells["mechanism"] == "negative_feedback"]
+    assert set(shown["slice"]) == {"tuning=viable"} and len(shown) == 2  # one row per choice
+    assert "negative_feedback in tuning=calibrated (the runs of tuning=viable)" in caption

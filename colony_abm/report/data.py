@@ -140,6 +140,26 @@ def once_per_runs(summary: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, str]]:
     return summary[~summary[SLICE].isin(list(same))], same
 
 
+def repeated_cells(summary: pd.DataFrame) -> dict[tuple[str, str], str]:
+    """{(slice, mechanism): the slice whose runs they are} for a mechanism's slice holding another slice's
+    runs: a table shows them once (each slice's comparisons still use them as that slice's reference)."""
+    out: dict[tuple[str, str], str] = {}
+    for mechanism, part in summary.groupby(MECHANISM, sort=False):
+        out.update({(slice_, str(mechanism)): kept for slice_, kept in once_per_runs(part)[1].items()})
+    return out
+
+
+def shown_once(table: pd.DataFrame, summary: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """``table``'s rows (columns slice and mechanism) without the cells of :func:`repeated_cells`, and a
+    note for its caption naming them ("" when none)."""
+    repeated = repeated_cells(summary)
+    if not repeated or SLICE not in table or MECHANISM not in table:
+        return table, ""
+    drop = [(sl, m) in repeated for sl, m in zip(table[SLICE], table[MECHANISM], strict=True)]
+    note = "; ".join(f"{m} in {sl} (the runs of {kept})" for (sl, m), kept in repeated.items())
+    return table[~pd.Series(drop, index=table.index)], f" Shown once, not repeated: {note}."
+
+
 def strata(summary: pd.DataFrame) -> list[str]:
     """The optional stratifying factors (``regime``, ``tuning``) the summary has."""
     return [c for c in STRATA if c in summary]

@@ -19,7 +19,7 @@ import pandas as pd
 from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, distinct_runs
+from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, distinct_runs, shown_once
 
 
 def aligned(ts: pd.DataFrame, summary: pd.DataFrame, column: str = "system_energy") -> pd.DataFrame:
@@ -94,7 +94,8 @@ class EnergyOverTime:
                 for t in recruit:
                     ax.axvline(t, color="#2e86c1", lw=1.0, ls="--")
                 ax.axhline(0, color="black", lw=0.8)
-                ax.set_title(f"{slice_.replace('regime=', '').split(',')[0]}, {count} removed", fontsize=9)
+                label = "" if slice_ == "all" else slice_.replace("regime=", "").replace("tuning=", "") + ", "
+                ax.set_title(f"{label}{count} removed", fontsize=9)
                 if i == len(slices) - 1:
                     ax.set_xlabel("time (s)")
                 if j == 0:
@@ -106,7 +107,9 @@ class EnergyOverTime:
                 "point of its own. Bands hold the central 95% of runs, failed ones included. One panel per "
                 "slice and number removed (never pooled over the count)"
                 + (f"; removals shown: {shown} (the table has every choice)." if shown else "."))
-        return Section(self.title, text, [("Time-mean system energy", pd.DataFrame(rows))],
+        means = pd.DataFrame(rows)
+        means, repeated = shown_once(means, s) if SLICE in means else (means, "")
+        return Section(self.title, text, [("Time-mean system energy." + repeated, means)],
                        [Figure("energy_over_time", fig, "System energy per mechanism, a panel per slice (rows) and "
                                "number removed (columns); failed runs count as 0 after failure; dashed: removal.")],
                        results={"curves": curves})

@@ -24,7 +24,7 @@ import pandas as pd
 from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet
+from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, shown_once
 from colony_abm.report.separation import separated_terms
 from colony_abm.stats.firth import firth_logistic
 from colony_abm.stats.proportions import fisher_exact, holm, wilson
@@ -57,8 +57,9 @@ class FailureProbability:
         table = failure_table(data.summary, context.level)
         section = Section(self.title, results={"table": table})
         section.figures.append(self._plot(table, data, context))
-        section.tables.append(("Failure probability [Wilson 95%] per design point; columns: robots recruited",
-                               pivot(table)))
+        once, repeated = shown_once(table, data.summary)
+        section.tables.append(("Failure probability [Wilson 95%] per design point; columns: robots recruited."
+                               + repeated, pivot(once)))
         text = ["Each point is the fraction of colonies that failed, with its Wilson score interval."]
         fit = self._regression(data.summary)
         if fit is not None:

@@ -21,7 +21,7 @@ import seaborn as sns
 from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, distinct_runs
+from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, distinct_runs, shown_once
 from colony_abm.report.format import p_equals
 from colony_abm.stats.proportions import holm
 from colony_abm.stats.survival import kaplan_meier, log_rank
@@ -66,7 +66,9 @@ class Survival:
             if data.varies(RECRUITED):
                 section.figures.append(self._by_recruited(data, in_slice, slice_, t, failed, context))
         section.figures.insert(0, by_mechanism(data, context))
-        section.tables.append(("Survival at the end of the runs", pd.DataFrame(rows)))
+        ends = pd.DataFrame(rows)
+        ends, repeated = shown_once(ends, s) if SLICE in ends else (ends, "")
+        section.tables.append(("Survival at the end of the runs." + repeated, ends))
         failures = int(failed.sum())
         section.text = (f"{failures} of {len(s)} colonies failed. A run that survived to its horizon is "
                         "censored there. Pairwise log-rank p-values are adjusted for multiple comparisons "
