@@ -10,7 +10,7 @@ from colony_abm.report import build_report
 from colony_abm.report.analyses.claims import evaluate
 from colony_abm.report.base import Context
 
-VERDICTS = {"supported", "not supported", "inconclusive"}
+VERDICTS = {"supported", "not supported", "inconclusive", "not tested"}
 
 
 def test_the_report_opens_offline_with_every_figure_and_the_claims_table(tmp_path):
@@ -26,7 +26,7 @@ def test_the_report_opens_offline_with_every_figure_and_the_claims_table(tmp_pat
         assert all(complete and width > 100 for complete, width in images)
         headers = p.eval_on_selector_all("h2", "els => els.map(e => e.textContent)")
         assert "The paper's claims, tested" in headers
-        verdicts = p.eval_on_selector_all("td.supported, td.not-supported, td.inconclusive",
+        verdicts = p.eval_on_selector_all("td.supported, td.not-supported, td.inconclusive, td.not-tested",
                                           "els => els.map(e => e.textContent)")
         # each claim's verdict twice: in the claims table and in the notes that give its rule
         assert sorted(verdicts) == sorted(claims["verdict"].tolist() * 2)
