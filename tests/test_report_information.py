@@ -56,6 +56,12 @@ def test_the_section_quotes_the_rule_the_answer_and_the_intervals():
     assert "delayed_300, 6 removed: difference +0.400 [" in section.text
     assert "negative_feedback under delayed_300" in section.text  # the controls fail too: the information's doing
     assert not InformationTolerance().applies(ResultSet(s.assign(regime="broadcast"), manifest={}))
+    (figure,) = section.figures
+    assert len(figure.figure.legends) == 1 and all(ax.get_legend() is None for ax in figure.figure.axes)
+    diffs = section.results["differences"]
+    assert (diffs["verdict"] != "undecided").any()
+    assert diffs.loc[diffs["verdict"] != "undecided", "detectable (80% power)"].isna().all(), \
+        "power only beside an undecided verdict"
 
 
 def test_the_answer_reads_plainly_when_no_setting_holds_or_cascades():

@@ -141,6 +141,8 @@ def test_the_section_states_its_rules_power_answer_and_draws_its_figure():
         "0.60 [0.50, 0.69]")
     assert [f.name for f in section.figures] == ["tasks_failure_robots"]
     assert len(section.figures[0].figure.axes) == 3  # P(some task fails), then one panel per task
+    fig = section.figures[0].figure  # legends outside the data: the mechanisms' and the removals'
+    assert len(fig.legends) == 2 and all(ax.get_legend() is None for ax in fig.axes)
 
 
 def test_a_one_task_store_gets_one_line_saying_the_section_needs_a_multi_task_summary():

@@ -33,7 +33,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 
@@ -83,9 +83,10 @@ def paired_differences(summary: pd.DataFrame, level: float = 0.95, margin: float
         d, lo, hi, mdd = paired_failures(pairs["a"].to_numpy(bool), pairs["b"].to_numpy(bool), level)
         verdict = ("holds" if hi < margin else "cascades" if lo > margin else "worse" if lo > 0
                    else "undecided")
+        verdict = verdict if k > 0 else ("fails without removal" if lo > 0 else "-")
         rows.append({MECHANISM: mech, REGIME: regime, RECRUITED: k, "pairs": len(pairs), "difference": d,
-                     "lower": lo, "upper": hi, "detectable (80% power)": mdd,
-                     "verdict": verdict if k > 0 else ("fails without removal" if lo > 0 else "-")})
+                     "lower": lo, "upper": hi, "verdict": verdict,  # power only beside an undecided verdict
+                     "detectable (80% power)": mdd if verdict == "undecided" else np.nan})
     return pd.DataFrame(rows)
 
 
@@ -150,9 +151,10 @@ class InformationTolerance:
             "late n delays the replacement drafts by the latency only, and a local count errs low (robots in "
             "the nest hear robots in the nest), which drafts more. **Refuted** by any such regime whose "
             f"interval lies above {margin:.2f} (*cascades*); an interval above 0 only is *worse*.",
-            f"**Power.** {int(mine['pairs'].min()) if len(mine) else 0} pairs a cell; the smallest excess "
-            f"failure detectable with 80% power ranges over {_range(mine['detectable (80% power)'])} "
-            "(McNemar, from each cell's discordance); an *undecided* verdict is a lack of power, not a hold.",
+            f"**Power.** {int(mine['pairs'].min()) if len(mine) else 0} pairs a cell; where a verdict is "
+            "*undecided* (a lack of power, not a hold), the smallest excess failure detectable with 80% power "
+            f"ranges over {_range(mine['detectable (80% power)'])} (McNemar, from each cell's discordance); a "
+            "decided cell shows none.",
         ]
         lat, rad = found["latency"], found["radius"]
         lines.append(f"**Answer.** Negative feedback: {_answer(('latency', 'latencies', 'up to'), 's', lat)}; "
@@ -177,7 +179,8 @@ class InformationTolerance:
     def _plot(self, cells: pd.DataFrame, where: pd.DataFrame, data: ResultSet, context: Context) -> Figure:
         order = where[REGIME].tolist()
         removals = sorted(cells[RECRUITED].unique())
-        fig, axes = plt.subplots(1, len(removals), figsize=(4.8 * len(removals), 3.9), squeeze=False, sharey=True)
+        fig = matplotlib.figure.Figure(figsize=(3.8 * len(removals) + 2.4, 3.9), layout="constrained")
+        axes = fig.subplots(1, len(removals), squeeze=False, sharey=True)
         x = np.arange(len(order))
         for ax, k in zip(axes[0], removals, strict=True):
             for offset, mech in zip(np.linspace(-0.2, 0.2, max(1, len(data.mechanisms))), data.mechanisms,
@@ -189,8 +192,8 @@ class InformationTolerance:
             ax.set_xticks(x, order, rotation=35, ha="right", fontsize=8)
             ax.set(title=f"{k} robots removed", ylim=(-0.03, 1.03))
         axes[0, 0].set_ylabel("P(colony fails)")
-        axes[0, -1].legend(fontsize=7)
-        fig.tight_layout()
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside right center", frameon=False, fontsize=8)
         return Figure("information_failure", fig, f"P(fail) per information regime with {context.level:.0%} "
                       "Wilson intervals.")
 

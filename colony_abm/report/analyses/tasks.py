@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 import seaborn as sns
@@ -136,7 +136,8 @@ def paired_differences(summary: pd.DataFrame, level: float = 0.95, margin: float
         d, lo, hi, mdd = paired_failures(pairs["a"].to_numpy(bool), pairs["b"].to_numpy(bool), level)
         label = verdict(lo, hi, margin) if k > 0 else ("fails without removal" if lo > 0 else "-")
         rows.append({MECHANISM: mech, RECRUITED: int(k), "pairs": len(pairs), "difference": d, "lower": lo,
-                     "upper": hi, "detectable (80% power)": mdd, "verdict": label})
+                     "upper": hi, "detectable (80% power)": mdd if label == "undecided" else np.nan,
+                     "verdict": label})  # power only beside an undecided verdict
     return pd.DataFrame(rows)
 
 
@@ -273,9 +274,9 @@ def _power(cells: pd.DataFrame, diffs: pd.DataFrame) -> str:
     detect = mine["detectable (80% power)"].dropna() if len(mine) else pd.Series(dtype=float)
     span = "n/a" if detect.empty else f"{detect.min():.2f} to {detect.max():.2f}"
     return (f"**Power.** At least {runs} runs a cell: a failure probability is known within +-{half:.3f} at "
-            f"worst (p = 0.5); the smallest excess over negative feedback detectable with 80% power, paired "
-            f"(McNemar, from each cell's discordance), ranges over {span}. An *undecided* verdict is a lack of "
-            "power at that margin, not a hold.")
+            f"worst (p = 0.5). Where a verdict is *undecided* (a lack of power at that margin, not a hold), the "
+            f"smallest excess over negative feedback detectable with 80% power, paired (McNemar, from each "
+            f"cell's discordance), ranges over {span}; a decided cell shows none.")
 
 
 def _answer(verdicts: pd.DataFrame, removals: list[int]) -> str:
@@ -356,7 +357,8 @@ def _plot(cells: pd.DataFrame, counts: pd.DataFrame, tasks: list[str], order: li
     """Left: P(some task fails) per removal, one series per mechanism; then per task robots against n*."""
     removals = sorted(cells[RECRUITED].unique())
     colours = dict(zip(removals, sns.color_palette("rocket_r", len(removals) + 1)[1:], strict=True))
-    fig, axes = plt.subplots(1, 1 + len(tasks), figsize=(4.6 * (1 + len(tasks)), 4.0), squeeze=False)
+    fig = matplotlib.figure.Figure(figsize=(4.2 * (1 + len(tasks)) + 2.4, 4.0), layout="constrained")
+    axes = fig.subplots(1, 1 + len(tasks), squeeze=False)
     ax = axes[0, 0]
     for offset, mech in zip(np.linspace(-0.15, 0.15, max(1, len(order))), order, strict=True):
         part = cells[cells[MECHANISM] == mech].sort_values(RECRUITED)
@@ -365,13 +367,17 @@ def _plot(cells: pd.DataFrame, counts: pd.DataFrame, tasks: list[str], order: li
         ax.errorbar(x, part["p_any"], yerr=err, fmt="o-", ms=4, capsize=2, color=context.palette.get(mech),
                     label=mech.removeprefix("tasks_"))
     ax.set_xticks(range(len(removals)), [str(k) for k in removals])
-    ax.set(xlabel="robots removed", ylabel="P(some task fails)", ylim=(-0.03, 1.03), title="Some task fails")
-    ax.legend(fontsize=7)
+    ax.set(xlabel="robots removed", ylabel="P(some task fails)", ylim=(-0.03, 1.03))
+    ax.set_title("some task fails", fontsize=10)
+    mechanisms = axes[0, 0].get_legend_handles_labels()
     for ax, task in zip(axes[0, 1:], tasks, strict=True):
         _robots_panel(ax, counts[counts["task"] == task], order, removals, colours)
-        ax.set(title=f"Robots on {task}: o time-mean, x the mechanism's n*")
-    axes[0, -1].legend(fontsize=7, title="removed", title_fontsize=7)
-    fig.tight_layout()
+        ax.set_title(f"robots on {task} (o mean, x n*)", fontsize=10)
+    removed = axes[0, -1].get_legend_handles_labels()
+    # outside the data, one legend per encoding: colour of a mechanism (left), of a removal (right panels)
+    fig.legend(*mechanisms, loc="outside right upper", frameon=False, fontsize=7, title="mechanism",
+               title_fontsize=7)
+    fig.legend(*removed, loc="outside right lower", frameon=False, fontsize=7, title="removed", title_fontsize=7)
     return Figure("tasks_failure_robots", fig, f"Left: P(some task fails) with {context.level:.0%} Wilson "
                   "intervals per mechanism and removal. Right, per task: each mechanism's time-mean robots on "
                   f"the task (o) and its own equilibrium n* (x), {context.level:.0%} bootstrap intervals.")
