@@ -88,6 +88,8 @@ def test_effort_gives_a_table_and_survival_against_effort(data):
     assert set(table["mechanism"]) == set(MECHS)
     assert (table["forage_robot_seconds"] > 0).all() and (table["effort_per_energy"] > 0).all()
     assert section.figures[0].name == "effort_survival"
+    fig = section.figures[0].figure  # legends outside the data: colour is the mechanism, marker the count
+    assert len(fig.legends) == 2 and all(ax.get_legend() is None for ax in fig.axes)
 
 
 def test_without_a_regime_column_runs_split_by_their_mechanism_parameters(data):

@@ -3,19 +3,23 @@
 Per run, ``forage_robot_seconds`` (robots in Forage or Return, integrated over
 the run) and ``effort_per_energy`` (robot energy spent / energy delivered).
 A mechanism that survives by keeping many robots busy pays for it here.
+Never pooled over tunings: a tuning is a different colony. The figure has a
+panel per (tuning, regime), a colour per mechanism and a marker per number
+removed, its legends outside the axes (object-oriented Matplotlib).
 """
 
 from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
+from matplotlib.lines import Line2D
 
 from colony_abm.report.analyses.regime import REGIME, with_regime
 from colony_abm.report.base import Context, Figure, Section
-from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
+from colony_abm.report.data import MECHANISM, RECRUITED, TUNING, ResultSet, distinct_runs
 from colony_abm.stats.proportions import wilson
 
 AFTER = "recruitment0_after_forage_robot_seconds"
@@ -45,8 +49,8 @@ class Effort:
         return "forage_robot_seconds" in data.summary
 
     def run(self, data: ResultSet, context: Context) -> Section:
-        summary, source = with_regime(data.summary, context.option(self.name, "parameter", None))
-        groups = [REGIME] if source else []
+        summary, source = with_regime(distinct_runs(data.summary), context.option(self.name, "parameter", None))
+        groups = ([REGIME] if source else []) + ([TUNING] if TUNING in summary else [])
         pooled = effort_table(summary, [MECHANISM, *groups], context.level)
         cells = effort_table(summary, [MECHANISM, *groups, RECRUITED], context.level)
         section = Section(self.title, results={"pooled": pooled, "cells": cells})
@@ -56,27 +60,47 @@ class Effort:
             "in `paper`, idle robots pushed aside included) per unit of energy delivered (NaN for a run "
             "that delivered nothing, left out of the means). A failed run's effort stops at its failure."
             + (f" Split by regime (`{source}`)." if source else ""))
-        section.tables.append(("Effort and survival per mechanism" + (" and regime" if source else ""),
-                               pooled.round(3)))
-        section.figures.append(self._plot(cells, data, context, bool(source)))
+        section.tables.append(("Effort and survival per mechanism" + (" and regime" if source else "")
+                               + (" and tuning" if TUNING in summary else "") + ", each run once", pooled.round(3)))
+        section.figures.append(self._plot(cells, data, context))
         return section
 
-    def _plot(self, cells: pd.DataFrame, data: ResultSet, context: Context, by_regime: bool) -> Figure:
-        fig, ax = plt.subplots(figsize=(7.8, 4.4), layout="constrained")
-        markers = "osD^vP*X"
-        for mech in data.mechanisms:
-            part = cells[cells[MECHANISM] == mech]
-            regimes = sorted(part[REGIME].unique(), key=str) if by_regime else [None]
-            for i, regime in enumerate(regimes):
-                rows = part if regime is None else part[part[REGIME] == regime]
-                rows = rows.sort_values("forage_robot_seconds")
-                err = np.maximum(0.0, [rows["survival"] - rows["survival lower"],
-                                       rows["survival upper"] - rows["survival"]])
-                ax.errorbar(rows["forage_robot_seconds"], rows["survival"], yerr=err, marker=markers[i % 8],
-                            ms=4, lw=0, elinewidth=0.8, capsize=2, color=context.palette.get(mech),
-                            label=mech if regime is None else f"{mech}, {regime}")
-        ax.set(xlabel="mean foraging robot-seconds per run", ylabel="survival fraction", ylim=(-0.03, 1.03))
-        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    def _plot(self, cells: pd.DataFrame, data: ResultSet, context: Context) -> Figure:
+        rows = sorted(cells[TUNING].unique(), key=str) if TUNING in cells else [None]
+        cols = sorted(cells[REGIME].unique(), key=str) if REGIME in cells else [None]
+        counts = sorted(int(k) for k in cells[RECRUITED].unique())
+        markers = dict(zip(counts, "osD^vP*X" * (len(counts) // 8 + 1), strict=False))
+        fig = matplotlib.figure.Figure(figsize=(3.4 * len(cols) + 2.6, 2.8 * len(rows) + 0.6), layout="constrained")
+        axes = fig.subplots(len(rows), len(cols), sharex=True, sharey=True, squeeze=False)
+        for (i, tuning), (j, regime) in ((r, c) for r in enumerate(rows) for c in enumerate(cols)):
+            ax = axes[i][j]
+            mask = pd.Series(True, index=cells.index)
+            if tuning is not None:
+                mask &= cells[TUNING] == tuning
+            if regime is not None:
+                mask &= cells[REGIME] == regime
+            panel = cells[mask]
+            for mech in data.mechanisms:
+                for k, point in panel[panel[MECHANISM] == mech].groupby(RECRUITED):
+                    err = np.maximum(0.0, [point["survival"] - point["survival lower"],
+                                           point["survival upper"] - point["survival"]])
+                    ax.errorbar(point["forage_robot_seconds"], point["survival"], yerr=err,
+                                marker=markers[int(k)], ms=4, lw=0, elinewidth=0.8, capsize=2,
+                                color=context.palette.get(mech))
+            where = ", ".join(str(v) for v in (regime, tuning) if v is not None)
+            if where:
+                ax.set_title(where, fontsize=9)
+            ax.set_ylim(-0.03, 1.03)
+            if i == len(rows) - 1:
+                ax.set_xlabel("mean foraging robot-seconds per run")
+            if j == 0:
+                ax.set_ylabel("survival fraction")
+        colour = [Line2D([], [], color=context.palette.get(m), marker="o", lw=0) for m in data.mechanisms]
+        marker = [Line2D([], [], color="0.3", marker=markers[k], lw=0) for k in counts]
+        fig.legend(colour, list(data.mechanisms), loc="outside right upper", frameon=False, fontsize=7,
+                   title="mechanism", title_fontsize=7)
+        fig.legend(marker, [str(k) for k in counts], loc="outside right lower", frameon=False, fontsize=7,
+                   title="removed", title_fontsize=7)
         return Figure("effort_survival", fig,
-                      "Survival fraction (Wilson 95%) against mean foraging robot-seconds, one point per "
-                      "mechanism, regime and number of robots recruited.")
+                      "Survival fraction (Wilson 95%) against mean foraging robot-seconds, a panel per regime "
+                      "(and tuning), one point per mechanism (colour) and number of robots removed (marker).")
