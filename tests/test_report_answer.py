@@ -211,3 +211,11 @@ def test_the_answers_claims_show_power_only_when_undecided_and_name_the_equivale
     claims = Answer().run(few, Context())[1].tables[0][1]
     undecided = claims[claims["verdict"] == "inconclusive"]
     assert len(undecided) and undecided["evidence"].str.contains("detectable with 80 % power").all()
+
+
+def test_without_a_viable_reference_the_comparison_with_it_is_not_tested_and_says_why():
+    data = constructed()
+    data.manifest["viability"]["unreachable"]["negative_feedback"] = _record(10, False)
+    claims = Answer().run(data, Context())[1].tables[0][1].set_index(["mechanism", "claim"])
+    row = claims.loc[("positive_feedback", "survives less than negative feedback")]
+    assert row["verdict"] == "not tested" and row["evidence"] == "no reference: negative feedback is not viable here"

@@ -220,6 +220,9 @@ def claim_table(viability: pd.DataFrame, cells: pd.DataFrame, diffs: pd.DataFram
             part = diffs[(diffs["regime"] == v.regime) & (diffs["comparison"] == comparison)
                          & (diffs["mechanism"] == v.mechanism)] if len(diffs) else diffs
             verdict, evidence = _verdict(part, margin)
+            reference = viability[(viability["regime"] == v.regime) & (viability["mechanism"] == tol.REFERENCE)]
+            if label.startswith("survives") and part.empty and not reference["viable"].any():
+                evidence = "no reference: negative feedback is not viable here"
             rows.append({"regime": v.regime, "mechanism": v.mechanism, "claim": label, "verdict": verdict,
                          "evidence": evidence})
     return pd.DataFrame(rows, columns=["regime", "mechanism", "claim", "verdict", "evidence"])
