@@ -198,3 +198,24 @@ def test_a_regime_sharing_another_regimes_confirmation_runs_says_so():
                               "gamma": {"negative_feedback": dict(record),
                                         "positive_feedback": {**record, "effort": 1.0}}}}
     assert same_runs(manifest) == {("gamma", "negative_feedback"): "unreachable"}
+
+
+def test_the_answers_claims_show_power_only_when_undecided_and_name_the_equivalence_rule():
+    claims = Answer().run(constructed(), Context())[1].tables[0][1]
+    decided = claims[claims["verdict"].isin(["supported", "not supported"])]
+    assert len(decided) and not decided["evidence"].str.contains("power").any()
+    equivalent = claims[(claims["verdict"] == "not supported") & claims["claim"].str.startswith("cascade")]
+    assert equivalent["evidence"].str.startswith("equivalence rule (margin 0.1)").all() and len(equivalent)
+    few = constructed()
+    few.summary = few.summary[few.summary["replicate"] < 5]  # 5 runs a cell: 5/5 alive decides nothing
+    claims = Answer().run(few, Context())[1].tables[0][1]
+    undecided = claims[claims["verdict"] == "inconclusive"]
+    assert len(undecided) and undecided["evidence"].str.contains("detectable with 80 % power").all()
+
+
+def test_without_a_viable_reference_the_comparison_with_it_is_not_tested_and_says_why():
+    data = constructed()
+    data.manifest["viability"]["unreachable"]["negative_feedback"] = _record(10, False)
+    claims = Answer().run(data, Context())[1].tables[0][1].set_index(["mechanism", "claim"])
+    row = claims.loc[("positive_feedback", "survives less than negative feedback")]
+    assert row["verdict"] == "not tested" and row["evidence"] == "no reference: negative feedback is not viable here"
