@@ -173,39 +173,18 @@ def test_command_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv: list
     assert not (tmp_path / "x").exists()
 
 
-def _tolerance_table() -> pd.DataFrame:
-    """A constructed tolerance.csv: two regimes, two mechanisms, counts 0..3 (low falls with the count)."""
-    rows = []
-    lows = {("paper", "negative_feedback"): [0.95, 0.9, 0.85, 0.5],
-            ("paper", "positive_feedback"): [0.9, 0.6, 0.3, 0.1],
-            ("kappa=0", "negative_feedback"): [0.5, 0.4, 0.2, 0.0],
-            ("kappa=0", "positive_feedback"): [0.9, 0.9, 0.9, 0.9]}
-    for (regime, mechanism), low in lows.items():
-        for count, lo in enumerate(low):
-            rows.append({"regime": regime, "mechanism": mechanism, "choice": "random", "count": count,
-                         "survived": 30, "runs": 40, "low": lo, "high": min(1.0, lo + 0.1),
-                         "pre_removal_failures": 0})
-    return pd.DataFrame(rows)
-
-
-def test_measured_tolerance_is_the_largest_count_with_a_lower_bound_of_0_8() -> None:
-    from colony_abm.theory.meanfield_plots import measured_tolerance
-
-    got = measured_tolerance(_tolerance_table()).set_index(["regime", "mechanism"])["measured"].to_dict()
-    assert got == {("paper", "negative_feedback"): 2, ("paper", "positive_feedback"): 0,
-                   ("kappa=0", "negative_feedback"): -1, ("kappa=0", "positive_feedback"): 3}
-
-
-def test_tolerance_comparison_draws_one_point_per_cell() -> None:
+def test_tolerance_comparison_draws_one_point_per_cell_with_its_grid_bracket() -> None:
     from matplotlib.figure import Figure
 
     from colony_abm.theory.meanfield_plots import draw_tolerance_comparison
 
-    predicted = pd.DataFrame({"regime": ["paper", "paper", "kappa=0"], "mechanism": ["negative_feedback",
-                              "positive_feedback", "negative_feedback"], "predicted": [3, 0, 1]})
+    joined = pd.DataFrame({"regime": ["paper", "paper", "kappa=0"],
+                           "mechanism": ["negative_feedback", "positive_feedback", "negative_feedback"],
+                           "measured": [3, 0, -1], "predicted": [3, 1, 2], "next": [6, 3, 0]})
     ax = Figure().subplots()
-    joined = draw_tolerance_comparison(ax, _tolerance_table(), predicted)
-    assert len(joined) == 3  # the cell without a prediction is left out
-    assert sorted(joined["measured"] - joined["predicted"]) == [-2, -1, 0]
-    points = sum(len(line.get_xdata()) for line in ax.get_lines()[1:])
-    assert points == 3
+    draw_tolerance_comparison(ax, joined, top=12)
+    bars = [c for c in ax.containers]
+    assert sum(len(c.lines[0].get_xdata()) for c in bars) == 3  # one point per cell
+    assert ax.get_legend() is None  # the legend is the figure's, outside the data
+    assert sorted(label.get_text() for label in ax.texts) == ["negative_feedback", "negative_feedback",
+                                                              "positive_feedback"]

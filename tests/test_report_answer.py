@@ -115,6 +115,10 @@ def test_compare_with_a_regime_and_mechanisms_of_ones_own_writes_both_csv_files(
     assert set(viability["mechanism"]) == {"negative_feedback", "positive_feedback"}
     assert set(viability["regime"]) == {"x"}
     assert list(pd.read_csv(out / "report" / "tolerance.csv").columns) == tol.TOLERANCE_COLUMNS
+    text = (out / "report" / "report.md").read_text()
+    appendix = text[text.index("## The mean field against the agents"):]  # its panel, after the answer
+    assert (out / "report" / "meanfield_tolerance.png").is_file()
+    assert "| x | negative_feedback |" in appendix.split("\n## ")[0]
 
 
 def test_the_attribution_counts_each_run_once():

@@ -66,45 +66,26 @@ def _edges(centres: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * centres[0] - mid[0]], mid, [2 * centres[-1] - mid[-1]]])
 
 
-MEASURED_BOUND = 0.8   # a count is tolerated when its survival's lower bound is at least this
+def draw_tolerance_comparison(ax: Axes, joined: pd.DataFrame, top: int) -> None:
+    """Predicted (mean field) against measured tolerance, a marker per regime, a point per mechanism.
 
-
-def measured_tolerance(frame: pd.DataFrame, bound: float = MEASURED_BOUND) -> pd.DataFrame:
-    """Per (regime, mechanism, choice) of a tolerance table, the largest count whose ``low`` >= ``bound``.
-
-    ``frame`` has the comparison's tolerance.csv columns (regime, mechanism,
-    choice, count, survived, runs, low, high, ...); -1 where no count is.
+    ``joined`` has columns regime, mechanism, measured, predicted (robots removed; -1: not even 0) and,
+    optionally, ``next`` (the measured grid's next count: the measured tolerance is then "at least
+    measured, below next", drawn as a horizontal bar). The diagonal and the band of one robot either
+    side are drawn; the legend is the caller's (``fig.legend``), outside the data.
     """
-    keys = ["regime", "mechanism", "choice"]
-    tolerated = frame[frame["low"] >= bound].groupby(keys)["count"].max()
-    cells = frame[keys].drop_duplicates().set_index(keys)
-    out = cells.join(tolerated.rename("measured")).fillna({"measured": -1})
-    return out.reset_index().astype({"measured": int})
-
-
-def draw_tolerance_comparison(ax: Axes, frame: pd.DataFrame, predicted: pd.DataFrame,
-                              bound: float = MEASURED_BOUND) -> pd.DataFrame:
-    """Predicted (mean field) against measured tolerance, one point per mechanism and regime.
-
-    ``predicted`` has columns regime, mechanism, predicted (counts); the
-    measured side is :func:`measured_tolerance` of ``frame``. The diagonal
-    and the band of one robot either side are drawn; returns the joined table.
-    """
-    joined = measured_tolerance(frame, bound).merge(predicted, on=["regime", "mechanism"], how="inner")
-    top = max(1, int(max(joined["measured"].max(), joined["predicted"].max()))) if len(joined) else 1
-    line = np.array([-1, top + 1])
+    line = np.array([-1.5, top + 1.5])
     ax.fill_between(line, line - 1, line + 1, color="#dddddd", label="within one robot")
     ax.plot(line, line, color="#777777", lw=0.8)
     markers = "osD^v<>ph*"
     for k, (regime, rows) in enumerate(joined.groupby("regime", sort=True)):
-        ax.plot(rows["measured"], rows["predicted"], markers[k % len(markers)], ls="none", label=str(regime))
-        for _, r in rows.iterrows():
-            ax.annotate(str(r["mechanism"]), (r["measured"], r["predicted"]), fontsize=6,
-                        xytext=(3, 3), textcoords="offset points")
+        upper = (rows["next"] - 1 - rows["measured"]).clip(lower=0) if "next" in rows else 0 * rows["measured"]
+        ax.errorbar(rows["measured"], rows["predicted"], xerr=[0 * upper, upper], fmt=markers[k % len(markers)],
+                    ms=5, capsize=2, elinewidth=0.8, label=str(regime))
+        for r in rows.itertuples(index=False):
+            ax.annotate(str(r.mechanism), (r.measured, r.predicted), fontsize=6, xytext=(3, 3),
+                        textcoords="offset points")
     ax.set_xlim(-1.5, top + 1.5)
     ax.set_ylim(-1.5, top + 1.5)
-    ax.set_xlabel(f"measured tolerance (largest count with survival lower bound >= {bound:g})")
+    ax.set_xlabel("measured tolerance (robots removed)")
     ax.set_ylabel("predicted tolerance (mean field)")
-    ax.set_title("tolerance: mean field against the agents")
-    ax.legend(loc="upper left", fontsize=7)
-    return joined

@@ -10,6 +10,7 @@ from colony_abm.report.analyses.factors import MainEffects
 from colony_abm.report.analyses.failure import FailureProbability
 from colony_abm.report.analyses.hysteresis import Hysteresis
 from colony_abm.report.analyses.information import InformationTolerance
+from colony_abm.report.analyses.meanfield import MeanFieldTolerance
 from colony_abm.report.analyses.notes import Notes
 from colony_abm.report.analyses.phase import PhaseDiagram
 from colony_abm.report.analyses.provenance import Provenance
@@ -23,7 +24,7 @@ from colony_abm.report.analyses.tuning import TuningResult
 REGISTRY = {cls.name: cls for cls in (Answer, Provenance, Survival, FailureProbability, Attribution, PhaseDiagram,
                                        EnergyOverTime, Hysteresis, EffectSizes, Effort, MainEffects, Sensitivity,
                                        FailureRegions, TuningResult, Claims, InformationTolerance, TwoTasks,
-                                       Replay, Notes)}
+                                       Replay, Notes, MeanFieldTolerance)}
 DEFAULT_ORDER = list(REGISTRY)
 
 __all__ = ["DEFAULT_ORDER", "REGISTRY"]
