@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import simpy
 
 from colony_abm import run
-from colony_abm.core.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At
+from colony_abm.core.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At, Clock
 
 
 def test_at_lands_exactly_on_the_requested_instant():
-    env = simpy.Environment()
+    env = Clock()
     dt = 1800 / 1799
     seen = []
 
@@ -26,7 +25,7 @@ def test_at_lands_exactly_on_the_requested_instant():
 
 
 def test_an_alarm_set_again_rings_at_each_instant_in_priority_order():
-    env = simpy.Environment()
+    env = Clock()
     dt = 1800 / 1799
     log = []
 
@@ -44,7 +43,7 @@ def test_an_alarm_set_again_rings_at_each_instant_in_priority_order():
 
 
 def test_an_alarm_cannot_be_set_twice_before_it_rings():
-    env = simpy.Environment()
+    env = Clock()
     alarm = Alarm(env).at(1.0, TICK)
     with pytest.raises(RuntimeError, match="already set"):
         alarm.at(2.0, TICK)
@@ -56,7 +55,7 @@ def test_an_alarm_cannot_be_set_twice_before_it_rings():
 
 
 def test_same_instant_events_run_in_priority_order_not_creation_order():
-    env = simpy.Environment()
+    env = Clock()
     log = []
 
     def proc(name, priority):
@@ -101,10 +100,28 @@ def test_the_phases_come_after_simpys_own_priorities_in_their_documented_order()
 
 
 def test_an_event_fires_once():
-    from colony_abm.core.processes import fire
-
-    env = simpy.Environment()
+    env = Clock()
     event = env.event()
-    fire(env, event, RECRUIT)
+    env.fire(event, RECRUIT)
     with pytest.raises(RuntimeError, match="already been triggered"):
-        fire(env, event, RECRUIT)
+        env.fire(event, RECRUIT)
+
+
+def test_only_the_clock_touches_simpys_private_attributes():
+    import ast
+    from pathlib import Path
+
+    import colony_abm
+
+    private = {"_queue", "_eid", "_now", "_ok", "_value", "_active_proc"}
+    offenders = []
+    for path in sorted(Path(colony_abm.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr in private:
+                owner = node.value.id if isinstance(node.value, ast.Name) else "?"
+                offenders.append((path.name, node.lineno, owner, node.attr))
+    # the Clock's two methods, and Alarm's own attributes (Event.__init__ inlined, as simpy.Timeout does)
+    allowed = {("processes.py", "self", "_queue"), ("processes.py", "self", "_eid"),
+               ("processes.py", "event", "_ok"), ("processes.py", "event", "_value"),
+               ("processes.py", "self", "_ok"), ("processes.py", "self", "_value")}
+    assert [o for o in offenders if (o[0], o[2], o[3]) not in allowed] == []

@@ -95,7 +95,7 @@ class ColonyModel(mesa.Model):
             scenario, self.mechanism = with_mechanism(scenario, mechanism), mechanism
         self.scenario = scenario
         self.seed = sequence.entropy
-        self.env = simpy.Environment()
+        self.env = processes.Clock()
         self.n_steps = scenario.time.steps
         self.dt = scenario.time.dt
         self.failure_time: float | None = None
@@ -297,7 +297,7 @@ class ColonyModel(mesa.Model):
             if code == foraging.PICKUP:
                 self._pick_up(i, int(self.swarm.event_source[i]))
             elif code:
-                processes.fire(self.env, self._arrival[i], processes.DELIVERY)
+                self.env.fire(self._arrival[i], processes.DELIVERY)
 
     def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
         """Which idle robots start foraging (or whom the authority sends where), in index order."""
@@ -543,7 +543,7 @@ class ColonyModel(mesa.Model):
         self.failure_time = self.env.now
         self.failed_task = task
         self.log.event(self.env.now, -1, "failure", amount=amount)
-        processes.fire(self.env, self.failed, processes.FAILURE)
+        self.env.fire(self.failed, processes.FAILURE)
 
     def sample(self, k: int, keep: bool = False) -> None:
         """Write timeseries row k if the recorder keeps it (or ``keep``); take a snapshot if due."""

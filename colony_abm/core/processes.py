@@ -54,6 +54,33 @@ class Phase(enum.IntEnum):
 FAILURE, RECRUIT, TICK, DELIVERY, RESTORE, TRICKLE, SAMPLE, COLLECT, STEP_END = Phase
 
 
+class Clock(simpy.Environment):
+    """SimPy's environment, with the two ways of scheduling the model needs that SimPy keeps private.
+
+    SimPy's public API schedules an event after a float delay, or succeeds it
+    with the NORMAL priority. The model needs an event at an absolute time that
+    no float delay reaches from ``now``, and an event triggered with a chosen
+    priority; both are written here, the only place the project touches SimPy's
+    private attributes (``_queue``, ``_eid``, an event's ``_ok`` and ``_value``;
+    :class:`Alarm`'s constructor sets its own two, as ``simpy.Timeout`` does).
+    """
+
+    def schedule_at(self, event: Event, priority: int, t: float) -> None:
+        """Put ``event`` into the queue at the absolute time ``t`` (as ``schedule`` would at ``now + delay``)."""
+        heapq.heappush(self._queue, (t, EventPriority(priority), next(self._eid), event))
+
+    def fire(self, event: Event, priority: Phase) -> None:
+        """Trigger ``event`` now, processed after pending events of smaller priority; an event fires once.
+
+        Like SimPy's ``succeed`` (which refuses a second trigger), with the priority chosen.
+        """
+        if event.triggered:
+            raise RuntimeError(f"{event} has already been triggered")
+        event._ok = True
+        event._value = None
+        self.schedule(event, EventPriority(priority))
+
+
 class Alarm(Event):
     """One process's alarm clock: set it for an instant, wait for it, set it again.
 
@@ -67,7 +94,7 @@ class Alarm(Event):
     has rung, instead of a new event per step. Only its owner may wait on it.
     """
 
-    def __init__(self, env: simpy.Environment) -> None:
+    def __init__(self, env: Clock) -> None:
         # Event.__init__ inlined, as simpy.Timeout does.
         self.env = env
         self.callbacks = None  # type: ignore[assignment]  # not set: as far as SimPy can tell, processed
@@ -85,7 +112,7 @@ class Alarm(Event):
         if now + delay != t:
             delay = _exact_delay(now, t)
             if now + delay != t:  # no float delay reaches t from now: SimPy's schedule, with t itself
-                heapq.heappush(env._queue, (t, EventPriority(priority), next(env._eid), self))
+                env.schedule_at(self, priority, t)
                 return self
         env.schedule(self, EventPriority(priority), delay)
         return self
@@ -94,7 +121,7 @@ class Alarm(Event):
 class At(Alarm):
     """A one-off event that fires at the absolute time ``t`` with ``priority`` (see :class:`Alarm`)."""
 
-    def __init__(self, env: simpy.Environment, t: float, priority: int) -> None:
+    def __init__(self, env: Clock, t: float, priority: int) -> None:
         super().__init__(env)
         self.at(t, priority)
 
@@ -107,18 +134,6 @@ def _exact_delay(now: float, t: float) -> float:
     while delay > 0.0 and now + delay > t:
         delay = math.nextafter(delay, -math.inf)
     return delay
-
-
-def fire(env: simpy.Environment, event: Event, priority: Phase) -> None:
-    """Trigger ``event`` now, processed after pending events of smaller priority; an event fires once.
-
-    Like SimPy's ``succeed`` (which refuses a second trigger), with the priority chosen.
-    """
-    if event.triggered:
-        raise RuntimeError(f"{event} has already been triggered")
-    event._ok = True
-    event._value = None
-    env.schedule(event, EventPriority(priority))
 
 
 def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, None]:
