@@ -96,6 +96,14 @@ def test_the_api_refuses_a_seed_that_is_not_a_non_negative_integer(seed):
         colony_abm.run("paper", seed=seed, overrides=QUICK)
 
 
+@pytest.mark.parametrize("seed", [-1, "x", 1.5, math.nan, True])
+def test_the_model_refuses_a_seed_that_is_not_a_non_negative_integer(seed):
+    from colony_abm.core.model import ColonyModel
+
+    with pytest.raises(ColonyError, match=r"^seed: must be a non-negative integer"):
+        ColonyModel(colony_abm.load("paper"), seed=seed)
+
+
 @pytest.mark.parametrize("overrides", ["robots.count=3", 5, [1, 2], [("robots.count",)], [(3, 4)]])
 def test_the_api_refuses_overrides_that_are_not_dotted_keys(overrides):
     with pytest.raises(ColonyError, match=r"^overrides"):

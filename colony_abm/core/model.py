@@ -38,6 +38,7 @@ from colony_abm.core.sources import SourceField
 from colony_abm.core.switching import State
 from colony_abm.core.tasks import TaskColony
 from colony_abm.errors import ScenarioError
+from colony_abm.fields import check_seed
 from colony_abm.mechanisms import (
     Decision,
     Mechanism,
@@ -84,7 +85,7 @@ class ColonyModel(mesa.Model):
     def __init__(self, scenario: str | Path | Mapping[str, Any] | Scenario = "paper",
                  seed: int | np.random.SeedSequence = 0, *, mechanism: str | Mechanism | None = None,
                  datacollector: mesa.DataCollector | None = None, **settings: Any) -> None:
-        sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(check_seed(seed))
         super().__init__(rng=np.random.default_rng(sequence))
         if isinstance(mechanism, str):
             settings = {"mechanism.name": mechanism, **settings}
