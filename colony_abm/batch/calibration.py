@@ -41,7 +41,7 @@ import math
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -50,6 +50,7 @@ from colony_abm.config import Scenario
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
 
+T = TypeVar("T")
 MEASURE = "mean_n_active"
 
 
@@ -66,18 +67,28 @@ class Settings:
 
 def settings(table: Mapping[str, Any]) -> Settings:
     """The ``[calibration]`` table; raise ScenarioError on bad input."""
-    known = [f.name for f in dataclasses.fields(Settings)]
+    out = table_settings(Settings, table, "calibration", {"seeds": 2, "grid": 2, "steps": 0}, ("tolerance",))
+    registry.get(out.reference)
+    return out
+
+
+def table_settings(cls: type[T], table: Mapping[str, Any], section: str, integers: Mapping[str, int],
+                   fractions: Sequence[str]) -> T:
+    """An experiment's settings table as the dataclass ``cls``: its keys known, each of ``integers`` an
+    integer at least its bound, each of ``fractions`` in (0, 1); one line naming ``section.key`` if not."""
+    known = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
     for key in table:
         if key not in known:
-            raise ScenarioError(f"calibration.{key}: unknown key (known: {', '.join(known)})")
-    out = Settings(**table)
-    registry.get(out.reference)
-    for name, low in (("seeds", 2), ("grid", 2), ("steps", 0)):
+            raise ScenarioError(f"{section}.{key}: unknown key (known: {', '.join(known)})")
+    out = cls(**table)
+    for name, low in integers.items():
         value = getattr(out, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ScenarioError(f"calibration.{name}: must be an integer >= {low}, got {value!r}")
-    if not (isinstance(out.tolerance, int | float) and 0 < out.tolerance < 1):
-        raise ScenarioError(f"calibration.tolerance: must be in (0, 1), got {out.tolerance!r}")
+            raise ScenarioError(f"{section}.{name}: must be an integer >= {low}, got {value!r}")
+    for name in fractions:
+        value = getattr(out, name)
+        if isinstance(value, bool) or not (isinstance(value, int | float) and 0 < value < 1):
+            raise ScenarioError(f"{section}.{name}: must be in (0, 1), got {value!r}")
     return out
 
 

@@ -50,7 +50,6 @@ import numpy as np
 
 from colony_abm.batch import calibration, progress, regimes, seeds
 from colony_abm.config import Scenario
-from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry
 from colony_abm.stats.proportions import wilson
 
@@ -75,20 +74,8 @@ class Settings:
 
 def settings(table: Mapping[str, Any]) -> Settings:
     """The ``[viability]`` table; raise ScenarioError on bad input."""
-    known = [f.name for f in dataclasses.fields(Settings)]
-    for key in table:
-        if key not in known:
-            raise ScenarioError(f"viability.{key}: unknown key (known: {', '.join(known)})")
-    out = Settings(**table)
-    for name, low in (("seeds", 2), ("confirm", 2), ("steps", 0)):
-        value = getattr(out, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ScenarioError(f"viability.{name}: must be an integer >= {low}, got {value!r}")
-    for name in ("target", "viable_low"):
-        value = getattr(out, name)
-        if isinstance(value, bool) or not (isinstance(value, int | float) and 0 < value < 1):
-            raise ScenarioError(f"viability.{name}: must be in (0, 1), got {value!r}")
-    return out
+    return calibration.table_settings(Settings, table, "viability", {"seeds": 2, "confirm": 2, "steps": 0},
+                                      ("target", "viable_low"))
 
 
 def resized(opts: Settings, replicates: int, default_replicates: int) -> Settings:
