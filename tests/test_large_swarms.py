@@ -125,3 +125,15 @@ def test_no_robot_outruns_its_own_speed():
     pushes = s.robots.radius  # separation pushes add a little on top of a robot's own motion
     assert np.all(travelled <= np.asarray(speeds) * s.time.horizon + pushes)
     assert travelled[0::2].max() > 0.25 * s.time.horizon  # a fast robot goes farther than a slow one can
+
+
+def test_a_large_colony_s_summary_does_not_measure_the_capacity_limit(monkeypatch):
+    from colony_abm import run
+    from colony_abm.runs import simulation
+    from colony_abm.theory import capacity
+
+    monkeypatch.setattr(capacity, "measure", lambda s: pytest.fail("measured the capacity of a large colony"))
+    n = simulation.THEORY_ROBOTS + 1
+    result = run(f"paper@{n}", seed=0, overrides={"time.horizon": 30.0, "time.steps": 31})
+    assert result.summary["failure_kind"] == "survived"
+    assert "capacity_limit" not in result.summary and "cascade_possible" not in result.summary

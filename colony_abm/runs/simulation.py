@@ -187,12 +187,23 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     return out
 
 
+THEORY_ROBOTS = 100  # the largest colony whose summary measures the capacity limit (see _theory_columns)
+
+
 def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.ndarray,
                     states: attribution.Counts) -> dict[str, Any]:
-    """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism."""
+    """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism.
+
+    The regime needs the capacity limit, measured by simulating teams among the colony's own robots
+    (colony_abm.theory.capacity): for a colony of more than ``THEORY_ROBOTS`` robots that would take
+    minutes to hours, so its summary leaves the regime's columns out and attributes a failure without
+    the capacity limit (no ``capacity`` or ``congestion`` kind; ``game --cascade`` still measures it
+    when asked).
+    """
     scenario = model.scenario
-    regime = theory.regime_for(scenario, model.mechanism)
-    cap = theory.capacity(scenario)
+    measured = scenario.robots.count <= THEORY_ROBOTS
+    regime = theory.regime_for(scenario, model.mechanism) if measured else None
+    cap = theory.capacity(scenario) if measured else None
     times = events["t"].to_numpy()
     takes = times[is_recruit]
     last = model.step_at(model.t_end)
@@ -200,18 +211,21 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
         failure_time=model.failure_time,
         scheduled_removal=any(r.count > 0 for r in model.recruitments),
         first_take=float(takes[0]) if takes.size else None,
-        present_at_failure=model.n_present, capacity_limit=regime.capacity_limit,
+        present_at_failure=model.n_present, capacity_limit=regime.capacity_limit if regime else 0,
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
-        floor=attribution.WINDOW_SHARE * scenario.energy.capacity, trip_time=cap.fresh_trip_time, states=states,
-        enough=cap.needed(fresh=True), deliveries=times[events["kind"].array.codes == _DELIVERY],
+        floor=attribution.WINDOW_SHARE * scenario.energy.capacity,
+        trip_time=cap.fresh_trip_time if cap else math.nan, states=states,
+        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[events["kind"].array.codes == _DELIVERY],
         source_energy=scenario.sources.energy, loss=scenario.energy.trickle_loss, held=float(model.colony.level),
         capacity=scenario.energy.capacity)
     params = scenario.mechanism.params
-    return {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
-            "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
-            "descent_mean_active": verdict.descent_mean_active, **verdict.columns(),
-            "cascade_possible": bool(regime.possible), "dominance_theta": float(regime.dominance_theta),
-            "capacity_limit": int(regime.capacity_limit)}
+    out = {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
+           "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
+           "descent_mean_active": verdict.descent_mean_active, **verdict.columns()}
+    if regime is not None:
+        out.update(cascade_possible=bool(regime.possible), dominance_theta=float(regime.dominance_theta),
+                   capacity_limit=int(regime.capacity_limit))
+    return out
 
 
 def _belief_columns(ts: pd.DataFrame, columns: tuple[str, ...]) -> dict[str, float]:
