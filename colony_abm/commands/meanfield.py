@@ -119,16 +119,21 @@ def _notes(scenario: Any) -> list[str]:
 def _figures(folder: Path, trajectory: Any, table: Any, phase: Any, names: tuple[str, str], scenario: Any) -> None:
     from matplotlib.figure import Figure
 
-    from colony_abm.runs import figures
     from colony_abm.theory import meanfield, meanfield_plots
 
     fig = Figure(figsize=(7.0, 6.0))
     top, bottom = fig.subplots(2, 1, sharex=True)
     meanfield_plots.draw_trajectory(top, bottom, trajectory.frame, meanfield.removal_event(scenario)[0])
-    figures.save(fig, folder / "trajectory.png")
+    _save(fig, folder / "trajectory.png")
     fig = Figure(figsize=(6.4, 4.6))
     meanfield_plots.draw_bifurcation(fig.subplots(), table, scenario.robots.count)
-    figures.save(fig, folder / "bifurcation.png")
+    _save(fig, folder / "bifurcation.png")
     fig = Figure(figsize=(6.4, 4.6))
     meanfield_plots.draw_phase(fig.subplots(), phase, *names)
-    figures.save(fig, folder / "phase_map.png")
+    _save(fig, folder / "phase_map.png")
+
+
+def _save(fig: Any, path: Path) -> None:
+    """As colony_abm.runs.figures.save (importing that module would load the simulation: 0.7 s)."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
