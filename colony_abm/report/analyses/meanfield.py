@@ -65,6 +65,8 @@ def comparison(data: ResultSet, per: pd.DataFrame, grid: list[int], robots: int)
     from colony_abm.batch.store import open_store
     from colony_abm.theory import meanfield
 
+    if data.folder is None:
+        raise ValueError("the mean-field panel reads a store: the result set has no folder")
     store = open_store(data.folder, "RESULTS_DIR")
     runs = tol.with_choice(tol.tuned_runs(data))
     rows = []
