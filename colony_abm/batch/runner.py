@@ -20,7 +20,7 @@ import itertools
 import tempfile
 import time
 import warnings
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,26 +127,27 @@ def _calibrated(exp: Experiment, store: Store, executor: Executor, show_progress
     """The experiment with its calibrated values: the manifest's (a resumed job), or computed once now."""
     if not exp.needs_calibration:
         return exp
-    values = store.manifest.get("calibration")
-    if values is None:
-        start = time.perf_counter()
-        values = calibration.calibrate(exp, executor, show_progress)
-        store.record("calibration_seconds", round(time.perf_counter() - start, 3))
-        store.record("calibration", values)
-    return exp.with_calibration(values)
+    return exp.with_calibration(_stage(store, "calibration", lambda: calibration.calibrate(exp, executor,
+                                                                                           show_progress)))
 
 
 def _viable(exp: Experiment, store: Store, executor: Executor, show_progress: bool | None) -> Experiment:
     """The experiment with its viability values: the manifest's (a resumed job), or searched once now."""
     if not exp.needs_viability:
         return exp
-    values = store.manifest.get("viability")
+    return exp.with_viability(_stage(store, "viability", lambda: viability.tune(exp, executor, show_progress)))
+
+
+def _stage(store: Store, name: str, compute: Callable[[], Any]) -> Any:
+    """A stage's values from the manifest under ``name``, or computed now and recorded there with
+    ``name_seconds`` (so that a resumed job never redoes it)."""
+    values = store.manifest.get(name)
     if values is None:
         start = time.perf_counter()
-        values = viability.tune(exp, executor, show_progress)
-        store.record("viability_seconds", round(time.perf_counter() - start, 3))
-        store.record("viability", values)
-    return exp.with_viability(values)
+        values = compute()
+        store.record(f"{name}_seconds", round(time.perf_counter() - start, 3))
+        store.record(name, values)
+    return values
 
 
 def _backend(executor: str | Executor, workers: int | None, scheduler: str | None,

@@ -81,7 +81,7 @@ class Answer:
                        tables=[("Per regime and mechanism: viability and removal tolerance "
                                 f"(largest count removed whose survival lower bound >= {bound:g})",
                                 summary_table(viability, per, same_runs(data.manifest)))],
-                       figures=[survival_figure(cells, context.palette)],
+                       figures=[survival_figure(cells, context.palette, tol.removal_time(data))],
                        files={"viability": viability, "tolerance": cells},
                        results={"per_mechanism": per, "claims": claims})
         rules = (f"Rules: *tolerates N/2*: supported if the Wilson lower bound at {robots // 2} removed is >= "
@@ -265,7 +265,7 @@ def answer_text(viability: pd.DataFrame, per: pd.DataFrame, cells: pd.DataFrame,
     return "\n".join(out)
 
 
-def survival_figure(cells: pd.DataFrame, palette: dict) -> Figure:
+def survival_figure(cells: pd.DataFrame, palette: dict, removal: float = math.inf) -> Figure:
     """Survival against the number removed: a panel per (choice, regime), a line per mechanism, Wilson bands."""
     regimes = list(dict.fromkeys(cells["regime"])) or ["none"]
     fig = matplotlib.figure.Figure(figsize=(3.6 * len(regimes) + 2.2, 6.0), layout="constrained")
@@ -286,7 +286,7 @@ def survival_figure(cells: pd.DataFrame, palette: dict) -> Figure:
             ax.set_xticks(sorted(int(c) for c in cells["count"].unique()))
             ax.set_title(f"{regime}, {choice.replace('_', ' ')}", fontsize=10)
             if i == len(CHOICES) - 1:
-                ax.set_xlabel("robots removed at 600 s")
+                ax.set_xlabel(f"robots removed at {removal:g} s" if math.isfinite(removal) else "robots removed")
             if j == 0:
                 ax.set_ylabel("survival (all runs)")
     fig.legend(list(handles.values()), list(handles), loc="outside right center", frameon=False)
