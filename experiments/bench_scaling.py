@@ -151,8 +151,8 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
 def _watch_invariants(model, checks: dict) -> None:
     import numpy as np
 
-    from colony_abm.core.processes import SAMPLE, At
-    from colony_abm.core.separation import MOVABLE, max_overlap_indexed
+    from colony_abm.core.clock.processes import SAMPLE, At
+    from colony_abm.core.motion.separation import MOVABLE, max_overlap_indexed
 
     def process():
         for k in range(model.n_steps):

@@ -16,8 +16,8 @@ import statistics
 import time
 
 from colony_abm import load
-from colony_abm.core import survey
 from colony_abm.core.model import ColonyModel
+from colony_abm.core.tasks import survey
 
 
 def timed(call, repeats: int) -> float:

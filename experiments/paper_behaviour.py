@@ -34,9 +34,9 @@ from tqdm import tqdm
 
 import colony_abm
 from colony_abm.config import parse_override
+from colony_abm.core.clock.processes import SAMPLE, At
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.processes import SAMPLE, At
-from colony_abm.core.switching import State
+from colony_abm.core.world.switching import State
 from colony_abm.errors import ScenarioError
 from colony_abm.runs.simulation import collect
 from colony_abm.stats.proportions import wilson

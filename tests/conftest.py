@@ -12,8 +12,8 @@ import pytest
 from hypothesis import settings
 
 from colony_abm import load
+from colony_abm.core.clock.processes import SAMPLE, At
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.processes import SAMPLE, At
 
 CHECKOUT = pytest.StashKey[set[str] | None]()
 # Measurements cached on disk (colony_abm.runtime.cache) go to a folder of this test run's own, never the

@@ -8,9 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from colony_abm.core import advance, draws
+from colony_abm.core.clock import advance
+from colony_abm.core.clock.processes import SAMPLE, At
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.processes import SAMPLE, At
+from colony_abm.core.world import draws
 from colony_abm.mechanisms import compiled, registry
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback

@@ -1,6 +1,6 @@
 """The agents engine: every robot's plain-Python Robot.step gives the compiled kernel's run, table for table.
 
-``engine.kind = "agents"`` takes every step through the Mesa agents (core/agents_engine.py,
+``engine.kind = "agents"`` takes every step through the Mesa agents (core/agents/engine.py,
 Robot.step in core/robots.py); the default ``compiled`` takes the quiet steps in the Numba
 kernel. Both draw from the run's one generator in the same order and compute with the same
 floating-point operations, so the timeseries and the event log are equal, bit for bit.
@@ -13,7 +13,7 @@ import pytest
 from contract import refused
 
 from colony_abm.config import load
-from colony_abm.core import advance
+from colony_abm.core.clock import advance
 from colony_abm.core.model import ColonyModel
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import registry

@@ -82,7 +82,12 @@ LAYERS = [  # a package may import its own layer and those below it, never one a
     {"colony_abm.errors", "colony_abm.runtime", "colony_abm.fields"},
     {"colony_abm.mechanisms"},  # the decision rules, their parameters validated by fields
     {"colony_abm.config"},  # a scenario: its mechanism looked up in the registry
-    {"colony_abm.core"},  # the simulation of a scenario
+    {"colony_abm.core.world"},  # the simulation of a scenario, in rooms: switching, energy, draws
+    {"colony_abm.core.motion"},  # how robots move
+    {"colony_abm.core.information", "colony_abm.core.tasks"},  # what robots know; several tasks
+    {"colony_abm.core.clock"},  # the timeline and the kernel that advances it
+    {"colony_abm.core.agents"},  # the agents engine
+    {"colony_abm.core"},  # the Mesa model and its robots, over the rooms
     {"colony_abm.theory"},
     {"colony_abm.runs"},
     {"colony_abm.stats"},
@@ -110,3 +115,19 @@ def test_the_layers_order_what_used_to_cross():
     order = ["colony_abm.fields", "colony_abm.mechanisms.registry", "colony_abm.config.schema", "colony_abm.core.model"]
     assert [_layer(m) for m in order] == sorted({_layer(m) for m in order})
     assert _layer("colony_abm.stats.sensitivity") < _layer("colony_abm.batch.sampling")
+
+
+CORE = PACKAGE / "core"
+ROOMS = sorted(p.parent.name for p in CORE.glob("*/__init__.py"))
+
+
+def test_core_is_in_rooms_each_with_a_one_line_purpose():
+    assert ROOMS == ["agents", "clock", "information", "motion", "tasks", "world"]
+    for room in ROOMS:
+        doc = ast.get_docstring(ast.parse((CORE / room / "__init__.py").read_text()))
+        assert doc and "\n" not in doc.strip(), f"core/{room} needs a one-line purpose"
+
+
+def test_the_core_shell_holds_only_the_model_its_robots_and_their_records():
+    shell = sorted(p.stem for p in CORE.glob("*.py") if p.stem != "__init__")
+    assert shell == ["datacollection", "model", "recording", "robots", "warm"]

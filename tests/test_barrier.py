@@ -16,9 +16,9 @@ from scipy.optimize import linprog, minimize, nnls
 from colony_abm import load
 from colony_abm.batch import run_experiment
 from colony_abm.config import parse_override
-from colony_abm.core import layout
-from colony_abm.core.barrier import apply, reach, solve
-from colony_abm.core.separation import ABSENT, MOVABLE, OBSTACLE
+from colony_abm.core.motion.barrier import apply, reach, solve
+from colony_abm.core.motion.separation import ABSENT, MOVABLE, OBSTACLE
+from colony_abm.core.world import layout
 from colony_abm.errors import ScenarioError
 
 RADIUS, LIMIT, GAIN, LEAD, DT = 0.25, 29.75, 0.5, 0.5, 1800 / 1799

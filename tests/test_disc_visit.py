@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from colony_abm.config import load
-from colony_abm.core import beliefs
-from colony_abm.core.information import Beliefs
+from colony_abm.core.information import beliefs
+from colony_abm.core.information.state import Beliefs
 from colony_abm.core.model import ColonyModel
 
 IDLE, FORAGE, RETURN, REMOVED = 0, 1, 2, 3

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from colony_abm import run
-from colony_abm.core.energy import Colony
 from colony_abm.core.model import ColonyModel
+from colony_abm.core.world.energy import Colony
 
 
 def test_trickle_takes_rate_times_dt():

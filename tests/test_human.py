@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from colony_abm import run
-from colony_abm.core.human import choose
-from colony_abm.core.switching import State
+from colony_abm.core.world.human import choose
+from colony_abm.core.world.switching import State
 
 IDLE, F, R, X = State.IDLE, State.FORAGE, State.RETURN, State.REMOVED
 STATE = np.array([IDLE, F, R, IDLE, X, F, IDLE, R], dtype=np.int8)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from colony_abm import load, run
-from colony_abm.core.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, project
+from colony_abm.core.motion.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, project
 
 RADIUS, TOL = 0.25, 1e-3
 

@@ -16,8 +16,8 @@ import pandas as pd
 import pytest
 
 from colony_abm.config import load
-from colony_abm.core import beliefs
-from colony_abm.core.information import BELIEF_COLUMNS, GRAPH_COLUMNS, Beliefs, delay_steps
+from colony_abm.core.information import beliefs
+from colony_abm.core.information.state import BELIEF_COLUMNS, GRAPH_COLUMNS, Beliefs, delay_steps
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.recording import TIMESERIES_COLUMNS
 from colony_abm.errors import ScenarioError

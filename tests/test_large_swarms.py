@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from colony_abm import load
-from colony_abm.core.foraging import plan
 from colony_abm.core.model import ColonyModel
+from colony_abm.core.motion.foraging import plan
+from colony_abm.core.motion.separation import MOVABLE, max_overlap_indexed
 from colony_abm.core.recording import Recorder
-from colony_abm.core.separation import MOVABLE, max_overlap_indexed
-from colony_abm.core.switching import State
+from colony_abm.core.world.switching import State
 from colony_abm.runs.simulation import collect
 
 

@@ -45,7 +45,7 @@ def test_the_robots_are_the_models_agentset_and_a_recruited_robot_leaves_it(shor
 def test_a_robot_switches_only_through_the_model_which_records_it(short):
     model = ColonyModel(short, seed=3)
     robot = next(iter(model.robots))
-    robot.switch(colony_abm.core.switching.State.FORAGE, "draft")
+    robot.switch(colony_abm.core.world.switching.State.FORAGE, "draft")
     assert robot.state.name == "FORAGE" and model.counts[1] == 1
     assert model.log.frame().iloc[-1][["robot", "kind", "to_state"]].tolist() == [robot.index, "draft", "Forage"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from colony_abm import run
-from colony_abm.core.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At, Clock
+from colony_abm.core.clock.processes import DELIVERY, RECRUIT, SAMPLE, TICK, TRICKLE, Alarm, At, Clock
 
 
 def test_at_lands_exactly_on_the_requested_instant():
@@ -92,7 +92,7 @@ def test_the_run_ends_at_the_exact_step_the_colony_fails(paper):
 def test_the_phases_come_after_simpys_own_priorities_in_their_documented_order():
     from simpy.events import NORMAL, URGENT
 
-    from colony_abm.core.processes import Phase
+    from colony_abm.core.clock.processes import Phase
 
     assert min(Phase) > max(URGENT, NORMAL)
     assert [p.name for p in sorted(Phase)] == ["FAILURE", "RECRUIT", "TICK", "DELIVERY", "RESTORE", "TRICKLE",

@@ -10,7 +10,7 @@ import pytest
 from colony_abm import load
 from colony_abm.config import geometry
 from colony_abm.config.scaling import scaled, split_name
-from colony_abm.core import layout
+from colony_abm.core.world import layout
 from colony_abm.errors import ScenarioError
 
 
@@ -71,7 +71,7 @@ def test_many_robots_start_in_the_nest_a_body_width_apart(n):
     s = load(f"paper@{n}")
     z = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
     assert np.abs(z).max() <= s.arena.nest_radius - 2 * s.robots.radius + 1e-12
-    from colony_abm.core.separation import MOVABLE, max_overlap_indexed
+    from colony_abm.core.motion.separation import MOVABLE, max_overlap_indexed
 
     role = np.full(n, MOVABLE, dtype=np.int8)
     assert max_overlap_indexed(z, role, 2 * s.robots.radius) <= 1e-9  # >= 4 r apart

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, project
+from colony_abm.core.motion.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, project
 
 RADIUS, LIMIT, TOL = 0.25, 29.75, 1e-3
 

@@ -6,9 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from colony_abm.core import spatial
-from colony_abm.core.foraging import _nearest
-from colony_abm.core.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, max_overlap_indexed
+from colony_abm.core.motion import spatial
+from colony_abm.core.motion.foraging import _nearest
+from colony_abm.core.motion.separation import ABSENT, MOVABLE, OBSTACLE, max_overlap, max_overlap_indexed
 
 points = st.builds(
     lambda n, spread, seed, cell: (np.random.default_rng(seed), n, spread, cell),

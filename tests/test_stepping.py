@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.switching import State
+from colony_abm.core.world.switching import State
 from colony_abm.errors import ScenarioError
 from colony_abm.runs.simulation import collect
 

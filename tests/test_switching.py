@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from colony_abm import run
-from colony_abm.core.switching import GRAPH, State, check
+from colony_abm.core.world.switching import GRAPH, State, check
 from colony_abm.errors import TransitionError
 
 

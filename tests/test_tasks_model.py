@@ -10,8 +10,8 @@ import pytest
 
 from colony_abm import load, run
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.survey import SurveyField
-from colony_abm.core.switching import GRAPH, State, build_graph, check
+from colony_abm.core.tasks.survey import SurveyField
+from colony_abm.core.world.switching import GRAPH, State, build_graph, check
 from colony_abm.errors import TransitionError
 from colony_abm.mechanisms import registry
 from colony_abm.mechanisms.multitask import compiled

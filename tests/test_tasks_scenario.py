@@ -11,7 +11,7 @@ import pytest
 from colony_abm import load
 from colony_abm.commands.main import main
 from colony_abm.config import build_mechanism
-from colony_abm.core.survey import cell_centres
+from colony_abm.core.tasks.survey import cell_centres
 from colony_abm.errors import ScenarioError
 
 TWO = {"tasks.names": ["forage", "survey"], "mechanism.name": "tasks_negative_feedback"}

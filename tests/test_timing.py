@@ -6,7 +6,7 @@ import pytest
 
 from colony_abm.core import model as model_module
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.switching import State
+from colony_abm.core.world.switching import State
 
 
 def steps_of(model, kind):

@@ -3,10 +3,10 @@
 - :func:`rings`: the published simulation puts all N robots on one circle of
   radius (nest radius - 2 r); when they do not fit on it at a pitch of 4 r
   (one body width of free space between neighbours), more concentric circles
-  follow inward, 4 r apart (:mod:`colony_abm.core.layout` places the robots).
+  follow inward, 4 r apart (:mod:`colony_abm.core.world.layout` places the robots).
 - :func:`cell_centres`: the survey's grid of square cells of side ``side``, a
   cell corner at the colony's centre; a cell belongs to the survey when its
-  centre lies inside ``radius`` and outside the nest (:mod:`colony_abm.core.survey`).
+  centre lies inside ``radius`` and outside the nest (:mod:`colony_abm.core.tasks.survey`).
 """
 
 from __future__ import annotations

@@ -425,7 +425,7 @@ def _check_information(s: Scenario) -> None:
 
 
 def _check_engine(s: Scenario) -> None:
-    """The agents engine runs one task on the broadcast signals (colony_abm.core.agents_engine)."""
+    """The agents engine runs one task on the broadcast signals (colony_abm.core.agents.engine)."""
     if s.engine.kind != "agents":
         return
     if len(s.tasks.names) > 1:

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from colony_abm.core.processes import COLLECT, Alarm
+from colony_abm.core.clock.processes import COLLECT, Alarm
 from colony_abm.errors import ColonyError
 
 if TYPE_CHECKING:

@@ -2,8 +2,8 @@
 
 :class:`ColonyModel` composes the pieces that each live in their own module
 (energy rule, sources, foraging behaviour, safety step, mechanism, human) and
-exposes the phases of a step that :mod:`colony_abm.core.timeline` schedules
-(the steps in which nothing happens are taken by :mod:`colony_abm.core.advance`).
+exposes the phases of a step that :mod:`colony_abm.core.clock.timeline` schedules
+(the steps in which nothing happens are taken by :mod:`colony_abm.core.clock.advance`).
 Time belongs to ``self.env`` (SimPy); Mesa's step counter is never used.
 """
 
@@ -27,16 +27,20 @@ from colony_abm.config import (
     recruitments,
     with_mechanism,
 )
-from colony_abm.core import agents_engine, beliefs, foraging, human, kinematics, layout, processes, switching, timeline
+from colony_abm.core.agents import engine as agents_engine
+from colony_abm.core.clock import processes, timeline
 from colony_abm.core.datacollection import Records, collecting
-from colony_abm.core.energy import Colony
-from colony_abm.core.information import Beliefs, beliefs_of
+from colony_abm.core.information import beliefs
+from colony_abm.core.information.state import Beliefs, beliefs_of
+from colony_abm.core.motion import foraging, kinematics
+from colony_abm.core.motion.separation import roles
 from colony_abm.core.recording import EventLog, Recorder, Snapshot
 from colony_abm.core.robots import Robot, Swarm
-from colony_abm.core.separation import roles
-from colony_abm.core.sources import SourceField
-from colony_abm.core.switching import State
-from colony_abm.core.tasks import TaskColony
+from colony_abm.core.tasks.allocation import TaskColony
+from colony_abm.core.world import human, layout, switching
+from colony_abm.core.world.energy import Colony
+from colony_abm.core.world.sources import SourceField
+from colony_abm.core.world.switching import State
 from colony_abm.errors import ScenarioError
 from colony_abm.fields import check_seed
 from colony_abm.mechanisms import (
@@ -103,7 +107,7 @@ class ColonyModel(mesa.Model):
         self.failed_task: str | None = None
         self._setup_world()
         self.log = EventLog()
-        # several tasks: the survey and the multi-task decision (core/tasks.py); None: the paper's colony
+        # several tasks: the survey and the multi-task decision (core/tasks/allocation.py); None: the paper's colony
         self.tasks = TaskColony(self) if len(scenario.tasks.names) > 1 else None
         if self.tasks is None:
             self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,

@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 from pandas.api.internals import create_dataframe_from_blocks
 
-from colony_abm.core.energy import urgency
-from colony_abm.core.switching import State
+from colony_abm.core.world.energy import urgency
+from colony_abm.core.world.switching import State
 
 TIMESERIES_COLUMNS = (
     "t", "colony_energy", "robot_deficit", "system_energy", "theta", "n_present",
@@ -100,10 +100,10 @@ class Recorder:
 
     A step writes only :data:`RECORDED_COLUMNS`; :meth:`frame` derives the rest
     for the whole column at once, with the same operations a step would use:
-    system energy = J - deficits, theta by :func:`colony_abm.core.energy.urgency`,
+    system energy = J - deficits, theta by :func:`colony_abm.core.world.energy.urgency`,
     the counts' sums, and n* from ``equilibria(theta, n_present)`` (a
     mechanism's :meth:`equilibria`). ``extend`` (a colony of several tasks,
-    :meth:`colony_abm.core.tasks.TaskColony.columns`) takes those columns and
+    :meth:`colony_abm.core.tasks.allocation.TaskColony.columns`) takes those columns and
     returns them with its own added after them.
     """
 

@@ -13,8 +13,8 @@ records the transition.
 
 :meth:`Robot.step` is the model to read: one robot's switching system for one
 step in plain Python. Under ``engine.kind = "agents"``
-(:mod:`colony_abm.core.agents_engine`) the robots take every step through it;
-the compiled kernel (:mod:`colony_abm.core.advance`) is its fast form, the same
+(:mod:`colony_abm.core.agents.engine`) the robots take every step through it;
+the compiled kernel (:mod:`colony_abm.core.clock.advance`) is its fast form, the same
 run bit for bit (tests/test_agents_engine.py).
 """
 
@@ -28,14 +28,14 @@ from typing import TYPE_CHECKING
 import mesa
 import numpy as np
 
-from colony_abm.core import agents_safety
-from colony_abm.core.foraging import ARRIVE, NOTHING, PICKUP
-from colony_abm.core.separation import MOVABLE
-from colony_abm.core.switching import State
+from colony_abm.core.agents import safety as agents_safety
+from colony_abm.core.motion.foraging import ARRIVE, NOTHING, PICKUP
+from colony_abm.core.motion.separation import MOVABLE
+from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import Decision, checked_probabilities
 
 if TYPE_CHECKING:
-    from colony_abm.core.agents_engine import Broadcast
+    from colony_abm.core.agents.engine import Broadcast
     from colony_abm.core.model import ColonyModel
 
 

@@ -22,7 +22,7 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle, Wedge
 
-from colony_abm.core.switching import GRAPH, State, build_graph
+from colony_abm.core.world.switching import GRAPH, State, build_graph
 
 if TYPE_CHECKING:
     from colony_abm.config import Scenario

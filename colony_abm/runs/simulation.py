@@ -18,7 +18,7 @@ from scipy.stats import spearmanr
 from colony_abm.config import Scenario, load
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, Snapshot
-from colony_abm.core.switching import ACTIVE
+from colony_abm.core.world.switching import ACTIVE
 from colony_abm.fields import check_seed
 from colony_abm.mechanisms.contract import Mechanism
 from colony_abm.theory import attribution

@@ -2,7 +2,7 @@
 
 The energy store is task ``forage`` (its robots are those in Forage or
 Return, its signal the paper's theta); task ``survey`` is an area to keep
-covered (:mod:`colony_abm.core.survey`, its robots those in Survey). At the
+covered (:mod:`colony_abm.core.tasks.survey`, its robots those in Survey). At the
 start of every step, before the decisions (docs/tasks.md, Simulating several tasks):
 
 1. the survey's cells decay and those holding a surveyor are restored;
@@ -30,10 +30,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numba import njit
 
-from colony_abm.core import survey as cells
-from colony_abm.core import switching
-from colony_abm.core.survey import SurveyField
-from colony_abm.core.switching import State
+from colony_abm.core.tasks import survey as cells
+from colony_abm.core.tasks.survey import SurveyField
+from colony_abm.core.world import switching
+from colony_abm.core.world.switching import State
 from colony_abm.mechanisms.multitask import compiled
 from colony_abm.mechanisms.multitask.contract import (
     TaskColonyView,
@@ -77,7 +77,7 @@ class TaskColony:
     # ------------------------------------------------------------ the survey's step
 
     def begin_step(self, k: int) -> None:
-        """Step k's start (:func:`colony_abm.core.survey.start_of_step`, unless the kernel ran it), then its outcome.
+        """Step k's start (:func:`.survey.start_of_step`, unless the kernel ran it), then its outcome.
 
         The outcome is Python's: the failure, and the surveyors marked to stop
         switch to Idle (in index order).

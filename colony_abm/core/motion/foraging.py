@@ -10,7 +10,7 @@ Forage, in order:
 5. the remembered point within v_i dt: move onto it and clear the memory.
 
 Return: head straight for the colony centre. Survey: head for the remembered
-point (the target cell's centre, set by :mod:`colony_abm.core.tasks`). Idle
+point (the target cell's centre, set by :mod:`colony_abm.core.tasks.allocation`). Idle
 robots want to stay put.
 Every wanted displacement is at most v_i dt long (v_i: robot i's own maximum speed). Randomness comes in as
 pre-drawn uniforms, one per robot per step, so the kernel is a pure function
@@ -24,8 +24,8 @@ import math
 import numpy as np
 from numba import njit
 
-from colony_abm.core import spatial
-from colony_abm.core.switching import State
+from colony_abm.core.motion import spatial
+from colony_abm.core.world.switching import State
 
 FORAGE = int(State.FORAGE)
 RETURN = int(State.RETURN)

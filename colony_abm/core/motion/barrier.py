@@ -64,8 +64,8 @@ import math
 import numpy as np
 from numba import njit
 
-from colony_abm.core import spatial
-from colony_abm.core.separation import ABSENT, MOVABLE
+from colony_abm.core.motion import spatial
+from colony_abm.core.motion.separation import ABSENT, MOVABLE
 
 EPS = 1e-12  # relative tolerance of the solver's feasibility tests
 ROUNDING = 1e-9  # a right-hand side above -ROUNDING is negative by rounding alone (a pair ~2 nm inside d0)

@@ -1,8 +1,8 @@
 """One kinematic step: plan, move through the safety step, charge the motion, detect arrivals.
 
 The safety step is the scenario's ``safety.filter``: ``cbf``, the published
-simulation's velocity filter (:mod:`colony_abm.core.barrier`), or ``overlap``, a
-free move followed by the overlap projection (:mod:`colony_abm.core.separation`).
+simulation's velocity filter (:mod:`colony_abm.core.motion.barrier`), or ``overlap``, a
+free move followed by the overlap projection (:mod:`colony_abm.core.motion.separation`).
 Every metre a robot moves in a step, whether by its own motion or by being
 pushed aside in the safety step, is added to its energy deficit (at
 ``cost_per_metre``) and to its odometer. A returning robot arrives where it
@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from colony_abm.core import barrier, foraging
-from colony_abm.core.separation import MOVABLE, project, project_restless
+from colony_abm.core.motion import barrier, foraging
+from colony_abm.core.motion.separation import MOVABLE, project, project_restless
 
 # indices into the constants array
 (HORIZON, DT, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR, INDEXED, CBF, GAIN, LEAD, AIM,

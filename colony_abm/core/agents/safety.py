@@ -1,6 +1,6 @@
 """The safety step in plain Python, for the agents engine: one robot's barrier filter, and the overlap projection.
 
-These are the rules of :mod:`colony_abm.core.barrier` and :mod:`colony_abm.core.separation`
+These are the rules of :mod:`colony_abm.core.motion.barrier` and :mod:`colony_abm.core.motion.separation`
 (read their docstrings for why), written for one robot at a time on Python
 numbers, with the compiled kernels' floating-point operations in their
 order: the same constraints gathered in the same order (ascending j, then the
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 
-from colony_abm.core.barrier import EPS, ROUNDING
-from colony_abm.core.separation import ABSENT, MOVABLE, OBSTACLE
+from colony_abm.core.motion.barrier import EPS, ROUNDING
+from colony_abm.core.motion.separation import ABSENT, MOVABLE, OBSTACLE
 
 
 def _dot(p: complex, q: complex) -> float:

@@ -3,11 +3,11 @@
 Most steps of a run change nothing that Python must see: no robot is drafted,
 picks up or arrives, the colony does not fail, nothing is scheduled. For
 those :func:`run` does all of a step in compiled code, in the order the
-SimPy phases give (:mod:`colony_abm.core.processes`): the step's uniform
-draws from the model's own generator (:mod:`colony_abm.core.draws`), the
+SimPy phases give (:mod:`colony_abm.core.clock.processes`): the step's uniform
+draws from the model's own generator (:mod:`colony_abm.core.world.draws`), the
 signal broadcast at its start, the idle robots' decisions (a compiled rule,
 :mod:`colony_abm.mechanisms.compiled`), the kinematic step
-(:func:`colony_abm.core.kinematics.step`), the trickle loss, and the step's
+(:func:`colony_abm.core.motion.kinematics.step`), the trickle loss, and the step's
 timeseries row. It returns at the first step in which something happens,
 at the point where it happens:
 
@@ -36,8 +36,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from colony_abm.core import beliefs, draws, kinematics, tasks
-from colony_abm.core.switching import State
+from colony_abm.core.information import beliefs
+from colony_abm.core.motion import kinematics
+from colony_abm.core.tasks import allocation as tasks
+from colony_abm.core.world import draws
+from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import compiled
 
 if TYPE_CHECKING:
@@ -51,7 +54,7 @@ START, MOVE, TRICKLE = 0, 1, 2
 DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at
 # epochs, each idle robot by its own threshold (compiled), the compiled rule on each robot's own belief,
-# or several tasks' compiled start of step (the survey's step and the multi-task rule, core/tasks.py:
+# or several tasks' compiled start of step (the survey's step and the multi-task rule, core/tasks/allocation.py:
 # params is then the survey's state array)
 RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2, 3, 4, 5, 6
 
@@ -75,7 +78,7 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
     ``energy`` is the system energy after every step, ``table`` the
     recorder's rows (``state[ROWS]`` of them written). Unless the run is
     ``broadcast``, each step starts by updating the robots' beliefs
-    (:func:`colony_abm.core.beliefs.update`: ``bset`` its settings and
+    (:func:`colony_abm.core.information.beliefs.update`: ``bset`` its settings and
     statistics, ``brows`` the beliefs, ``history`` the messages in flight,
     ``given`` a given graph, ``scratch`` room for the step's graph, ``lost`` the lost messages) and writes its
     statistics into ``extra``, the recorder's belief columns.

@@ -1,7 +1,7 @@
 """The agents engine (``engine.kind = "agents"``): every step taken by the Mesa agents' own ``Robot.step``.
 
 SimPy owns time as under the compiled engine: one process wakes at every step's
-TICK, TRICKLE and SAMPLE (:mod:`colony_abm.core.processes`), and the recruitments,
+TICK, TRICKLE and SAMPLE (:mod:`colony_abm.core.clock.processes`), and the recruitments,
 deliveries, a source's return and the failure are the same events of the same
 processes. A step's tick, in the order the compiled kernel takes it:
 
@@ -35,10 +35,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from colony_abm.core import agents_safety
-from colony_abm.core.foraging import NOTHING
-from colony_abm.core.processes import SAMPLE, TICK, TRICKLE, Alarm, recruit
-from colony_abm.core.switching import State
+from colony_abm.core.agents import safety as agents_safety
+from colony_abm.core.clock.processes import SAMPLE, TICK, TRICKLE, Alarm, recruit
+from colony_abm.core.motion.foraging import NOTHING
+from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import checked_probability
 
 if TYPE_CHECKING:

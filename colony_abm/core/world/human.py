@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from colony_abm.core.switching import State
+from colony_abm.core.world.switching import State
 
 
 def choose(policy: str, count: int, state: np.ndarray, rng: np.random.Generator,

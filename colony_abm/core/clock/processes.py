@@ -14,7 +14,7 @@ deliveries of robots that reached the nest come right after the tick that
 moved them, and the sample row sees the whole step. The failure event fires
 before anything else still pending, so the run ends at the exact step (and
 phase) where the system energy reached zero. The steps themselves are one
-process, :func:`colony_abm.core.timeline.steps`; this module holds the phases,
+process, :func:`colony_abm.core.clock.timeline.steps`; this module holds the phases,
 the alarms, the processes of single events (recruitment, a source's return)
 and a delivery's arrival event.
 """

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from colony_abm.core import spatial
+from colony_abm.core.motion import spatial
 
 ABSENT = 0
 MOVABLE = 1

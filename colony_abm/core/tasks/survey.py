@@ -12,14 +12,14 @@ has a coverage in [0, 1]. At the start of every step (:func:`start_of_step`):
 4. each surveyor in its target cell has *patrolled* one cell more; once it has
    patrolled ``patrol`` cells and every cell within ``search_radius`` of it has
    coverage >= ``release``, it is marked to stop (Survey -> Idle, made by
-   Python: :mod:`colony_abm.core.tasks`); otherwise it heads for the
+   Python: :mod:`colony_abm.core.tasks.allocation`); otherwise it heads for the
    least-covered cell whose centre is within ``search_radius`` of it, its
    own left out (ties to the nearest, then to the lowest index; with none
    that near, the nearest other cell).
 
 The whole state lives in one float64 array (:class:`SurveyField`'s ``buf``,
 laid out by the index names below) so that the compiled kernel
-(:mod:`colony_abm.core.advance`) takes it as the mode's parameters; Python and
+(:mod:`colony_abm.core.clock.advance`) takes it as the mode's parameters; Python and
 the kernel run the same compiled functions, so a run is the same however its
 steps are taken.
 """
@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from colony_abm.config.geometry import cell_centres
-from colony_abm.core.switching import State
+from colony_abm.core.world.switching import State
 
 SURVEY = int(State.SURVEY)
 

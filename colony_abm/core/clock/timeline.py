@@ -1,10 +1,10 @@
 """The steps of a run as one SimPy process: compiled stretches between the instants that matter.
 
 SimPy owns the clock. The process wakes at a step's TICK, lets the compiled
-kernel (:mod:`colony_abm.core.advance`) take every step up to the next
+kernel (:mod:`colony_abm.core.clock.advance`) take every step up to the next
 thing that happens, moves the clock to that step, and runs the rest of the
 step in Python through the model, phase by phase, as SimPy orders them
-(:mod:`colony_abm.core.processes`): the drafts, pick-ups and arrivals of
+(:mod:`colony_abm.core.clock.processes`): the drafts, pick-ups and arrivals of
 its tick (deliveries fire at DELIVERY), then its TRICKLE and its SAMPLE.
 Every event goes through the model and its event log, as before; only the
 steps in which nothing happens are never seen by Python. The clock reaches
@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from colony_abm.core import advance
-from colony_abm.core.advance import Kernel
-from colony_abm.core.processes import SAMPLE, TICK, TRICKLE, Alarm, recruit
+from colony_abm.core.clock import advance
+from colony_abm.core.clock.advance import Kernel
+from colony_abm.core.clock.processes import SAMPLE, TICK, TRICKLE, Alarm, recruit
 
 if TYPE_CHECKING:
     from collections.abc import Generator

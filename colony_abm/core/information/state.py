@@ -1,6 +1,6 @@
 """The information model of a run: the robots' beliefs as arrays, their settings, and what Python reads of them.
 
-:class:`Beliefs` holds what :mod:`colony_abm.core.beliefs` updates in
+:class:`Beliefs` holds what :mod:`colony_abm.core.information.beliefs` updates in
 compiled code (each robot's n and theta, the graph's settings, the lost
 messages of the last kernel call) and is the model's door to them: the
 decisions read :attr:`Beliefs.n` and :attr:`Beliefs.theta`, a delivery
@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 import networkx as nx
 import numpy as np
 
-from colony_abm.core import beliefs as compiled
-from colony_abm.core.switching import State
+from colony_abm.core.information import beliefs as compiled
+from colony_abm.core.world.switching import State
 
 if TYPE_CHECKING:
     from colony_abm.config import Scenario
@@ -51,7 +51,7 @@ def given_links(n: int, edges: list) -> np.ndarray:
 
 
 class Beliefs:
-    """Each robot's n and theta, and the settings of how they are updated (see :mod:`colony_abm.core.beliefs`)."""
+    """Each robot's n and theta, and the settings of how they are updated (see :mod:`.beliefs`)."""
 
     def __init__(self, scenario: Scenario, dt: float, theta0: float, n_active: int) -> None:
         info, n = scenario.information, scenario.robots.count

@@ -1,6 +1,6 @@
 """What each robot believes about n and theta, updated in compiled code at the start of every step.
 
-The kernel (:mod:`colony_abm.core.advance`) calls :func:`update` at the
+The kernel (:mod:`colony_abm.core.clock.advance`) calls :func:`update` at the
 start of each step, after the step's uniform draws and before the idle
 robots decide; every mechanism then decides from the robot's belief
 (``rows[N]``, ``rows[THETA]``), not from the truth. The rules
@@ -25,7 +25,7 @@ Links are the graph's directed adjacency in CSR form (``heads``, ``links``):
 robot i hears ``links[heads[i]:heads[i + 1]]``; a disc or given graph lists
 each edge both ways. The disc graph comes from a scan of all pairs
 (ascending) up to BRUTE_LIMIT robots, and beyond from the spatial grid
-(:mod:`colony_abm.core.spatial`): the same links, in the grid's order (a
+(:mod:`colony_abm.core.motion.spatial`): the same links, in the grid's order (a
 crowded nest puts hundreds of candidates around a robot, and sorting them
 cost more than the rest of the step). Only gossip's sums depend on the
 order, and a swarm's size fixes which path it takes. After every update the settings array holds
@@ -40,8 +40,9 @@ import math
 import numpy as np
 from numba import njit
 
-from colony_abm.core import draws, spatial
-from colony_abm.core.switching import State
+from colony_abm.core.motion import spatial
+from colony_abm.core.world import draws
+from colony_abm.core.world.switching import State
 
 BROADCAST, DELAYED, LOCAL = 0, 1, 2
 DISC, NEAREST, GIVEN = 0, 1, 2

@@ -1,0 +1,1 @@
+"""How robots move: the spatial index, foraging targets, the kinematic step and the safety filters."""
