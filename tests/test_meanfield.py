@@ -188,3 +188,28 @@ def test_tolerance_comparison_draws_one_point_per_cell_with_its_grid_bracket() -
     assert ax.get_legend() is None  # the legend is the figure's, outside the data
     assert sorted(label.get_text() for label in ax.texts) == ["negative_feedback", "negative_feedback",
                                                               "positive_feedback"]
+
+
+@pytest.mark.parametrize(("mechanism", "params"), CASES)
+def test_one_steps_draft_and_stay_are_the_rules_own_exactly(mechanism: str,
+                                                               params: dict) -> None:
+    rule = _model(mechanism, **params).rule
+    for n in (0.0, 0.4, 1.0, 1.3, 2.0, 5.75, 11.9, 12.0):
+        for theta in (0.05, 0.3, 0.62, 0.9):
+            for redecide in (True, False):
+                expected = (rule.draft(n, theta, 12.0), rule.stay(n, theta, 12.0) if redecide else 0.0)
+                assert rule.decisions(n, theta, 12.0, redecide) == expected
+
+
+@pytest.mark.parametrize("present", [4.0, 12.0])
+def test_where_the_map_settles_from_its_start_is_a_stable_fixed_point_found(present: float) -> None:
+    # at 12 the map settles after about 6,000 steps at theta 0.738, just below the fold where the
+    # branch of balanced robots ends; at 4 from a low store, where the branch jumps: both were missed
+    # by a scan that did not refine the theta grid there
+    model = mf.model(load("paper"))  # the measured legs, as the command uses them
+    x = (0.0, 0.0, 0.0, 35.0, 0.0, 0.0, 0.0)
+    for _ in range(15_000):
+        x = model.advance(x, present)
+    assert np.max(np.abs(model.step(np.array(x), present) - np.array(x))) < 1e-9
+    stable = [p for p in mf.fixed_points(model, present) if p.stable]
+    assert any(np.max(np.abs(p.state - np.array(x))) < 1e-6 for p in stable)

@@ -101,14 +101,14 @@ def test_the_framework_rejects_a_probability_that_is_not_one_naming_the_mechanis
 
 def test_the_compiled_logarithm_of_n_star_is_pythons_value_for_value():
     # n* for a table is -ln(x) - 1 in compiled code: it must be math.log's bits, not NumPy's.
-    from colony_abm.mechanisms.negative_feedback import _minus_log_minus_one
+    from colony_abm.mechanisms.numeric import minus_log_minus_one
 
     rng = np.random.default_rng(12)
     ratios = np.concatenate([rng.uniform(1e-6, 1.0, 200_000), rng.uniform(0.0, 2.0, 200_000),
                              np.exp(rng.uniform(-700.0, 700.0, 100_000)),
                              (PAPER.cost - PAPER.kappa - np.linspace(-0.5, 1.0, 100_001)) / PAPER.lam])
     ratios = ratios[ratios > 0.0]
-    compiled = _minus_log_minus_one(ratios)
+    compiled = minus_log_minus_one(ratios)
     assert compiled.tolist() == [-math.log(x) - 1.0 for x in ratios.tolist()]
 
 

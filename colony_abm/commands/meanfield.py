@@ -124,7 +124,7 @@ def _figures(folder: Path, trajectory: Any, table: Any, phase: Any, names: tuple
     fig = Figure(figsize=(7.0, 6.0))
     top, bottom = fig.subplots(2, 1, sharex=True)
     meanfield_plots.draw_trajectory(top, bottom, trajectory.frame, meanfield.removal_event(scenario)[0])
-    _save(fig, folder / "trajectory.png")
+    _save(fig, folder / "trajectory.png", left=0.1, bottom=0.08, top=0.95, hspace=0.12)
     fig = Figure(figsize=(6.4, 4.6))
     meanfield_plots.draw_bifurcation(fig.subplots(), table, scenario.robots.count)
     _save(fig, folder / "bifurcation.png")
@@ -133,7 +133,7 @@ def _figures(folder: Path, trajectory: Any, table: Any, phase: Any, names: tuple
     _save(fig, folder / "phase_map.png")
 
 
-def _save(fig: Any, path: Path) -> None:
-    """As colony_abm.runs.figures.save (importing that module would load the simulation: 0.7 s)."""
-    fig.tight_layout()
+def _save(fig: Any, path: Path, **margins: float) -> None:
+    """Saved at fixed margins (a layout engine's measuring pass would cost a third of the drawing time)."""
+    fig.subplots_adjust(**{"left": 0.12, "right": 0.97, "bottom": 0.11, "top": 0.92, **margins})
     fig.savefig(path, dpi=120)

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from colony_abm.mechanisms.contract import Decentralised
 
@@ -104,16 +103,18 @@ class NegativeFeedback(Decentralised):
 
         The arithmetic is NumPy's (the same IEEE operations in the same order);
         the logarithm is the C library's ``log``, as ``math.log`` takes it, in
-        compiled code (:func:`_minus_log_minus_one`), because NumPy's may differ
-        from it in the last bit.
+        compiled code (:func:`colony_abm.mechanisms.numeric.minus_log_minus_one`), because
+        NumPy's may differ from it in the last bit.
         """
+        from colony_abm.mechanisms.numeric import minus_log_minus_one
+
         gap = self.cost - self.kappa - np.asarray(theta, dtype=np.float64)
         if self.log_of_negative:
             gap = np.abs(gap)
         n = np.full(gap.shape, np.inf)
         ratio = gap / self.lam if self.lam > 0.0 else np.zeros(gap.shape)
         finite = (gap > 0.0) & (ratio > 0.0)
-        n[finite] = _minus_log_minus_one(ratio[finite])
+        n[finite] = minus_log_minus_one(ratio[finite])
         return np.minimum(np.asarray(n_present, dtype=np.float64), np.maximum(n, 0.0))
 
     def notes(self) -> list[str]:
@@ -131,12 +132,3 @@ class NegativeFeedback(Decentralised):
                 + ("idling is never strictly dominant for theta >= 0"
                    if self.theta_low < 0 else "the mixed region is empty"))
         return out
-
-
-@njit(cache=True)
-def _minus_log_minus_one(ratio: np.ndarray) -> np.ndarray:
-    """-ln(x) - 1 for each x: Numba's ``math.log`` is the C library's ``log``, as Python's is (tested equal)."""
-    out = np.empty(ratio.size)
-    for k in range(ratio.size):
-        out[k] = -math.log(ratio[k]) - 1.0
-    return out

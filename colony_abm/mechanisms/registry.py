@@ -17,17 +17,24 @@ from typing import Any
 
 from colony_abm.errors import ScenarioError
 from colony_abm.fields import build_section
-from colony_abm.mechanisms.centralised import CentralisedMILP
 from colony_abm.mechanisms.contract import Mechanism
-from colony_abm.mechanisms.multitask.centralised import TasksCentralised
-from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
-from colony_abm.mechanisms.multitask.positive_feedback import TasksPositiveFeedback
-from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold
-from colony_abm.mechanisms.negative_feedback import NegativeFeedback
-from colony_abm.mechanisms.no_feedback import NoFeedback
-from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
-from colony_abm.mechanisms.response_threshold import ResponseThreshold
-from colony_abm.mechanisms.utilities import MonotoneUtility
+
+_M = "colony_abm.mechanisms."
+BUILTIN = {  # name -> "module:Class": imported when first looked up (a run needs one, not all nine)
+    "negative_feedback": _M + "negative_feedback:NegativeFeedback",
+    "monotone_utility": _M + "utilities:MonotoneUtility",
+    "positive_feedback": _M + "positive_feedback:PositiveFeedback",
+    "positive_feedback_best_response": _M + "positive_feedback:PositiveFeedbackBestResponse",
+    "no_feedback": _M + "no_feedback:NoFeedback",
+    "response_threshold": _M + "response_threshold:ResponseThreshold",
+    "centralised": _M + "centralised:CentralisedMILP",
+}
+BUILTIN_TASKS = {
+    "tasks_negative_feedback": _M + "multitask.negative_feedback:TasksNegativeFeedback",
+    "tasks_response_threshold": _M + "multitask.response_threshold:TasksResponseThreshold",
+    "tasks_positive_feedback": _M + "multitask.positive_feedback:TasksPositiveFeedback",
+    "tasks_centralised": _M + "multitask.centralised:TasksCentralised",
+}
 
 _REGISTRY: dict[str, Any] = {}  # name -> mechanism class
 _TASKS: dict[str, Any] = {}  # name -> multi-task mechanism class (a registry of its own: one task can not run them)
@@ -37,20 +44,22 @@ HIDDEN = frozenset({"function"})  # fields set from Python only, never from a sc
 
 def register(cls: Any) -> Any:
     """Register a mechanism class under its ``name`` (usable as a decorator)."""
-    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
+    taken = cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls
+    if taken or (cls.name in BUILTIN and BUILTIN[cls.name] != f"{cls.__module__}:{cls.__qualname__}"):
         raise ValueError(f"a mechanism named {cls.name!r} is already registered")
     _REGISTRY[cls.name] = cls
     return cls
 
 
 def unregister(name: str) -> None:
-    """Remove the mechanism registered as ``name`` (for tests that register their own)."""
+    """Remove the mechanism registered as ``name`` (for tests that register their own; a built-in
+    name comes back, imported again, when next looked up)."""
     _REGISTRY.pop(name, None)
 
 
 def names() -> list[str]:
-    """The registered mechanism names, sorted."""
-    return sorted(_REGISTRY)
+    """The registered mechanism names (the built-in ones whether imported yet or not), sorted."""
+    return sorted(set(_REGISTRY) | set(BUILTIN))
 
 
 def build(name: str, params: Mapping[str, Any], **switches: Any) -> Mechanism:
@@ -75,7 +84,8 @@ def get(name: str) -> Any:
 def spec_of(mechanism: Any) -> str:
     """The name a scenario gives ``mechanism``'s class: its registered name, else ``module:Class``."""
     cls = type(mechanism)
-    return cls.name if _REGISTRY.get(cls.name) is cls else f"{cls.__module__}:{cls.__qualname__}"
+    known = cls.name in _REGISTRY or cls.name in BUILTIN
+    return cls.name if known and _lookup(cls.name) is cls else f"{cls.__module__}:{cls.__qualname__}"
 
 
 def settings(mechanism: Any, leave_out: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -88,7 +98,7 @@ def settings(mechanism: Any, leave_out: tuple[str, ...] = ()) -> dict[str, Any]:
 
 def parameters(name: str) -> tuple[str, ...]:
     """The parameter names mechanism ``name`` (one task or several) accepts in ``mechanism.params`` (aliases too)."""
-    cls = _TASKS[name] if name in _TASKS else _lookup(name)
+    cls = _task(name) if name in task_names() else _lookup(name)
     aliases: Mapping[str, str] = getattr(cls, "aliases", {})
     reverse = {v: k for k, v in aliases.items()}
     fields = [f.name for f in _fields(cls)]
@@ -99,7 +109,7 @@ def describe() -> list[tuple[str, str, str]]:
     """(name, kind of feedback, one-line description) for every registered mechanism."""
     out = []
     for name in names():
-        cls = _REGISTRY[name]
+        cls = _lookup(name)
         doc = (cls.__doc__ or "").strip().splitlines()[0]
         out.append((name, cls.feedback, doc))
     return out
@@ -114,15 +124,15 @@ def register_tasks(cls: Any) -> Any:
 
 
 def task_names() -> list[str]:
-    """The registered multi-task mechanism names, sorted."""
-    return sorted(_TASKS)
+    """The registered multi-task mechanism names (built-in ones whether imported yet or not), sorted."""
+    return sorted(set(_TASKS) | set(BUILTIN_TASKS))
 
 
 def build_tasks(name: str, params: Mapping[str, Any]) -> Any:
     """An instance of multi-task mechanism ``name`` from its parameters (validated, built once per parameters)."""
-    if name not in _TASKS:
+    if name not in task_names():
         raise ScenarioError(f"mechanism.name: unknown multi-task mechanism {name!r} (known: {', '.join(task_names())})")
-    cls = _TASKS[name]
+    cls = _task(name)
     data = _data(cls, name, params, {})
     key = _frozen(data)
     return build_section(cls, data, "mechanism.params.") if key is None else _built(cls, key)
@@ -134,10 +144,24 @@ def build_tasks(name: str, params: Mapping[str, Any]) -> Any:
 def _lookup(name: str) -> Any:
     if name in _REGISTRY:
         return _REGISTRY[name]
+    if name in BUILTIN:
+        return register(_class(BUILTIN[name]))
     if ":" in name:
         return _imported(name)
     raise ScenarioError(f"mechanism.name: unknown mechanism {name!r} (known: {', '.join(names())}; "
                         "or a plug-in as package.module:Class)")
+
+
+def _task(name: str) -> Any:
+    if name not in _TASKS:
+        register_tasks(_class(BUILTIN_TASKS[name]))
+    return _TASKS[name]
+
+
+def _class(spec: str) -> Any:
+    """A built-in class by its "module:Class"."""
+    module, _, attribute = spec.partition(":")
+    return getattr(importlib.import_module(module), attribute)
 
 
 def _imported(spec: str) -> Any:
@@ -211,11 +235,3 @@ def _thawed(key: Any) -> Any:
     if kind == "list":
         return [_thawed(v) for v in value]
     return value
-
-
-for _cls in (NegativeFeedback, MonotoneUtility, PositiveFeedback, PositiveFeedbackBestResponse,
-             NoFeedback, ResponseThreshold, CentralisedMILP):
-    register(_cls)
-
-for _task_cls in (TasksNegativeFeedback, TasksResponseThreshold, TasksPositiveFeedback, TasksCentralised):
-    register_tasks(_task_cls)

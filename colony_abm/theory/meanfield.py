@@ -25,6 +25,7 @@ quenched population: the robots whose threshold is crossed, N x its
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -45,6 +46,7 @@ SUSTAIN_HORIZONS = 4.0          # a "sustained" survival: no failure for this ma
 POLISH_STEPS = 3000              # steps of the map before a second Newton
 THETA_GRID = 81                 # theta points scanned for fixed points
 N_GRID = 17                     # n points scanned, per theta, for the robots' balance
+FOLD_STEPS = 16                 # thetas added between two grid thetas whose numbers of balance roots differ
 
 
 # ---------------------------------------------------------------- inputs
@@ -201,6 +203,34 @@ class Rule:
         return p + f * self.mechanism.probability(float(low + 1), theta, whole) if f > 0 else p
 
 
+    def decisions(self, n: float, theta: float, present: float, redecide: bool) -> tuple[float, float]:
+        """(:meth:`draft`, :meth:`stay` or 0 without ``redecide``), equal to them, bit for bit, with the
+        mechanism asked once per count (the two share the count floor(n): one call of four saved a step)."""
+        if self.quenched or not self.two_point:
+            return self.draft(n, theta, present), (self.stay(n, theta, present) if redecide else 0.0)
+        probability, whole = self.mechanism.probability, _whole(present)
+        low = math.floor(n)
+        f = n - low
+        at_low = probability(float(low), theta, whole)
+        above = probability(float(low + 1), theta, whole) if f > 0 else 0.0
+        if present - n <= 1e-12:
+            draft = 0.0
+        else:
+            drafts = (1 - f) * (present - low) * at_low
+            if f > 0:
+                drafts += f * max(0.0, present - low - 1) * above
+            draft = min(1.0, drafts / (present - n))
+        if not redecide:
+            return draft, 0.0
+        others = max(n - 1.0, 0.0)
+        low_o = math.floor(others)
+        f_o = others - low_o
+        p = (1 - f_o) * (at_low if low_o == low else probability(float(low_o), theta, whole))
+        if f_o > 0:
+            p += f_o * (at_low if low_o + 1 == low else probability(float(low_o + 1), theta, whole))
+        return draft, p
+
+
 def _whole(present: float) -> int:
     return max(1, round(present))
 
@@ -217,9 +247,15 @@ class MeanField:
     rates: Rates
     redecide: bool = field(default=True)
 
-    @property
+    @functools.cached_property
     def dt(self) -> float:
         return self.scenario.time.dt
+
+    @functools.cached_property
+    def _world(self) -> tuple[float, float, float]:
+        """(J_max, trickle loss x dt, source energy): what every step reads of the scenario."""
+        s = self.scenario
+        return s.energy.capacity, s.energy.trickle_loss * self.dt, s.sources.energy
 
     def legs(self, n: float) -> tuple[float, float, float, float, float]:
         """Per-step chances of a pickup (from scratch, from memory) and of a delivery, and the deficit a
@@ -235,15 +271,15 @@ class MeanField:
     def advance(self, x: tuple[float, ...], present: float) -> tuple[float, ...]:
         """:meth:`step` on a tuple of floats (the loop of a trajectory)."""
         sf, sm, r, j, df, dm, dr = x
-        s = self.scenario
+        jmax, loss, source = self._world
         n = sf + sm + r
-        theta = 1.0 - (j - df - dm - dr) / s.energy.capacity
-        drafts = (present - n) * self.rule.draft(n, theta, present)
-        stay = self.rule.stay(n, theta, present) if self.redecide else 0.0
+        theta = 1.0 - (j - df - dm - dr) / jmax
+        draft, stay = self.rule.decisions(n, theta, present, self.redecide)
+        drafts = (present - n) * draft
         qf, qm, qr, cost, cost_f = self.legs(n)
         home = qr * r
         df_, dm_, dr_ = df + cost_f * sf, dm + cost * sm, dr + cost * r
-        energy = min(s.energy.capacity, j - s.energy.trickle_loss * self.dt + home * s.sources.energy - qr * dr_)
+        energy = min(jmax, j - loss + home * source - qr * dr_)
         return (sf - qf * sf + drafts, sm - qm * sm + home * stay, r + qf * sf + qm * sm - home,
                 energy, df_ * (1 - qf), dm_ * (1 - qm), dr_ * (1 - qr) + qf * df_ + qm * dm_)
 
@@ -447,14 +483,10 @@ def _candidates(mf: MeanField, present: float) -> list[np.ndarray]:
     energy balance changes sign (the store below J_max), a capped one where
     the store needed crosses J_max with a surplus.
     """
-    s = mf.scenario
-    jmax = s.energy.capacity
-    ns = np.linspace(0.0, present, N_GRID)
+    jmax = mf.scenario.energy.capacity
     found: list[np.ndarray] = []
     previous: list[tuple[float, float, np.ndarray]] = []
-    for theta in np.linspace(0.0, 1.0 - 1e-6, THETA_GRID):
-        roots = [_root(mf, float(lo), float(hi), float(theta), present)
-                 for lo, hi in _brackets(mf, ns, float(theta), present)]
+    for roots in _scan(mf, present):
         for n, gain, y in roots:
             near = min(previous, key=lambda p: abs(p[0] - n), default=None)
             if near is None:
@@ -467,6 +499,30 @@ def _candidates(mf: MeanField, present: float) -> list[np.ndarray]:
                 found.append(cap)
         previous = roots
     return found
+
+
+def _scan(mf: MeanField, present: float) -> list[list[tuple[float, float, np.ndarray]]]:
+    """The robots' balance roots at each theta of the grid, in order, the grid refined FOLD_STEPS
+    times between two thetas where a branch of roots ends or jumps (their numbers of roots differ, or
+    a root moves more than one n cell): the stretch before a fold can hold a fixed point."""
+    ns = np.linspace(0.0, present, N_GRID)
+    cell = present / (N_GRID - 1)
+
+    def broken(a: list, b: list) -> bool:
+        return len(a) != len(b) or any(abs(x[0] - y[0]) > cell for x, y in zip(a, b, strict=True))
+
+    def roots_at(theta: float) -> list[tuple[float, float, np.ndarray]]:
+        return [_root(mf, float(lo), float(hi), theta, present) for lo, hi in _brackets(mf, ns, theta, present)]
+
+    out: list[list[tuple[float, float, np.ndarray]]] = []
+    before = None
+    for theta in np.linspace(0.0, 1.0 - 1e-6, THETA_GRID):
+        roots = roots_at(float(theta))
+        if before is not None and broken(out[-1], roots):
+            out.extend(roots_at(float(v)) for v in np.linspace(before, theta, FOLD_STEPS + 2)[1:-1])
+        out.append(roots)
+        before = float(theta)
+    return out
 
 
 def _brackets(mf: MeanField, ns: np.ndarray, theta: float, present: float) -> list[tuple[float, float]]:
