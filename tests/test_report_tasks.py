@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -148,13 +147,10 @@ def test_the_section_states_its_rules_power_answer_and_draws_its_figure():
 def test_a_one_task_store_gets_one_line_saying_the_section_needs_a_multi_task_summary():
     one = result_set(runs=5, recruited=(0, 6), choices=("random",))
     assert not TwoTasks().applies(one)
-    plt.close("all")  # the reports below draw figures of their own: none left open by earlier tests
     named = sections(one, load_recipe("tasks"))
-    plt.close("all")
     line = [s for s in named if s.title == TwoTasks.title]
     assert len(line) == 1 and "needs a multi-task summary" in line[0].text and not line[0].tables
     everything = sections(one, load_recipe(None))  # no recipe: "every analysis that applies"
-    plt.close("all")
     assert everything and all(s.title != TwoTasks.title for s in everything)
 
 

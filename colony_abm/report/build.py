@@ -5,10 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
 import seaborn as sns
 
 from colony_abm.report.base import Context, Section
@@ -34,8 +30,8 @@ def palette(mechanisms: list[str]) -> dict[str, tuple]:
 def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
     """The sections of the recipe whose analyses apply to ``data``.
 
-    Each section's figures are released by pyplot as soon as it is built (they stay whole and are
-    saved when rendered), so a long report never holds more than one section's figures open. A
+    Figures are plain ``matplotlib.figure.Figure`` objects drawn under the report's style in a local
+    ``rc_context``: no pyplot, no backend chosen, the caller's rcParams untouched. A
     recipe that names its analyses (not every one, in the registry's order) also gets, for a named
     analysis that does not apply and can say why (``declined``), a section holding that one line.
     """
@@ -48,11 +44,9 @@ def sections(data: ResultSet, recipe: Recipe) -> list[Section]:
     for name in (*recipe.analyses, *recipe.appendices):
         analysis = REGISTRY[name]()
         if analysis.applies(data):
-            with plt.rc_context(STYLE):  # the report's look, local: no global pyplot state changed
+            with matplotlib.rc_context(STYLE):  # the report's look, local: no global state changed
                 produced = analysis.run(data, context)
             produced = produced if isinstance(produced, list) else [produced]
-            for figure in (f for section in produced for f in section.figures):
-                plt.close(figure.figure)
             for section in produced:
                 section.appendix = section.appendix or name in appendix
             context.earlier[name] = produced[0]

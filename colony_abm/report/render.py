@@ -11,7 +11,6 @@ import html
 import io
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import pandas as pd
 
 from colony_abm.report.base import Figure, Section
@@ -135,9 +134,6 @@ def render_all(title: str, sections: list[Section], folder: Path) -> tuple[Path,
     """Write ``report.html`` and ``report.md`` (with PNGs) into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     images = {fig.name: _png(fig) for s in sections for fig in s.figures}
-    for s in sections:
-        for fig in s.figures:
-            plt.close(fig.figure)
     for s in sections:
         for name, table in s.files.items():
             table.to_csv(folder / f"{name}.csv", index=False)

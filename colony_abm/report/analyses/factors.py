@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 
@@ -85,7 +85,8 @@ class MainEffects:
 
     def _section(self, data: ResultSet, factor: str, context: Context) -> Section:
         table, binned = main_effect(data.summary, factor, context.level)
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+        fig = matplotlib.figure.Figure(figsize=(10, 3.6))
+        axes = fig.subplots(1, 2)
         x = np.arange(len(table))
         p = table["P(fail)"].to_numpy()
         axes[0].errorbar(x, p, yerr=np.maximum(0.0, [p - table["lower"], table["upper"] - p]), marker="o",

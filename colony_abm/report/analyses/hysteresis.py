@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 import seaborn as sns
@@ -39,7 +39,8 @@ class Hysteresis:
             est, lo, hi = bootstrap_ci((g,), np.mean, seed=context.seed + i)
             rows.append({"mechanism": mech, "runs": g.size, "mean gap": round(est, 3),
                          "bootstrap 95%": f"[{lo:.3f}, {hi:.3f}]", "runs with gap > 0": f"{np.mean(g > 0):.1%}"})
-        fig, ax = plt.subplots(figsize=(7.5, 3.8))
+        fig = matplotlib.figure.Figure(figsize=(7.5, 3.8))
+        ax = fig.subplots()
         order = [m for m in data.mechanisms if m in set(s[MECHANISM])]
         sns.violinplot(data=s, x=MECHANISM, y="gap", hue=MECHANISM, order=order, palette=context.palette,
                        ax=ax, cut=0, inner="quartile", legend=False)

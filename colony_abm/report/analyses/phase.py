@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 from matplotlib.patches import Rectangle
@@ -85,8 +85,8 @@ class PhaseDiagram:
         mechs = [m for m in data.mechanisms if m in set(table[MECHANISM])]
         counts = sorted(table[RECRUITED].unique())
         rows = max(1, table.groupby(MECHANISM)[REGIME].nunique().max())
-        fig, axes = plt.subplots(1, len(mechs), figsize=(4.8 * len(mechs) + 1.0, 2.4 + 0.55 * rows),
-                                 squeeze=False, layout="constrained")
+        fig = matplotlib.figure.Figure(figsize=(4.8 * len(mechs) + 1.0, 2.4 + 0.55 * rows), layout="constrained")
+        axes = fig.subplots(1, len(mechs), squeeze=False)
         image = None
         for ax, mech in zip(axes[0], mechs, strict=True):
             part = table[table[MECHANISM] == mech]

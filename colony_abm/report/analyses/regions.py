@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 
@@ -88,8 +89,9 @@ class FailureRegions:
         return section
 
     def _figure(self, boxes: list[Box], limits: pd.DataFrame) -> Figure:
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
-        colours = [plt.get_cmap("tab10")(i) for i in range(10)]
+        fig = matplotlib.figure.Figure(figsize=(10, 3.8), layout="constrained")
+        axes = fig.subplots(1, 2)
+        colours = [matplotlib.colormaps["tab10"](i) for i in range(10)]
         for i, box in enumerate(boxes):
             t = box.trajectory
             axes[0].plot(t["coverage"], t["density"], marker=".", ms=3, lw=0.8, color=colours[i % 10],

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 
@@ -95,8 +95,8 @@ class Sensitivity:
 
     def _figure(self, table: pd.DataFrame, sobol: bool) -> Figure:
         names = list(dict.fromkeys(table["output"]))
-        fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.6), squeeze=False,
-                                 layout="constrained")
+        fig = matplotlib.figure.Figure(figsize=(3.6 * len(names), 3.6), layout="constrained")
+        axes = fig.subplots(1, len(names), squeeze=False)
         for ax, output in zip(axes[0], names, strict=True):
             part = table[table["output"] == output]
             if sobol:

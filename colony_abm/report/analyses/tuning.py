@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import matplotlib.pyplot as plt
+import matplotlib.figure
 import numpy as np
 import pandas as pd
 from scipy import stats
@@ -137,7 +137,8 @@ class TuningResult:
         objective = settings["objective"]
         constraint = settings["constraints"][0] if settings["constraints"] else None
         search = table[table[ROLE].isin(["reference", "search"])]
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+        fig = matplotlib.figure.Figure(figsize=(10, 4), layout="constrained")
+        axes = fig.subplots(1, 2)
         ax = axes[0]
         if constraint is not None:
             against = constraint["output"]
