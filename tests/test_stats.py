@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
+import math
+
 import numpy as np
 import pandas as pd
 import pytest
 
-from colony_abm.stats.bootstrap import bootstrap_ci, bootstrap_mean_ci, mean_difference
+from colony_abm.stats import bootstrap
+from colony_abm.stats.bootstrap import bootstrap_ci, mean_difference
 from colony_abm.stats.proportions import fisher_exact, holm, wilson
 from colony_abm.stats.survival import kaplan_meier, log_rank
 
@@ -86,6 +90,78 @@ def test_bootstrap_of_an_empty_sample_is_no_estimate_and_no_warning():
         warnings.simplefilter("error")
         out = bootstrap_ci((np.array([]), np.array([1.0, 2.0])), mean_difference, seed=0)
     assert all(np.isnan(x) for x in out)
+
+
+# Efron & Tibshirani (1993), "An Introduction to the Bootstrap", Table 2.1: days of survival of mice
+# after surgery. The ideal (B = infinity) bootstrap standard error of the treatment mean is 23.36 (Table 2.2).
+TREATMENT = np.array([94, 197, 16, 38, 99, 141, 23.0])
+CONTROL = np.array([52, 104, 146, 10, 51, 30, 40, 27, 46.0])
+
+
+def ideal_sums(x: np.ndarray) -> np.ndarray:
+    """The ideal bootstrap distribution of a resample's sum, for integer data: P(sum = s), s = 0, 1, ..."""
+    n = len(x)
+    pmf = np.zeros(int(n * x.max()) + 1)
+    for bars in itertools.combinations(range(2 * n - 1), n - 1):  # each resample as its counts per point
+        k = np.diff((-1, *bars, 2 * n - 1)) - 1
+        pmf[int(k @ x)] += math.factorial(n) / math.prod(math.factorial(int(j)) for j in k) / n**n
+    return pmf
+
+
+def ideal_difference() -> tuple[np.ndarray, np.ndarray]:
+    """(values, P) of the ideal bootstrap distribution of mean(TREATMENT) - mean(CONTROL) = (9 s - 7 c) / 63."""
+    sums, control_sums = ideal_sums(TREATMENT), ideal_sums(CONTROL)
+    treatment, control = np.zeros(9 * sums.size - 8), np.zeros(7 * control_sums.size - 6)
+    treatment[::9], control[::7] = sums, control_sums
+    pmf = np.convolve(treatment, control[::-1])
+    return (np.arange(pmf.size) - (control.size - 1)) / 63, pmf
+
+
+def quantiles(values: np.ndarray, pmf: np.ndarray, level: float = 0.95) -> np.ndarray:
+    """The exact percentile interval: the smallest values whose probability below reaches each tail."""
+    return values[np.searchsorted(np.cumsum(pmf), [(1 - level) / 2, (1 + level) / 2])]
+
+
+def test_the_ideal_bootstrap_of_the_mouse_data_has_efron_and_tibshiranis_standard_error():
+    pmf = ideal_sums(TREATMENT)
+    means = np.arange(pmf.size) / 7
+    assert pmf.sum() == pytest.approx(1.0) and pmf @ means == pytest.approx(TREATMENT.mean())
+    assert np.sqrt(pmf @ (means - TREATMENT.mean()) ** 2) == pytest.approx(23.36, abs=0.005)
+
+
+def test_the_percentile_interval_is_the_ideal_bootstraps_quantiles_for_one_sample_and_two():
+    """20,000 resamples put each bound within 1.5 days of the exact one (about 3 Monte Carlo
+    standard deviations of a 2.5 % quantile here, where the bootstrap's standard error is 23 to 27)."""
+    pmf = ideal_sums(TREATMENT)
+    estimate, *interval = bootstrap_ci((TREATMENT,), np.mean, seed=0, resamples=20_000)
+    assert estimate == pytest.approx(86.857, abs=5e-4)
+    assert interval == pytest.approx(quantiles(np.arange(pmf.size) / 7, pmf), abs=1.5)
+    estimate, *interval = bootstrap_ci((TREATMENT, CONTROL), mean_difference, seed=0, resamples=20_000)
+    assert estimate == pytest.approx(30.63, abs=5e-3)
+    assert interval == pytest.approx(quantiles(*ideal_difference()), abs=1.5)
+
+
+def test_the_interval_is_scipys_percentile_bootstrap_on_the_seeds_generator():
+    from scipy import stats as st
+
+    rng = np.random.default_rng(np.random.SeedSequence(4))
+    theirs = st.bootstrap((TREATMENT, CONTROL), mean_difference, n_resamples=2000, method="percentile", rng=rng)
+    assert bootstrap_ci((TREATMENT, CONTROL), mean_difference, seed=4)[1:] == tuple(theirs.confidence_interval)
+
+
+def test_a_one_point_sample_is_its_own_every_resample():
+    a = np.random.default_rng(3).normal(size=50)
+    _, low, high = bootstrap_ci((a,), np.mean, seed=2)
+    assert bootstrap_ci((a, np.array([0.5])), mean_difference, seed=2) == pytest.approx(
+        (a.mean() - 0.5, low - 0.5, high - 0.5), abs=1e-12)
+    assert bootstrap_ci((np.array([4.0]),), np.mean) == (4.0, 4.0, 4.0)
+
+
+def test_a_large_samples_resamples_drawn_in_batches_give_the_same_interval(monkeypatch):
+    x = np.random.default_rng(1).normal(size=333)
+    whole = bootstrap_ci((x,), np.mean, seed=4)
+    monkeypatch.setattr(bootstrap, "MAX_DRAWS", 999)  # three resamples per batch
+    assert bootstrap_ci((x,), np.mean, seed=4) == whole
 
 
 # --- Firth's penalised logistic regression -------------------------------------------------------
@@ -255,9 +331,3 @@ def test_mcnemar_power_agrees_with_simulated_mcnemar_tests():
     assert rejected - 0.06 < mcnemar_power(p10, p01, n) <= rejected + 0.01
 
 
-@pytest.mark.parametrize("n", [1, 7, 100, 333])
-def test_the_one_array_bootstrap_of_a_mean_is_the_loops_interval(n):
-    x = np.random.default_rng(n).normal(size=n)
-    for seed in (0, 5):
-        assert bootstrap_mean_ci(x, seed=seed) == pytest.approx(bootstrap_ci((x,), np.mean, seed=seed), abs=1e-12)
-    assert all(np.isnan(bootstrap_mean_ci(np.array([]))))

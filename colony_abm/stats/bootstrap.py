@@ -1,53 +1,58 @@
-"""Percentile bootstrap intervals, reproducible by seed."""
+"""Percentile bootstrap intervals, reproducible by seed: ``scipy.stats.bootstrap(method="percentile")``.
+
+The generator is ``default_rng(SeedSequence(seed))``, passed to scipy as ``rng``: the same seed
+gives the same interval. The statistic is vectorised (it takes ``axis``, as ``np.mean`` does),
+so each sample's resamples are drawn as one array, sample after sample.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from scipy import stats
+
+MAX_DRAWS = 2**22  # resampled values held at once (32 MB of float64); more are drawn in batches
 
 
-def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable[..., float], seed: int = 0,
+def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable[..., Any], seed: int = 0,
                  resamples: int = 2000, level: float = 0.95) -> tuple[float, float, float]:
     """(estimate, lower, upper) of ``statistic(*samples)``, each sample resampled independently.
 
-    The generator is ``default_rng(SeedSequence(seed))``: the same seed gives the same interval.
-    An empty sample has no estimate: all three are NaN.
+    An empty sample has no estimate: all three are NaN. A sample of one point is its own every
+    resample (scipy asks for two or more, so it is held fixed); if every sample has one point,
+    the interval is the estimate.
     """
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
     arrays = [np.asarray(s, dtype=np.float64) for s in samples]
     if any(a.size == 0 for a in arrays):
         return math.nan, math.nan, math.nan
     estimate = float(statistic(*arrays))
-    draws = np.empty(resamples)
-    for b in range(resamples):
-        draws[b] = statistic(*(a[rng.integers(0, a.size, a.size)] for a in arrays))
-    return (estimate, *_percentiles(draws, level))
+    varying = [a for a in arrays if a.size > 1]
+    if not varying:
+        return estimate, estimate, estimate
+    points = sum(a.size for a in varying)  # values drawn per resample
+    result = stats.bootstrap(varying, _holding(statistic, arrays), n_resamples=resamples, vectorized=True,
+                             batch=None if resamples * points <= MAX_DRAWS else max(1, MAX_DRAWS // points),
+                             confidence_level=level, method="percentile",
+                             rng=np.random.default_rng(np.random.SeedSequence(seed)))
+    lower, upper = result.confidence_interval
+    return estimate, float(lower), float(upper)
 
 
-def bootstrap_mean_ci(values: np.ndarray, seed: int = 0, resamples: int = 2000,
-                      level: float = 0.95) -> tuple[float, float, float]:
-    """:func:`bootstrap_ci` of the mean of one sample, its resamples drawn as one array (the same draws).
+def _holding(statistic: Callable[..., Any], arrays: list[np.ndarray]) -> Callable[..., Any]:
+    """``statistic`` of the resampled samples, the one-point samples among ``arrays`` held fixed."""
+    if all(a.size > 1 for a in arrays):
+        return statistic
 
-    The generator's integers for ``resamples`` rows of n are those of ``resamples``
-    calls of n, so the interval is the loop's (to rounding of the row means).
-    """
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return math.nan, math.nan, math.nan
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    draws = a[rng.integers(0, a.size, (resamples, a.size))].mean(axis=1)
-    return (float(np.mean(a)), *_percentiles(draws, level))
+    def held(*drawn: np.ndarray, axis: int = -1) -> Any:
+        given = iter(drawn)
+        return statistic(*(next(given) if a.size > 1 else a for a in arrays), axis=axis)
+
+    return held
 
 
-def _percentiles(draws: np.ndarray, level: float) -> tuple[float, float]:
-    """The percentile interval of the bootstrap ``draws`` at ``level``."""
-    alpha = (1 - level) / 2
-    lower, upper = np.quantile(draws, [alpha, 1 - alpha])
-    return float(lower), float(upper)
-
-
-def mean_difference(a: np.ndarray, b: np.ndarray) -> float:
-    """mean(a) - mean(b)."""
-    return float(np.mean(a) - np.mean(b))
+def mean_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> Any:
+    """mean(a) - mean(b) (along ``axis``: one value per resample)."""
+    return np.mean(a, axis=axis) - np.mean(b, axis=axis)

@@ -39,7 +39,7 @@ import seaborn as sns
 
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import MECHANISM, RECRUITED, ResultSet
-from colony_abm.stats.bootstrap import bootstrap_mean_ci
+from colony_abm.stats.bootstrap import bootstrap_ci
 from colony_abm.stats.power import paired_failures
 from colony_abm.stats.proportions import newcombe_difference, wilson
 
@@ -197,8 +197,8 @@ def robots(summary: pd.DataFrame, tasks: list[str], seed: int = 0, level: float 
         row: dict[str, Any] = {MECHANISM: mech, RECRUITED: int(k), "task": task, "runs": int(keep.sum())}
         for j, (label, values) in enumerate((("n_task", n_task[keep]), ("n_star", n_star[keep]),
                                              ("gap", n_task[keep] - n_star[keep]))):
-            row[label], row[f"{label}_lower"], row[f"{label}_upper"] = bootstrap_mean_ci(
-                values, seed=seed + 3 * i + j, level=level)
+            row[label], row[f"{label}_lower"], row[f"{label}_upper"] = bootstrap_ci(
+                (values,), np.mean, seed=seed + 3 * i + j, level=level)
         rows.append(row)
     return pd.DataFrame(rows)
 
