@@ -145,8 +145,8 @@ def test_bad_game_task_files(case, capsys):
 
 # ---------------------------------------------------------------- recipes' number options
 
-NUMBER_OPTIONS = [("claims", k) for k in ("survive", "survival_effect", "cascade_effect", "robots_effect",
-                                          "rho_effect")] + [("information", "margin"), ("regions", "alpha")]
+NUMBER_OPTIONS = [("claims", "survive"), ("claims", "cascade_effect"), ("information", "margin"),
+                  ("regions", "alpha")]
 
 
 @FUZZ

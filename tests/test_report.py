@@ -262,6 +262,8 @@ def test_the_calibration_table_says_which_values_reached_the_target():
     ('seed = "x"\n', "recipe.seed: must be an integer, got str 'x'"),
     ('options = {failure = 3}\n', "recipe.options.failure: must be a table, got int 3"),
     ('colour = "red"\n', r"recipe.colour: unknown key \(known here: title, analyses, seed, options, appendices\)"),
+    ('[options.claims]\nrho_effect = 0.1\n', r"recipe.options.claims.rho_effect: no longer an option \(no analysis "
+     r"reads it\); remove it$"),
 ])
 def test_a_bad_recipe_is_one_line_naming_the_field(tmp_path, text, message):
     from colony_abm.errors import ScenarioError
@@ -271,6 +273,19 @@ def test_a_bad_recipe_is_one_line_naming_the_field(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(ScenarioError, match="^" + message):
         load_recipe(path)
+
+
+@pytest.mark.parametrize("key", ["survival_effect", "robots_effect", "rho_effect"])
+def test_a_recipe_naming_a_removed_option_is_refused_in_one_line_exit_2(tmp_path, capsys, key):
+    from colony_abm.commands.main import main
+
+    recipe = tmp_path / "recipe.toml"
+    recipe.write_text(f'analyses = ["claims"]\n[options.claims]\nsurvive = 0.8\n{key} = 0.1\n')
+    (tmp_path / "results").mkdir()
+    assert main(["report", str(tmp_path / "results"), "--recipe", str(recipe)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(f"recipe.options.claims.{key}: no longer an option (no analysis reads it); remove it")
+    assert len(err.splitlines()) == 1
 
 
 def test_a_recipe_without_analyses_runs_every_one_in_the_registrys_order(tmp_path):

@@ -21,9 +21,11 @@ from colony_abm.fields import build_section, check_type, spec
 from colony_abm.runtime import limits
 
 # The options read as numbers, by analysis: each must be a finite number (``survive = "x"`` is one line).
-NUMBER_OPTIONS = {"claims": ("survive", "survival_effect", "cascade_effect", "robots_effect", "rho_effect"),
+NUMBER_OPTIONS = {"claims": ("survive", "cascade_effect"),
                   "information": ("margin",), "tasks": ("margin",), "replay": ("max_failed",),
                   "regions": ("boxes", "alpha", "mass_min", "min_coverage"), "sensitivity": ("resamples",)}
+# Options no analysis reads any more: a recipe naming one is refused rather than silently ignored.
+REMOVED_OPTIONS = {"claims": ("survival_effect", "robots_effect", "rho_effect")}
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,10 @@ def load_recipe(path: str | Path | None) -> Recipe:
     recipe: Recipe = build_section(Recipe, data, "recipe.")
     if "analyses" not in data:
         recipe = replace(recipe, analyses=tuple(DEFAULT_ORDER))
+    for analysis, names in REMOVED_OPTIONS.items():
+        if named := sorted(set(names) & set(recipe.options.get(analysis, {}))):
+            raise ScenarioError(f"recipe.options.{analysis}.{named[0]}: no longer an option (no analysis reads "
+                                "it); remove it")
     for analysis, names in NUMBER_OPTIONS.items():
         given = recipe.options.get(analysis, {})
         for key in names:
