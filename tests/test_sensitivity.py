@@ -11,7 +11,7 @@ import pytest
 
 from colony_abm.batch import design, sampling
 from colony_abm.errors import ScenarioError
-from colony_abm.stats.sensitivity import morris_effects, point_outputs, ranking, sobol_indices
+from colony_abm.stats.sensitivity import morris_effects, point_outputs, sobol_indices
 
 A, B = 7.0, 0.1  # the Ishigami function's usual constants
 FACTORS = {name: {"low": -math.pi, "high": math.pi} for name in ("x1", "x2", "x3")}
@@ -81,7 +81,7 @@ def test_morris_ranks_ishigami_factors_in_the_exact_order():
     summary, y = as_summary(points)
     spec = sampling.Spec("morris", 60, tuple(FACTORS), 5, levels=8)
     table = morris_effects(list(FACTORS), spec.unit(), point_outputs(summary, y, 1, len(points)), levels=8, seed=2)
-    assert ranking(table, "mu*") == ["x1", "x3", "x2"]
+    assert table.sort_values("mu*", ascending=False)["factor"].tolist() == ["x1", "x3", "x2"]
     found = table.set_index("factor")
     for name in FACTORS:
         assert found.loc[name, "mu*"] == pytest.approx(exact[name], rel=0.25)

@@ -299,11 +299,11 @@ def test_the_detectable_difference_is_the_inverse_of_the_power():
     assert np.isnan(detectable(lambda d: two_proportions_power(0.5, d, 2, 2), upper=0.5))
 
 
-def test_mean_power_is_the_normal_formula_and_its_detectable_mean_inverts_it():
-    from colony_abm.stats.power import detectable_mean, mean_power
+def test_the_detectable_mean_has_80_percent_power_under_the_normal_test():
+    from colony_abm.stats.power import detectable_mean
 
-    assert mean_power(0.5, 1.0, 32) == pytest.approx(stats_norm_cdf(0.5 * np.sqrt(32) - 1.959964), abs=1e-4)
-    assert mean_power(detectable_mean(2.0, 50), 2.0, 50) == pytest.approx(0.8, abs=1e-3)
+    shift = detectable_mean(2.0, 50) * np.sqrt(50) / 2.0  # the test statistic's mean at that effect
+    assert stats_norm_cdf(shift - 1.959964) + stats_norm_cdf(-shift - 1.959964) == pytest.approx(0.8, abs=1e-3)
 
 
 def stats_norm_cdf(x: float) -> float:

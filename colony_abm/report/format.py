@@ -35,8 +35,3 @@ def is_p_column(name: object) -> bool:
     """Whether a table column named ``name`` holds p-values."""
     text = str(name)
     return text in {"p", "p_value", "p-value"} or text.startswith("p (")
-
-
-def format_power(power: float) -> str:
-    """A power as text, two decimals ("0.31"); "-" when there is none."""
-    return "-" if power is None or math.isnan(power) else f"{power:.2f}"

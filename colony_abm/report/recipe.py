@@ -53,8 +53,8 @@ def load_recipe(path: str | Path | None) -> Recipe:
     recipe: Recipe = build_section(Recipe, data, "recipe.")
     if "analyses" not in data:
         recipe = replace(recipe, analyses=tuple(DEFAULT_ORDER))
-    for analysis, names in REMOVED_OPTIONS.items():
-        if named := sorted(set(names) & set(recipe.options.get(analysis, {}))):
+    for analysis, removed in REMOVED_OPTIONS.items():
+        if named := sorted(set(removed) & set(recipe.options.get(analysis, {}))):
             raise ScenarioError(f"recipe.options.{analysis}.{named[0]}: no longer an option (no analysis reads "
                                 "it); remove it")
     for analysis, names in NUMBER_OPTIONS.items():

@@ -74,13 +74,6 @@ def paired_proportions_power(background: float, delta: float, n: int, alpha: flo
     return mcnemar_power(background / 2 + max(delta, 0.0), background / 2 + max(-delta, 0.0), n, alpha, sides)
 
 
-def mean_power(delta: float, sd: float, n: int, alpha: float = 0.05, sides: int = 2) -> float:
-    """Power of a test of mean 0 against mean ``delta`` with n observations of spread ``sd``."""
-    if sd <= 0:
-        return 1.0 if delta != 0 else 0.0
-    return _normal_power(delta * np.sqrt(n) / sd, alpha, sides)
-
-
 def detectable(power_of, target: float = 0.8, upper: float = 1.0) -> float:
     """The smallest effect e in (0, upper] with power_of(e) >= target (NaN if none)."""
     if power_of(upper) < target:

@@ -112,8 +112,3 @@ def _constant(names: Sequence[str], indices: Sequence[str]) -> pd.DataFrame:
             table[f"{index} low"] = 0.0
             table[f"{index} high"] = 0.0
     return table
-
-
-def ranking(table: pd.DataFrame, index: str) -> list[str]:
-    """The factors from most to least influential by ``index`` (ST or mu*)."""
-    return table.sort_values(index, ascending=False, kind="stable")["factor"].tolist()
