@@ -682,13 +682,3 @@ def phase_map(mf: MeanField, x_name: str, x_values: Sequence[float] | np.ndarray
             run = simulate(dataclasses.replace(mf, rule=Rule.of(changed)), record=False)
             rows.append((float(xv), float(yv), run.survived))
     return pd.DataFrame(rows, columns=[x_name, y_name, "survived"])
-
-
-def predicted_tolerances(cells: Sequence[tuple[str, str, Scenario]]) -> pd.DataFrame:
-    """The mean field's tolerance for each (regime, mechanism, scenario): columns regime, mechanism, predicted.
-
-    The scenario is the cell's own (its mechanism, its first recruitment's
-    time and choice); the counts removed run 0..N as in :func:`tolerance`.
-    """
-    rows = [(regime, mechanism, tolerance(model(s))) for regime, mechanism, s in cells]
-    return pd.DataFrame(rows, columns=["regime", "mechanism", "predicted"])
