@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import ast
+import inspect
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -136,3 +139,38 @@ def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypat
     assert advance.Kernel(asked).decides is False
     for ours, theirs in zip(tables(compiled_run), tables(asked), strict=True):
         pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+CLOCK = Path(advance.__file__).parent
+SIMPY_OUTCOME = {"_ok", "_value"}  # an event's outcome, set where SimPy's own succeed() sets it (Clock.fire)
+
+
+def private_reads(path: Path) -> list[str]:
+    """Every private attribute a module reads or writes on anything but ``self`` (``getattr`` with a name too)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            if not (isinstance(node.value, ast.Name) and node.value.id == "self") and node.attr not in SIMPY_OUTCOME:
+                found.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+        elif isinstance(node, ast.Call) and ast.unparse(node.func) in ("getattr", "setattr"):
+            name = node.args[1] if len(node.args) > 1 else None
+            if isinstance(name, ast.Constant) and str(name.value).startswith("_"):
+                found.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+    return found
+
+
+def test_the_clock_reads_no_private_attribute_of_the_model_or_its_parts():
+    assert [hit for path in sorted(CLOCK.glob("*.py")) for hit in private_reads(path)] == []
+
+
+def test_the_rule_sees_a_private_read_however_it_is_written(tmp_path):
+    sample = tmp_path / "sample.py"
+    sample.write_text("def f(self, model):\n    self._own = model._signal\n    return getattr(model.swarm, '_x')\n")
+    assert private_reads(sample) == ["sample.py:2 model._signal", "sample.py:3 getattr(model.swarm, '_x')"]
+
+
+def test_the_kernel_takes_where_to_start_and_one_structure(paper):
+    assert list(inspect.signature(advance.run.py_func).parameters) == ["k", "phase", "hold", "t_next", "st"]
+    assert list(inspect.signature(advance.bind.py_func).parameters) == list(advance.FIELDS)
+    kernel = advance.Kernel(ColonyModel(paper, seed=0))
+    assert isinstance(kernel.state, advance.KernelState)

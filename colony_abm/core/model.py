@@ -151,12 +151,12 @@ class ColonyModel(mesa.Model):
         self._setup_robot_attributes()
         self.edge = s.arena.radius - s.robots.radius
         self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
-        self._constants = kinematics.constants(s, self.dt)
+        self.kinematic_constants = kinematics.constants(s, self.dt)  # the compiled step's, in its order
         timing = s.timing
         self._draft_later = timing.draft_moves == "next_step"
         self._signal_at_start = timing.redecision == "step_start"
         self._late_delivery = timing.delivery == "next_step"
-        self._signal = (0, 0.0)  # (n, theta) broadcast at the current step's start
+        self.signal = (0, 0.0)  # (n, theta) broadcast at the current step's start
 
     def _setup_robot_attributes(self) -> None:
         """Per-robot cost and speed (and the mechanism's own attributes); fixes the decision path.
@@ -175,7 +175,7 @@ class ColonyModel(mesa.Model):
         homogeneous = bool(np.all(self.swarm.cost == base))
         # One probability per step serves every idle robot when they all know the same.
         self.uniform = mech.uniform and not self.noisy and homogeneous and not self.centralised
-        self._next_epoch = 0.0
+        self.next_epoch = 0.0  # a centralised mechanism's next decision epoch
         self.solve_seconds: list[float] = []
 
     def _per_robot(self, given: list, base: float, spread: float) -> np.ndarray | float:
@@ -267,6 +267,11 @@ class ColonyModel(mesa.Model):
     def draft_later(self) -> bool:
         """Whether drafted robots switch to Forage after the step's move (``timing.draft_moves``)."""
         return self._draft_later
+
+    @property
+    def signal_at_start(self) -> bool:
+        """Whether a delivering robot re-decides on the signal broadcast at its step's start (``timing.redecision``)."""
+        return self._signal_at_start
 
     def decide(self) -> list[tuple[int, complex | None]]:
         """The idle robots' decisions of this step, on its decision draws (drawn at the step's start)."""
@@ -369,10 +374,10 @@ class ColonyModel(mesa.Model):
     def _assign(self) -> list[tuple[int, complex | None]]:
         """A centralised mechanism's decision epoch: the robots it sends, each with its source."""
         self.last_p = math.nan
-        if self.env.now + 1e-9 < self._next_epoch:
+        if self.env.now + 1e-9 < self.next_epoch:
             return []
         mechanism: Any = self.mechanism  # centralised: epoch and assign
-        self._next_epoch = self.env.now + mechanism.epoch
+        self.next_epoch = self.env.now + mechanism.epoch
         idle = np.flatnonzero(self.swarm.state == IDLE)
         nobody = getattr(mechanism, "sends_nobody", None)  # most epochs: nothing to send, no view to build
         if nobody is not None and nobody(self.theta(), self.n_present, self.n_active, idle.size):
@@ -455,7 +460,7 @@ class ColonyModel(mesa.Model):
         if self.scenario.robots.after_delivery == "idle" or self.centralised:
             return False
         n: float
-        n, theta = self._signal if self._signal_at_start else (self.n_active, self.theta())
+        n, theta = self.signal if self._signal_at_start else (self.n_active, self.theta())
         if self.beliefs is not None:  # what the robot itself believes
             n, theta = float(self.beliefs.n[i]), float(self.beliefs.theta[i])
         others = n - 1 + (1 if self.scenario.slips.double_count else 0)

@@ -121,7 +121,7 @@ def _broadcast(model: ColonyModel) -> Broadcast:
     sw = model.swarm
     n, theta = model.n_active, model.theta()
     if model.scenario.timing.redecision == "step_start":
-        model._signal = (n, theta)  # what a robot delivering in this step re-decides with
+        model.signal = (n, theta)  # what a robot delivering in this step re-decides with
     chance = math.nan
     if model.uniform:  # asked once, as every robot would ask it; the colony's p even when nobody is idle
         chance = checked_probability(model.mechanism, n, theta, model.n_present)

@@ -25,6 +25,11 @@ are the kernel's; it never starts a step at or after it, so SimPy still
 orders everything that happens at an instant. Each value is computed with
 the same operations as the Python phases, so a run is the same, bit for
 bit, however its steps are taken.
+
+What the kernel reads and writes is one structure, :class:`KernelState`
+(a Numba structref of the run's arrays, :data:`FIELDS`), bound once per run by
+:class:`Kernel` from the model's public attributes; a call takes it and
+where to start, five arguments in all.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
+from numba.core import types
+from numba.experimental import structref
 
 from colony_abm.core.information import beliefs
 from colony_abm.core.motion import kinematics
@@ -65,24 +72,69 @@ SLOTS = 12
 # the run's settings
 CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
 
+# the kernel's state, field by field (see KernelState)
+FIELDS = ("points", "reals", "codes", "flags", "event_source", "sources", "constants", "bits", "scalars",
+          "settings", "params", "drafted", "marks", "energy", "table", "extra", "belief_settings", "beliefs",
+          "history", "given", "scratch", "lost")
+
+
+@structref.register
+class KernelStateType(types.StructRef):
+    """The Numba type of :class:`KernelState`: its fields typed as the arrays bound to them."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(kind)) for name, kind in fields)
+
+
+class KernelState(structref.StructRefProxy):
+    """Everything :func:`run` reads and writes, bound once per run (:func:`bind`), as references to the arrays.
+
+    The swarm's blocks (``points``, ``reals``, ``codes``, ``flags``, ``event_source``:
+    :class:`colony_abm.core.robots.Swarm`), the sources' positions, the kinematic
+    ``constants`` (:func:`colony_abm.core.motion.kinematics.constants`), the generator's
+    ``bits`` (:func:`colony_abm.core.world.draws.source`), the ``scalars`` copied in and
+    out around a call (LEVEL ... PENDING), the run's ``settings`` (CAPACITY ... STEPS), the
+    decision's ``params``, the robots the rule ``drafted``, the steps whose row Python
+    writes (``marks``), the system ``energy`` after every step, the recorder's ``table``
+    and ``extra`` columns, and the beliefs' arrays (``belief_settings``, ``beliefs``,
+    ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`).
+    """
+
+
+structref.define_constructor(KernelState, KernelStateType, list(FIELDS))
+structref.define_boxing(KernelStateType, KernelState)
+
 
 @njit(cache=True)
-def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, bits, state, settings,
-        params, drafted, marks, energy, table, bset, brows, history, given, scratch, lost, extra):
-    """Run from step ``k`` (at ``phase``) until something happens; return (step, why).
+def bind(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings, params, drafted,
+         marks, energy, table, extra, belief_settings, beliefs, history, given, scratch, lost):
+    """The arrays as one :class:`KernelState` (in :data:`FIELDS` order); compiled and cached, as the kernel is."""
+    return KernelState(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings,
+                       params, drafted, marks, energy, table, extra, belief_settings, beliefs, history, given,
+                       scratch, lost)
+
+
+@njit(cache=True)
+def run(k, phase, hold, t_next, st):
+    """Run from step ``k`` (at ``phase``) on the kernel's state ``st`` until something happens; return (step, why).
 
     ``phase`` START begins step k, MOVE begins at its move (Python decided:
     ``hold`` if it drafts after the move), TRICKLE at its trickle loss (its
-    tick done, Python's part of it too). ``marks[s]``
+    tick done, Python's part of it too). ``st.marks[s]``
     asks for step s's row to be written by Python (a snapshot is due).
-    ``energy`` is the system energy after every step, ``table`` the
-    recorder's rows (``state[ROWS]`` of them written). Unless the run is
+    ``st.energy`` is the system energy after every step, ``st.table`` the
+    recorder's rows (``st.scalars[ROWS]`` of them written). Unless the run is
     ``broadcast``, each step starts by updating the robots' beliefs
-    (:func:`colony_abm.core.information.beliefs.update`: ``bset`` its settings and
-    statistics, ``brows`` the beliefs, ``history`` the messages in flight,
+    (:func:`colony_abm.core.information.beliefs.update`: ``belief_settings`` its settings and
+    statistics, ``beliefs`` the beliefs, ``history`` the messages in flight,
     ``given`` a given graph, ``scratch`` room for the step's graph, ``lost`` the lost messages) and writes its
     statistics into ``extra``, the recorder's belief columns.
     """
+    points, reals, codes, flags, event_source = st.points, st.reals, st.codes, st.flags, st.event_source
+    sources, c, bits, state, settings, params = st.sources, st.constants, st.bits, st.scalars, st.settings, st.params
+    drafted, marks, energy, table, extra = st.drafted, st.marks, st.energy, st.table, st.extra
+    bset, brows, history, given, scratch, lost = (st.belief_settings, st.beliefs, st.history, st.given, st.scratch,
+                                                  st.lost)
     n = drafted.size
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
     mode, code, later = int(settings[MODE]), int(settings[CODE]), settings[LATER] > 0.0
@@ -193,7 +245,11 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
 
 
 class Kernel:
-    """A model's arrays bound once for :func:`run`; copies the model's scalars in and out around a call."""
+    """A model's arrays bound once for :func:`run` (one :class:`KernelState`); copies the model's scalars in and out.
+
+    It reads only the model's public attributes (tests/test_advance.py checks that nothing in
+    ``core/clock`` reads a private one).
+    """
 
     def __init__(self, model: ColonyModel) -> None:
         self.model = model
@@ -219,39 +275,39 @@ class Kernel:
         settings = np.zeros(9)
         settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
-            1.0 if model._signal_at_start else 0.0, 1.0 if model._draft_later else 0.0,
+            1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
             model.recorder.every, model.n_steps]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
-        self.state = np.zeros(SLOTS)
-        self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars into state: a third of NumPy's slice assignment
-        self._buffer = self.state.data
+        scalars = np.zeros(SLOTS)
+        self.scalars = scalars
+        self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
+        self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
-        if held is None:  # broadcast: the belief arguments are never read
+        if held is None:  # broadcast: the belief arrays are never read
             informed = (np.zeros(beliefs.SETTINGS), np.zeros((beliefs.ROWS, 0)), np.zeros((1, 2)),
-                        np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64),
-                        model.recorder.extra)
+                        np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64))
         else:
-            informed = (held.settings, held.rows, held.history, held.given, held.scratch, held.lost,
-                        model.recorder.extra)
-        self._arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
-                        model._constants, draws.source(model.rng), self.state, settings, params, self.drafted,
-                        marks, model.energy_trace, model.recorder.table, *informed)
+            informed = (held.settings, held.rows, held.history, held.given, held.scratch, held.lost)
+        self.state = bind(sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
+                          model.kinematic_constants, draws.source(model.rng), scalars, settings, params,
+                          self.drafted, marks, model.energy_trace, model.recorder.table, model.recorder.extra,
+                          *informed)
 
     def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
         """:func:`run` from step k, the model's scalars copied in before and out after."""
-        m, state = self.model, self.state
-        counts = m.counts
-        self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, m._signal[0], m._signal[1],
-                  m.unresolved_steps, m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
-        s, why = run(k, phase, hold, t_next, *self._arrays)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows, pending = state.tolist()
+        m = self.model
+        counts, signal = m.counts, m.signal
+        self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, signal[0], signal[1],
+                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
+        s, why = run(k, phase, hold, t_next, self.state)
+        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows, pending = self.scalars.tolist()
         self.drafted_any = pending > 0.0
         m.colony.level = level
-        m._signal = (int(n), theta)
+        m.signal = (int(n), theta)
         m.unresolved_steps = int(unresolved)
         m.recorder.rows = int(rows)
         if m.beliefs is not None:

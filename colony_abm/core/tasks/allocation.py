@@ -177,10 +177,10 @@ class TaskColony:
         """A central authority's epoch: the robots it sends to each task, each with its site."""
         m = self.model
         m.last_p = math.nan
-        if m.env.now + 1e-9 < m._next_epoch:
+        if m.env.now + 1e-9 < m.next_epoch:
             return []
         mech: Any = m.mechanism
-        m._next_epoch = m.env.now + mech.epoch
+        m.next_epoch = m.env.now + mech.epoch
         idle = np.flatnonzero(m.swarm.state == IDLE)
         n, theta = self.signals()
         sources = m.sources.z[np.isfinite(m.sources.z)]
