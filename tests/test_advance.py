@@ -126,6 +126,24 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
+def test_a_draft_the_kernel_makes_is_no_return_to_python(paper, monkeypatch):
+    model = ColonyModel(paper, seed=0)
+    calls = []
+    real = advance.run
+
+    def counted(*args):
+        calls.append(args[0])
+        return real(*args)
+
+    monkeypatch.setattr(advance, "run", counted)
+    model.run()
+    kinds = model.log.frame()["kind"]
+    drafts, pickups, deliveries = ((kinds == kind).sum() for kind in ("draft", "pickup", "delivery"))
+    assert drafts > 20
+    # the instants Python sees: pick-ups, arrivals, the two snapshots, the recruitment and the horizon
+    assert len(calls) <= pickups + deliveries + len(model.snapshots) + 2
+
+
 @pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",
                                   "positive_feedback_best_response", "response_threshold"])
 def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypatch):
@@ -142,7 +160,9 @@ def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypat
 
 
 CLOCK = Path(advance.__file__).parent
-SIMPY_OUTCOME = {"_ok", "_value"}  # an event's outcome, set where SimPy's own succeed() sets it (Clock.fire)
+# what the clock may touch of its tools (never of the model): an event's outcome, set where SimPy's own
+# succeed() sets it (Clock.fire), and the value of a struct Numba's code generation builds (lending.lent)
+TOOLS = {"_ok", "_value", "_getvalue"}
 
 
 def private_reads(path: Path) -> list[str]:
@@ -150,7 +170,7 @@ def private_reads(path: Path) -> list[str]:
     found = []
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
-            if not (isinstance(node.value, ast.Name) and node.value.id == "self") and node.attr not in SIMPY_OUTCOME:
+            if not (isinstance(node.value, ast.Name) and node.value.id == "self") and node.attr not in TOOLS:
                 found.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
         elif isinstance(node, ast.Call) and ast.unparse(node.func) in ("getattr", "setattr"):
             name = node.args[1] if len(node.args) > 1 else None

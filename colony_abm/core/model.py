@@ -526,7 +526,9 @@ class ColonyModel(mesa.Model):
         """Robot i changes state by ``cause``; raise TransitionError if the switching graph forbids it.
 
         The only way a state changes: the transition is recorded as an event
-        (``amount``: the energy it concerns, if any) and the counts follow.
+        (``amount``: the energy it concerns, if any) and the counts follow (the
+        compiled kernel's own drafts are logged and counted the same way by
+        :meth:`colony_abm.core.clock.advance.Kernel.run`).
         """
         src = _STATES[self.swarm.state[i]]
         if self.tasks is None:

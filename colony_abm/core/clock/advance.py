@@ -13,9 +13,9 @@ at the point where it happens:
 
 - ``DECIDE``: at step s, its uniforms drawn, Python must decide (a mechanism
   without a compiled rule, a centralised epoch) or draft before the move;
-- ``TICKED``: step s's move is done and Python has work: drafts made after
-  the move, pick-ups or arrivals, the failure, a snapshot, or an event that
-  SimPy has scheduled at this very instant;
+- ``TICKED``: step s's move is done and Python has work: drafts it decided,
+  made after the move, pick-ups or arrivals, the failure, a snapshot, or an
+  event that SimPy has scheduled at this very instant;
 - ``TRICKLED``: step s's trickle loss made the colony fail;
 - ``DONE``: every step before s is complete; step s is the next SimPy event's
   (or the horizon).
@@ -25,6 +25,11 @@ are the kernel's; it never starts a step at or after it, so SimPy still
 orders everything that happens at an instant. Each value is computed with
 the same operations as the Python phases, so a run is the same, bit for
 bit, however its steps are taken.
+
+The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
+"next_step"``, the broadcast signal) are no reason to return: it switches the robots to
+Forage itself and :meth:`Kernel.run` puts them into the event log and the counts on the
+next return, as :meth:`colony_abm.core.model.ColonyModel.switch` would have at that step.
 
 What the kernel reads and writes is one structure, :class:`KernelState`
 (a Numba structref of the run's arrays, :data:`FIELDS`), bound once per run by
@@ -43,6 +48,7 @@ from numba import njit
 from numba.core import types
 from numba.experimental import structref
 
+from colony_abm.core.clock.lending import lent
 from colony_abm.core.information import beliefs
 from colony_abm.core.motion import kinematics
 from colony_abm.core.tasks import allocation as tasks
@@ -53,7 +59,7 @@ from colony_abm.mechanisms import compiled
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
-IDLE = int(State.IDLE)
+IDLE, FORAGE = int(State.IDLE), int(State.FORAGE)
 
 # where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
 START, MOVE, TRICKLE = 0, 1, 2
@@ -68,14 +74,15 @@ RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
-SLOTS = 12
+DRAFTS = 12  # the drafts the kernel made itself since the call began (rows of draft_log), for Python to log
+SLOTS = 13
 # the run's settings
 CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
 
 # the kernel's state, field by field (see KernelState)
 FIELDS = ("points", "reals", "codes", "flags", "event_source", "sources", "constants", "bits", "scalars",
           "settings", "params", "drafted", "marks", "energy", "table", "extra", "belief_settings", "beliefs",
-          "history", "given", "scratch", "lost")
+          "history", "given", "scratch", "lost", "draft_log")
 
 
 @structref.register
@@ -96,8 +103,9 @@ class KernelState(structref.StructRefProxy):
     out around a call (LEVEL ... PENDING), the run's ``settings`` (CAPACITY ... STEPS), the
     decision's ``params``, the robots the rule ``drafted``, the steps whose row Python
     writes (``marks``), the system ``energy`` after every step, the recorder's ``table``
-    and ``extra`` columns, and the beliefs' arrays (``belief_settings``, ``beliefs``,
-    ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`).
+    and ``extra`` columns, the beliefs' arrays (``belief_settings``, ``beliefs``,
+    ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`),
+    and the drafts the kernel made itself (``draft_log``: step and robot, ``scalars[DRAFTS]`` rows).
     """
 
 
@@ -107,11 +115,11 @@ structref.define_boxing(KernelStateType, KernelState)
 
 @njit(cache=True)
 def bind(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings, params, drafted,
-         marks, energy, table, extra, belief_settings, beliefs, history, given, scratch, lost):
+         marks, energy, table, extra, belief_settings, beliefs, history, given, scratch, lost, draft_log):
     """The arrays as one :class:`KernelState` (in :data:`FIELDS` order); compiled and cached, as the kernel is."""
     return KernelState(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings,
                        params, drafted, marks, energy, table, extra, belief_settings, beliefs, history, given,
-                       scratch, lost)
+                       scratch, lost, draft_log)
 
 
 @njit(cache=True)
@@ -130,11 +138,13 @@ def run(k, phase, hold, t_next, st):
     ``given`` a given graph, ``scratch`` room for the step's graph, ``lost`` the lost messages) and writes its
     statistics into ``extra``, the recorder's belief columns.
     """
-    points, reals, codes, flags, event_source = st.points, st.reals, st.codes, st.flags, st.event_source
-    sources, c, bits, state, settings, params = st.sources, st.constants, st.bits, st.scalars, st.settings, st.params
-    drafted, marks, energy, table, extra = st.drafted, st.marks, st.energy, st.table, st.extra
-    bset, brows, history, given, scratch, lost = (st.belief_settings, st.beliefs, st.history, st.given, st.scratch,
-                                                  st.lost)
+    # every array lent (colony_abm.core.clock.lending): st owns them for the whole call
+    points, reals, codes, flags = lent(st.points), lent(st.reals), lent(st.codes), lent(st.flags)
+    event_source, sources, c, bits = lent(st.event_source), lent(st.sources), lent(st.constants), lent(st.bits)
+    state, settings, params, drafted = lent(st.scalars), lent(st.settings), lent(st.params), lent(st.drafted)
+    marks, energy, table, extra = lent(st.marks), lent(st.energy), lent(st.table), lent(st.extra)
+    bset, brows, history, given = lent(st.belief_settings), lent(st.beliefs), lent(st.history), lent(st.given)
+    scratch, lost, draft_log = lent(st.scratch), lent(st.lost), lent(st.draft_log)
     n = drafted.size
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
     mode, code, later = int(settings[MODE]), int(settings[CODE]), settings[LATER] > 0.0
@@ -223,6 +233,19 @@ def run(k, phase, hold, t_next, st):
             if unresolved:
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
+            logged = int(state[DRAFTS])
+            if pending and not hold and not informed and logged + idle <= draft_log.shape[0]:
+                # the kernel's own drafts, switched after the move as Python's draft() would; Python logs them
+                for i in range(n):
+                    if drafted[i]:
+                        drafted[i] = False
+                        status[i] = FORAGE
+                        draft_log[logged, 0], draft_log[logged, 1] = s, i
+                        logged += 1
+                        idle -= 1
+                        forage += 1
+                state[DRAFTS], state[N_IDLE], state[N_FORAGE] = logged, idle, forage
+                pending = False
             if pending or raised or level - deficits <= 0.0 or marks[s] or t >= t_next:
                 state[PENDING] = 1.0 if pending else 0.0
                 return s, TICKED
@@ -285,6 +308,7 @@ class Kernel:
         self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
         self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
+        self.draft_log = np.zeros((sw.z.size, 2), dtype=np.int64)  # at most every robot once between two returns
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
         if held is None:  # broadcast: the belief arrays are never read
@@ -295,16 +319,22 @@ class Kernel:
         self.state = bind(sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
                           model.kinematic_constants, draws.source(model.rng), scalars, settings, params,
                           self.drafted, marks, model.energy_trace, model.recorder.table, model.recorder.extra,
-                          *informed)
+                          *informed, self.draft_log)
 
     def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
         """:func:`run` from step k, the model's scalars copied in before and out after."""
         m = self.model
         counts, signal = m.counts, m.signal
         self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, signal[0], signal[1],
-                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
+                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0)
         s, why = run(k, phase, hold, t_next, self.state)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows, pending = self.scalars.tolist()
+        level, m.deficit_total, m.last_p, n, theta, unresolved, _, idle, forage, _, rows, pending, logged = \
+            self.scalars.tolist()
+        if logged:  # the kernel drafted robots itself: into the log and the counts, as ColonyModel.switch does
+            counts[IDLE], counts[FORAGE] = int(idle), int(forage)
+            log, dt = m.log, m.dt
+            for step, i in self.draft_log[: int(logged)].tolist():
+                log.event(step * dt, i, "draft", IDLE, FORAGE)
         self.drafted_any = pending > 0.0
         m.colony.level = level
         m.signal = (int(n), theta)
