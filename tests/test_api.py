@@ -18,6 +18,19 @@ def test_run_returns_the_two_tables_and_the_summary(short):
     assert {"recruitment0_before_mean_system_energy", "recruitment0_after_mean_n_active"} <= set(s)
 
 
+def test_a_run_s_tables_are_built_when_first_read_and_its_summary_from_its_records(short, monkeypatch):
+    from colony_abm.core.recording import EventLog, Recorder
+
+    built = []
+    for cls in (Recorder, EventLog):
+        real = cls.frame
+        monkeypatch.setattr(cls, "frame", lambda self, *a, real=real, **k: built.append(self) or real(self, *a, **k))
+    result = colony_abm.run(short, seed=1)
+    assert built == [] and result.summary["deliveries"] > 0  # the summary needed no table
+    assert result.timeseries is result.timeseries and len(built) == 1  # built once, then kept
+    assert result.summary["deliveries"] == (result.events["kind"] == "delivery").sum() and len(built) == 2
+
+
 def test_a_preset_name_and_overrides_are_accepted():
     result = colony_abm.run("paper", seed=0, overrides={"time.horizon": 50.0, "time.steps": 51})
     assert result.scenario.time.horizon == 50.0

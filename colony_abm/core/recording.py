@@ -56,6 +56,17 @@ class Event(NamedTuple):
     amount: float
 
 
+class EventColumns(NamedTuple):
+    """The events as arrays, row for row: kinds as codes of EVENT_KINDS, states of STATE_NAMES ('-': the last)."""
+
+    t: np.ndarray
+    robot: np.ndarray
+    kind: np.ndarray
+    from_state: np.ndarray
+    to_state: np.ndarray
+    amount: np.ndarray
+
+
 class EventLog:
     """Events in the order they happened."""
 
@@ -67,25 +78,35 @@ class EventLog:
         """Append one event; ``src``/``dst`` are states (-1 when not a transition)."""
         self.rows.append(Event(float(t), int(robot), kind, int(src), int(dst), float(amount)))
 
-    def frame(self) -> pd.DataFrame:
-        """The events as a tidy DataFrame with categorical kinds and state names (built from its blocks)."""
+    def columns(self) -> EventColumns:
+        """The events as arrays (what :meth:`frame` is made of, without the DataFrame)."""
         cols = list(zip(*self.rows, strict=True)) or [()] * len(Event._fields)
-        kinds = np.array([_KIND_CODE[k] for k in cols[2]], dtype=np.int8)
+        floats = np.array([cols[0], cols[5]], dtype=np.float64).reshape(2, -1)  # t, amount
+        return EventColumns(floats[0], np.array(cols[1], dtype=np.int32),
+                            np.array([_KIND_CODE[k] for k in cols[2]], dtype=np.int8), _state_codes(cols[3]),
+                            _state_codes(cols[4]), floats[1])
+
+    def frame(self, columns: EventColumns | None = None) -> pd.DataFrame:
+        """The events as a tidy DataFrame with categorical kinds and state names (built from its blocks).
+
+        ``columns``: this log's :meth:`columns`, when they are at hand.
+        """
+        c = self.columns() if columns is None else columns
         blocks = [
-            (np.array([cols[0], cols[5]], dtype=np.float64).reshape(2, -1), _EVENT_FLOATS),  # t, amount
-            (np.array(cols[1], dtype=np.int32).reshape(1, -1), _EVENT_ROBOT),
-            (pd.Categorical.from_codes(kinds, dtype=KIND_DTYPE), _EVENT_KIND),
-            (_state_names(cols[3]), _EVENT_FROM),
-            (_state_names(cols[4]), _EVENT_TO),
+            (np.stack([c.t, c.amount]), _EVENT_FLOATS),
+            (c.robot.reshape(1, -1), _EVENT_ROBOT),
+            (pd.Categorical.from_codes(c.kind, dtype=KIND_DTYPE), _EVENT_KIND),
+            (pd.Categorical.from_codes(c.from_state, dtype=STATE_DTYPE), _EVENT_FROM),
+            (pd.Categorical.from_codes(c.to_state, dtype=STATE_DTYPE), _EVENT_TO),
         ]
-        return create_dataframe_from_blocks(blocks, index=pd.RangeIndex(len(self.rows)), columns=_EVENT_INDEX)
+        return create_dataframe_from_blocks(blocks, index=pd.RangeIndex(len(c.t)), columns=_EVENT_INDEX)
 
 
-def _state_names(codes: tuple[int, ...]) -> pd.Categorical:
-    """States as categorical names; -1 (not a transition) becomes '-'."""
+def _state_codes(codes: tuple[int, ...]) -> np.ndarray:
+    """States as codes of STATE_NAMES; -1 (not a transition) becomes '-'."""
     values = np.array(codes, dtype=np.int8)
     values[values < 0] = len(STATE_NAMES) - 1
-    return pd.Categorical.from_codes(values, dtype=STATE_DTYPE)
+    return values
 
 
 class Recorder:
@@ -147,12 +168,8 @@ class Recorder:
         """The time of the last row written (-inf before any)."""
         return float(self.table[self.rows - 1, 0]) if self.rows else -np.inf
 
-    def frame(self) -> pd.DataFrame:
-        """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers).
-
-        Built from its two blocks (floats, counts), filled column by column:
-        pandas' dict constructor costs ten times as much for the same frame.
-        """
+    def columns(self) -> dict[str, np.ndarray]:
+        """The rows written so far, column by column: TIMESERIES_COLUMNS (counts as floats), the extra, extend's."""
         rows = self.data[: self.rows]
         col = {name: rows[:, j] for j, name in enumerate(RECORDED_COLUMNS)}
         col["system_energy"] = col["colony_energy"] - col["robot_deficit"]
@@ -165,6 +182,17 @@ class Recorder:
             self._n_star[new] = self.equilibria(col["theta"][new], counts)
         self._derived = self.rows
         col["n_star"] = self._n_star[: self.rows]
+        for j, name in enumerate(self.extra_columns):
+            col[name] = self.extra[: self.rows, j]
+        return col if self.extend is None else self.extend(col)
+
+    def frame(self, columns: dict[str, np.ndarray] | None = None) -> pd.DataFrame:
+        """The rows written so far as a DataFrame of TIMESERIES_COLUMNS (counts as integers), the extra ones after.
+
+        ``columns``: this recorder's :meth:`columns`, when they are at hand. Built from its two blocks (floats,
+        counts), filled column by column: pandas' dict constructor costs ten times as much for the same frame.
+        """
+        col = self.columns() if columns is None else columns
         if self.extend is not None:  # a colony of several tasks: its own columns after the others
             return self._extended(col)
         extra, width = len(self.extra_columns), len(TIMESERIES_COLUMNS)
@@ -176,7 +204,8 @@ class Recorder:
         if not extra:
             return create_dataframe_from_blocks([(floats, _FLOAT_PLACES), (ints, _INT_PLACES)],
                                                 index=pd.RangeIndex(self.rows), columns=_COLUMN_INDEX)
-        floats[len(_FLOAT_PLACES):] = self.extra[: self.rows].T  # the extra columns, after the others
+        for k, name in enumerate(self.extra_columns):  # the extra columns, after the others
+            floats[len(_FLOAT_PLACES) + k] = col[name]
         places = np.concatenate([_FLOAT_PLACES, np.arange(width, width + extra)])
         return create_dataframe_from_blocks([(floats, places), (ints, _INT_PLACES)], index=pd.RangeIndex(self.rows),
                                             columns=pd.Index(TIMESERIES_COLUMNS + self.extra_columns))
@@ -184,10 +213,7 @@ class Recorder:
 
     def _extended(self, col: dict[str, np.ndarray]) -> pd.DataFrame:
         """The frame with ``extend``'s columns (several tasks) after TIMESERIES_COLUMNS and the extra ones."""
-        for j, name in enumerate(self.extra_columns):
-            col[name] = self.extra[: self.rows, j]
         names = TIMESERIES_COLUMNS + self.extra_columns
-        col = self.extend(col) if self.extend is not None else col
         names = names + tuple(name for name in col if name not in names and name not in RECORDED_COLUMNS)
         ints = set(_INT_COLUMNS) | {"n_survey"} | {name for name in names if name.startswith("n_task_")}
         return pd.DataFrame({name: col[name].astype(np.int32) if name in ints else col[name] for name in names})

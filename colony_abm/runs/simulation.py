@@ -7,6 +7,7 @@ import math
 import platform
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import metadata
 from pathlib import Path
 from typing import Any, cast
@@ -17,7 +18,7 @@ from scipy.stats import spearmanr
 
 from colony_abm.config import Scenario, load
 from colony_abm.core.model import ColonyModel
-from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, Snapshot
+from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, EventColumns, EventLog, Recorder, Snapshot
 from colony_abm.core.world.switching import ACTIVE
 from colony_abm.fields import check_seed
 from colony_abm.mechanisms.contract import Mechanism
@@ -37,16 +38,40 @@ VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "panda
              "matplotlib", "seaborn")
 
 
-@dataclass
+@dataclass(frozen=True)
+class Records:
+    """What a finished run recorded, from which its two tables are built (``timeseries``: whether it keeps its rows)."""
+
+    recorder: Recorder
+    log: EventLog
+    timeseries: bool = True
+
+
+@dataclass(eq=False)
 class RunResult:
-    """One run: the resolved scenario, its seed, the tables and the outcome."""
+    """One run: the resolved scenario, its seed, the outcome, and the two tables, each built when first read.
+
+    A batch that keeps only the summaries never builds them (``records``: what they are built from).
+    """
 
     scenario: Scenario
     seed: int
-    timeseries: pd.DataFrame
-    events: pd.DataFrame
     summary: dict[str, Any]
     snapshots: list[Snapshot] = field(default_factory=list)
+    records: Records | None = field(default=None, repr=False)
+
+    @cached_property
+    def timeseries(self) -> pd.DataFrame:
+        """One row per recorded step (no rows when ``recording.timeseries`` is off)."""
+        assert self.records is not None
+        frame = self.records.recorder.frame()
+        return frame if self.records.timeseries else frame.iloc[0:0]
+
+    @cached_property
+    def events(self) -> pd.DataFrame:
+        """One row per event, in the order they happened."""
+        assert self.records is not None
+        return self.records.log.frame()
 
     @property
     def survived(self) -> bool:
@@ -120,17 +145,13 @@ def checkpoints(model: ColonyModel, stride: int, progress: Callable[[int], None]
 
 
 def collect(model: ColonyModel) -> RunResult:
-    """The result of a finished model run."""
-    timeseries = model.recorder.frame()
-    events = model.log.frame()
-    summary = summarise(model, timeseries, events)
-    if not model.scenario.recording.timeseries:
-        timeseries = timeseries.iloc[0:0]
-    return RunResult(model.scenario, int(cast(int, model.seed)), timeseries, events, summary,
-                     model.snapshots)
+    """The result of a finished model run: its summary now, its tables when first read."""
+    summary = summarise(model, model.recorder.columns(), model.log.columns())
+    return RunResult(model.scenario, int(cast(int, model.seed)), summary, model.snapshots,
+                     Records(model.recorder, model.log, model.scenario.recording.timeseries))
 
 
-def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dict[str, Any]:
+def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventColumns) -> dict[str, Any]:
     """The outcome of a run: survival, energy and allocation figures.
 
     ``failure_time`` is None for a colony that survived; ``recruited`` counts
@@ -139,15 +160,15 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
     step at which it happened, and the ``before``/``after`` figures split the
     run there (after includes that step). Unless the information model is
     ``broadcast``, ``mean_<column>`` is the time-mean of each belief column
-    (``mean_belief_n_error``, ..., ``mean_graph_mean_degree``).
+    (``mean_belief_n_error``, ..., ``mean_graph_mean_degree``). ``ts`` and ``events`` are the
+    run's records as arrays (:meth:`Recorder.columns`, :meth:`EventLog.columns`): no table is built.
     """
-    # NumPy on the categorical codes, not pandas row selections: a batch calls this for every run.
-    kinds = events["kind"].array.codes
-    amount = events["amount"].to_numpy()
+    kinds = events.kind
+    amount = events.amount
     is_delivery = kinds == EVENT_KINDS.index("delivery")
     is_recruit = kinds == EVENT_KINDS.index("recruit")
-    t = ts["t"].to_numpy()
-    columns = {name: ts[name].to_numpy(dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
+    t = ts["t"]
+    columns = {name: np.asarray(ts[name], dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
     out: dict[str, Any] = {
         "survived": model.failure_time is None,
         "t_end": float(model.t_end),
@@ -162,10 +183,10 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
         "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
         "recruited": int(is_recruit.sum()),
-        "recruited_active": int(_IS_ACTIVE[events["from_state"].array.codes[is_recruit]].sum()),
+        "recruited_active": int(_IS_ACTIVE[events.from_state[is_recruit]].sum()),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
-    states = attribution.counts(events, model.scenario.robots.count)
+    states = attribution.counts_of(events.t, kinds, events.from_state, model.scenario.robots.count)
     if model.tasks is None:
         out.update(_theory_columns(model, events, is_recruit, states))
     else:
@@ -190,7 +211,7 @@ def summarise(model: ColonyModel, ts: pd.DataFrame, events: pd.DataFrame) -> dic
 THEORY_ROBOTS = 100  # the largest colony whose summary measures the capacity limit (see _theory_columns)
 
 
-def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.ndarray,
+def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.ndarray,
                     states: attribution.Counts) -> dict[str, Any]:
     """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism.
 
@@ -204,7 +225,7 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
     measured = scenario.robots.count <= THEORY_ROBOTS
     regime = theory.regime_for(scenario, model.mechanism) if measured else None
     cap = theory.capacity(scenario) if measured else None
-    times = events["t"].to_numpy()
+    times = events.t
     takes = times[is_recruit]
     last = model.step_at(model.t_end)
     verdict = attribution.attribute(
@@ -215,7 +236,7 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
         floor=attribution.WINDOW_SHARE * scenario.energy.capacity,
         trip_time=cap.fresh_trip_time if cap else math.nan, states=states,
-        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[events["kind"].array.codes == _DELIVERY],
+        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[events.kind == _DELIVERY],
         source_energy=scenario.sources.energy, loss=scenario.energy.trickle_loss, held=float(model.colony.level),
         capacity=scenario.energy.capacity)
     params = scenario.mechanism.params
@@ -228,16 +249,16 @@ def _theory_columns(model: ColonyModel, events: pd.DataFrame, is_recruit: np.nda
     return out
 
 
-def _belief_columns(ts: pd.DataFrame, columns: tuple[str, ...]) -> dict[str, float]:
+def _belief_columns(ts: Mapping[str, np.ndarray], columns: tuple[str, ...]) -> dict[str, float]:
     """``mean_<column>``: the time-mean over the recorded rows of each belief and graph column.
 
     The beliefs' mean error and spread about n and theta; for ``local``, the
     graph's components and mean degree (core.information's columns).
     """
-    return {f"mean_{name}": _mean(ts[name].to_numpy(dtype=np.float64)) for name in columns}
+    return {f"mean_{name}": _mean(np.asarray(ts[name], dtype=np.float64)) for name in columns}
 
 
-def _task_columns(model: ColonyModel, ts: pd.DataFrame) -> dict[str, Any]:
+def _task_columns(model: ColonyModel, ts: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """A colony of several tasks: which task failed (None: none did), survival, mean signal and robots per task.
 
     ``survived_<task>`` is False for the task whose failure ended the run (the
@@ -248,21 +269,20 @@ def _task_columns(model: ColonyModel, ts: pd.DataFrame) -> dict[str, Any]:
     for name in model.scenario.tasks.names:
         out[f"survived_{name}"] = model.failed_task != name
         for column in ("theta", "n_task", "n_star"):
-            out[f"mean_{column}_{name}"] = _mean(ts[f"{column}_{name}"].to_numpy(dtype=np.float64))
+            out[f"mean_{column}_{name}"] = _mean(np.asarray(ts[f"{column}_{name}"], dtype=np.float64))
     return out
 
 
-def cost_start_correlation(cost: np.ndarray, events: pd.DataFrame) -> float:
+def cost_start_correlation(cost: np.ndarray, events: EventColumns) -> float:
     """Spearman correlation of each robot's cost with when it first started foraging (Remark 4).
 
     A robot that never foraged ranks last. NaN when all robots cost the same.
     """
     if np.ptp(cost) == 0:
         return math.nan
-    drafts = events[events["kind"] == "draft"]
-    first = drafts.groupby("robot")["t"].min()
+    drafts = events.kind == EVENT_KINDS.index("draft")
     start = np.full(cost.size, np.inf)
-    start[first.index.to_numpy()] = first.to_numpy()
+    np.minimum.at(start, events.robot[drafts], events.t[drafts])  # each robot's first draft
     return float(spearmanr(cost, np.where(np.isinf(start), np.nanmax(np.r_[start[np.isfinite(start)], 0]) + 1,
                                           start))[0])
 

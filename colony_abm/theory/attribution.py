@@ -121,14 +121,18 @@ class Counts:
 
 def counts(events: pd.DataFrame, robots: int) -> Counts:
     """The idle and active counts over time, from the state-change events (all robots idle at 0)."""
-    kinds = events["kind"].array.codes.astype(np.intp)
+    return counts_of(events["t"].to_numpy(), events["kind"].array.codes, events["from_state"].array.codes, robots)
+
+
+def counts_of(t: np.ndarray, kind_codes: np.ndarray, from_codes: np.ndarray, robots: int) -> Counts:
+    """:func:`counts` from the events' columns: times, kinds' and from-states' categorical codes."""
+    kinds = kind_codes.astype(np.intp)
     d_active, d_idle = _ACTIVE_DELTA[kinds], _IDLE_DELTA[kinds]
     taken = np.flatnonzero(kinds == _RECRUIT)
     if taken.size:  # a recruit leaves the state it was in
-        src = events["from_state"].array.codes[taken]
+        src = from_codes[taken]
         d_active[taken] = -np.isin(src, _ACTIVE_CODES).astype(np.int64)
         d_idle[taken] = -(src == _IDLE_CODE).astype(np.int64)
-    t = events["t"].to_numpy()
     return Counts(np.r_[0.0, t], np.r_[robots, robots + np.cumsum(d_idle)].astype(np.float64),
                   np.r_[0, np.cumsum(d_active)].astype(np.float64))
 
