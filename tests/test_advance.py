@@ -31,6 +31,15 @@ def test_compiled_draws_are_the_generator_s_own_in_its_order():
     assert draws.uniform(draws.source(ours)) == numpy.random()
 
 
+def test_compiled_normals_are_the_generator_s_standard_normals_between_its_uniforms():
+    ours, numpy = np.random.default_rng(3), np.random.default_rng(3)
+    bits = draws.source(ours)
+    assert draws.has_normal(bits)
+    mixed = [draws.normal(bits) if i % 3 else draws.uniform(bits) for i in range(3000)]
+    assert mixed == [numpy.standard_normal() if i % 3 else numpy.random() for i in range(3000)]
+    assert ours.standard_normal(2).tolist() == numpy.standard_normal(2).tolist()
+
+
 THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3, *np.linspace(0.2, 0.9, 301).tolist()]
 
 
@@ -126,7 +135,7 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
-def test_a_draft_the_kernel_makes_is_no_return_to_python(paper, monkeypatch):
+def test_the_kernel_s_own_drafts_and_pick_ups_are_no_return_to_python(paper, monkeypatch):
     model = ColonyModel(paper, seed=0)
     calls = []
     real = advance.run
@@ -139,9 +148,9 @@ def test_a_draft_the_kernel_makes_is_no_return_to_python(paper, monkeypatch):
     model.run()
     kinds = model.log.frame()["kind"]
     drafts, pickups, deliveries = ((kinds == kind).sum() for kind in ("draft", "pickup", "delivery"))
-    assert drafts > 20
-    # the instants Python sees: pick-ups, arrivals, the two snapshots, the recruitment and the horizon
-    assert len(calls) <= pickups + deliveries + len(model.snapshots) + 2
+    assert drafts > 20 and pickups > 20
+    # the instants Python sees: arrivals, the two snapshots, the recruitment and the horizon
+    assert len(calls) <= deliveries + len(model.snapshots) + 2
 
 
 @pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",

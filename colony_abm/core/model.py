@@ -307,7 +307,10 @@ class ColonyModel(mesa.Model):
             if code == foraging.PICKUP:
                 self._pick_up(i, int(self.swarm.event_source[i]))
             elif code:
-                self.env.fire(self._arrival[i], processes.DELIVERY)
+                arrival = self._arrival.get(i)
+                if arrival is None:  # picked up by the compiled kernel: its arrival made now
+                    arrival = self._arrival[i] = processes.delivery(self, i)
+                self.env.fire(arrival, processes.DELIVERY)
 
     def _decide(self, u: np.ndarray) -> list[tuple[int, complex | None]]:
         """Which idle robots start foraging (or whom the authority sends where), in index order."""

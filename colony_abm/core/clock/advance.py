@@ -27,9 +27,13 @@ the same operations as the Python phases, so a run is the same, bit for
 bit, however its steps are taken.
 
 The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
-"next_step"``, the broadcast signal) are no reason to return: it switches the robots to
-Forage itself and :meth:`Kernel.run` puts them into the event log and the counts on the
-next return, as :meth:`colony_abm.core.model.ColonyModel.switch` would have at that step.
+"next_step"``, the broadcast signal) and the pick-ups of a colony whose sources stay in place
+(``sources.replacement = "same_place"``, no delay; one task, broadcast) are no reason to
+return: it switches the robots itself (a pick-up's remembered place drawn as
+``ColonyModel``'s, from the run's generator: :func:`colony_abm.core.world.draws.normal`) and
+:meth:`Kernel.run` puts the switches into the event log and the counts on the next return,
+as :meth:`colony_abm.core.model.ColonyModel.switch` would have at that step. When Python holds
+drafts for after a step's move, that step's pick-ups are Python's too (drafts log first).
 
 What the kernel reads and writes is one structure, :class:`KernelState`
 (a Numba structref of the run's arrays, :data:`FIELDS`), bound once per run by
@@ -50,7 +54,7 @@ from numba.experimental import structref
 
 from colony_abm.core.clock.lending import lent
 from colony_abm.core.information import beliefs
-from colony_abm.core.motion import kinematics
+from colony_abm.core.motion import foraging, kinematics
 from colony_abm.core.tasks import allocation as tasks
 from colony_abm.core.world import draws
 from colony_abm.core.world.switching import State
@@ -59,7 +63,8 @@ from colony_abm.mechanisms import compiled
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
-IDLE, FORAGE = int(State.IDLE), int(State.FORAGE)
+IDLE, FORAGE, RETURN = int(State.IDLE), int(State.FORAGE), int(State.RETURN)
+DRAFTED, PICKED = 0, 1  # the switches the kernel makes itself (rows of switches: step, robot, which)
 
 # where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
 START, MOVE, TRICKLE = 0, 1, 2
@@ -74,15 +79,15 @@ RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
-DRAFTS = 12  # the drafts the kernel made itself since the call began (rows of draft_log), for Python to log
+SWITCHES = 12  # the switches the kernel made itself since the call began (rows of switches), for Python to log
 SLOTS = 13
-# the run's settings
-CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
+# the run's settings (PICKS: whether the kernel picks up itself; NOISE: sources.memory_noise)
+CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE = range(11)
 
 # the kernel's state, field by field (see KernelState)
 FIELDS = ("points", "reals", "codes", "flags", "event_source", "sources", "constants", "bits", "scalars",
           "settings", "params", "drafted", "marks", "energy", "table", "extra", "belief_settings", "beliefs",
-          "history", "given", "scratch", "lost", "draft_log")
+          "history", "given", "scratch", "lost", "switches")
 
 
 @structref.register
@@ -105,7 +110,8 @@ class KernelState(structref.StructRefProxy):
     writes (``marks``), the system ``energy`` after every step, the recorder's ``table``
     and ``extra`` columns, the beliefs' arrays (``belief_settings``, ``beliefs``,
     ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`),
-    and the drafts the kernel made itself (``draft_log``: step and robot, ``scalars[DRAFTS]`` rows).
+    and the switches the kernel made itself (``switches``: step, robot, DRAFTED or PICKED;
+    ``scalars[SWITCHES]`` rows).
     """
 
 
@@ -115,11 +121,11 @@ structref.define_boxing(KernelStateType, KernelState)
 
 @njit(cache=True)
 def bind(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings, params, drafted,
-         marks, energy, table, extra, belief_settings, beliefs, history, given, scratch, lost, draft_log):
+         marks, energy, table, extra, belief_settings, beliefs, history, given, scratch, lost, switches):
     """The arrays as one :class:`KernelState` (in :data:`FIELDS` order); compiled and cached, as the kernel is."""
     return KernelState(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings,
                        params, drafted, marks, energy, table, extra, belief_settings, beliefs, history, given,
-                       scratch, lost, draft_log)
+                       scratch, lost, switches)
 
 
 @njit(cache=True)
@@ -144,7 +150,7 @@ def run(k, phase, hold, t_next, st):
     state, settings, params, drafted = lent(st.scalars), lent(st.settings), lent(st.params), lent(st.drafted)
     marks, energy, table, extra = lent(st.marks), lent(st.energy), lent(st.table), lent(st.extra)
     bset, brows, history, given = lent(st.belief_settings), lent(st.beliefs), lent(st.history), lent(st.given)
-    scratch, lost, draft_log = lent(st.scratch), lent(st.lost), lent(st.draft_log)
+    scratch, lost, switches = lent(st.scratch), lent(st.lost), lent(st.switches)
     n = drafted.size
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
     mode, code, later = int(settings[MODE]), int(settings[CODE]), settings[LATER] > 0.0
@@ -233,19 +239,24 @@ def run(k, phase, hold, t_next, st):
             if unresolved:
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
-            logged = int(state[DRAFTS])
-            if pending and not hold and not informed and logged + idle <= draft_log.shape[0]:
+            logged = int(state[SWITCHES])
+            if pending and not hold and not informed and logged + idle <= switches.shape[0]:
                 # the kernel's own drafts, switched after the move as Python's draft() would; Python logs them
                 for i in range(n):
                     if drafted[i]:
                         drafted[i] = False
                         status[i] = FORAGE
-                        draft_log[logged, 0], draft_log[logged, 1] = s, i
+                        switches[logged, 0], switches[logged, 1], switches[logged, 2] = s, i, DRAFTED
                         logged += 1
                         idle -= 1
                         forage += 1
-                state[DRAFTS], state[N_IDLE], state[N_FORAGE] = logged, idle, forage
                 pending = False
+            if raised and settings[PICKS] > 0.0 and not hold and logged + raised <= switches.shape[0]:
+                # (Python's drafts held for after the move come first: then Python picks up too)
+                picked = _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, settings[NOISE],
+                                   switches, logged)
+                logged, forage, back, raised = logged + picked, forage - picked, back + picked, raised - picked
+            state[SWITCHES], state[N_IDLE], state[N_FORAGE], state[N_RETURN] = logged, idle, forage, back
             if pending or raised or level - deficits <= 0.0 or marks[s] or t >= t_next:
                 state[PENDING] = 1.0 if pending else 0.0
                 return s, TICKED
@@ -265,6 +276,37 @@ def run(k, phase, hold, t_next, st):
         s += 1
         if s >= steps:
             return s, DONE
+
+
+@njit(cache=True)
+def _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, noise, switches, logged):
+    """Every pick-up of step s, in index order, as ColonyModel's pick-up makes it; return how many.
+
+    The robot returns, remembering its source's place with the memory noise (two standard normals from the
+    run's generator, as ``rng.standard_normal(2)`` draws them), brought back within the arena's edge; its
+    switch is written into ``switches`` (from row ``logged``) for Python to log. The source stays (same
+    place, no delay: the only case the kernel picks up for).
+    """
+    status, event, memory, has_memory = codes[0], codes[2], points[1], flags[0]
+    edge = c[kinematics.EDGE]
+    picked = 0
+    for i in range(status.size):
+        if event[i] != foraging.PICKUP:
+            continue
+        src = sources[event_source[i]]
+        scale = noise * abs(src)
+        a = draws.normal(bits)
+        b = draws.normal(bits)
+        remembered = src + complex(a * scale, b * scale)
+        if abs(remembered) > edge:
+            remembered *= edge / abs(remembered)
+        memory[i] = remembered
+        has_memory[i] = True
+        status[i] = RETURN
+        event[i] = foraging.NOTHING
+        switches[logged + picked, 0], switches[logged + picked, 1], switches[logged + picked, 2] = s, i, PICKED
+        picked += 1
+    return picked
 
 
 class Kernel:
@@ -295,11 +337,15 @@ class Kernel:
         held = model.beliefs
         if held is not None and mode == RULE:
             mode = BELIEF_RULE
-        settings = np.zeros(9)
-        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS]] = [
+        bits = draws.source(model.rng)
+        kept = model.scenario.sources  # a source that stays where it was: nothing of SimPy's to schedule
+        picks = (model.tasks is None and held is None and kept.replacement == "same_place"
+                 and kept.replacement_delay == 0.0 and draws.has_normal(bits))
+        settings = np.zeros(11)
+        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
             1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
-            model.recorder.every, model.n_steps]
+            model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
@@ -308,7 +354,8 @@ class Kernel:
         self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
         self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
-        self.draft_log = np.zeros((sw.z.size, 2), dtype=np.int64)  # at most every robot once between two returns
+        # a robot is drafted and picks up at most once between two returns (its arrival is one)
+        self.switches = np.zeros((2 * sw.z.size, 3), dtype=np.int64)
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
         if held is None:  # broadcast: the belief arrays are never read
@@ -317,9 +364,9 @@ class Kernel:
         else:
             informed = (held.settings, held.rows, held.history, held.given, held.scratch, held.lost)
         self.state = bind(sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
-                          model.kinematic_constants, draws.source(model.rng), scalars, settings, params,
+                          model.kinematic_constants, bits, scalars, settings, params,
                           self.drafted, marks, model.energy_trace, model.recorder.table, model.recorder.extra,
-                          *informed, self.draft_log)
+                          *informed, self.switches)
 
     def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
         """:func:`run` from step k, the model's scalars copied in before and out after."""
@@ -328,13 +375,16 @@ class Kernel:
         self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, signal[0], signal[1],
                   m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0)
         s, why = run(k, phase, hold, t_next, self.state)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, idle, forage, _, rows, pending, logged = \
+        level, m.deficit_total, m.last_p, n, theta, unresolved, _, idle, forage, back, rows, pending, logged = \
             self.scalars.tolist()
-        if logged:  # the kernel drafted robots itself: into the log and the counts, as ColonyModel.switch does
-            counts[IDLE], counts[FORAGE] = int(idle), int(forage)
+        if logged:  # the kernel switched robots itself: into the log and the counts, as ColonyModel.switch does
+            counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
             log, dt = m.log, m.dt
-            for step, i in self.draft_log[: int(logged)].tolist():
-                log.event(step * dt, i, "draft", IDLE, FORAGE)
+            for step, i, which in self.switches[: int(logged)].tolist():
+                if which == DRAFTED:
+                    log.event(step * dt, i, "draft", IDLE, FORAGE)
+                else:
+                    log.event(step * dt, i, "pickup", FORAGE, RETURN)
         self.drafted_any = pending > 0.0
         m.colony.level = level
         m.signal = (int(n), theta)

@@ -9,6 +9,11 @@ the same call through the two addresses :func:`source` reads from the
 generator's ``ctypes`` interface (passing the Generator itself to Numba
 costs about 10 microseconds a call, more than a whole step).
 
+A standard normal (``Generator.standard_normal``'s draw) is NumPy's own
+``random_standard_normal(bitgen_t *)``, the ziggurat the Generator calls, through
+its address in ``numpy.random._generator`` and the bit generator's ``bitgen_t``: the
+same function on the same stream, so the same values in the same order.
+
 The addresses stay valid as long as the generator lives: the model that
 owns the generator passes them, never stores them beyond a run.
 """
@@ -16,6 +21,7 @@ owns the generator passes them, never stores them beyond a run.
 from __future__ import annotations
 
 import ctypes
+import functools
 from typing import Any
 
 import numpy as np
@@ -24,11 +30,34 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 
+@functools.cache
+def _standard_normal() -> int:
+    """The address of NumPy's ``double random_standard_normal(bitgen_t *)`` (0 if this NumPy exports none)."""
+    from numpy.random import _generator
+
+    try:
+        function = ctypes.CDLL(_generator.__file__).random_standard_normal
+    except (AttributeError, OSError):
+        return 0
+    return ctypes.cast(function, ctypes.c_void_p).value or 0
+
+
 def source(rng: np.random.Generator) -> np.ndarray:
-    """(address of next_double, address of the state) of ``rng``'s bit generator, as uint64."""
+    """The addresses :func:`uniform` and :func:`normal` call, as uint64.
+
+    (next_double, the bit generator's state, random_standard_normal, the bit generator's
+    ``bitgen_t``); the third is 0 when NumPy exports no ``random_standard_normal``
+    (:func:`has_normal`).
+    """
     interface = rng.bit_generator.ctypes
     function = ctypes.cast(interface.next_double, ctypes.c_void_p).value
-    return np.array([function, interface.state_address], dtype=np.uint64)
+    return np.array([function, interface.state_address, _standard_normal(), interface.bit_generator.value or 0],
+                    dtype=np.uint64)
+
+
+def has_normal(bits: np.ndarray) -> bool:
+    """Whether compiled code can draw standard normals from ``bits`` (see :func:`source`)."""
+    return bool(bits[2])
 
 
 def _typed_next_double(typingctx, function, state):
@@ -51,6 +80,12 @@ _next_double: Any = intrinsic(_typed_next_double)  # called with (function, stat
 def uniform(bits: np.ndarray) -> float:
     """One float64 in [0, 1) from the generator ``bits`` points at (see :func:`source`)."""
     return _next_double(bits[0], bits[1])
+
+
+@njit(cache=True)
+def normal(bits: np.ndarray) -> float:
+    """One standard normal from the generator ``bits`` points at: ``Generator.standard_normal``'s next value."""
+    return _next_double(bits[2], bits[3])  # the same C signature: double f(void *)
 
 
 @njit(cache=True)
