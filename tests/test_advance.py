@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import ast
+import inspect
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -26,6 +29,15 @@ def test_compiled_draws_are_the_generator_s_own_in_its_order():
     # Python's draws and the kernel's share one stream: they interleave as if all were Python's
     assert ours.standard_normal(3).tolist() == numpy.standard_normal(3).tolist()
     assert draws.uniform(draws.source(ours)) == numpy.random()
+
+
+def test_compiled_normals_are_the_generator_s_standard_normals_between_its_uniforms():
+    ours, numpy = np.random.default_rng(3), np.random.default_rng(3)
+    bits = draws.source(ours)
+    assert draws.has_normal(bits)
+    mixed = [draws.normal(bits) if i % 3 else draws.uniform(bits) for i in range(3000)]
+    assert mixed == [numpy.standard_normal() if i % 3 else numpy.random() for i in range(3000)]
+    assert ours.standard_normal(2).tolist() == numpy.standard_normal(2).tolist()
 
 
 THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3, *np.linspace(0.2, 0.9, 301).tolist()]
@@ -123,6 +135,24 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
+def test_the_kernel_s_own_drafts_and_pick_ups_are_no_return_to_python(paper, monkeypatch):
+    model = ColonyModel(paper, seed=0)
+    calls = []
+    real = advance.run
+
+    def counted(*args):
+        calls.append(args[0])
+        return real(*args)
+
+    monkeypatch.setattr(advance, "run", counted)
+    model.run()
+    kinds = model.log.frame()["kind"]
+    drafts, pickups, deliveries = ((kinds == kind).sum() for kind in ("draft", "pickup", "delivery"))
+    assert drafts > 20 and pickups > 20
+    # the instants Python sees: arrivals, the two snapshots, the recruitment and the horizon
+    assert len(calls) <= deliveries + len(model.snapshots) + 2
+
+
 @pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",
                                   "positive_feedback_best_response", "response_threshold"])
 def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypatch):
@@ -136,3 +166,40 @@ def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypat
     assert advance.Kernel(asked).decides is False
     for ours, theirs in zip(tables(compiled_run), tables(asked), strict=True):
         pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+CLOCK = Path(advance.__file__).parent
+# what the clock may touch of its tools (never of the model): an event's outcome, set where SimPy's own
+# succeed() sets it (Clock.fire), and the value of a struct Numba's code generation builds (lending.lent)
+TOOLS = {"_ok", "_value", "_getvalue"}
+
+
+def private_reads(path: Path) -> list[str]:
+    """Every private attribute a module reads or writes on anything but ``self`` (``getattr`` with a name too)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            if not (isinstance(node.value, ast.Name) and node.value.id == "self") and node.attr not in TOOLS:
+                found.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+        elif isinstance(node, ast.Call) and ast.unparse(node.func) in ("getattr", "setattr"):
+            name = node.args[1] if len(node.args) > 1 else None
+            if isinstance(name, ast.Constant) and str(name.value).startswith("_"):
+                found.append(f"{path.name}:{node.lineno} {ast.unparse(node)}")
+    return found
+
+
+def test_the_clock_reads_no_private_attribute_of_the_model_or_its_parts():
+    assert [hit for path in sorted(CLOCK.glob("*.py")) for hit in private_reads(path)] == []
+
+
+def test_the_rule_sees_a_private_read_however_it_is_written(tmp_path):
+    sample = tmp_path / "sample.py"
+    sample.write_text("def f(self, model):\n    self._own = model._signal\n    return getattr(model.swarm, '_x')\n")
+    assert private_reads(sample) == ["sample.py:2 model._signal", "sample.py:3 getattr(model.swarm, '_x')"]
+
+
+def test_the_kernel_takes_where_to_start_and_one_structure(paper):
+    assert list(inspect.signature(advance.run.py_func).parameters) == ["k", "phase", "hold", "t_next", "st"]
+    assert list(inspect.signature(advance.bind.py_func).parameters) == list(advance.FIELDS)
+    kernel = advance.Kernel(ColonyModel(paper, seed=0))
+    assert isinstance(kernel.state, advance.KernelState)

@@ -13,9 +13,9 @@ at the point where it happens:
 
 - ``DECIDE``: at step s, its uniforms drawn, Python must decide (a mechanism
   without a compiled rule, a centralised epoch) or draft before the move;
-- ``TICKED``: step s's move is done and Python has work: drafts made after
-  the move, pick-ups or arrivals, the failure, a snapshot, or an event that
-  SimPy has scheduled at this very instant;
+- ``TICKED``: step s's move is done and Python has work: drafts it decided,
+  made after the move, pick-ups or arrivals, the failure, a snapshot, or an
+  event that SimPy has scheduled at this very instant;
 - ``TRICKLED``: step s's trickle loss made the colony fail;
 - ``DONE``: every step before s is complete; step s is the next SimPy event's
   (or the horizon).
@@ -25,6 +25,20 @@ are the kernel's; it never starts a step at or after it, so SimPy still
 orders everything that happens at an instant. Each value is computed with
 the same operations as the Python phases, so a run is the same, bit for
 bit, however its steps are taken.
+
+The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
+"next_step"``, the broadcast signal) and the pick-ups of a colony whose sources stay in place
+(``sources.replacement = "same_place"``, no delay; one task, broadcast) are no reason to
+return: it switches the robots itself (a pick-up's remembered place drawn as
+``ColonyModel``'s, from the run's generator: :func:`colony_abm.core.world.draws.normal`) and
+:meth:`Kernel.run` puts the switches into the event log and the counts on the next return,
+as :meth:`colony_abm.core.model.ColonyModel.switch` would have at that step. When Python holds
+drafts for after a step's move, that step's pick-ups are Python's too (drafts log first).
+
+What the kernel reads and writes is one structure, :class:`KernelState`
+(a Numba structref of the run's arrays, :data:`FIELDS`), bound once per run by
+:class:`Kernel` from the model's public attributes; a call takes it and
+where to start, five arguments in all.
 """
 
 from __future__ import annotations
@@ -35,9 +49,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
+from numba.core import types
+from numba.experimental import structref
 
+from colony_abm.core.clock.lending import lent
 from colony_abm.core.information import beliefs
-from colony_abm.core.motion import kinematics
+from colony_abm.core.motion import foraging, kinematics
 from colony_abm.core.tasks import allocation as tasks
 from colony_abm.core.world import draws
 from colony_abm.core.world.switching import State
@@ -46,7 +63,8 @@ from colony_abm.mechanisms import compiled
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
-IDLE = int(State.IDLE)
+IDLE, FORAGE, RETURN = int(State.IDLE), int(State.FORAGE), int(State.RETURN)
+DRAFTED, PICKED = 0, 1  # the switches the kernel makes itself (rows of switches: step, robot, which)
 
 # where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
 START, MOVE, TRICKLE = 0, 1, 2
@@ -61,28 +79,78 @@ RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
-SLOTS = 12
-# the run's settings
-CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS = range(9)
+SWITCHES = 12  # the switches the kernel made itself since the call began (rows of switches), for Python to log
+SLOTS = 13
+# the run's settings (PICKS: whether the kernel picks up itself; NOISE: sources.memory_noise)
+CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE = range(11)
+
+# the kernel's state, field by field (see KernelState)
+FIELDS = ("points", "reals", "codes", "flags", "event_source", "sources", "constants", "bits", "scalars",
+          "settings", "params", "drafted", "marks", "energy", "table", "extra", "belief_settings", "beliefs",
+          "history", "given", "scratch", "lost", "switches")
+
+
+@structref.register
+class KernelStateType(types.StructRef):
+    """The Numba type of :class:`KernelState`: its fields typed as the arrays bound to them."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(kind)) for name, kind in fields)
+
+
+class KernelState(structref.StructRefProxy):
+    """Everything :func:`run` reads and writes, bound once per run (:func:`bind`), as references to the arrays.
+
+    The swarm's blocks (``points``, ``reals``, ``codes``, ``flags``, ``event_source``:
+    :class:`colony_abm.core.robots.Swarm`), the sources' positions, the kinematic
+    ``constants`` (:func:`colony_abm.core.motion.kinematics.constants`), the generator's
+    ``bits`` (:func:`colony_abm.core.world.draws.source`), the ``scalars`` copied in and
+    out around a call (LEVEL ... PENDING), the run's ``settings`` (CAPACITY ... STEPS), the
+    decision's ``params``, the robots the rule ``drafted``, the steps whose row Python
+    writes (``marks``), the system ``energy`` after every step, the recorder's ``table``
+    and ``extra`` columns, the beliefs' arrays (``belief_settings``, ``beliefs``,
+    ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`),
+    and the switches the kernel made itself (``switches``: step, robot, DRAFTED or PICKED;
+    ``scalars[SWITCHES]`` rows).
+    """
+
+
+structref.define_constructor(KernelState, KernelStateType, list(FIELDS))
+structref.define_boxing(KernelStateType, KernelState)
 
 
 @njit(cache=True)
-def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sources, c, bits, state, settings,
-        params, drafted, marks, energy, table, bset, brows, history, given, scratch, lost, extra):
-    """Run from step ``k`` (at ``phase``) until something happens; return (step, why).
+def bind(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings, params, drafted,
+         marks, energy, table, extra, belief_settings, beliefs, history, given, scratch, lost, switches):
+    """The arrays as one :class:`KernelState` (in :data:`FIELDS` order); compiled and cached, as the kernel is."""
+    return KernelState(points, reals, codes, flags, event_source, sources, constants, bits, scalars, settings,
+                       params, drafted, marks, energy, table, extra, belief_settings, beliefs, history, given,
+                       scratch, lost, switches)
+
+
+@njit(cache=True)
+def run(k, phase, hold, t_next, st):
+    """Run from step ``k`` (at ``phase``) on the kernel's state ``st`` until something happens; return (step, why).
 
     ``phase`` START begins step k, MOVE begins at its move (Python decided:
     ``hold`` if it drafts after the move), TRICKLE at its trickle loss (its
-    tick done, Python's part of it too). ``marks[s]``
+    tick done, Python's part of it too). ``st.marks[s]``
     asks for step s's row to be written by Python (a snapshot is due).
-    ``energy`` is the system energy after every step, ``table`` the
-    recorder's rows (``state[ROWS]`` of them written). Unless the run is
+    ``st.energy`` is the system energy after every step, ``st.table`` the
+    recorder's rows (``st.scalars[ROWS]`` of them written). Unless the run is
     ``broadcast``, each step starts by updating the robots' beliefs
-    (:func:`colony_abm.core.information.beliefs.update`: ``bset`` its settings and
-    statistics, ``brows`` the beliefs, ``history`` the messages in flight,
+    (:func:`colony_abm.core.information.beliefs.update`: ``belief_settings`` its settings and
+    statistics, ``beliefs`` the beliefs, ``history`` the messages in flight,
     ``given`` a given graph, ``scratch`` room for the step's graph, ``lost`` the lost messages) and writes its
     statistics into ``extra``, the recorder's belief columns.
     """
+    # every array lent (colony_abm.core.clock.lending): st owns them for the whole call
+    points, reals, codes, flags = lent(st.points), lent(st.reals), lent(st.codes), lent(st.flags)
+    event_source, sources, c, bits = lent(st.event_source), lent(st.sources), lent(st.constants), lent(st.bits)
+    state, settings, params, drafted = lent(st.scalars), lent(st.settings), lent(st.params), lent(st.drafted)
+    marks, energy, table, extra = lent(st.marks), lent(st.energy), lent(st.table), lent(st.extra)
+    bset, brows, history, given = lent(st.belief_settings), lent(st.beliefs), lent(st.history), lent(st.given)
+    scratch, lost, switches = lent(st.scratch), lent(st.lost), lent(st.switches)
     n = drafted.size
     capacity, rate, dt = settings[CAPACITY], settings[RATE], settings[DT]
     mode, code, later = int(settings[MODE]), int(settings[CODE]), settings[LATER] > 0.0
@@ -171,6 +239,24 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
             if unresolved:
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
+            logged = int(state[SWITCHES])
+            if pending and not hold and not informed and logged + idle <= switches.shape[0]:
+                # the kernel's own drafts, switched after the move as Python's draft() would; Python logs them
+                for i in range(n):
+                    if drafted[i]:
+                        drafted[i] = False
+                        status[i] = FORAGE
+                        switches[logged, 0], switches[logged, 1], switches[logged, 2] = s, i, DRAFTED
+                        logged += 1
+                        idle -= 1
+                        forage += 1
+                pending = False
+            if raised and settings[PICKS] > 0.0 and not hold and logged + raised <= switches.shape[0]:
+                # (Python's drafts held for after the move come first: then Python picks up too)
+                picked = _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, settings[NOISE],
+                                   switches, logged)
+                logged, forage, back, raised = logged + picked, forage - picked, back + picked, raised - picked
+            state[SWITCHES], state[N_IDLE], state[N_FORAGE], state[N_RETURN] = logged, idle, forage, back
             if pending or raised or level - deficits <= 0.0 or marks[s] or t >= t_next:
                 state[PENDING] = 1.0 if pending else 0.0
                 return s, TICKED
@@ -192,8 +278,43 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
             return s, DONE
 
 
+@njit(cache=True)
+def _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, noise, switches, logged):
+    """Every pick-up of step s, in index order, as ColonyModel's pick-up makes it; return how many.
+
+    The robot returns, remembering its source's place with the memory noise (two standard normals from the
+    run's generator, as ``rng.standard_normal(2)`` draws them), brought back within the arena's edge; its
+    switch is written into ``switches`` (from row ``logged``) for Python to log. The source stays (same
+    place, no delay: the only case the kernel picks up for).
+    """
+    status, event, memory, has_memory = codes[0], codes[2], points[1], flags[0]
+    edge = c[kinematics.EDGE]
+    picked = 0
+    for i in range(status.size):
+        if event[i] != foraging.PICKUP:
+            continue
+        src = sources[event_source[i]]
+        scale = noise * abs(src)
+        a = draws.normal(bits)
+        b = draws.normal(bits)
+        remembered = src + complex(a * scale, b * scale)
+        if abs(remembered) > edge:
+            remembered *= edge / abs(remembered)
+        memory[i] = remembered
+        has_memory[i] = True
+        status[i] = RETURN
+        event[i] = foraging.NOTHING
+        switches[logged + picked, 0], switches[logged + picked, 1], switches[logged + picked, 2] = s, i, PICKED
+        picked += 1
+    return picked
+
+
 class Kernel:
-    """A model's arrays bound once for :func:`run`; copies the model's scalars in and out around a call."""
+    """A model's arrays bound once for :func:`run` (one :class:`KernelState`); copies the model's scalars in and out.
+
+    It reads only the model's public attributes (tests/test_advance.py checks that nothing in
+    ``core/clock`` reads a private one).
+    """
 
     def __init__(self, model: ColonyModel) -> None:
         self.model = model
@@ -216,42 +337,57 @@ class Kernel:
         held = model.beliefs
         if held is not None and mode == RULE:
             mode = BELIEF_RULE
-        settings = np.zeros(9)
-        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS]] = [
+        bits = draws.source(model.rng)
+        kept = model.scenario.sources  # a source that stays where it was: nothing of SimPy's to schedule
+        picks = (model.tasks is None and held is None and kept.replacement == "same_place"
+                 and kept.replacement_delay == 0.0 and draws.has_normal(bits))
+        settings = np.zeros(11)
+        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
-            1.0 if model._signal_at_start else 0.0, 1.0 if model._draft_later else 0.0,
-            model.recorder.every, model.n_steps]
+            1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
+            model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
-        self.state = np.zeros(SLOTS)
-        self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars into state: a third of NumPy's slice assignment
-        self._buffer = self.state.data
+        scalars = np.zeros(SLOTS)
+        self.scalars = scalars
+        self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
+        self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
+        # a robot is drafted and picks up at most once between two returns (its arrival is one)
+        self.switches = np.zeros((2 * sw.z.size, 3), dtype=np.int64)
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
-        if held is None:  # broadcast: the belief arguments are never read
+        if held is None:  # broadcast: the belief arrays are never read
             informed = (np.zeros(beliefs.SETTINGS), np.zeros((beliefs.ROWS, 0)), np.zeros((1, 2)),
-                        np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64),
-                        model.recorder.extra)
+                        np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=np.int64))
         else:
-            informed = (held.settings, held.rows, held.history, held.given, held.scratch, held.lost,
-                        model.recorder.extra)
-        self._arrays = (sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
-                        model._constants, draws.source(model.rng), self.state, settings, params, self.drafted,
-                        marks, model.energy_trace, model.recorder.table, *informed)
+            informed = (held.settings, held.rows, held.history, held.given, held.scratch, held.lost)
+        self.state = bind(sw.points, sw.reals, sw.codes, sw.flags, sw.event_source, model.sources.z,
+                          model.kinematic_constants, bits, scalars, settings, params,
+                          self.drafted, marks, model.energy_trace, model.recorder.table, model.recorder.extra,
+                          *informed, self.switches)
 
     def run(self, k: int, phase: int, hold: bool, t_next: float) -> tuple[int, int]:
         """:func:`run` from step k, the model's scalars copied in before and out after."""
-        m, state = self.model, self.state
-        counts = m.counts
-        self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, m._signal[0], m._signal[1],
-                  m.unresolved_steps, m._next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0)
-        s, why = run(k, phase, hold, t_next, *self._arrays)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, _, _, _, rows, pending = state.tolist()
+        m = self.model
+        counts, signal = m.counts, m.signal
+        self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, signal[0], signal[1],
+                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0)
+        s, why = run(k, phase, hold, t_next, self.state)
+        level, m.deficit_total, m.last_p, n, theta, unresolved, _, idle, forage, back, rows, pending, logged = \
+            self.scalars.tolist()
+        if logged:  # the kernel switched robots itself: into the log and the counts, as ColonyModel.switch does
+            counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
+            log, dt = m.log, m.dt
+            for step, i, which in self.switches[: int(logged)].tolist():
+                if which == DRAFTED:
+                    log.event(step * dt, i, "draft", IDLE, FORAGE)
+                else:
+                    log.event(step * dt, i, "pickup", FORAGE, RETURN)
         self.drafted_any = pending > 0.0
         m.colony.level = level
-        m._signal = (int(n), theta)
+        m.signal = (int(n), theta)
         m.unresolved_steps = int(unresolved)
         m.recorder.rows = int(rows)
         if m.beliefs is not None:
