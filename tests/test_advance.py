@@ -15,6 +15,7 @@ from colony_abm.core.world import draws
 from colony_abm.mechanisms import compiled, registry
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
+from colony_abm.mechanisms.utilities import MonotoneUtility
 from colony_abm.runs.simulation import collect
 
 
@@ -36,6 +37,8 @@ THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3, *np.lin
     NegativeFeedback(lam=0.0), NoFeedback(), NoFeedback(cost=1.2, kappa=0.3),
     registry.build("positive_feedback", {}), registry.build("positive_feedback", {"sigma": 0.0}),
     registry.build("positive_feedback_best_response", {"gamma": 0.2, "sigma": 0.3}),
+    registry.build("monotone_utility", {}), registry.build("monotone_utility", {"form": "log", "lam": 0.7}),
+    registry.build("monotone_utility", {"form": "linear", "lam": 0.1}),
 ], ids=repr)
 def test_a_compiled_rule_is_the_mechanism_s_probability_bit_for_bit(mechanism):
     code, params = compiled.rule_of(mechanism)
@@ -52,7 +55,9 @@ def test_only_the_exact_classes_have_a_compiled_rule():
             return 0.5
 
     assert compiled.rule_of(Tuned())[0] == compiled.NONE
-    assert compiled.rule_of(registry.build("monotone_utility", {}))[0] == compiled.NONE
+    own = MonotoneUtility(function=lambda n: 1.0 / (n + 1.0))  # a Python function: only Python can call it
+    assert compiled.rule_of(own)[0] == compiled.NONE
+    assert compiled.rule_of(registry.build("monotone_utility", {}))[0] == compiled.MONOTONE
 
 
 def tables(model: ColonyModel) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -124,7 +129,7 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",
-                                  "positive_feedback_best_response", "response_threshold"])
+                                  "positive_feedback_best_response", "response_threshold", "monotone_utility"])
 def test_the_compiled_decisions_are_the_ones_python_makes(short, name, monkeypatch):
     scenario = short.replace({"mechanism.name": name})
     compiled_run = ColonyModel(scenario, seed=6)

@@ -7,6 +7,8 @@ mechanism's own ``probability`` (so the same value, bit for bit: the tests
 compare them on a grid). :func:`rule_of` names the rule of a mechanism, or
 :data:`NONE` when only Python can answer (a numerical root, a CDF, a
 subclass, a plug-in): the kernel then stops at each decision and asks.
+A monotone utility of a built-in form is compiled too: its root is found by
+SciPy's Brent iteration step for step (:mod:`.roots`), so the same value.
 :func:`thresholds_of` names the one per-robot rule compiled (fixed response
 thresholds).
 """
@@ -23,8 +25,10 @@ from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 from colony_abm.mechanisms.no_feedback import NoFeedback
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
 from colony_abm.mechanisms.response_threshold import ResponseThreshold
+from colony_abm.mechanisms.roots import FORM_CODES
+from colony_abm.mechanisms.utilities import FORMS, MonotoneUtility, monotone_probability
 
-NONE, NEGATIVE_FEEDBACK, NO_FEEDBACK, POSITIVE_FEEDBACK, BEST_RESPONSE = 0, 1, 2, 3, 4
+NONE, NEGATIVE_FEEDBACK, NO_FEEDBACK, POSITIVE_FEEDBACK, BEST_RESPONSE, MONOTONE = 0, 1, 2, 3, 4, 5
 
 
 def rule_of(mechanism: Any) -> tuple[int, np.ndarray]:
@@ -37,6 +41,9 @@ def rule_of(mechanism: Any) -> tuple[int, np.ndarray]:
     for code, kind in ((POSITIVE_FEEDBACK, PositiveFeedback), (BEST_RESPONSE, PositiveFeedbackBestResponse)):
         if type(mechanism) is kind:
             return code, np.array([mechanism.cost, mechanism.kappa, mechanism.gamma, mechanism.sigma])
+    if type(mechanism) is MonotoneUtility and mechanism.function is None:
+        return MONOTONE, np.array([float(FORM_CODES[mechanism.form]), mechanism.cost, mechanism.kappa,
+                                   mechanism.lam, FORMS[mechanism.form][1]])
     return NONE, np.zeros(0)
 
 
@@ -61,6 +68,9 @@ def probability(rule: int, params: np.ndarray, n: int, theta: float, n_present: 
         return _step_or_cdf(theta - (params[0] - params[1] - params[2] * (n_present - 1) / 2.0), params[3])
     if rule == BEST_RESPONSE:  # P(pi+(n, x_i) > 0)
         return _step_or_cdf(-params[0] + params[1] + theta + params[2] * n, params[3])
+    if rule == MONOTONE:  # NaN where SciPy's brentq would raise (never inside its checked bracket)
+        return monotone_probability(int(params[0]), params[1], params[2], params[3], params[4], n, theta,
+                                    n_present)
     return math.nan
 
 

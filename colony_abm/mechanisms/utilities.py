@@ -15,6 +15,11 @@ foragers is n + (N - n) p, and p solves pi(n + (N - n) p, theta) = 0. It is
 found by Brent's method to 1e-14; it is 0 where pi(n, theta) <= 0 and 1 where
 pi(N, theta) >= 0 or foraging is strictly dominant. On the exponential form
 it agrees with the closed form of :mod:`negative_feedback`.
+
+The built-in forms are solved in compiled code (:func:`monotone_probability`,
+:func:`monotone_expected`), by SciPy's own Brent iteration step for step
+(:mod:`.roots`): the same roots, bit for bit, so that the kernel decides
+without Python. A ``function`` from Python is solved by ``scipy.optimize.brentq``.
 """
 
 from __future__ import annotations
@@ -24,10 +29,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms.contract import Decentralised
+from colony_abm.mechanisms.roots import FORM_CODES, RTOL, utility, utility_root
 
 FORMS: dict[str, tuple[Callable[[float], float], float]] = {
     # form: (f, f at infinity)
@@ -63,9 +71,16 @@ class MonotoneUtility(Decentralised):
 
     @property
     def _f_inf(self) -> float:
+        """f at infinity: the form's, or ``f_infinity`` (-inf unless given) for a ``function``."""
         if self.function is not None:
             return self.f_infinity if not math.isnan(self.f_infinity) else -math.inf
         return FORMS[self.form][1]
+
+    def _compiled(self) -> tuple[int, float, float, float, float] | None:
+        """(form code, c_a, kappa, lambda, f at infinity) of a built-in form, None for a ``function``."""
+        if self.function is not None:
+            return None
+        return FORM_CODES[self.form], self.cost, self.kappa, self.lam, FORMS[self.form][1]
 
     def marginal_utility(self, n: float, theta: float, cost: float | None = None) -> float:
         """pi(n, theta) = -c_a + kappa + theta + lambda f(n)."""
@@ -81,6 +96,11 @@ class MonotoneUtility(Decentralised):
     def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         """The p with pi(n + (N - n) p, theta) = 0 (0 and 1 at the dominant ends)."""
         c = self.cost if cost is None else cost
+        rule = self._compiled()
+        if rule is not None:
+            p = monotone_probability(rule[0], c, rule[2], rule[3], rule[4], float(n), float(theta), n_present)
+            if not math.isnan(p):
+                return p  # else SciPy's brentq below, which raises as it did
         if self.marginal_utility(n, theta, c) <= 0.0:
             return 0.0
         if theta >= c - self.kappa - self.lam * self._f_inf:
@@ -94,6 +114,11 @@ class MonotoneUtility(Decentralised):
     def expected_foragers(self, theta: float, cost: float | None = None) -> float:
         """n* >= 0 with pi(n*, theta) = 0 (0 if idling dominates, inf if foraging does)."""
         c = self.cost if cost is None else cost
+        rule = self._compiled()
+        if rule is not None:
+            x = monotone_expected(rule[0], c, rule[2], rule[3], rule[4], float(theta))
+            if not math.isnan(x):
+                return x
         if self.marginal_utility(0.0, theta, c) <= 0.0:
             return 0.0
         if theta >= c - self.kappa - self.lam * self._f_inf:
@@ -107,6 +132,19 @@ class MonotoneUtility(Decentralised):
         """n*(theta) clipped to [0, n_present]."""
         return min(float(n_present), self.expected_foragers(theta))
 
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, value for value (compiled for a built-in form)."""
+        rule = self._compiled()
+        theta = np.asarray(theta, dtype=np.float64)
+        present = np.asarray(n_present, dtype=np.float64)
+        if rule is None:
+            return super().equilibria(theta, present)
+        out = _equilibria(*rule, theta, present)
+        missed = np.isnan(out)  # where SciPy would raise: ask it, so that it does
+        if missed.any():
+            out[missed] = [self.equilibrium(t, int(n)) for t, n in zip(theta[missed], present[missed], strict=True)]
+        return out
+
     def notes(self) -> list[str]:
         low, high = self.bounds()
         out = []
@@ -116,3 +154,41 @@ class MonotoneUtility(Decentralised):
         if low < 0:
             out.append(f"idling is never strictly dominant for theta >= 0 (lower Lemma 1 bound {low:.4g})")
         return out
+
+
+@njit(cache=True)
+def monotone_probability(form: int, c: float, kappa: float, lam: float, f_inf: float, n: float, theta: float,
+                         n_present: int) -> float:
+    """MonotoneUtility.probability for a built-in form, operation for operation (NaN where brentq raises)."""
+    if utility(form, c, kappa, lam, n, theta) <= 0.0:
+        return 0.0
+    if theta >= c - kappa - lam * f_inf:
+        return 1.0
+    idle = n_present - n
+    if idle <= 0 or utility(form, c, kappa, lam, float(n_present), theta) >= 0.0:
+        return 1.0
+    return utility_root(form, c, kappa, lam, theta, n, idle, 0.0, 1.0, 1e-14, 1e-15)
+
+
+@njit(cache=True)
+def monotone_expected(form: int, c: float, kappa: float, lam: float, f_inf: float, theta: float) -> float:
+    """MonotoneUtility.expected_foragers for a built-in form, operation for operation (NaN where brentq raises)."""
+    if utility(form, c, kappa, lam, 0.0, theta) <= 0.0:
+        return 0.0
+    if theta >= c - kappa - lam * f_inf:
+        return math.inf
+    hi = 1.0
+    while utility(form, c, kappa, lam, hi, theta) > 0.0:
+        hi *= 2.0
+    return utility_root(form, c, kappa, lam, theta, 0.0, 1.0, 0.0, hi, 1e-13, RTOL)
+
+
+@njit(cache=True)
+def _equilibria(form: int, c: float, kappa: float, lam: float, f_inf: float, theta: np.ndarray,
+                n_present: np.ndarray) -> np.ndarray:
+    """min(N, n*(theta)) row by row (NaN where brentq raises)."""
+    out = np.empty(theta.size)
+    for k in range(theta.size):
+        x = monotone_expected(form, c, kappa, lam, f_inf, theta[k])
+        out[k] = x if math.isnan(x) else min(n_present[k], x)
+    return out
