@@ -15,7 +15,12 @@ from colony_abm.core.world.switching import GRAPH, State, build_graph, check
 from colony_abm.errors import TransitionError
 from colony_abm.mechanisms import registry
 from colony_abm.mechanisms.multitask import compiled
+from colony_abm.mechanisms.multitask.centralised import TasksCentralised
+from colony_abm.mechanisms.multitask.contract import TaskColonyView
+from colony_abm.mechanisms.multitask.equilibrium import CLOSED, solve
 from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+from colony_abm.mechanisms.multitask.response_threshold import DEFAULT_TASKS as THRESHOLD_TASKS
+from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold, ThresholdTask
 from colony_abm.runs.simulation import collect
 
 SHORT = {"time.horizon": 300.0, "time.steps": 300}
@@ -274,11 +279,51 @@ def test_only_the_exact_negative_feedback_class_is_compiled():
     assert compiled.rule_of(registry.build_tasks("tasks_positive_feedback", {})) is None
 
 
+def test_the_compiled_threshold_equilibria_are_the_mechanisms_bit_for_bit():
+    rng = np.random.default_rng(2)
+    theta, present = rng.uniform(-0.5, 1.5, (3000, 2)), rng.integers(0, 14, 3000)
+    for tasks in [THRESHOLD_TASKS,
+                  (ThresholdTask("forage", 0.4, 0.4), ThresholdTask("survey", 0.1, 0.9, shift=0.2)),
+                  (ThresholdTask("forage", 0.5, 0.5), ThresholdTask("survey", 0.5, 0.5))]:
+        mech = TasksResponseThreshold(tasks=tasks)
+        ours = mech.equilibria(theta, present)
+        theirs = np.array([mech.equilibrium(t, int(n)) for t, n in zip(theta, present.tolist(), strict=True)])
+        assert ours.tolist() == theirs.tolist()
+        assert np.any(ours > 0.0)
+
+
+def test_the_authority_s_compiled_targets_are_the_mechanisms_bit_for_bit():
+    mech = TasksCentralised()
+    rng = np.random.default_rng(3)
+    theta, present = rng.uniform(-1.5, 1.5, (3000, 2)), rng.integers(0, 14, 3000)
+    ours = mech.equilibria(theta, present)
+    assert ours.tolist() == [mech.equilibrium(t, int(n)).tolist() for t, n in zip(theta, present.tolist(), strict=True)]
+    closed = [solve(mech.games, np.zeros(2), t, int(n)).method == CLOSED for t, n in zip(theta, present.tolist(),
+                                                                                         strict=True)]
+    assert 100 < closed.count(False) < 2900  # robots scarce (Brent's level) and not: both are met
+
+
+def test_an_epoch_sends_nobody_exactly_when_the_program_sends_nobody():
+    mech = TasksCentralised()
+    sites = (np.array([10 + 0j, -10 + 0j]), np.array([20 + 5j]))
+    told = []
+    for n, theta, big in _states(1500, seed=4):
+        idle = int(big - n.sum())
+        robots = np.arange(idle)
+        view = TaskColonyView(robots, robots * (1 + 1j), np.ones((idle, 2)), sites, n, big, theta)
+        nobody = mech.sends_nobody(theta, n, big, idle)
+        assert nobody == (mech.assign(view).robots.size == 0)
+        told.append(nobody)
+    assert 100 < sum(told) < len(told) - 100
+
+
+@pytest.mark.parametrize("mechanism", ["tasks_negative_feedback", "tasks_response_threshold", "tasks_centralised"])
 @pytest.mark.parametrize(("seed", "timing"), [(0, "next_step"), (1, "next_step"), (2, "same_step")])
-def test_the_compiled_steps_give_the_run_python_gives_step_by_step(seed, timing):
-    compiled_model = ColonyModel("paper_two_tasks", seed=seed, **{"timing.draft_moves": timing})
+def test_the_compiled_steps_give_the_run_python_gives_step_by_step(seed, timing, mechanism):
+    settings = {"timing.draft_moves": timing, "mechanism.name": mechanism}
+    compiled_model = ColonyModel("paper_two_tasks", seed=seed, **settings)
     compiled_model.run()
-    model = ColonyModel("paper_two_tasks", seed=seed, **{"timing.draft_moves": timing})
+    model = ColonyModel("paper_two_tasks", seed=seed, **settings)
     model.tasks.compiled_steps = False  # Python runs every step's start and decision
     model.run()
     assert compiled_model.tasks.kernel_starts and not model.tasks.kernel_starts

@@ -1,18 +1,20 @@
 """Brent's method in compiled code, step for step SciPy's ``brentq`` (its C ``brentq``).
 
-:func:`utility_root` finds the zero of one of :mod:`.utilities`' built-in
-marginal utilities along a line, pi(a + b x, theta) = 0 for x in [lo, hi],
-with the same function evaluations and the same floating-point operations
-in the same order as ``scipy.optimize.brentq`` on the Python function (the
-same root, bit for bit: tests compare them over random brackets). It returns
-NaN where SciPy would raise (no sign change, or no convergence within its
-100 iterations): the caller then asks SciPy, which raises as before.
+:func:`brent` finds the zero of a compiled function ``f(x, params)`` in
+[lo, hi] with the same function evaluations and the same floating-point
+operations in the same order as ``scipy.optimize.brentq`` on the same
+function in Python (the same root, bit for bit: tests compare them). It
+returns NaN where SciPy would raise (no sign change, a NaN value, or no
+convergence within its 100 iterations): the caller then asks SciPy, which
+raises as before. :func:`utility_root` is it on one of :mod:`.utilities`'
+built-in marginal utilities along a line, pi(a + b x, theta) = 0.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 EXPONENTIAL, LOG, LINEAR = 0, 1, 2  # the built-in forms of f, as :mod:`.utilities` names them
@@ -42,14 +44,48 @@ def _negative(x: float) -> bool:
     return math.copysign(1.0, x) < 0.0  # C's signbit
 
 
+ON_LINE, EXCESS = 0, 1  # the functions :func:`evaluate` computes
+
+
+@njit(cache=True)
+def evaluate(function: int, x: float, p: np.ndarray) -> float:
+    """ON_LINE: pi(a + b x, theta), p = (form, c, kappa, lambda, theta, a, b); EXCESS: :func:`excess`."""
+    if function == ON_LINE:
+        return utility(int(p[0]), p[1], p[2], p[3], p[5] + p[6] * x, p[4])
+    return excess(x, p)
+
+
+@njit(cache=True)
+def excess(u: float, p: np.ndarray) -> float:
+    """The multi-task game's robots wanted at level u beyond the idle ones, as equilibrium._scarce's excess(u).
+
+    p = (idle robots, then (gap_k, lambda_k, n_k) for each task in the support).
+    """
+    total = 0.0
+    for at in range(1, p.size, 3):
+        ratio = (u + p[at]) / p[at + 1]
+        if ratio <= 0.0:
+            total += math.inf
+        else:
+            want = -math.log(ratio) - 1.0 - p[at + 2]
+            total += want if want > 0.0 else 0.0
+    return total - p[0]
+
+
 @njit(cache=True)
 def utility_root(form: int, c: float, kappa: float, lam: float, theta: float, a: float, b: float,
                  lo: float, hi: float, xtol: float, rtol: float) -> float:
     """The x in [lo, hi] with pi(a + b x, theta) = 0 by SciPy's Brent iteration (NaN where SciPy raises)."""
+    return brent(ON_LINE, np.array([float(form), c, kappa, lam, theta, a, b]), lo, hi, xtol, rtol)
+
+
+@njit(cache=True)
+def brent(f: int, p: np.ndarray, lo: float, hi: float, xtol: float, rtol: float) -> float:
+    """The x in [lo, hi] with evaluate(f, x, p) = 0 by SciPy's Brent iteration (NaN where SciPy raises)."""
     xpre, xcur = lo, hi
     xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-    fpre = utility(form, c, kappa, lam, a + b * xpre, theta)
-    fcur = utility(form, c, kappa, lam, a + b * xcur, theta)
+    fpre = evaluate(f, xpre, p)
+    fcur = evaluate(f, xcur, p)
     if math.isnan(fpre) or math.isnan(fcur):
         return math.nan
     if fpre == 0.0:
@@ -96,7 +132,7 @@ def utility_root(form: int, c: float, kappa: float, lam: float, theta: float, a:
             xcur += scur
         else:
             xcur += delta if sbis > 0.0 else -delta
-        fcur = utility(form, c, kappa, lam, a + b * xcur, theta)
+        fcur = evaluate(f, xcur, p)
         if math.isnan(fcur):
             return math.nan
     return math.nan

@@ -54,8 +54,8 @@ START, MOVE, TRICKLE = 0, 1, 2
 DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # who decides: the compiled rule, Python at every step, Python when some robot is idle, the authority at
 # epochs, each idle robot by its own threshold (compiled), the compiled rule on each robot's own belief,
-# or several tasks' compiled start of step (the survey's step and the multi-task rule, core/tasks/allocation.py:
-# params is then the survey's state array)
+# or several tasks' compiled start of step (the survey's step and the multi-task rule, the robots' thresholds or
+# the authority's epochs, core/tasks/allocation.py: params is then the survey's state array)
 RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2, 3, 4, 5, 6
 
 # the state a call reads and writes (Python's attributes, copied in and out)
@@ -158,7 +158,8 @@ def run(k, phase, hold, t_next, points, reals, codes, flags, event_source, sourc
                     return s, DECIDE
             elif mode == TASKS:
                 chance = tasks.quiet_start(params, s, dt, points[0], status, points[1], flags[0], decision_u, idle,
-                                           active, 1.0 - (level - deficits) / capacity, choice)
+                                           active, 1.0 - (level - deficits) / capacity,
+                                           t + 1e-9 >= state[NEXT_EPOCH], choice)
                 if chance == -1.0:
                     return s, DECIDE
                 state[LAST_P] = chance
@@ -200,8 +201,7 @@ class Kernel:
         sw = model.swarm
         code, params = compiled.rule_of(model.mechanism)
         if model.tasks is not None:  # several tasks: compiled when the rule is, else Python at every step
-            compiled_rule = model.tasks.rule is not None and model.tasks.compiled_steps
-            mode = TASKS if compiled_rule and model.uniform and not model.centralised else ASK_ALWAYS
+            mode = TASKS if model.tasks.kernel_rule is not None and model.tasks.compiled_steps else ASK_ALWAYS
             if mode == TASKS:
                 params = model.tasks.field.buf
                 model.tasks.kernel_starts = True

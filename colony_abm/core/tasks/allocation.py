@@ -35,6 +35,7 @@ from colony_abm.core.tasks.survey import SurveyField
 from colony_abm.core.world import switching
 from colony_abm.core.world.switching import State
 from colony_abm.mechanisms.multitask import compiled
+from colony_abm.mechanisms.multitask.centralised import TasksCentralised
 from colony_abm.mechanisms.multitask.contract import (
     TaskColonyView,
     TaskDecision,
@@ -42,6 +43,7 @@ from colony_abm.mechanisms.multitask.contract import (
     checked_task_assignment,
     checked_task_probabilities,
 )
+from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold
 
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
@@ -61,9 +63,12 @@ class TaskColony:
         self.edges = switching.allowed(self.graph)
         n = s.robots.count
         self.rule = compiled.rule_of(model.mechanism)  # the compiled row, or None (the mechanism's own)
+        # what the kernel's start of step decides by (None: Python decides every step)
+        self.kernel_rule = kernel_rule(model.mechanism, model.attributes.get("threshold"), model.uniform,
+                                       model.noisy)
         self.field = SurveyField(survey.cell, s.arena.radius - s.robots.radius, s.arena.nest_radius,
                                  survey.decay, survey.initial, survey.floor, survey.search_radius,
-                                 survey.patrol, survey.release, n, model.n_steps, self.rule)
+                                 survey.patrol, survey.release, n, model.n_steps, self.kernel_rule)
         # whether the kernel may run the steps' starts when the rule is compiled (False: Python runs every
         # step's start and decision, with the same compiled functions: the same run, slower)
         self.compiled_steps = True
@@ -183,6 +188,11 @@ class TaskColony:
         m._next_epoch = m.env.now + mech.epoch
         idle = np.flatnonzero(m.swarm.state == IDLE)
         n, theta = self.signals()
+        nobody = getattr(mech, "sends_nobody", None)  # most epochs: nothing to send, no view to build
+        if nobody is not None and nobody(theta, n, m.n_present, int(idle.size)):
+            m.solve_seconds.append(0.0)
+            m.last_p = 0.0 if idle.size else math.nan
+            return []
         sources = m.sources.z[np.isfinite(m.sources.z)]
         cost = np.tile(mech.default_costs(), (idle.size, 1))
         view = TaskColonyView(idle, m.swarm.z[idle], cost, (sources, self.field.centres), n, m.n_present, theta)
@@ -229,28 +239,58 @@ class TaskColony:
         return out
 
 
+def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, noisy: bool) -> np.ndarray | None:
+    """[kind, parameters...] for the kernel's start of step (:func:`quiet_start`), None where Python decides.
+
+    NEGATIVE: the compiled row's parameters (a uniform colony); THRESHOLDS:
+    each robot's thresholds (robots, K) row by row (noise-free observation:
+    the choices are comparisons the kernel makes as NumPy does); CENTRAL:
+    nothing (the kernel only tells whether the authority's epoch is due).
+    """
+    params = compiled.rule_of(mechanism)
+    if params is not None and uniform:
+        return np.concatenate([[compiled.NEGATIVE], params])
+    if type(mechanism) is TasksResponseThreshold and not noisy and thresholds is not None:
+        return np.concatenate([[compiled.THRESHOLDS], np.asarray(thresholds, dtype=np.float64).ravel()])
+    if type(mechanism) is TasksCentralised:
+        return np.array([compiled.CENTRAL])
+    return None
+
+
 @njit(cache=True)
 def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.ndarray, memory: np.ndarray,
                 has_memory: np.ndarray, u: np.ndarray, idle: int, active: int, theta_energy: float,
-                out: np.ndarray) -> float:
+                epoch_due: bool, out: np.ndarray) -> float:
     """The kernel's start of step s (advance.TASKS): the survey's step, then the compiled decision.
 
-    Returns the chance of working of an idle robot (the row's 1 - p_idle; NaN
-    with no idle robot) when nothing happens that Python must see, else -1:
-    the survey failed, a surveyor stops, or some idle robot draws a task
-    (Python then makes the same decision with the same row and draws).
+    Returns the chance of working of an idle robot (the row's 1 - p_idle, its
+    mean over the idle robots for thresholds; NaN with no idle robot, or for
+    the authority between epochs) when nothing happens that Python must see,
+    else -1: the survey failed, a surveyor stops, some idle robot draws a task
+    or is stimulated by one, or the authority's epoch is due (``epoch_due``).
+    Python then makes the same decision with the same row and draws.
     """
     if cells.start_of_step(buf, s, dt, z, state, memory, has_memory) != cells.QUIET:
         return -1.0
+    rule = int(buf[cells.RULE])
+    kind = buf[rule]
+    if kind == compiled.CENTRAL:
+        return -1.0 if epoch_due else math.nan
     if idle == 0:
         return math.nan
+    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])  # the tasks forage and survey, in that order
+    if kind == compiled.THRESHOLDS:  # stimulated when T_ik - (1 - theta_k) > 0: then it surely starts a task
+        for i in range(state.size):
+            if state[i] == IDLE:
+                for k in range(theta.size):
+                    if buf[rule + 1 + i * theta.size + k] - (1.0 - theta[k]) > 0.0:
+                        return -1.0
+        return 0.0  # every idle robot's row is (1, 0, 0): 1 - its mean
     surveyors = 0
     for i in range(state.size):
         surveyors += 1 if state[i] == SURVEY else 0
-    rule = int(buf[cells.RULE])
-    n = np.array([float(active), float(surveyors)])  # the tasks forage and survey, in that order
-    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])
-    compiled.probabilities(buf[rule:rule + 3 * n.size], n, theta, float(idle + active + surveyors), out)
+    n = np.array([float(active), float(surveyors)])
+    compiled.probabilities(buf[rule + 1:rule + 1 + 3 * n.size], n, theta, float(idle + active + surveyors), out)
     work = out[1] + out[2]
     for i in range(state.size):
         if state[i] == IDLE and u[i] < work:

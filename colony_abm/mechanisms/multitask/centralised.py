@@ -24,6 +24,13 @@ robots stay idle: every assignment is a feasible plan of the same cost and every
 plan such an assignment, so an optimal assignment is an optimal plan. A task
 with no sites gets nobody. With one task this is ``centralised`` itself (its
 target, and its solver through :func:`~colony_abm.mechanisms.assignment.solve_assignment`).
+
+A timeseries' column of targets (:meth:`TasksCentralised.equilibria`) and the
+check that an epoch sends nobody (:meth:`TasksCentralised.sends_nobody`) take
+the equilibrium's counts from compiled code
+(:func:`colony_abm.mechanisms.multitask.compiled.closed_counts`: the operations of
+:func:`.equilibrium.solve`, SciPy's Brent iteration included, so the same values bit
+for bit), and from :func:`.equilibrium.solve` itself where that would raise.
 """
 
 from __future__ import annotations
@@ -34,11 +41,13 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 from scipy.optimize import linear_sum_assignment
 
 from colony_abm.errors import ScenarioError
 from colony_abm.fields import spec
 from colony_abm.mechanisms.assignment import SOLVERS, solve_assignment
+from colony_abm.mechanisms.multitask.compiled import closed_counts
 from colony_abm.mechanisms.multitask.contract import (
     MultiTaskCentralised,
     TaskAssignment,
@@ -75,12 +84,12 @@ class TasksCentralised(MultiTaskCentralised):
 
     def targets(self, theta: np.ndarray, n_active: np.ndarray, n_present: int) -> np.ndarray:
         """t_k = ceil(m_k - 1e-9): the robots each task should have (m from the game at the counts now)."""
-        return _rounded_up(solve(self.games, n_active, theta, n_present).counts)
+        return _rounded_up(self._counts(theta, n_active, n_present))
 
     def demands(self, theta: np.ndarray, n_active: np.ndarray, n_present: int, idle: int) -> np.ndarray:
         """d_k, the robots to send to each task, at most ``idle`` in all (see the module docstring)."""
         active = np.asarray(n_active, dtype=np.float64)
-        counts = solve(self.games, active, theta, n_present).counts
+        counts = self._counts(theta, active, n_present)
         want = counts - active
         d = np.maximum(0, _rounded_up(counts) - active).astype(np.int64)
         while d.sum() > idle:
@@ -91,6 +100,35 @@ class TasksCentralised(MultiTaskCentralised):
     def equilibrium(self, theta: np.ndarray, n_present: int) -> np.ndarray:
         """The targets from nobody active, as floats (for one task: ``centralised``'s target)."""
         return self.targets(theta, np.zeros(self.task_count), n_present).astype(np.float64)
+
+    @property
+    def _params(self) -> np.ndarray:
+        """(c_k, kappa_k, lambda_k) of every task, flattened, for the compiled counts."""
+        return np.array([v for t in self.tasks for v in (t.cost, t.kappa, t.lam)], dtype=np.float64)
+
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a timeseries (T, K), value for value (compiled)."""
+        theta = np.asarray(theta, dtype=np.float64).reshape(-1, self.task_count)
+        present = np.array([float(int(n)) for n in np.asarray(n_present).tolist()])
+        out = _targets_column(self._params, theta, present)
+        for t in np.flatnonzero(np.isnan(out[:, 0])).tolist():  # where solve would raise: let it
+            out[t] = self.equilibrium(theta[t], int(present[t]))
+        return out
+
+    def sends_nobody(self, theta: np.ndarray, n_active: np.ndarray, n_present: int, idle: int) -> bool:
+        """Whether :meth:`assign` surely sends no one now: no idle robot, or every task at its target."""
+        if idle == 0:
+            return True  # the demands are cut to the idle robots
+        active = np.asarray(n_active, dtype=np.float64)
+        return bool(np.all(_rounded_up(self._counts(theta, active, n_present)) - active <= 0.0))
+
+    def _counts(self, theta: np.ndarray, n_active: np.ndarray, n_present: int) -> np.ndarray:
+        """The equilibrium's counts m_k at the counts now: ``solve``'s, compiled (``solve`` itself where it raises)."""
+        counts = np.empty(self.task_count)
+        if not closed_counts(self._params, np.asarray(n_active, dtype=np.float64),
+                             np.asarray(theta, dtype=np.float64), float(n_present), counts):
+            counts = solve(self.games, n_active, theta, n_present).counts
+        return counts
 
     def assign(self, view: TaskColonyView) -> TaskAssignment:
         """Solve the program of the module docstring for this epoch."""
@@ -153,3 +191,16 @@ def solve_task_assignment(robots: np.ndarray, sites: tuple[np.ndarray, ...], cos
     chosen = cols[sent]
     return (rows[sent].astype(np.int64), owners[chosen].astype(np.int64),
             np.array(site_of, dtype=np.int64)[chosen])
+
+
+@njit(cache=True)
+def _targets_column(params: np.ndarray, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+    """ceil(m_k - 1e-9) from nobody active, row by row; NaN in the rows where ``equilibrium.solve`` would raise."""
+    k_count = theta.shape[1]
+    out = np.empty(theta.shape)
+    zero, counts = np.zeros(k_count), np.empty(k_count)
+    for t in range(theta.shape[0]):
+        closed = closed_counts(params, zero, theta[t], n_present[t], counts)
+        for k in range(k_count):
+            out[t, k] = float(math.ceil(counts[k] - 1e-9)) if closed else math.nan
+    return out

@@ -9,7 +9,9 @@ u is found by bisection to the last bit of a double instead of scipy's Brent
 this one function for every decision of the mechanism, in the kernel and in
 Python alike, so that a run is the same however its steps are taken.
 :func:`rule_of` gives the parameters of a mechanism whose class is exactly
-``TasksNegativeFeedback``, else None.
+``TasksNegativeFeedback``, else None. :func:`closed_counts` gives the
+equilibrium's expected robots per task where they have a closed form (the
+central authority's targets, bit for bit), and says when they have not.
 """
 
 from __future__ import annotations
@@ -20,7 +22,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from colony_abm.mechanisms import roots
 from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+
+# what the kernel's start of step decides by (core/tasks/allocation.py: the first entry of its rule's array)
+NEGATIVE, THRESHOLDS, CENTRAL = 1.0, 2.0, 3.0
 
 
 def rule_of(mechanism: Any) -> np.ndarray | None:
@@ -83,9 +89,26 @@ def equilibria(params: np.ndarray, theta: np.ndarray, n_present: np.ndarray, out
 
 
 @njit(cache=True)
+def closed_counts(params: np.ndarray, n: np.ndarray, theta: np.ndarray, n_present: float,
+                  counts: np.ndarray) -> bool:
+    """The equilibrium's expected robots per task into ``counts``, as ``equilibrium.solve`` gives them, bit for bit.
+
+    Where robots are scarce the level is found as ``equilibrium.solve`` finds
+    it: bisection while the demand is infinite, then SciPy's Brent iteration
+    (:func:`colony_abm.mechanisms.roots.brent`). False where that would raise
+    (then ask ``equilibrium.solve``).
+    """
+    return _solve(params, n, theta, n_present, np.empty(n.size + 1), counts, True)
+
+
+@njit(cache=True)
 def _solve(params: np.ndarray, n: np.ndarray, theta: np.ndarray, n_present: float, out: np.ndarray,
-           counts: np.ndarray) -> None:
-    """The equilibrium's row (``out``) and expected robots per task (``counts``), as ``equilibrium.solve``."""
+           counts: np.ndarray, exact: bool = False) -> bool:
+    """The equilibrium's row (``out``) and expected robots per task (``counts``), as ``equilibrium.solve``.
+
+    Robots scarce: the row by bisection, or (``exact``) only the counts, by
+    ``equilibrium.solve``'s own iteration; returns False where that fails.
+    """
     k_count = n.size
     for k in range(k_count):
         counts[k] = n[k]
@@ -105,14 +128,14 @@ def _solve(params: np.ndarray, n: np.ndarray, theta: np.ndarray, n_present: floa
     out[0] = 0.0
     if active == 0:
         out[0] = 1.0
-        return
+        return True
     if idle <= 0.0:  # best response, ties split equally
         tied = 0
         for k in range(k_count):
             tied += 1 if gain[k] == best else 0
         for k in range(k_count):
             out[k + 1] = 1.0 / tied if gain[k] == best else 0.0
-        return
+        return True
     demand, dominant = 0.0, False
     for k in range(k_count):
         if gain[k] > 0.0:
@@ -128,16 +151,19 @@ def _solve(params: np.ndarray, n: np.ndarray, theta: np.ndarray, n_present: floa
                 counts[k] = max(n[k], star)
             shares += out[k + 1]
         out[0] = max(0.0, 1.0 - shares)
-        return
+        return True
     if active == 1:
         for k in range(k_count):
             out[k + 1] = 1.0 if gain[k] > 0.0 else 0.0
             counts[k] = n[k] + idle if gain[k] > 0.0 else n[k]
-        return
+        return True
+    if exact:
+        return _scarce_counts(params, gain, n, theta, idle, best, counts)
     _scarce(params, gain, n, theta, idle, best, out)
     for k in range(k_count):
         if gain[k] > 0.0:
             counts[k] = n[k] + idle * out[k + 1]
+    return True
 
 
 @njit(cache=True)
@@ -169,3 +195,67 @@ def _scarce(params: np.ndarray, gain: np.ndarray, n: np.ndarray, theta: np.ndarr
             total += want[k]
     for k in range(k_count):
         out[k + 1] = want[k] / total
+
+
+@njit(cache=True)
+def _scarce_counts(params: np.ndarray, gain: np.ndarray, n: np.ndarray, theta: np.ndarray, idle: float,
+                   best: float, counts: np.ndarray) -> bool:
+    """equilibrium._scarce's counts, operation for operation (its _root: bisection, then Brent); False if it fails."""
+    k_count = n.size
+    active = 0
+    for k in range(k_count):
+        active += 1 if gain[k] > 0.0 else 0
+    p = np.empty(1 + 3 * active)
+    p[0] = idle
+    at, low = 1, -math.inf
+    for k in range(k_count):
+        if gain[k] > 0.0:
+            gap = params[3 * k] - params[3 * k + 1] - theta[k]
+            p[at], p[at + 1], p[at + 2] = gap, params[3 * k + 2], n[k]
+            low = -gap if at == 1 or -gap > low else low
+            at += 3
+    a, b = (low if low > 0.0 else 0.0), best
+    level, found = b, False
+    for _ in range(2200):  # equilibrium._root: bisection while the demand at a is infinite, then Brent
+        ea = roots.excess(a, p)
+        if math.isfinite(ea):
+            if ea <= 0.0:
+                level = a
+            elif roots.excess(b, p) < 0.0:
+                level = roots.brent(roots.EXCESS, p, a, b, 1e-15, 1e-15)
+                if math.isnan(level):
+                    return False
+            else:
+                level = b
+            found = True
+            break
+        mid = 0.5 * (a + b)
+        if mid in (a, b):
+            break
+        if roots.excess(mid, p) > 0.0:
+            a = mid
+        else:
+            b = mid
+    if not found:
+        level = b
+    want = np.empty(active)
+    total = 0.0
+    for m in range(active):
+        ratio = (level + p[1 + 3 * m]) / p[2 + 3 * m]
+        if ratio <= 0.0:
+            want[m] = math.inf
+        else:
+            w = -math.log(ratio) - 1.0 - p[3 + 3 * m]
+            want[m] = w if w > 0.0 else 0.0
+        total += want[m]
+    if not math.isfinite(total):
+        total = 0.0
+        for m in range(active):
+            want[m] = 1.0 if math.isinf(want[m]) else 0.0
+            total += want[m]
+    m = 0
+    for k in range(k_count):
+        if gain[k] > 0.0:
+            counts[k] = n[k] + idle * (want[m] / total)
+            m += 1
+    return True

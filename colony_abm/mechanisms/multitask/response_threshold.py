@@ -13,7 +13,10 @@ chance that task k wins is P(D_k > 0 and D_k > D_j for every j), D_k = T_k - s_k
 uniform and independent: an integral of a product of piecewise-linear
 distribution functions, computed exactly (Gauss-Legendre on each piece
 between breakpoints, exact for polynomials of degree K - 1). With one task
-it is ``response_threshold``, value for value.
+it is ``response_threshold``, value for value. For two tasks a timeseries'
+column (:meth:`TasksResponseThreshold.equilibria`) is computed in compiled
+code (:func:`_two_task_equilibria`) with the same operations in the same
+order: the same values, bit for bit (tested).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from colony_abm.errors import ScenarioError
 from colony_abm.fields import spec
@@ -105,6 +109,16 @@ class TasksResponseThreshold(MultiTaskDecentralised):
         """Expected responders per task among ``n_present`` robots with uniform thresholds."""
         return n_present * self.probabilities(np.zeros(self.task_count), theta, n_present)[1:]
 
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a timeseries (T, K), value for value (compiled for two tasks)."""
+        if self.task_count != 2:
+            return super().equilibria(theta, n_present)
+        low = np.array([t.low + t.shift for t in self.tasks])
+        high = np.array([t.high + t.shift for t in self.tasks])
+        present = np.array([float(int(n)) for n in np.asarray(n_present).tolist()])
+        return _two_task_equilibria(low, high, np.asarray(theta, dtype=np.float64).reshape(-1, 2), present,
+                                    _gauss_legendre(2)[0])
+
 
 def winning_chances(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """P(D_k > 0 and D_k beats every other D_j) for independent D_k uniform on [lo_k, hi_k] (ties split)."""
@@ -158,3 +172,58 @@ def _point_chance(k: int, lo: np.ndarray, hi: np.ndarray) -> float:
         else:
             chance *= float(_cdf(np.array([d]), lo[j], hi[j])[0])
     return chance / tied
+
+
+@njit(cache=True)
+def _two_task_equilibria(low: np.ndarray, high: np.ndarray, theta: np.ndarray, n_present: np.ndarray,
+                         nodes: np.ndarray) -> np.ndarray:
+    """N P_k(theta) per row of ``theta`` (T, 2): :meth:`TasksResponseThreshold.equilibrium`, operation for operation."""
+    out = np.empty(theta.shape)
+    lo, hi, chances = np.empty(2), np.empty(2), np.empty(2)
+    for t in range(theta.shape[0]):
+        for k in range(2):
+            signal = 1.0 - theta[t, k]
+            lo[k], hi[k] = low[k] - signal, high[k] - signal
+        _two_winning_chances(lo, hi, nodes, chances)
+        for k in range(2):
+            out[t, k] = n_present[t] * chances[k]
+    return out
+
+
+@njit(cache=True)
+def _two_winning_chances(lo: np.ndarray, hi: np.ndarray, nodes: np.ndarray, out: np.ndarray) -> None:
+    """:func:`winning_chances` for K = 2 (Gauss-Legendre of degree 2: both weights 1)."""
+    cuts = np.empty(6)
+    for k in range(2):
+        j = 1 - k
+        out[k] = 0.0
+        if hi[k] <= lo[k]:  # _point_chance
+            d = lo[k]
+            if d <= 0.0:
+                continue
+            if hi[j] <= lo[j]:
+                if lo[j] > d:
+                    continue
+                out[k] = 1.0 / (2 if lo[j] == d else 1)
+            else:
+                out[k] = min(max((d - lo[j]) / (hi[j] - lo[j]), 0.0), 1.0)
+            continue
+        start = lo[k] if lo[k] > 0.0 else 0.0
+        end = hi[k]
+        if end <= start:
+            continue
+        cuts[0], cuts[1], cuts[2], cuts[3], cuts[4], cuts[5] = start, end, lo[0], lo[1], hi[0], hi[1]
+        for m in range(6):
+            cuts[m] = min(max(cuts[m], start), end)
+        unique = np.unique(cuts)
+        for m in range(unique.size - 1):
+            a, b = unique[m], unique[m + 1]
+            total = 0.0
+            for node in nodes:
+                d = 0.5 * (b - a) * node + 0.5 * (a + b)
+                if hi[j] > lo[j]:
+                    value = min(max((d - lo[j]) / (hi[j] - lo[j]), 0.0), 1.0)
+                else:
+                    value = 1.0 if a >= lo[j] else 0.0
+                total += 1.0 * value
+            out[k] += 0.5 * (b - a) * total / (hi[k] - lo[k])
