@@ -14,11 +14,13 @@ from colony_abm.core.tasks.survey import SurveyField
 from colony_abm.core.world.switching import GRAPH, State, build_graph, check
 from colony_abm.errors import TransitionError
 from colony_abm.mechanisms import registry
-from colony_abm.mechanisms.multitask import compiled
+from colony_abm.mechanisms.multitask import compiled, compiled_positive
 from colony_abm.mechanisms.multitask.centralised import TasksCentralised
 from colony_abm.mechanisms.multitask.contract import TaskColonyView
 from colony_abm.mechanisms.multitask.equilibrium import CLOSED, solve
 from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
+from colony_abm.mechanisms.multitask.positive_feedback import DEFAULT_TASKS as POSITIVE_TASKS
+from colony_abm.mechanisms.multitask.positive_feedback import PositiveTask, TasksPositiveFeedback
 from colony_abm.mechanisms.multitask.response_threshold import DEFAULT_TASKS as THRESHOLD_TASKS
 from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold, ThresholdTask
 from colony_abm.runs.simulation import collect
@@ -317,7 +319,26 @@ def test_an_epoch_sends_nobody_exactly_when_the_program_sends_nobody():
     assert 100 < sum(told) < len(told) - 100
 
 
-@pytest.mark.parametrize("mechanism", ["tasks_negative_feedback", "tasks_response_threshold", "tasks_centralised"])
+def test_the_compiled_positive_feedback_row_is_quad_s_within_1e_11():
+    rng = np.random.default_rng(5)
+    for tasks in [POSITIVE_TASKS, (PositiveTask("forage", sigma=0.0), PositiveTask("survey", gamma=0.03)),
+                  (PositiveTask("forage", sigma=0.2), PositiveTask("survey", gamma=0.03, sigma=0.0)),
+                  (PositiveTask("forage", sigma=0.1), PositiveTask("survey", gamma=0.1, sigma=0.02))]:
+        mech = TasksPositiveFeedback(tasks=tasks)
+        params, out = compiled_positive.rule_of(mech), np.empty(3)
+        for _ in range(300):
+            n, theta = rng.integers(0, 12, 2).astype(np.float64), rng.uniform(-0.2, 1.2, 2)
+            compiled_positive.row(params, n, theta, out)
+            assert np.allclose(out, mech.probabilities(n, theta, 12), rtol=0.0, atol=1e-11), (tasks, n, theta)
+        theta, present = rng.uniform(-0.2, 1.2, (40, 2)), rng.integers(1, 13, 40)
+        stars = np.empty_like(theta)
+        compiled_positive.equilibria(params, theta, present.astype(np.float64), stars)
+        assert np.allclose(stars, mech.equilibria(theta, present), rtol=0.0, atol=1e-8)
+    assert compiled_positive.rule_of(TasksPositiveFeedback(tasks=POSITIVE_TASKS[:1])) is None  # two tasks only
+
+
+@pytest.mark.parametrize("mechanism", ["tasks_negative_feedback", "tasks_response_threshold", "tasks_centralised",
+                                       "tasks_positive_feedback"])
 @pytest.mark.parametrize(("seed", "timing"), [(0, "next_step"), (1, "next_step"), (2, "same_step")])
 def test_the_compiled_steps_give_the_run_python_gives_step_by_step(seed, timing, mechanism):
     settings = {"timing.draft_moves": timing, "mechanism.name": mechanism}

@@ -34,7 +34,7 @@ from colony_abm.core.tasks import survey as cells
 from colony_abm.core.tasks.survey import SurveyField
 from colony_abm.core.world import switching
 from colony_abm.core.world.switching import State
-from colony_abm.mechanisms.multitask import compiled
+from colony_abm.mechanisms.multitask import compiled, compiled_positive
 from colony_abm.mechanisms.multitask.centralised import TasksCentralised
 from colony_abm.mechanisms.multitask.contract import (
     TaskColonyView,
@@ -63,6 +63,7 @@ class TaskColony:
         self.edges = switching.allowed(self.graph)
         n = s.robots.count
         self.rule = compiled.rule_of(model.mechanism)  # the compiled row, or None (the mechanism's own)
+        self.positive = compiled_positive.rule_of(model.mechanism)  # the same for positive feedback
         # what the kernel's start of step decides by (None: Python decides every step)
         self.kernel_rule = kernel_rule(model.mechanism, model.attributes.get("threshold"), model.uniform,
                                        model.noisy)
@@ -156,6 +157,9 @@ class TaskColony:
             # mechanism's and summing to 1 (tests/test_tasks_model.py). One row, for every robot.
             compiled.probabilities(self.rule, n, theta, float(m.n_present), self._row)
             return self._row[None, :]
+        if m.uniform and self.positive is not None:  # the same for positive feedback (within 1e-11 of quad's)
+            compiled_positive.row(self.positive, n, theta, self._row)
+            return self._row[None, :]
         if m.uniform:
             row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
             return np.repeat(check_rows(mech, row.reshape(1, -1), robots[:1]), robots.size, axis=0)
@@ -223,11 +227,14 @@ class TaskColony:
         steps = np.rint(col["t"] / m.dt).astype(np.int64)
         col["n_present"] = col["n_present"] + self.surveyors[steps]
         thetas = np.column_stack([col["theta"], self.survey_theta[steps]])
-        if self.rule is None:
-            stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
-        else:  # the same, compiled (tests/test_tasks_model.py)
+        if self.rule is not None:  # the mechanism's, compiled (tests/test_tasks_model.py)
             stars = np.empty_like(thetas)
             compiled.equilibria(self.rule, thetas, col["n_present"].astype(np.float64), stars)
+        elif self.positive is not None:
+            stars = np.empty_like(thetas)
+            compiled_positive.equilibria(self.positive, thetas, col["n_present"].astype(np.float64), stars)
+        else:
+            stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
         counts = (col["n_active"], self.surveyors[steps].astype(np.float64))
         out = dict(col)
         out["n_survey"] = counts[1]
@@ -242,7 +249,7 @@ class TaskColony:
 def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, noisy: bool) -> np.ndarray | None:
     """[kind, parameters...] for the kernel's start of step (:func:`quiet_start`), None where Python decides.
 
-    NEGATIVE: the compiled row's parameters (a uniform colony); THRESHOLDS:
+    NEGATIVE or POSITIVE: the compiled row's parameters (a uniform colony); THRESHOLDS:
     each robot's thresholds (robots, K) row by row (noise-free observation:
     the choices are comparisons the kernel makes as NumPy does); CENTRAL:
     nothing (the kernel only tells whether the authority's epoch is due).
@@ -250,6 +257,9 @@ def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, no
     params = compiled.rule_of(mechanism)
     if params is not None and uniform:
         return np.concatenate([[compiled.NEGATIVE], params])
+    params = compiled_positive.rule_of(mechanism)
+    if params is not None and uniform:
+        return np.concatenate([[compiled.POSITIVE], params])
     if type(mechanism) is TasksResponseThreshold and not noisy and thresholds is not None:
         return np.concatenate([[compiled.THRESHOLDS], np.asarray(thresholds, dtype=np.float64).ravel()])
     if type(mechanism) is TasksCentralised:
@@ -290,7 +300,10 @@ def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.nda
     for i in range(state.size):
         surveyors += 1 if state[i] == SURVEY else 0
     n = np.array([float(active), float(surveyors)])
-    compiled.probabilities(buf[rule + 1:rule + 1 + 3 * n.size], n, theta, float(idle + active + surveyors), out)
+    if kind == compiled.POSITIVE:
+        compiled_positive.row(buf[rule + 1:rule + 9], n, theta, out)
+    else:
+        compiled.probabilities(buf[rule + 1:rule + 1 + 3 * n.size], n, theta, float(idle + active + surveyors), out)
     work = out[1] + out[2]
     for i in range(state.size):
         if state[i] == IDLE and u[i] < work:

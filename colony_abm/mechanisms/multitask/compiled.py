@@ -26,7 +26,7 @@ from colony_abm.mechanisms import roots
 from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
 
 # what the kernel's start of step decides by (core/tasks/allocation.py: the first entry of its rule's array)
-NEGATIVE, THRESHOLDS, CENTRAL = 1.0, 2.0, 3.0
+NEGATIVE, THRESHOLDS, CENTRAL, POSITIVE = 1.0, 2.0, 3.0, 4.0
 
 
 def rule_of(mechanism: Any) -> np.ndarray | None:
