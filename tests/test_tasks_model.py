@@ -351,6 +351,9 @@ def test_the_compiled_steps_give_the_run_python_gives_step_by_step(seed, timing,
     fast, slow = collect(compiled_model), collect(model)
     pd.testing.assert_frame_equal(fast.timeseries, slow.timeseries)
     pd.testing.assert_frame_equal(fast.events, slow.events)
+    # the authority's epochs, those the kernel passed (0 s: no program solved) included, in order
+    assert [x == 0.0 for x in compiled_model.solve_seconds] == [x == 0.0 for x in model.solve_seconds]
+    assert compiled_model.next_epoch == model.next_epoch
 
 
 def test_a_snapshot_of_a_two_task_colony_keeps_the_survey_coverage(two_task_runs, paper):

@@ -220,8 +220,7 @@ def run(k, phase, hold, t_next, st):
                     return s, DECIDE
             elif mode == TASKS:
                 chance = tasks.quiet_start(params, s, dt, points[0], status, points[1], flags[0], decision_u, idle,
-                                           active, 1.0 - (level - deficits) / capacity,
-                                           t + 1e-9 >= state[NEXT_EPOCH], choice)
+                                           active, 1.0 - (level - deficits) / capacity, choice)
                 if chance == -1.0:
                     return s, DECIDE
                 state[LAST_P] = chance

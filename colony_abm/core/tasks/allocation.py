@@ -79,6 +79,9 @@ class TaskColony:
         self.survey_theta = self.field.trace  # the survey's theta at each step's start
         self.surveyors = np.zeros(model.n_steps, dtype=np.int64)  # robots in Survey at each step's end
         self._row = np.empty(len(self.names) + 1)
+        # the authority's epochs as the kernel keeps them (CENTRAL: epoch, next, passed), else None
+        central = self.kernel_rule is not None and self.kernel_rule[0] == compiled.CENTRAL
+        self._epochs = self.field.buf[int(self.field.buf[cells.RULE]):][:4] if central else None
 
     # ------------------------------------------------------------ the survey's step
 
@@ -186,10 +189,13 @@ class TaskColony:
         """A central authority's epoch: the robots it sends to each task, each with its site."""
         m = self.model
         m.last_p = math.nan
+        self.passed_epochs()
         if m.env.now + 1e-9 < m.next_epoch:
             return []
         mech: Any = m.mechanism
         m.next_epoch = m.env.now + mech.epoch
+        if self._epochs is not None:
+            self._epochs[2] = m.next_epoch
         idle = np.flatnonzero(m.swarm.state == IDLE)
         n, theta = self.signals()
         nobody = getattr(mech, "sends_nobody", None)  # most epochs: nothing to send, no view to build
@@ -213,6 +219,16 @@ class TaskColony:
                 drafts.append((int(i), target))
         return drafts
 
+    def passed_epochs(self) -> None:
+        """The epochs the kernel passed (each sent nobody): the next epoch, and 0 s of solving for each."""
+        block = self._epochs
+        if block is None or block[3] == 0.0:
+            return
+        m = self.model
+        m.next_epoch = float(block[2])
+        m.solve_seconds.extend([0.0] * int(block[3]))
+        block[3] = 0.0
+
     # ------------------------------------------------------------ the tables
 
     def columns(self, col: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -224,6 +240,7 @@ class TaskColony:
         the forage task's.
         """
         m = self.model
+        self.passed_epochs()
         steps = np.rint(col["t"] / m.dt).astype(np.int64)
         col["n_present"] = col["n_present"] + self.surveyors[steps]
         thetas = np.column_stack([col["theta"], self.survey_theta[steps]])
@@ -252,7 +269,10 @@ def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, no
     NEGATIVE or POSITIVE: the compiled row's parameters (a uniform colony); THRESHOLDS:
     each robot's thresholds (robots, K) row by row (noise-free observation:
     the choices are comparisons the kernel makes as NumPy does); CENTRAL:
-    nothing (the kernel only tells whether the authority's epoch is due).
+    the authority's epoch, its next epoch and the epochs the kernel found to
+    send nobody (then the tasks' c_k, kappa_k, lambda_k): the kernel passes
+    such an epoch as :meth:`TaskColony._assign` would (TasksCentralised.sends_nobody,
+    the same comparisons on the same counts) and Python takes the rest.
     """
     params = compiled.rule_of(mechanism)
     if params is not None and uniform:
@@ -262,33 +282,35 @@ def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, no
         return np.concatenate([[compiled.POSITIVE], params])
     if type(mechanism) is TasksResponseThreshold and not noisy and thresholds is not None:
         return np.concatenate([[compiled.THRESHOLDS], np.asarray(thresholds, dtype=np.float64).ravel()])
-    if type(mechanism) is TasksCentralised:
-        return np.array([compiled.CENTRAL])
+    if type(mechanism) is TasksCentralised:  # its epoch, the next epoch, the epochs that sent nobody
+        return np.concatenate([[compiled.CENTRAL, mechanism.epoch, 0.0, 0.0],
+                               [v for t in mechanism.tasks for v in (t.cost, t.kappa, t.lam)]])
     return None
 
 
 @njit(cache=True)
 def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.ndarray, memory: np.ndarray,
                 has_memory: np.ndarray, u: np.ndarray, idle: int, active: int, theta_energy: float,
-                epoch_due: bool, out: np.ndarray) -> float:
+                out: np.ndarray) -> float:
     """The kernel's start of step s (advance.TASKS): the survey's step, then the compiled decision.
 
     Returns the chance of working of an idle robot (the row's 1 - p_idle, its
-    mean over the idle robots for thresholds; NaN with no idle robot, or for
-    the authority between epochs) when nothing happens that Python must see,
-    else -1: the survey failed, a surveyor stops, some idle robot draws a task
-    or is stimulated by one, or the authority's epoch is due (``epoch_due``).
-    Python then makes the same decision with the same row and draws.
+    mean over the idle robots for thresholds; NaN with no idle robot; for the
+    authority NaN between epochs, and at an epoch that sends nobody 0, or NaN
+    with no idle robot) when nothing happens that Python must see, else -1:
+    the survey failed, a surveyor stops, some idle robot draws a task or is
+    stimulated by one, or the authority's epoch may send robots. Python then
+    makes the same decision with the same row and draws.
     """
     if cells.start_of_step(buf, s, dt, z, state, memory, has_memory) != cells.QUIET:
         return -1.0
     rule = int(buf[cells.RULE])
     kind = buf[rule]
+    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])  # the tasks forage and survey, in that order
     if kind == compiled.CENTRAL:
-        return -1.0 if epoch_due else math.nan
+        return _quiet_epoch(buf[rule:], s * dt, state, idle, active, theta)
     if idle == 0:
         return math.nan
-    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])  # the tasks forage and survey, in that order
     if kind == compiled.THRESHOLDS:  # stimulated when T_ik - (1 - theta_k) > 0: then it surely starts a task
         for i in range(state.size):
             if state[i] == IDLE:
@@ -309,3 +331,30 @@ def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.nda
         if state[i] == IDLE and u[i] < work:
             return -1.0
     return 1.0 - out[0]
+
+
+@njit(cache=True)
+def _quiet_epoch(block: np.ndarray, t: float, state: np.ndarray, idle: int, active: int, theta: np.ndarray) -> float:
+    """The authority at time t (``block``: CENTRAL, epoch, next epoch, epochs passed, tasks' parameters).
+
+    NaN between epochs; at an epoch that surely sends nobody (no idle robot,
+    or every task at its target ceil(m_k - 1e-9)) the epoch is passed here:
+    the next one set, the count of passed epochs raised, 0 returned (NaN with
+    no idle robot); -1 when it may send robots.
+    """
+    if t + 1e-9 < block[2]:
+        return math.nan
+    if idle > 0:
+        surveyors = 0
+        for i in range(state.size):
+            surveyors += 1 if state[i] == SURVEY else 0
+        n = np.array([float(active), float(surveyors)])
+        counts = np.empty(n.size)
+        if not compiled.closed_counts(block[4:4 + 3 * n.size], n, theta, float(idle + active + surveyors), counts):
+            return -1.0
+        for k in range(n.size):
+            if math.ceil(counts[k] - 1e-9) - n[k] > 0.0:
+                return -1.0
+    block[2] = t + block[1]
+    block[3] += 1.0
+    return 0.0 if idle > 0 else math.nan
