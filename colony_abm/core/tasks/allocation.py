@@ -34,7 +34,8 @@ from colony_abm.core.tasks import survey as cells
 from colony_abm.core.tasks.survey import SurveyField
 from colony_abm.core.world import switching
 from colony_abm.core.world.switching import State
-from colony_abm.mechanisms.multitask import compiled
+from colony_abm.mechanisms.multitask import compiled, compiled_positive
+from colony_abm.mechanisms.multitask.centralised import TasksCentralised
 from colony_abm.mechanisms.multitask.contract import (
     TaskColonyView,
     TaskDecision,
@@ -42,6 +43,7 @@ from colony_abm.mechanisms.multitask.contract import (
     checked_task_assignment,
     checked_task_probabilities,
 )
+from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold
 
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
@@ -61,9 +63,13 @@ class TaskColony:
         self.edges = switching.allowed(self.graph)
         n = s.robots.count
         self.rule = compiled.rule_of(model.mechanism)  # the compiled row, or None (the mechanism's own)
+        self.positive = compiled_positive.rule_of(model.mechanism)  # the same for positive feedback
+        # what the kernel's start of step decides by (None: Python decides every step)
+        self.kernel_rule = kernel_rule(model.mechanism, model.attributes.get("threshold"), model.uniform,
+                                       model.noisy)
         self.field = SurveyField(survey.cell, s.arena.radius - s.robots.radius, s.arena.nest_radius,
                                  survey.decay, survey.initial, survey.floor, survey.search_radius,
-                                 survey.patrol, survey.release, n, model.n_steps, self.rule)
+                                 survey.patrol, survey.release, n, model.n_steps, self.kernel_rule)
         # whether the kernel may run the steps' starts when the rule is compiled (False: Python runs every
         # step's start and decision, with the same compiled functions: the same run, slower)
         self.compiled_steps = True
@@ -73,6 +79,9 @@ class TaskColony:
         self.survey_theta = self.field.trace  # the survey's theta at each step's start
         self.surveyors = np.zeros(model.n_steps, dtype=np.int64)  # robots in Survey at each step's end
         self._row = np.empty(len(self.names) + 1)
+        # the authority's epochs as the kernel keeps them (CENTRAL: epoch, next, passed), else None
+        central = self.kernel_rule is not None and self.kernel_rule[0] == compiled.CENTRAL
+        self._epochs = self.field.buf[int(self.field.buf[cells.RULE]):][:4] if central else None
 
     # ------------------------------------------------------------ the survey's step
 
@@ -151,6 +160,9 @@ class TaskColony:
             # mechanism's and summing to 1 (tests/test_tasks_model.py). One row, for every robot.
             compiled.probabilities(self.rule, n, theta, float(m.n_present), self._row)
             return self._row[None, :]
+        if m.uniform and self.positive is not None:  # the same for positive feedback (within 1e-11 of quad's)
+            compiled_positive.row(self.positive, n, theta, self._row)
+            return self._row[None, :]
         if m.uniform:
             row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
             return np.repeat(check_rows(mech, row.reshape(1, -1), robots[:1]), robots.size, axis=0)
@@ -177,12 +189,20 @@ class TaskColony:
         """A central authority's epoch: the robots it sends to each task, each with its site."""
         m = self.model
         m.last_p = math.nan
+        self.passed_epochs()
         if m.env.now + 1e-9 < m.next_epoch:
             return []
         mech: Any = m.mechanism
         m.next_epoch = m.env.now + mech.epoch
+        if self._epochs is not None:
+            self._epochs[2] = m.next_epoch
         idle = np.flatnonzero(m.swarm.state == IDLE)
         n, theta = self.signals()
+        nobody = getattr(mech, "sends_nobody", None)  # most epochs: nothing to send, no view to build
+        if nobody is not None and nobody(theta, n, m.n_present, int(idle.size)):
+            m.solve_seconds.append(0.0)
+            m.last_p = 0.0 if idle.size else math.nan
+            return []
         sources = m.sources.z[np.isfinite(m.sources.z)]
         cost = np.tile(mech.default_costs(), (idle.size, 1))
         view = TaskColonyView(idle, m.swarm.z[idle], cost, (sources, self.field.centres), n, m.n_present, theta)
@@ -199,6 +219,16 @@ class TaskColony:
                 drafts.append((int(i), target))
         return drafts
 
+    def passed_epochs(self) -> None:
+        """The epochs the kernel passed (each sent nobody): the next epoch, and 0 s of solving for each."""
+        block = self._epochs
+        if block is None or block[3] == 0.0:
+            return
+        m = self.model
+        m.next_epoch = float(block[2])
+        m.solve_seconds.extend([0.0] * int(block[3]))
+        block[3] = 0.0
+
     # ------------------------------------------------------------ the tables
 
     def columns(self, col: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -210,14 +240,18 @@ class TaskColony:
         the forage task's.
         """
         m = self.model
+        self.passed_epochs()
         steps = np.rint(col["t"] / m.dt).astype(np.int64)
         col["n_present"] = col["n_present"] + self.surveyors[steps]
         thetas = np.column_stack([col["theta"], self.survey_theta[steps]])
-        if self.rule is None:
-            stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
-        else:  # the same, compiled (tests/test_tasks_model.py)
+        if self.rule is not None:  # the mechanism's, compiled (tests/test_tasks_model.py)
             stars = np.empty_like(thetas)
             compiled.equilibria(self.rule, thetas, col["n_present"].astype(np.float64), stars)
+        elif self.positive is not None:
+            stars = np.empty_like(thetas)
+            compiled_positive.equilibria(self.positive, thetas, col["n_present"].astype(np.float64), stars)
+        else:
+            stars = m.mechanism.equilibria(thetas, col["n_present"].astype(np.int64))
         counts = (col["n_active"], self.surveyors[steps].astype(np.float64))
         out = dict(col)
         out["n_survey"] = counts[1]
@@ -229,30 +263,98 @@ class TaskColony:
         return out
 
 
+def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, noisy: bool) -> np.ndarray | None:
+    """[kind, parameters...] for the kernel's start of step (:func:`quiet_start`), None where Python decides.
+
+    NEGATIVE or POSITIVE: the compiled row's parameters (a uniform colony); THRESHOLDS:
+    each robot's thresholds (robots, K) row by row (noise-free observation:
+    the choices are comparisons the kernel makes as NumPy does); CENTRAL:
+    the authority's epoch, its next epoch and the epochs the kernel found to
+    send nobody (then the tasks' c_k, kappa_k, lambda_k): the kernel passes
+    such an epoch as :meth:`TaskColony._assign` would (TasksCentralised.sends_nobody,
+    the same comparisons on the same counts) and Python takes the rest.
+    """
+    params = compiled.rule_of(mechanism)
+    if params is not None and uniform:
+        return np.concatenate([[compiled.NEGATIVE], params])
+    params = compiled_positive.rule_of(mechanism)
+    if params is not None and uniform:
+        return np.concatenate([[compiled.POSITIVE], params])
+    if type(mechanism) is TasksResponseThreshold and not noisy and thresholds is not None:
+        return np.concatenate([[compiled.THRESHOLDS], np.asarray(thresholds, dtype=np.float64).ravel()])
+    if type(mechanism) is TasksCentralised:  # its epoch, the next epoch, the epochs that sent nobody
+        return np.concatenate([[compiled.CENTRAL, mechanism.epoch, 0.0, 0.0],
+                               [v for t in mechanism.tasks for v in (t.cost, t.kappa, t.lam)]])
+    return None
+
+
 @njit(cache=True)
 def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.ndarray, memory: np.ndarray,
                 has_memory: np.ndarray, u: np.ndarray, idle: int, active: int, theta_energy: float,
                 out: np.ndarray) -> float:
     """The kernel's start of step s (advance.TASKS): the survey's step, then the compiled decision.
 
-    Returns the chance of working of an idle robot (the row's 1 - p_idle; NaN
+    Returns the chance of working of an idle robot (the row's 1 - p_idle, its
+    mean over the idle robots for thresholds; NaN with no idle robot; for the
+    authority NaN between epochs, and at an epoch that sends nobody 0, or NaN
     with no idle robot) when nothing happens that Python must see, else -1:
-    the survey failed, a surveyor stops, or some idle robot draws a task
-    (Python then makes the same decision with the same row and draws).
+    the survey failed, a surveyor stops, some idle robot draws a task or is
+    stimulated by one, or the authority's epoch may send robots. Python then
+    makes the same decision with the same row and draws.
     """
     if cells.start_of_step(buf, s, dt, z, state, memory, has_memory) != cells.QUIET:
         return -1.0
+    rule = int(buf[cells.RULE])
+    kind = buf[rule]
+    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])  # the tasks forage and survey, in that order
+    if kind == compiled.CENTRAL:
+        return _quiet_epoch(buf[rule:], s * dt, state, idle, active, theta)
     if idle == 0:
         return math.nan
+    if kind == compiled.THRESHOLDS:  # stimulated when T_ik - (1 - theta_k) > 0: then it surely starts a task
+        for i in range(state.size):
+            if state[i] == IDLE:
+                for k in range(theta.size):
+                    if buf[rule + 1 + i * theta.size + k] - (1.0 - theta[k]) > 0.0:
+                        return -1.0
+        return 0.0  # every idle robot's row is (1, 0, 0): 1 - its mean
     surveyors = 0
     for i in range(state.size):
         surveyors += 1 if state[i] == SURVEY else 0
-    rule = int(buf[cells.RULE])
-    n = np.array([float(active), float(surveyors)])  # the tasks forage and survey, in that order
-    theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])
-    compiled.probabilities(buf[rule:rule + 3 * n.size], n, theta, float(idle + active + surveyors), out)
+    n = np.array([float(active), float(surveyors)])
+    if kind == compiled.POSITIVE:
+        compiled_positive.row(buf[rule + 1:rule + 9], n, theta, out)
+    else:
+        compiled.probabilities(buf[rule + 1:rule + 1 + 3 * n.size], n, theta, float(idle + active + surveyors), out)
     work = out[1] + out[2]
     for i in range(state.size):
         if state[i] == IDLE and u[i] < work:
             return -1.0
     return 1.0 - out[0]
+
+
+@njit(cache=True)
+def _quiet_epoch(block: np.ndarray, t: float, state: np.ndarray, idle: int, active: int, theta: np.ndarray) -> float:
+    """The authority at time t (``block``: CENTRAL, epoch, next epoch, epochs passed, tasks' parameters).
+
+    NaN between epochs; at an epoch that surely sends nobody (no idle robot,
+    or every task at its target ceil(m_k - 1e-9)) the epoch is passed here:
+    the next one set, the count of passed epochs raised, 0 returned (NaN with
+    no idle robot); -1 when it may send robots.
+    """
+    if t + 1e-9 < block[2]:
+        return math.nan
+    if idle > 0:
+        surveyors = 0
+        for i in range(state.size):
+            surveyors += 1 if state[i] == SURVEY else 0
+        n = np.array([float(active), float(surveyors)])
+        counts = np.empty(n.size)
+        if not compiled.closed_counts(block[4:4 + 3 * n.size], n, theta, float(idle + active + surveyors), counts):
+            return -1.0
+        for k in range(n.size):
+            if math.ceil(counts[k] - 1e-9) - n[k] > 0.0:
+                return -1.0
+    block[2] = t + block[1]
+    block[3] += 1.0
+    return 0.0 if idle > 0 else math.nan
