@@ -43,6 +43,21 @@ Rules:
   infeasible) the constraints are gathered again for that length. Both paths
   gather the same constraints in the same order (ascending j, then the arena):
   identical runs;
+- the lens (a shorter search, the same answer): every optimum the solver meets on
+  its way is the projection of a onto a prefix of the constraints, which lies in
+  the disc |u - a| <= |a| when u = 0 satisfies that prefix. A constraint that holds
+  on the slightly larger disc of radius (1 + LENS) |a| (n . a + |n| (1 + LENS) |a|
+  below its right-hand side by more than rounding: most robots behind a moving
+  one) is then never violated when the solver tests it, and on every line the
+  solver searches its bound lies beyond the chord of the smaller disc
+  (1 + GUARD) |a|, so it never decides t: leaving it out gives the same
+  floating-point path. The first try of a moving robot (|a| > SLOWEST) files
+  only the other constraints and checks on the way that every optimum lies in the
+  smaller disc; if one does not, or that problem is infeasible, the whole problem
+  is gathered and solved. In a crowd the lens's robots are found through strips
+  of the robots sorted by x, then y, where the step began (an interval of each
+  strip: within reach plus the step's margin, and no farther behind than a
+  constraint the lens keeps can lie, :func:`_behind`);
 - standing robots: a robot with u_d = 0 whose right-hand sides are all above
   -ROUNDING stands still. Through the grid, a standing robot is not solved at
   all when nobody near it can have moved since its last turn: no robot whose
@@ -63,12 +78,17 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros  # LLVM's cttz, for a bitmap's set bits
 
 from colony_abm.core.motion import spatial
 from colony_abm.core.motion.separation import ABSENT, MOVABLE
 
 EPS = 1e-12  # relative tolerance of the solver's feasibility tests
 ROUNDING = 1e-9  # a right-hand side above -ROUNDING is negative by rounding alone (a pair ~2 nm inside d0)
+GUARD = 1e-6  # the lens: every optimum on the solver's way within (1 + GUARD) |a| of a ...
+LENS = 2e-6  # ... then a constraint that holds on the disc of (1 + LENS) |a| around a can be left out
+SLOWEST = 1e-6  # m/s: the lens only for |a| above this (below it, rounding is no longer small beside LENS |a|)
+SOLVED, INFEASIBLE, STRAYED = 0, 1, 2  # how _solve ends
 
 
 @njit(cache=True, inline="always")
@@ -94,6 +114,17 @@ def solve(a, normals, rhs, m):
 
     Exact up to rounding; infeasible problems return (a, False).
     """
+    u, status = _solve(a, normals, rhs, m, np.inf)
+    return u, status == SOLVED
+
+
+@njit(cache=True)
+def _solve(a, normals, rhs, m, guard2):
+    """:func:`solve`, watching its path: (u, SOLVED), (a, INFEASIBLE), or (a, STRAYED).
+
+    STRAYED: some optimum on the way lay farther than sqrt(``guard2``) from ``a``
+    (the lens of :func:`_gather` then does not hold: see the module's rules).
+    """
     u = a
     size = -1.0  # abs(a) + 1.0, once a tolerance needs it
     for k in range(m):
@@ -108,7 +139,7 @@ def solve(a, normals, rhs, m):
             continue
         nn = _dot(n, n)
         if nn == 0.0:
-            return a, False
+            return a, INFEASIBLE
         # the optimum of constraints 0..k lies on line k: p0 + t w, t in [lo, hi]
         p0 = a - ((_dot(n, a) - rhs[k]) / nn) * n
         w = complex(-n.imag, n.real) / math.sqrt(nn)
@@ -118,20 +149,22 @@ def solve(a, normals, rhs, m):
             r = rhs[q] - _dot(normals[q], p0)
             if _parallel(s, normals[q]):  # parallel to line k
                 if r < -EPS * (abs(normals[q]) * size + abs(rhs[q])):
-                    return a, False
+                    return a, INFEASIBLE
                 continue
-            if s > 0.0:
-                hi = min(hi, r / s)
-            else:
-                lo = max(lo, r / s)
+            x = r / s  # a bound from above when s > 0, from below otherwise: selects, not a branch
+            hi = min(hi, x if s > 0.0 else np.inf)
+            lo = max(lo, -np.inf if s > 0.0 else x)
         if lo > hi:
             if lo - hi > EPS * (size + abs(lo) + abs(hi)):
-                return a, False
+                return a, INFEASIBLE
             t = 0.5 * (lo + hi)
         else:
             t = min(max(0.0, lo), hi)
         u = p0 + t * w
-    return u, True
+        off = u - a
+        if off.real * off.real + off.imag * off.imag > guard2:
+            return a, STRAYED
+    return u, SOLVED
 
 
 @njit(cache=True)
@@ -148,8 +181,13 @@ def reach(amag, gain2, contact2, lead):
 
 
 @njit(cache=True, inline="always")
-def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m):
-    """File robot q's constraint on the robot at p if it can bind; return the new count."""
+def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens):
+    """File robot q's constraint on the robot at p if it can bind; return the new count.
+
+    ``lens`` > 0: leave it out too when it holds on the disc of radius ``lens``
+    around ``a`` (its largest n . u there, n . a + |n| lens, below its
+    right-hand side by more than rounding).
+    """
     dp = q - p
     d2 = dp.real * dp.real + dp.imag * dp.imag
     if d2 > within2:
@@ -158,13 +196,17 @@ def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m):
     b = gain2 * (d2 - contact2 - lead * d)
     if b >= 2.0 * d * amag:
         return m
+    if lens > 0.0 and b - 2.0 * (dp.real * a.real + dp.imag * a.imag) > 2.0 * d * lens + 1e-12 * (
+            abs(b) + 2.0 * d * amag):
+        return m
     normals[m] = 2.0 * dp
     rhs[m] = b
     return m + 1
 
 
 @njit(cache=True)
-def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks):
+def _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks, a,
+            lens, spare_n, spare_r):
     """The constraints on robot i (at ``p``) that can bind for |u| <= ``amag``; return their count.
 
     ``grid`` is the step's grid of the present robots (None: scan them all);
@@ -179,7 +221,7 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
     if grid is None:
         for j in range(n):
             if j != i and role[j] != ABSENT:
-                m = _pair(p, seen[j], amag, within2, gain2, contact2, lead, normals, rhs, m)
+                m = _pair(p, seen[j], amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens)
     else:
         cells = (far + margin) * grid[4]  # the block's half-width, in cells
         kept = 0
@@ -188,10 +230,20 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
                 if j != i and role[j] != ABSENT:
                     found[kept] = j
                     kept += 1
+        elif lens > 0.0 and lay[3].size > 0:  # the lens's robots through the strips, filed in the scan
+            return _arena(p, amag, gain, limit, normals, rhs,
+                          _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, lens,
+                                  normals, rhs, found, marks, spare_n, spare_r))
         else:  # the block's robots near enough, then sorted (fewer: sorting all of them costs more)
             kept = spatial.within(grid, grid[2][i], grid[3][i], math.ceil(cells), p, within2, seen, i, found, marks)
         for x in range(kept):
-            m = _pair(p, seen[found[x]], amag, within2, gain2, contact2, lead, normals, rhs, m)
+            m = _pair(p, seen[found[x]], amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens)
+    return _arena(p, amag, gain, limit, normals, rhs, m)
+
+
+@njit(cache=True, inline="always")
+def _arena(p, amag, gain, limit, normals, rhs, m):
+    """File the arena's constraint after the m pairs' if it can bind; return the new count."""
     p2 = p.real * p.real + p.imag * p.imag
     b = gain * (limit * limit - p2)
     if b > 0.0 and b * b >= 4.0 * amag * amag * p2 * (1.0 + 1e-12):
@@ -204,21 +256,131 @@ def _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, n
 
 
 @njit(cache=True)
-def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks):
+def _behind(amag, wanted, far, gain2, contact2, lead, lens):
+    """How far behind robot i (against ``a``) a constraint the lens keeps can lie: a bound.
+
+    Kept means b - 2 dp . a <= 2 d lens + 1e-12 (|b| + 2 d amag), b = gain2 (d^2 - contact2 - lead d):
+    with x = -dp . a / |a| >= 0, 2 x |a| <= 2 d lens - b + tiny, at most the parabola's top over d.
+    """
+    top = gain2 * contact2 + (2.0 * lens + gain2 * lead) ** 2 / (4.0 * gain2)
+    tiny = 1e-12 * (gain2 * (far * far + contact2 + lead * far) + 2.0 * far * amag)
+    return (top + tiny) / (2.0 * wanted) * (1.0 + 1e-9) + 1e-9
+
+
+@njit(cache=True, inline="always")
+def _first(keys, lo, hi, value, inclusive):
+    """The first k in [lo, hi) with keys[k] >= value (> value if not ``inclusive``); keys ascending there."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < value or (not inclusive and keys[mid] == value):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, lens, normals, rhs, found,
+            marks, spare_n, spare_r):
+    """File the pair constraints on robot i that the lens keeps, ascending j, as :func:`_pair` would; their count.
+
+    ``lay`` is :func:`_strips`'s. Visits, strip by strip, the robots that can be kept: where the
+    step began, within ``far`` + ``margin`` of ``p`` and not more than :func:`_behind` + ``margin``
+    behind it (an interval of each strip's y order); each kept constraint is written to
+    ``spare_n[j]``, ``spare_r[j]`` and ``j`` marked, then filed in order.
+    """
+    sz, sj, sy, rows, _, first, inv = lay
+    wanted = abs(a)
+    ax, ay = a.real / wanted, a.imag / wanted
+    width = 1.0 / inv
+    reach_m = (far + margin) * (1.0 + 1e-9) + 1e-9
+    back = (_behind(amag, wanted, far, gain2, contact2, lead, lens) + margin) * (1.0 + 1e-9) + 1e-9
+    slack = 1e-9 * (1.0 + reach_m)
+    px = p.real * inv
+    count, low, high = 0, marks.size, -1
+    lo_strip = max(first, math.floor(px - reach_m * inv))
+    hi_strip = min(first + rows.size - 2, math.floor(px + reach_m * inv))
+    for strip in range(lo_strip, hi_strip + 1):
+        dx = max(0.0, strip - px, px - (strip + 1.0)) * width
+        if dx > reach_m:
+            continue
+        h = math.sqrt(reach_m * reach_m - dx * dx)
+        ylo, yhi = p.imag - h, p.imag + h
+        need = -back - max((strip * width - p.real) * ax, ((strip + 1.0) * width - p.real) * ax)
+        if ay > 0.0:
+            ylo = max(ylo, p.imag + need / ay - slack)
+        elif ay < 0.0:
+            yhi = min(yhi, p.imag + need / ay + slack)
+        elif need > slack:
+            continue
+        if ylo > yhi:
+            continue
+        row = strip - first
+        k0 = _first(sy, rows[row], rows[row + 1], ylo, True)
+        k1 = _first(sy, k0, rows[row + 1], yhi, False)
+        for k in range(k0, k1):  # without a branch: which candidates are kept is unpredictable
+            j = sj[k]
+            dp = sz[k] - p
+            d2 = dp.real * dp.real + dp.imag * dp.imag
+            d = math.sqrt(d2)
+            rhs_j = gain2 * (d2 - contact2 - lead * d)
+            keep = ((j != i) & (d2 <= within2) & (rhs_j < 2.0 * d * amag)
+                    & (rhs_j - 2.0 * (dp.real * a.real + dp.imag * a.imag)
+                       <= 2.0 * d * lens + 1e-12 * (abs(rhs_j) + 2.0 * d * amag)))
+            spare_n[j] = 2.0 * dp
+            spare_r[j] = rhs_j
+            found[count] = j
+            count += keep
+            word = j >> 6
+            marks[word] |= np.uint64(keep) << np.uint64(j & 63)
+            low = min(low, word if keep else low)
+            high = max(high, word if keep else high)
+    if count <= spatial.SMALL:
+        for x in range(count):
+            marks[found[x] >> 6] = 0
+        spatial.insertion_sort(found, count)
+        for x in range(count):
+            normals[x] = spare_n[found[x]]
+            rhs[x] = spare_r[found[x]]
+        return count
+    m = 0
+    for word in range(low, high + 1):
+        bits = marks[word]
+        marks[word] = 0
+        while bits:
+            j = (word << 6) + np.int64(trailing_zeros(bits))
+            normals[m] = spare_n[j]
+            rhs[m] = spare_r[j]
+            m += 1
+            bits &= bits - np.uint64(1)
+    return m
+
+
+@njit(cache=True)
+def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks, spare_n,
+              spare_r):
     """Robot i's filtered velocity u and abs(u); False if its problem was infeasible beyond rounding; pressed.
 
     Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
+    The first try leaves out the constraints outside the lens (see the module's rules); if the solver's
+    path leaves the lens, or that problem is infeasible, the robot's whole problem is solved instead.
     """
     p = seen[i]
     wanted = abs(a)
     amag = wanted
+    lens = wanted * (1.0 + LENS) if wanted > SLOWEST else -1.0
+    guard2 = (wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
     while True:
-        m = _gather(grid, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks)
-        shallow = _shallow(rhs, m)
+        m = _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks,
+                    a, lens, spare_n, spare_r)
+        shallow = _shallow(rhs, m)  # the constraints left out have rhs > 0: the same answer
         if amag == 0.0 and shallow:
             return 0.0j, 0.0, True, False
-        u, feasible = solve(a, normals, rhs, m)
-        if not feasible:
+        u, status = _solve(a, normals, rhs, m, guard2)
+        if status != SOLVED and lens > 0.0:
+            lens, guard2 = -1.0, np.inf  # the whole problem
+            continue
+        if status != SOLVED:
             for k in range(m):
                 rhs[k] = max(rhs[k], 0.0)
             u, _ = solve(a, normals, rhs, m)
@@ -227,6 +389,7 @@ def _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, norma
         if length <= amag * (1.0 + 1e-12) + 1e-15:
             return u, length, True, not shallow
         amag = length  # u = 0 was infeasible: constraints farther out may bind
+        lens, guard2 = -1.0, np.inf
 
 
 @njit(cache=True)
@@ -262,6 +425,40 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
                       contact2, restless)
     return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
                   restless)
+
+
+@njit(cache=True)
+def _strips(before, seen, include, width, wanted):
+    """The included robots by strip of ``width`` in x, then by y, where the step began (``wanted``: else none).
+
+    Returns (positions now, robots, y at the start, each strip's first slot (one more at the end), each
+    robot's slot, the first strip, 1 / width), in slot order; all empty when not ``wanted``.
+    """
+    inv = 1.0 / width
+    robots = np.flatnonzero(include)
+    if not wanted or robots.size == 0:
+        none = np.empty(0, dtype=np.int64)
+        return np.empty(0, dtype=np.complex128), none, np.empty(0), none, none, 0, inv
+    robots = robots[np.argsort(before[robots].imag, kind="mergesort")]
+    strip = np.empty(robots.size, dtype=np.int64)
+    for k in range(robots.size):
+        strip[k] = math.floor(before[robots[k]].real * inv)
+    first, last = strip.min(), strip.max()
+    rows = np.zeros(last - first + 2, dtype=np.int64)
+    for k in range(robots.size):
+        rows[strip[k] - first + 1] += 1
+    for r in range(rows.size - 1):
+        rows[r + 1] += rows[r]
+    fill = rows[:-1].copy()
+    sj = np.empty(robots.size, dtype=np.int64)
+    for k in range(robots.size):  # stable: each strip in y order
+        r = strip[k] - first
+        sj[fill[r]] = robots[k]
+        fill[r] += 1
+    slot = np.full(seen.size, -1, dtype=np.int64)
+    for k in range(sj.size):
+        slot[sj[k]] = k
+    return seen[sj], sj, before[sj].imag, rows, slot, first, inv
 
 
 @njit(cache=True)
@@ -302,7 +499,15 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
     rhs = np.empty(n + 1)
     found = np.empty(n, dtype=np.int64)
     marks = np.zeros((n + 63) // 64, dtype=np.uint64)  # spatial.within's bitmap
+    spare_n = np.empty(n, dtype=np.complex128)  # _lensed's constraints by robot
+    spare_r = np.empty(n)
     seen = z if sequential else before
+    movers = 0
+    for i in range(n):
+        movers += role[i] == MOVABLE and want[i] != 0.0
+    # strips for the lens's searches when many robots move (a crowd): sorting them costs O(n log n) a step
+    lay = _strips(before, seen, role != ABSENT, grid[4] ** -1 if grid is not None else 1.0,
+                  grid is not None and 8 * movers >= n)
     if grid is not None:  # buckets holding a robot that may have moved since the previous step
         hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
         for j in range(n):
@@ -323,8 +528,8 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
                 continue
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
-        u, length, feasible, deep = _velocity(grid, i, a, seen, role, margin, gain, contact2, lead, limit, normals,
-                                              rhs, found, marks)
+        u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, normals,
+                                              rhs, found, marks, spare_n, spare_r)
         if not feasible:
             infeasible += 1
         if length > speed[i]:
@@ -339,6 +544,8 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
         else:
             r = abs(q)
             z[i] = q * (limit / r) if r > limit else q
+        if sequential and lay[4].size > 0:
+            lay[0][lay[4][i]] = z[i]
         if grid is not None:
             hot[spatial.bucket(grid[2][i], grid[3][i], hot.size - 1)] = True
     return infeasible
