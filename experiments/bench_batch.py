@@ -20,6 +20,14 @@ also writes them.
 
     python experiments/bench_batch.py --runs 120 --repeats 3
     python experiments/bench_batch.py --runs 200 --overheads   # a serial batch's time beside its runs
+    python experiments/bench_batch.py --runs 2000 --command    # `colony-abm batch` end to end against ideal
+
+``--command`` times the whole command, ``colony-abm batch`` of ``--runs`` ``paper`` runs on 2
+workers in a process of its own (interpreter start, imports, pool start, warm-up, the runs, the
+store closed: the shell's wall clock), against the ideal rate: the single-worker steady-state
+rate (a warm pool of one worker, timed over a batch of ``--runs // 4`` runs after its warm-up)
+times 2. ``--repeats`` rounds, the two in turn; prints each round's fraction of ideal and their
+median (target >= 0.85).
 """
 
 from __future__ import annotations
@@ -160,6 +168,50 @@ def cluster_process(workers: int):
             proc.kill()
 
 
+COMMAND_TARGET = 0.85
+
+
+def steady_rate(runs: int, workers: int = 1) -> float:
+    """Runs per second of a warm local pool of ``workers`` over ``runs`` ``paper`` runs (after a warm-up)."""
+    from colony_abm.batch import execute, executors
+
+    with tempfile.TemporaryDirectory() as tmp, executors.backend("pool", workers) as found:
+        execute(experiment(4 * workers, 999), Path(tmp) / "warm", executor=found.executor,
+                workers=found.workers, show_progress=False)
+        t = time.perf_counter()
+        execute(experiment(runs, 1), Path(tmp) / "steady", executor=found.executor, workers=found.workers,
+                show_progress=False)
+        return runs / (time.perf_counter() - t)
+
+
+def command_seconds(runs: int, workers: int = WORKERS) -> float:
+    """Wall seconds of ``colony-abm batch`` of ``runs`` ``paper`` runs on ``workers`` workers, end to end."""
+    import subprocess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "bench.toml"
+        spec.write_text(f'name = "bench"\nscenario = "paper"\nseed = 2\nreplicates = {runs}\n')
+        command = [str(Path(sys.executable).with_name("colony-abm")), "batch", str(spec), "--out",
+                   str(Path(tmp) / "store"), "--workers", str(workers)]
+        t = time.perf_counter()
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return time.perf_counter() - t
+
+
+def command_against_ideal(runs: int, repeats: int) -> dict:
+    """The command's rate end to end over the ideal (2 x the single-worker steady rate), round by round."""
+    ideal, whole, fractions = [], [], []
+    for _ in range(repeats):
+        single = steady_rate(max(50, runs // 4))
+        seconds = command_seconds(runs)
+        ideal.append(round(WORKERS * single, 2))
+        whole.append(round(seconds, 2))
+        fractions.append(round(runs / seconds / (WORKERS * single), 3))
+    return {"ideal_runs_per_s": ideal, "command_seconds": whole,
+            "command_runs_per_s": [round(runs / s, 2) for s in whole], "fraction_of_ideal": fractions,
+            "median_fraction": round(statistics.median(fractions), 3), "target": COMMAND_TARGET}
+
+
 def _spin(n: int) -> float:
     t = time.perf_counter()
     x = 0
@@ -199,9 +251,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--overheads", action="store_true",
                         help="only where a serial batch's time goes: bare runs, chunks, the store")
+    parser.add_argument("--command", action="store_true",
+                        help="only `colony-abm batch` end to end against the ideal rate (2 x one worker's)")
     args = parser.parse_args(argv)
     if args.runs < 1 or args.repeats < 1:
         parser.error("--runs and --repeats must be positive integers")
+    if args.command:
+        load = [round(x, 2) for x in os.getloadavg()]
+        report = {"benchmark": f"colony-abm batch of {args.runs} paper runs on {WORKERS} workers",
+                  **command_against_ideal(args.runs, args.repeats), "load_average_before": load,
+                  "load_average_after": [round(x, 2) for x in os.getloadavg()]}
+        for key, value in report.items():
+            print(f"{key:>20}: {value}")
+        if args.json:
+            args.json.write_text(json.dumps(report, indent=2) + "\n")
+        return 0
     if args.overheads:
         for key, value in {"benchmark": f"{args.runs} paper replicates, serial, ms per run",
                            **overheads(args.runs), "load_average": list(os.getloadavg())}.items():

@@ -248,8 +248,8 @@ class Store:
 
     # ------------------------------------------------------------ reading
 
-    def _parts(self, table: str) -> list[Path]:
-        """The committed parts of ``table``: those whose summary part exists."""
+    def parts(self, table: str) -> list[Path]:
+        """The committed parts of ``table`` (those whose summary part exists), in order."""
         committed = {p.name for p in (self.folder / "summary").glob("part-*.parquet")}
         folder = self.folder / table
         return sorted(p for p in folder.glob("part-*.parquet") if p.name in committed)
@@ -258,27 +258,44 @@ class Store:
         """Keys of every run already recorded, finished or failed."""
         keys: set[str] = set()
         for table in ("summary", "errors"):
-            for path in self._parts(table):
-                keys.update(_read_part(path, ["key"], self.flag)["key"].tolist())
+            for path in self.parts(table):
+                keys.update(read_part(path, ["key"], self.flag)["key"].tolist())
         return keys
 
-    def table(self, name: str) -> pd.DataFrame:
-        """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
-        frames = [_read_part(p, None, self.flag) for p in self._parts(name)]
+    def table(self, name: str, columns: list[str] | None = None) -> pd.DataFrame:
+        """All committed rows of ``name`` (summary, errors, timeseries), in run order; only ``columns``
+        (those of them the parts have, with ``run``) when given."""
+        sort = ["run", "t"] if name == "timeseries" else ["run"]
+        if columns is not None:
+            present = set(self.columns(name))
+            columns = [c for c in dict.fromkeys([*sort, *columns]) if c in present]
+        frames = [read_part(p, columns, self.flag) for p in self.parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))
-        sort = ["run", "t"] if name == "timeseries" else ["run"]
         return pd.concat(frames, ignore_index=True).sort_values(sort, kind="stable").reset_index(drop=True)
 
     def rows(self, name: str, key: str) -> pd.DataFrame:
         """The committed rows of table ``name`` for the run ``key`` (a Parquet filter: nothing else is read)."""
-        frames = [pd.read_parquet(p, filters=[("key", "==", key)]) for p in self._parts(name)]
+        frames = [pd.read_parquet(p, filters=[("key", "==", key)]) for p in self.parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))
         sort = ["run", "t"] if name == "timeseries" else ["run"]
         return pd.concat(frames, ignore_index=True).sort_values(sort, kind="stable").reset_index(drop=True)
+
+    def columns(self, name: str) -> list[str]:
+        """The columns of table ``name``'s committed parts, in their first appearance's order."""
+        import pyarrow.parquet as pq
+
+        names: dict[str, None] = {}
+        for path in self.parts(name):
+            try:
+                names.update(dict.fromkeys(pq.read_schema(path).names))
+            except Exception as exc:  # pyarrow raises several kinds for a broken file
+                raise ScenarioError(f"{self.flag}: {path} is not a readable Parquet part ({type(exc).__name__}); "
+                                    f"move it away and --resume redoes its runs") from None
+        return list(names)
 
     def summary(self) -> pd.DataFrame:
         """One row per finished run, sorted by its position in the design."""
@@ -368,7 +385,7 @@ def _manifest(path: Path, flag: str = "--out") -> dict[str, Any]:
     return data
 
 
-def _read_part(path: Path, columns: list[str] | None = None, flag: str = "--out") -> pd.DataFrame:
+def read_part(path: Path, columns: list[str] | None = None, flag: str = "--out") -> pd.DataFrame:
     """A committed part, or one line naming it if it is truncated, empty or not the store's."""
     try:
         frame = pd.read_parquet(path, columns=columns)

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from colony_abm.report.series import StoredSeries
+
 MECHANISM, RECRUITED, CHOICE = "mechanism", "recruited", "choice"
 REGIME, TUNING, SLICE = "regime", "tuning", "slice"
 STRATA = (REGIME, TUNING)  # optional factors that split a comparison into separate ones
@@ -30,7 +32,7 @@ class ResultSet:
     """The tables of one batch experiment."""
 
     summary: pd.DataFrame
-    timeseries: pd.DataFrame | None = None
+    timeseries: pd.DataFrame | StoredSeries | None = None  # a store's: read by columns, cell by cell
     errors: pd.DataFrame = field(default_factory=pd.DataFrame)
     manifest: dict[str, Any] = field(default_factory=dict)
     folder: Path | None = None
@@ -49,8 +51,9 @@ class ResultSet:
         return self.timeseries is not None and len(self.timeseries) > 0
 
     @property
-    def series(self) -> pd.DataFrame:
-        """The time series rows; an analysis asks only once ``has_timeseries`` holds."""
+    def series(self) -> pd.DataFrame | StoredSeries:
+        """The time series rows (read them through :func:`colony_abm.report.series.by_group`); an analysis
+        asks only once ``has_timeseries`` holds."""
         if self.timeseries is None:
             raise ValueError("this result set keeps no time series")
         return self.timeseries
@@ -116,7 +119,7 @@ def run_identity(summary: pd.DataFrame) -> pd.Series:
     resolved parameters, count, choice, replicate and seed (equal identities are the same simulation)."""
     columns = [c for c in (REGIME, LEVEL, "mechanism_params", RECRUITED, CHOICE, "replicate", "seed")
                if c in summary]
-    return summary[columns].astype(str).agg("|".join, axis=1)
+    return _joined([summary[c].astype(str) for c in columns], "|", summary.index)
 
 
 def once_per_runs(summary: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, str]]:
@@ -170,8 +173,17 @@ def slice_labels(summary: pd.DataFrame) -> pd.Series:
     present = strata(summary)
     if not present:
         return pd.Series("all", index=summary.index)
-    return summary[present].astype(str).apply(
-        lambda row: ", ".join(f"{c}={row[c]}" for c in present), axis=1)
+    return _joined([f"{c}=" + summary[c].astype(str) for c in present], ", ", summary.index)
+
+
+def _joined(parts: list[pd.Series], sep: str, index: pd.Index) -> pd.Series:
+    """Row by row, the texts of ``parts`` joined by ``sep`` (column-wise: no Python call per row)."""
+    if not parts:
+        return pd.Series("", index=index, dtype=str)
+    out = parts[0]
+    for part in parts[1:]:
+        out = out + sep + part
+    return out.rename(None)
 
 
 def _level_text(value: Any) -> str:
@@ -194,10 +206,10 @@ def _mechanism_name(value: Any) -> str:
 
 
 def load_results(folder: str | Path) -> ResultSet:
-    """The result set of a batch output folder (its committed parts only)."""
+    """The result set of a batch output folder (its committed parts only; the time series left on disk)."""
     from colony_abm.batch.store import open_store
 
     store = open_store(folder)
-    timeseries = store.timeseries()
+    timeseries = StoredSeries(store.parts("timeseries"), store.flag)  # never read whole: by columns and cells
     return ResultSet(store.summary(), timeseries if len(timeseries) else None, store.errors(),
                      dict(store.manifest), Path(folder))

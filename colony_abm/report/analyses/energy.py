@@ -20,6 +20,7 @@ from matplotlib.artist import Artist
 
 from colony_abm.report.base import Context, Figure, Section
 from colony_abm.report.data import CHOICE, MECHANISM, RECRUITED, SLICE, ResultSet, distinct_runs, shown_once
+from colony_abm.report.series import StoredSeries, by_group, matching
 
 
 def aligned(ts: pd.DataFrame, summary: pd.DataFrame, column: str = "system_energy") -> pd.DataFrame:
@@ -36,6 +37,37 @@ def aligned(ts: pd.DataFrame, summary: pd.DataFrame, column: str = "system_energ
     values = wide.ffill().to_numpy(dtype=np.float64, copy=True)
     values[grid[:, None] >= t_fail[None, :]] = 0.0
     return pd.DataFrame(values, index=grid, columns=keys)
+
+
+def cell_groups(summary: pd.DataFrame, slices: list[str], counts: list[int],
+                mechanisms: list[str]) -> dict[tuple[str, str, int, str], pd.DataFrame]:
+    """{(slice, mechanism, count, choice): its runs' summary rows}, in the figure's order; with nobody
+    removed the choices are one cell, each run once, as choice "none"."""
+    out = {}
+    for slice_ in slices:
+        for count in counts:
+            for mech in mechanisms:
+                cell = summary[(summary[MECHANISM] == mech) & (summary[SLICE] == slice_)
+                               & (summary[RECRUITED] == count)]
+                choices = ([(c, cell[cell[CHOICE] == c]) for c in sorted(cell[CHOICE].unique())] if count
+                           else [("none", distinct_runs(cell))])
+                out.update({(slice_, mech, count, choice): runs for choice, runs in choices})
+    return out
+
+
+def cell_curves(series: pd.DataFrame | StoredSeries, groups: dict[tuple[str, str, int, str], pd.DataFrame],
+                column: str = "system_energy") -> dict[tuple[str, str, int, str], tuple[int, pd.DataFrame]]:
+    """{cell: (runs with rows, :func:`curve` of its runs)} for the cells with rows, streamed cell by cell
+    out of ``series`` (only ``t`` and ``column`` read): never the whole table at once."""
+    on = matching(next(iter(groups.values()), pd.DataFrame()), series)
+    out = {}
+    for label, part in by_group(series, groups, ["t", column], on):
+        runs = groups[label]
+        if on != "key":  # the rows carry run numbers: name each run by its number on both sides
+            part = part.rename(columns={on: "key"})
+            runs = runs.assign(key=runs[on])
+        out[label] = (part["key"].nunique(), curve(aligned(part, runs, column)))
+    return out
 
 
 def curve(wide: pd.DataFrame) -> pd.DataFrame:
@@ -57,7 +89,6 @@ class EnergyOverTime:
 
     def run(self, data: ResultSet, context: Context) -> Section:
         s = data.summary
-        ts = data.series[data.series["key"].isin(s["key"])]
         slices = sorted(s[SLICE].unique())
         counts = sorted(int(c) for c in s[RECRUITED].unique())
         shown = "foragers_first" if (s[CHOICE] == "foragers_first").any() else None
@@ -67,22 +98,18 @@ class EnergyOverTime:
         rows, curves = [], {}
         handles: dict[str, Artist] = {}
         recruit = self._recruit_times(data)
+        groups = cell_groups(s, slices, counts, data.mechanisms)
+        streamed = cell_curves(data.series, groups)
         for i, slice_ in enumerate(slices):
             for j, count in enumerate(counts):
                 ax = axes[i][j]
                 for mech in data.mechanisms:
-                    cell = s[(s[MECHANISM] == mech) & (s[SLICE] == slice_) & (s[RECRUITED] == count)]
-                    # with nobody removed the choices are one cell: each run once, as choice "none"
-                    groups = ([(c, cell[cell[CHOICE] == c]) for c in sorted(cell[CHOICE].unique())] if count
-                              else [("none", distinct_runs(cell))])
-                    for choice, runs in groups:
-                        part = ts[ts["key"].isin(runs["key"])]
-                        if part.empty:
-                            continue
-                        c = curve(aligned(part, runs))
-                        curves[(slice_, mech, count, choice)] = c
+                    for cell in (g for g in groups if g[:3] == (slice_, mech, count) and g in streamed):
+                        choice = cell[3]
+                        runs_kept, c = streamed[cell]
+                        curves[cell] = c
                         rows.append({**({} if slice_ == "all" else {SLICE: slice_}), "mechanism": mech,
-                                     "removed": count, "choice": choice, "runs": part["key"].nunique(),
+                                     "removed": count, "choice": choice, "runs": runs_kept,
                                      "time-mean system energy": round(float(c["mean"].mean()), 2),
                                      "alive at the end": f"{c['alive'].iloc[-1]:.0%}"})
                         if count and shown is not None and choice != shown:
