@@ -218,3 +218,17 @@ def test_the_sensitivity_counts_every_run_once_per_setting_and_moves_the_boundar
     assert table.loc["idle_share -0.1", "coordination"] == 2    # 0.4 stays below 0.7
     assert table.loc["working_share +0.1", "capacity"] == 0
     assert table.loc["idle_share +0.1", "value"] == pytest.approx(0.9)
+
+
+@pytest.mark.parametrize("settings", [attribution.SETTINGS, attribution.Settings(idle_share=0.6, min_expected=3.0)])
+def test_classifying_many_failures_at_once_gives_each_its_own_kind(settings):
+    # every rule's boundary reached, NaN evidence included (a NaN comparison is false, as in classify)
+    rng = np.random.default_rng(4)
+    n = 4000
+    found = {name: rng.choice([0.0, 0.5, 1.0, 2.0, 5.0, 10.0, math.nan], size=n) for name in attribution.EVIDENCE}
+    found["idle_share"] = rng.choice([0.0, 0.2, 0.5, 0.8, 1.0, math.nan], size=n)
+    at_once = attribution.classify_all(found, settings)
+    one_by_one = [attribution.classify(attribution.Evidence(**{k: float(v[i]) for k, v in found.items()}), settings)
+                  for i in range(n)]
+    assert at_once.tolist() == one_by_one
+    assert set(one_by_one) == {"own_cost", "congestion", "coordination", "capacity", "unattributed"}

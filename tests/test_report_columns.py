@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -56,6 +57,22 @@ def test_the_store_spreads_cells_over_parts_and_some_colonies_fail(store):
     assert 0 < (~data.summary["survived"]).sum() < len(data.summary)
 
 
+def aligned_by_pivot(ts: pd.DataFrame, summary: pd.DataFrame, column: str = "system_energy") -> pd.DataFrame:
+    """The energy analysis's alignment as it was written first (a pivot table): the reference."""
+    failed = summary.loc[~summary["survived"].astype(bool), ["key", "failure_time"]]
+    last = ts.groupby("key")["t"].transform("max")
+    final_of_failed = ts["key"].isin(failed["key"]) & (ts["t"] == last)
+    kept = ts[~final_of_failed]
+    grid = np.unique(kept["t"].to_numpy())
+    keys = pd.unique(ts["key"])
+    wide = kept.pivot_table(index="t", columns="key", values=column, aggfunc="first")
+    wide = wide.reindex(index=grid, columns=keys)
+    t_fail = failed.set_index("key")["failure_time"].reindex(keys).fillna(np.inf).to_numpy(dtype=np.float64)
+    values = wide.ffill().to_numpy(dtype=np.float64, copy=True)
+    values[grid[:, None] >= t_fail[None, :]] = 0.0
+    return pd.DataFrame(values, index=grid, columns=keys)
+
+
 def test_each_cell_streamed_equals_its_rows_cut_from_the_whole_table(store):
     data, old = load_results(store), whole(store)
     s = data.summary
@@ -67,7 +84,18 @@ def test_each_cell_streamed_equals_its_rows_cut_from_the_whole_table(store):
         part = ts[ts["key"].isin(runs["key"])]
         runs_kept, c = streamed[label]
         assert runs_kept == part["key"].nunique() == len(runs)
-        pd.testing.assert_frame_equal(c, curve(aligned(part, runs)), check_exact=True)
+        pd.testing.assert_frame_equal(c, curve(aligned_by_pivot(part, runs)), check_exact=True)
+
+
+def test_the_alignment_equals_the_pivot_tables_with_gaps_and_nan():
+    # runs of different grids, a missing time, a NaN value, a failed run's off-grid last row
+    ts = pd.DataFrame({"key": ["b", "b", "b", "a", "a", "c", "c", "c"],
+                       "t": [0.0, 30.0, 60.0, 0.0, 60.0, 0.0, 30.0, 41.5],
+                       "system_energy": [5.0, np.nan, 7.0, 1.0, 2.0, 3.0, 4.0, 0.0]})
+    summary = pd.DataFrame({"key": ["a", "b", "c"], "survived": [True, True, False],
+                            "failure_time": [np.nan, np.nan, 41.5]})
+    pd.testing.assert_frame_equal(aligned(ts, summary), aligned_by_pivot(ts, summary), check_exact=True)
+    assert aligned(ts, summary).loc[30.0].tolist() == [5.0, 1.0, 4.0]  # NaN and gap filled forward
 
 
 def test_a_group_comes_out_sorted_by_run_and_time_whatever_the_parts_order(store):

@@ -17,10 +17,13 @@ the parent's threads), else ``spawn``. The server preloads only colony_abm's
 worker module and the compiled kernels (:mod:`colony_abm.batch.preload`: no
 worker compiles or loads one), never the caller's ``__main__``.
 
-Compiled kernels: before a pool or a Dask cluster starts, the parent compiles
-every kernel once (:func:`colony_abm.core.warm.kernels`), so the on-disk cache is
-complete and no worker compiles; the forkserver then loads them once for all
-its workers.
+Compiled kernels: the forkserver loads every kernel once for all its workers
+(:func:`colony_abm.core.warm.kernels`, compiling once what the on-disk cache
+lacks, before it forks), so no worker compiles. The forkserver starts as
+soon as the pool is made (:func:`_launch`), while the parent does its own
+set-up. Where workers are spawned (no forkserver), and
+before a Dask cluster starts, the parent compiles every kernel first, so the
+cache is complete and no worker compiles.
 
 Lifetime: the forkserver and every pool worker die with the batch parent,
 however it ends (:mod:`colony_abm.batch.lifeline`); on SIGINT or SIGTERM the
@@ -104,13 +107,31 @@ def backend(kind: str = "pool", workers: int | None = None, scheduler: str | Non
         n = workers or cores()
         from colony_abm.batch import lifeline
 
-        _warm()
-        with ProcessPoolExecutor(max_workers=n, mp_context=local_context(),
+        context = local_context()
+        if context.get_start_method() != "forkserver":
+            _warm()  # spawned workers load the kernels themselves: the on-disk cache must be complete first
+        with ProcessPoolExecutor(max_workers=n, mp_context=context,
                                  initializer=lifeline.init_worker, initargs=(os.getpid(),)) as pool:
+            _launch(context)
             yield Backend(pool, n, f"local pool of {n}")
     else:
         with _dask(scheduler, dask_local, connect_timeout) as found:
             yield found
+
+
+def _launch(context: multiprocessing.context.BaseContext) -> None:
+    """Start the forkserver now, from this thread, and go on while it starts.
+
+    The server imports the worker module and loads the compiled kernels (compiling once what the
+    on-disk cache lacks, before it forks: no worker compiles) while the caller does its own set-up
+    (imports, the experiment, the store); the workers it forks at the first calls start at once.
+    From this thread, not a helper thread: the server's parent-death signal fires when the thread
+    that started it ends.
+    """
+    if context.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
 
 
 def _warm() -> None:

@@ -47,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def execute(args: argparse.Namespace) -> int:
     """Run the batch the arguments describe; return the exit status."""
-    from colony_abm.batch import executors, load_experiment, runner
+    from colony_abm.batch import executors, load_experiment
 
     cli_checks.batch_args(args)
     experiment = load_experiment(args.experiment)
@@ -55,6 +55,8 @@ def execute(args: argparse.Namespace) -> int:
     try:
         with executors.backend(kind, args.workers, args.scheduler, args.dask_local,
                                args.connect_timeout) as found:
+            from colony_abm.batch import runner  # imported while the pool's processes start
+
             outcome = runner.execute(experiment, args.out, executor=found.executor, workers=found.workers,
                                      resume=args.resume, part_size=args.part_size)
             name = found.name

@@ -80,19 +80,40 @@ def by_group(source: pd.DataFrame | StoredSeries, groups: Mapping[Label, pd.Data
     wanted = [on, *[c for c in columns if c != on]]
     stored = isinstance(source, StoredSeries)
     parts = source.parts(wanted) if isinstance(source, StoredSeries) else [source[wanted]]
+    lookup = _lookup(member) if on == RUN else None
     for part in parts:
-        codes = part[on].map(member)
-        present = codes.notna().to_numpy()
+        codes = _codes(part[on], member, lookup)
+        present = codes >= 0
         if not present.any():
             continue
-        part = part[present]
-        for code, rows in part.groupby(codes[present].to_numpy(dtype=np.int64), sort=False):
-            pieces.setdefault(int(code), []).append(rows)
-            seen[int(code)] += rows[on].nunique()
-            if seen[int(code)] >= size[int(code)]:
-                yield labels[int(code)], _whole(pieces.pop(int(code)), stored)
+        part, codes = part[present], codes[present]
+        for code, rows in part.groupby(codes, sort=False):
+            code = int(code)
+            pieces.setdefault(code, []).append(rows)
+            seen[code] += rows[on].nunique()
+            if seen[code] >= size[code]:
+                yield labels[code], _whole(pieces.pop(code), stored)
     for code, left in pieces.items():  # runs that kept no rows: the group is whole now
         yield labels[code], _whole(left, stored)
+
+
+def _lookup(member: dict[object, int]) -> np.ndarray | None:
+    """Run number -> group code (-1: none) as an array, when the run numbers are small integers."""
+    if not member or not all(isinstance(r, int) and r >= 0 for r in member):
+        return None
+    numbers = np.fromiter(member.keys(), dtype=np.int64, count=len(member))
+    table = np.full(int(numbers.max()) + 1, -1, dtype=np.int64)
+    table[numbers] = np.fromiter(member.values(), dtype=np.int64, count=len(member))
+    return table
+
+
+def _codes(ids: pd.Series, member: dict[object, int], lookup: np.ndarray | None) -> np.ndarray:
+    """Each row's group code, -1 for a run in no group."""
+    if lookup is not None and pd.api.types.is_integer_dtype(ids):
+        values = ids.to_numpy(dtype=np.int64)
+        inside = (values >= 0) & (values < len(lookup))
+        return np.where(inside, lookup[np.where(inside, values, 0)], -1)
+    return ids.map(member).fillna(-1).to_numpy(dtype=np.int64)
 
 
 def _whole(pieces: list[pd.DataFrame], stored: bool) -> pd.DataFrame:

@@ -263,13 +263,31 @@ def reclassify(summary: pd.DataFrame, settings: Settings = SETTINGS) -> pd.Serie
 
     Runs without evidence (survived, pre_removal, capacity by count) keep their kind.
     """
-    kinds = summary["failure_kind"].astype(str).copy()
-    judged = summary["descent_length"].notna() if "descent_length" in summary else pd.Series(False, summary.index)
-    for i in np.flatnonzero(judged.to_numpy()):
-        row = summary.iloc[i]
-        found = Evidence(**{name: float(row[f"descent_{name}"]) for name in EVIDENCE})
-        kinds.iloc[i] = classify(found, settings)
-    return kinds
+    kinds = summary["failure_kind"].astype(str).to_numpy(dtype=object)
+    judged = summary["descent_length"].notna().to_numpy() if "descent_length" in summary \
+        else np.zeros(len(summary), dtype=bool)
+    evidence = {name: summary[f"descent_{name}"].to_numpy(dtype=np.float64)[judged] for name in EVIDENCE}
+    kinds[judged] = classify_all(evidence, settings)
+    return pd.Series(kinds, index=summary.index, name="failure_kind").astype(str)
+
+
+def classify_all(found: dict[str, np.ndarray], settings: Settings = SETTINGS) -> np.ndarray:
+    """:func:`classify` of many failures at once, ``found`` the columns of their evidence (:data:`EVIDENCE`):
+    the same kinds, the same comparisons on the same floats (Python's ``min``: the first unless the second
+    is smaller)."""
+    held = found["held"] >= settings.held_share * found["capacity"]
+    own_cost = (found["movement_drain"] > found["trickle_drain"]) & (
+        (found["delivered_energy"] >= found["trickle_drain"]) | held)
+    crowd = settings.crowd_share * found["present"]
+    needed = np.where(crowd < found["fresh_limit"], crowd, found["fresh_limit"])
+    due = found["expected_deliveries"] >= settings.min_expected
+    stalled = due & (found["deliveries"] < settings.stall_share * found["expected_deliveries"])
+    congestion = (found["mean_active"] >= needed) & (found["since_origin"] >= found["trip_time"]) & stalled
+    coordination = found["idle_share"] >= settings.idle_share
+    capacity = found["idle_share"] <= settings.working_share
+    return np.select([own_cost, congestion, coordination, capacity],
+                     np.array(["own_cost", "congestion", "coordination", "capacity"], dtype=object),
+                     np.array("unattributed", dtype=object))
 
 
 def sensitivity(summary: pd.DataFrame, step: float = SENSITIVITY_STEP,

@@ -24,17 +24,28 @@ from colony_abm.report.series import StoredSeries, by_group, matching
 
 
 def aligned(ts: pd.DataFrame, summary: pd.DataFrame, column: str = "system_energy") -> pd.DataFrame:
-    """``column`` of every run on the common grid: rows are times, columns run keys; 0 after failure."""
+    """``column`` of every run on the common grid: rows are times, columns run keys (in their order in
+    ``ts``); forward-filled, 0 after failure.
+
+    A failed run's last row (its failure instant, off the grid) is left out; of several rows at one
+    (time, run), the first that is not NaN counts.
+    """
     failed = summary.loc[~summary["survived"].astype(bool), ["key", "failure_time"]]
-    last = ts.groupby("key")["t"].transform("max")
-    final_of_failed = ts["key"].isin(failed["key"]) & (ts["t"] == last)
-    kept = ts[~final_of_failed]
-    grid = np.unique(kept["t"].to_numpy())
-    keys = pd.unique(ts["key"])
-    wide = kept.pivot_table(index="t", columns="key", values=column, aggfunc="first")
-    wide = wide.reindex(index=grid, columns=keys)
+    codes, keys = pd.factorize(ts["key"], sort=False)
+    t = ts["t"].to_numpy(dtype=np.float64)
+    last = np.full(len(keys), -np.inf)
+    np.maximum.at(last, codes, t)
+    kept = ~(ts["key"].isin(failed["key"]).to_numpy() & (t == last[codes]))
+    grid = np.unique(t[kept])
+    value = ts[column].to_numpy(dtype=np.float64)
+    given = kept & ~np.isnan(value)
+    values = np.full((len(grid), len(keys)), np.nan)
+    rows, cols = np.searchsorted(grid, t[given]), codes[given]
+    values[rows[::-1], cols[::-1]] = value[given][::-1]  # the first row of a (time, run) written last
+    filled = np.maximum.accumulate(np.where(np.isnan(values), 0, np.arange(len(grid))[:, None]), axis=0)
+    values = values[filled, np.arange(len(keys))[None, :]]  # forward fill down each run's column
+    keys = pd.Index(keys)
     t_fail = failed.set_index("key")["failure_time"].reindex(keys).fillna(np.inf).to_numpy(dtype=np.float64)
-    values = wide.ffill().to_numpy(dtype=np.float64, copy=True)
     values[grid[:, None] >= t_fail[None, :]] = 0.0
     return pd.DataFrame(values, index=grid, columns=keys)
 
