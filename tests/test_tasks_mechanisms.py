@@ -110,6 +110,12 @@ def test_a_plan_sending_a_busy_robot_or_to_an_unknown_task_is_rejected():
     mech = TasksCentralised()
     with pytest.raises(MechanismError, match="robot 3, which is not idle"):
         checked_task_assignment(mech, TaskAssignment(np.array([3]), np.array([0]), np.array([0j])), np.array([1, 2]))
+    with pytest.raises(MechanismError, match=r"robot 3, which is not idle"):  # the lowest of those not idle
+        checked_task_assignment(mech, TaskAssignment(np.array([5, 3]), np.array([0, 0]), np.array([0j, 0j])),
+                                np.array([1, 2]))
+    with pytest.raises(MechanismError, match=r"the same robot twice: \[1, 1\]"):
+        checked_task_assignment(mech, TaskAssignment(np.array([1, 1]), np.array([0, 1]), np.array([0j, 0j])),
+                                np.array([1, 2]))
     with pytest.raises(MechanismError, match="task 2"):
         checked_task_assignment(mech, TaskAssignment(np.array([1]), np.array([2]), np.array([0j])), np.array([1, 2]))
 

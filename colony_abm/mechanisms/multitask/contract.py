@@ -209,11 +209,12 @@ def checked_task_assignment(mechanism: Any, plan: TaskAssignment, idle: np.ndarr
     if not robots.size == tasks.size == targets.size:
         raise MechanismError(f"mechanism {mechanism.name!r} sent {robots.size} robots with {tasks.size} "
                              f"tasks and {targets.size} targets")
-    if np.unique(robots).size != robots.size:
-        raise MechanismError(f"mechanism {mechanism.name!r} sent the same robot twice: {robots.tolist()}")
-    wrong = np.setdiff1d(robots, idle)
-    if wrong.size:
-        raise MechanismError(f"mechanism {mechanism.name!r} sent robot {int(wrong[0])}, which is not idle")
+    sent = robots.tolist()  # Python sets: a colony's few robots cost less than np.unique and np.setdiff1d
+    if len(set(sent)) != len(sent):
+        raise MechanismError(f"mechanism {mechanism.name!r} sent the same robot twice: {sent}")
+    wrong = set(sent).difference(np.asarray(idle).tolist())
+    if wrong:
+        raise MechanismError(f"mechanism {mechanism.name!r} sent robot {min(wrong)}, which is not idle")
     if tasks.size and not (tasks.min() >= 0 and tasks.max() < mechanism.task_count):
         raise MechanismError(f"mechanism {mechanism.name!r} sent a robot to task {int(tasks.max())}; "
                              f"the tasks are 0..{mechanism.task_count - 1}")
