@@ -4,6 +4,8 @@ Each repetition builds the model, runs 1800 s (1800 steps, the human at
 t = 899.5 s) and summarises it, exactly what ``colony_abm.run("paper", seed=...)``
 does; ``--tables`` also reads the result's two DataFrames (which a run builds
 when they are first read, as checkouts before 2026-12-24 built them always).
+``--cpu`` times the process's CPU time instead of the wall clock (on a shared
+machine, less of the other processes' load).
 The compiled kernels are
 warmed up first (their one-off compilation is reported separately). Prints
 the median, quartiles and extremes; ``--json PATH`` also writes them.
@@ -60,16 +62,17 @@ def _parse_override(item: str) -> tuple[str, Any]:
     return parse_override(item)
 
 
-def replicate(colony_abm: Any, scenario: Any, seed: int, tables: bool) -> float:
-    """The milliseconds of one replicate (its two tables read too, if ``tables``)."""
-    t0 = time.perf_counter()
+def replicate(colony_abm: Any, scenario: Any, seed: int, tables: bool, cpu: bool = False) -> float:
+    """The milliseconds of one replicate (its two tables read too, if ``tables``; CPU time, if ``cpu``)."""
+    clock = time.process_time if cpu else time.perf_counter
+    t0 = clock()
     result = colony_abm.run(scenario, seed=seed)
     if tables:
         _ = result.timeseries, result.events
-    return (time.perf_counter() - t0) * 1000
+    return (clock() - t0) * 1000
 
 
-def serve(overrides: list[str], tables: bool) -> int:
+def serve(overrides: list[str], tables: bool, cpu: bool) -> int:
     """The served side of ``--against``: warm up, then time one replicate per seed read from stdin."""
     import colony_abm
 
@@ -77,14 +80,15 @@ def serve(overrides: list[str], tables: bool) -> int:
     colony_abm.run(scenario, seed=0)
     print(f"ready {colony_abm.__file__}", flush=True)
     for line in sys.stdin:
-        print(replicate(colony_abm, scenario, int(line), tables), flush=True)
+        print(replicate(colony_abm, scenario, int(line), tables, cpu), flush=True)
     return 0
 
 
-def _served(path: Path, overrides: list[str], tables: bool) -> subprocess.Popen:
+def _served(path: Path, overrides: list[str], tables: bool, cpu: bool) -> subprocess.Popen:
     """A second interpreter serving replicates of the checkout at ``path`` (see ``--against``)."""
     env = dict(os.environ, PYTHONPATH=str(path.resolve()))
-    command = [sys.executable, str(Path(__file__).resolve()), "--serve"] + (["--tables"] if tables else [])
+    command = [sys.executable, str(Path(__file__).resolve()), "--serve"]
+    command += (["--tables"] if tables else []) + (["--cpu"] if cpu else [])
     for item in overrides:
         command += ["--set", item]
     child = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
@@ -115,11 +119,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--against", type=Path, default=None, metavar="PATH",
                         help="another checkout of colony_abm, timed in alternation with this one")
     parser.add_argument("--tables", action="store_true", help="read the result's two tables in each replicate")
+    parser.add_argument("--cpu", action="store_true", help="time the process's CPU time, not the wall clock")
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
     if args.serve:
-        return serve(args.overrides, args.tables)
+        return serve(args.overrides, args.tables, args.cpu)
     if args.repeats < 1:
         parser.error("--repeats must be a positive integer")
     if args.against is not None and args.compare:
@@ -139,12 +144,12 @@ def main(argv: list[str] | None = None) -> int:
     for scenario in variants.values():
         colony_abm.run(scenario, seed=0)
     warmup = time.perf_counter() - start
-    child = _served(args.against, args.overrides, args.tables) if args.against is not None else None
+    child = _served(args.against, args.overrides, args.tables, args.cpu) if args.against is not None else None
     times: dict[str, list[float]] = {name: [] for name in variants}
     times["against"] = []
     for seed in range(args.repeats):
         for name, scenario in variants.items():
-            times[name].append(replicate(colony_abm, scenario, seed, args.tables))
+            times[name].append(replicate(colony_abm, scenario, seed, args.tables, args.cpu))
         if child is not None:
             times["against"].append(_ask(child, seed))
     if child is not None:
@@ -152,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         child.stdin.close()
         child.wait()
     report: dict[str, Any] = {"benchmark": "paper replicate, recording on, one core", "repeats": args.repeats,
-                              "set": args.overrides, "tables": args.tables}
+                              "set": args.overrides, "tables": args.tables, "cpu": args.cpu}
     if args.compare:
         report |= {"compare": args.compare, "base": summary(times["base"]),
                    "variant": summary(times["compare"]),
