@@ -135,7 +135,7 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
-def test_the_kernel_s_own_drafts_and_pick_ups_are_no_return_to_python(paper, monkeypatch):
+def test_the_kernel_s_own_drafts_pick_ups_and_deliveries_are_no_return_to_python(paper, monkeypatch):
     model = ColonyModel(paper, seed=0)
     calls = []
     real = advance.run
@@ -148,9 +148,9 @@ def test_the_kernel_s_own_drafts_and_pick_ups_are_no_return_to_python(paper, mon
     model.run()
     kinds = model.log.frame()["kind"]
     drafts, pickups, deliveries = ((kinds == kind).sum() for kind in ("draft", "pickup", "delivery"))
-    assert drafts > 20 and pickups > 20
-    # the instants Python sees: arrivals, the two snapshots, the recruitment and the horizon
-    assert len(calls) <= deliveries + len(model.snapshots) + 2
+    assert drafts > 20 and pickups > 20 and deliveries > 20
+    # the instants Python sees: the two snapshots, the recruitment and the horizon
+    assert len(calls) <= len(model.snapshots) + 2
 
 
 @pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from colony_abm.core import model as model_module
 from colony_abm.core.model import ColonyModel
 from colony_abm.core.world.switching import State
+from colony_abm.mechanisms import compiled
 
 
 def steps_of(model, kind):
@@ -57,17 +59,28 @@ def test_a_returning_robot_delivers_one_step_after_entering_the_nest_or_as_it_en
 @pytest.mark.parametrize("redecision", ["step_start", "after_delivery"])
 def test_a_delivering_robot_re_decides_with_the_step_start_signal_or_after_its_delivery(short, monkeypatch,
                                                                                       redecision):
+    # Python's decisions (the compiled kernel's are the same: tests/test_advance.py); the spy sees the
+    # delivering robots' alone
+    monkeypatch.setattr(compiled, "rule_of", lambda mechanism: (compiled.NONE, np.zeros(0)))
     model = ColonyModel(short.replace({"timing.redecision": redecision}), seed=5)
-    seen = []
-    real = model_module.checked_probability
+    seen, delivering = [], []
+    real, keeps = model_module.checked_probability, model._keeps_foraging
 
     def spy(mechanism, n, theta, present):
-        seen.append((model.env.now, n, theta))
+        if delivering:
+            seen.append((model.env.now, n, theta))
         return real(mechanism, n, theta, present)
 
+    def keeps_foraging(i):
+        delivering.append(i)
+        try:
+            return keeps(i)
+        finally:
+            delivering.pop()
+
     monkeypatch.setattr(model_module, "checked_probability", spy)
+    monkeypatch.setattr(model, "_keeps_foraging", keeps_foraging)
     model.run()
-    # the step-start decisions are the compiled kernel's: the spy sees the delivering robots' alone
     rows = model.recorder.frame()  # every step's row: step k starts as step k - 1 ended
     recruited = {model.step_at(r.time) for r in model.recruitments}
     redecisions = [(round(t / model.dt), n, theta) for t, n, theta in seen]

@@ -27,13 +27,18 @@ the same operations as the Python phases, so a run is the same, bit for
 bit, however its steps are taken.
 
 The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
-"next_step"``, the broadcast signal) and the pick-ups of a colony whose sources stay in place
-(``sources.replacement = "same_place"``, no delay; one task, broadcast) are no reason to
-return: it switches the robots itself (a pick-up's remembered place drawn as
-``ColonyModel``'s, from the run's generator: :func:`colony_abm.core.world.draws.normal`) and
-:meth:`Kernel.run` puts the switches into the event log and the counts on the next return,
-as :meth:`colony_abm.core.model.ColonyModel.switch` would have at that step. When Python holds
-drafts for after a step's move, that step's pick-ups are Python's too (drafts log first).
+"next_step"``, the broadcast signal), the pick-ups of a colony whose sources stay in place
+(``sources.replacement = "same_place"``, no delay; one task, broadcast) and, under a compiled
+rule, the deliveries (a robot's re-decision is that rule's) are no reason to return: it makes
+them itself, in the order Python would (the step's drafts, its pick-ups in index order, then
+its deliveries in index order, as SimPy's TICK and DELIVERY order them), drawing from the run's
+generator where Python would (a pick-up's remembered place:
+:func:`colony_abm.core.world.draws.normal`; a re-decision: a uniform), and :meth:`Kernel.run`
+puts the switches into the event log and the counts on the next return, as
+:meth:`colony_abm.core.model.ColonyModel.switch` and ``deliver`` would have at that step.
+Python keeps a step whose events it must order: drafts it holds for after the move (then that
+step's pick-ups and deliveries are Python's too), a delivery that would make the colony fail,
+or a step whose switches would not fit the kernel's log.
 
 What the kernel reads and writes is one structure, :class:`KernelState`
 (a Numba structref of the run's arrays, :data:`FIELDS`), bound once per run by
@@ -64,7 +69,9 @@ if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
 IDLE, FORAGE, RETURN = int(State.IDLE), int(State.FORAGE), int(State.RETURN)
-DRAFTED, PICKED = 0, 1  # the switches the kernel makes itself (rows of switches: step, robot, which)
+# the switches the kernel makes itself (rows of switches: step, robot, which, energy brought): a draft, a
+# pick-up, a delivery after which the robot forages again, or idles
+DRAFTED, PICKED, KEPT, RESTED = 0, 1, 2, 3
 
 # where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
 START, MOVE, TRICKLE = 0, 1, 2
@@ -81,8 +88,10 @@ LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE,
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
 SWITCHES = 12  # the switches the kernel made itself since the call began (rows of switches), for Python to log
 SLOTS = 13
-# the run's settings (PICKS: whether the kernel picks up itself; NOISE: sources.memory_noise)
-CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE = range(11)
+# the run's settings (PICKS, DELIVERS: whether the kernel picks up, delivers itself; NOISE: sources.memory_noise;
+# SOURCE: a source's energy; RESTS: robots.after_delivery = "idle"; DOUBLE: slips.double_count)
+(CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE, RESTS,
+ DOUBLE) = range(15)
 
 # the kernel's state, field by field (see KernelState)
 FIELDS = ("points", "reals", "codes", "flags", "event_source", "sources", "constants", "bits", "scalars",
@@ -110,8 +119,8 @@ class KernelState(structref.StructRefProxy):
     writes (``marks``), the system ``energy`` after every step, the recorder's ``table``
     and ``extra`` columns, the beliefs' arrays (``belief_settings``, ``beliefs``,
     ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`),
-    and the switches the kernel made itself (``switches``: step, robot, DRAFTED or PICKED;
-    ``scalars[SWITCHES]`` rows).
+    and the switches the kernel made itself (``switches``: step, robot, DRAFTED ... RESTED, the
+    energy a delivery brought; ``scalars[SWITCHES]`` rows).
     """
 
 
@@ -240,22 +249,31 @@ def run(k, phase, hold, t_next, st):
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
             logged = int(state[SWITCHES])
-            if pending and not hold and not informed and logged + idle <= switches.shape[0]:
+            room = switches.shape[0] - logged >= idle + 2 * raised  # every switch of the step fits, or none is made
+            if pending and not hold and not informed and room:
                 # the kernel's own drafts, switched after the move as Python's draft() would; Python logs them
                 for i in range(n):
                     if drafted[i]:
                         drafted[i] = False
                         status[i] = FORAGE
                         switches[logged, 0], switches[logged, 1], switches[logged, 2] = s, i, DRAFTED
+                        switches[logged, 3] = math.nan
                         logged += 1
                         idle -= 1
                         forage += 1
                 pending = False
-            if raised and settings[PICKS] > 0.0 and not hold and logged + raised <= switches.shape[0]:
-                # (Python's drafts held for after the move come first: then Python picks up too)
+            if raised and settings[PICKS] > 0.0 and not pending and room:
+                # (drafts Python holds for after the move come first: then Python picks up and delivers too)
                 picked = _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, settings[NOISE],
                                    switches, logged)
                 logged, forage, back, raised = logged + picked, forage - picked, back + picked, raised - picked
+                if raised and settings[DELIVERS] > 0.0 and level - deficits > 0.0:
+                    level, deficits, delivered, kept = _deliveries(s, points, reals, codes, flags, c, bits, settings,
+                                                                   params, state, level, deficits, idle, forage,
+                                                                   back, switches, logged)
+                    logged, raised = logged + delivered, raised - delivered
+                    idle, forage, back = idle + delivered - kept, forage + kept, back - delivered
+                    state[LEVEL], state[DEFICITS] = level, deficits
             state[SWITCHES], state[N_IDLE], state[N_FORAGE], state[N_RETURN] = logged, idle, forage, back
             if pending or raised or level - deficits <= 0.0 or marks[s] or t >= t_next:
                 state[PENDING] = 1.0 if pending else 0.0
@@ -304,9 +322,67 @@ def _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, no
         has_memory[i] = True
         status[i] = RETURN
         event[i] = foraging.NOTHING
-        switches[logged + picked, 0], switches[logged + picked, 1], switches[logged + picked, 2] = s, i, PICKED
+        row = logged + picked
+        switches[row, 0], switches[row, 1], switches[row, 2], switches[row, 3] = s, i, PICKED, math.nan
         picked += 1
     return picked
+
+
+@njit(cache=True)
+def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state, level, deficits, idle, forage, back,
+                switches, logged):
+    """Every delivery of step s, in index order, as ColonyModel.deliver makes it; return (J, deficits, made, kept).
+
+    None is made when one would make the colony fail (Python then delivers, and fails, at the right one).
+    Each brings a source's energy less its deficit (``timing.delivery = "next_step"``: less the move
+    of this step, charged to its next trip), capped at the capacity; the robot then decides alone
+    whether to forage again (the compiled rule on the signal of the step's start, or on n and theta
+    now, not counting itself; one uniform from the run's generator), or idles and forgets its source.
+    """
+    status, event, has_memory = codes[0], codes[2], flags[0]
+    z, before, deficit = points[0], points[3], reals[0]
+    capacity, late, per_metre = settings[CAPACITY], c[kinematics.LATE] > 0.0, c[kinematics.COST]
+    j, d = level, deficits
+    for i in range(status.size):  # the energy alone first: does any delivery leave the colony at or below 0?
+        if event[i] == foraging.ARRIVE:
+            spent = deficit[i] - (per_metre * abs(z[i] - before[i]) if late else 0.0)
+            j, d = min(capacity, j + (settings[SOURCE] - spent)), d - spent
+            if j - d <= 0.0:
+                return level, deficits, 0, 0
+    made, kept = 0, 0
+    for i in range(status.size):
+        if event[i] != foraging.ARRIVE:
+            continue
+        fresh = per_metre * abs(z[i] - before[i]) if late else 0.0
+        spent = deficit[i] - fresh
+        brought = settings[SOURCE] - spent
+        level = min(capacity, level + brought)
+        deficits -= spent
+        deficit[i] = fresh
+        stays = False
+        if settings[RESTS] == 0.0:
+            if settings[AT_START] > 0.0:
+                n, theta = state[SIGNAL_N], state[SIGNAL_THETA]
+            else:
+                n, theta = float(forage + back), 1.0 - (level - deficits) / capacity
+            others = n - 1.0 + (1.0 if settings[DOUBLE] > 0.0 else 0.0)
+            chance = compiled.probability(int(settings[CODE]), params, others, theta, idle + forage + back)
+            stays = draws.uniform(bits) < chance
+        row = logged + made  # one row: Python logs the delivery and the switch from it
+        switches[row, 0], switches[row, 1], switches[row, 3] = s, i, brought
+        switches[row, 2] = KEPT if stays else RESTED
+        if stays:
+            status[i] = FORAGE
+            forage += 1
+            kept += 1
+        else:
+            status[i] = IDLE
+            has_memory[i] = False
+            idle += 1
+        back -= 1
+        event[i] = foraging.NOTHING
+        made += 1
+    return level, deficits, made, kept
 
 
 class Kernel:
@@ -341,11 +417,16 @@ class Kernel:
         kept = model.scenario.sources  # a source that stays where it was: nothing of SimPy's to schedule
         picks = (model.tasks is None and held is None and kept.replacement == "same_place"
                  and kept.replacement_delay == 0.0 and draws.has_normal(bits))
-        settings = np.zeros(11)
-        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE]] = [
+        delivers = picks and mode == RULE  # a delivering robot's decision is the compiled rule's
+        robots = model.scenario.robots
+        settings = np.zeros(15)
+        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE,
+                  RESTS, DOUBLE]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
             1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
-            model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise]
+            model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise,
+            1.0 if delivers else 0.0, kept.energy, 1.0 if robots.after_delivery == "idle" else 0.0,
+            1.0 if model.scenario.slips.double_count else 0.0]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
@@ -354,8 +435,7 @@ class Kernel:
         self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
         self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
-        # a robot is drafted and picks up at most once between two returns (its arrival is one)
-        self.switches = np.zeros((2 * sw.z.size, 3), dtype=np.int64)
+        self.switches = np.zeros((16 * sw.z.size + 64, 4))  # when full, the kernel returns and Python switches
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
         if held is None:  # broadcast: the belief arrays are never read
@@ -380,11 +460,18 @@ class Kernel:
         if logged:  # the kernel switched robots itself: into the log and the counts, as ColonyModel.switch does
             counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
             log, dt = m.log, m.dt
-            for step, i, which in self.switches[: int(logged)].tolist():
+            for step, i, which, brought in self.switches[: int(logged)].tolist():
+                t = step * dt
                 if which == DRAFTED:
-                    log.event(step * dt, i, "draft", IDLE, FORAGE)
-                else:
-                    log.event(step * dt, i, "pickup", FORAGE, RETURN)
+                    log.event(t, i, "draft", IDLE, FORAGE)
+                elif which == PICKED:
+                    log.event(t, i, "pickup", FORAGE, RETURN)
+                else:  # a delivery, then the robot's switch
+                    log.event(t, i, "delivery", amount=brought)
+                    if which == KEPT:
+                        log.event(t, i, "deliver_forage", RETURN, FORAGE)
+                    else:
+                        log.event(t, i, "deliver_idle", RETURN, IDLE)
         self.drafted_any = pending > 0.0
         m.colony.level = level
         m.signal = (int(n), theta)
