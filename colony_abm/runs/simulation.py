@@ -39,7 +39,7 @@ VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "panda
 
 
 @dataclass(frozen=True)
-class Records:
+class RunRecords:
     """What a finished run recorded, from which its two tables are built (``timeseries``: whether it keeps its rows)."""
 
     recorder: Recorder
@@ -58,7 +58,7 @@ class RunResult:
     seed: int
     summary: dict[str, Any]
     snapshots: list[Snapshot] = field(default_factory=list)
-    records: Records | None = field(default=None, repr=False)
+    records: RunRecords | None = field(default=None, repr=False)
 
     @cached_property
     def timeseries(self) -> pd.DataFrame:
@@ -148,7 +148,7 @@ def collect(model: ColonyModel) -> RunResult:
     """The result of a finished model run: its summary now, its tables when first read."""
     summary = summarise(model, model.recorder.columns(), model.log.columns())
     return RunResult(model.scenario, int(cast(int, model.seed)), summary, model.snapshots,
-                     Records(model.recorder, model.log, model.scenario.recording.timeseries))
+                     RunRecords(model.recorder, model.log, model.scenario.recording.timeseries))
 
 
 def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventColumns) -> dict[str, Any]:
