@@ -203,3 +203,23 @@ def test_the_kernel_takes_where_to_start_and_one_structure(paper):
     assert list(inspect.signature(advance.bind.py_func).parameters) == list(advance.FIELDS)
     kernel = advance.Kernel(ColonyModel(paper, seed=0))
     assert isinstance(kernel.state, advance.KernelState)
+
+
+@pytest.mark.parametrize("overrides", [
+    {"robots.after_delivery": "idle"},
+    {"timing.redecision": "after_delivery", "timing.delivery": "on_entry"},
+    {"slips.double_count": True, "recording.every": 7},
+    {"sources.energy": 1.0, "energy.initial": 15.0},  # deliveries bring little: the colony fails between them
+], ids=lambda o: ",".join(o))
+def test_the_kernel_s_deliveries_are_the_ones_python_makes(short, overrides, monkeypatch):
+    scenario = short.replace(overrides)
+    kernel = ColonyModel(scenario, seed=3)
+    kernel.run()
+    monkeypatch.setattr(compiled, "rule_of", lambda mechanism: (compiled.NONE, np.zeros(0)))
+    python = ColonyModel(scenario, seed=3)  # Python decides, so Python delivers
+    python.run()
+    assert (kernel.log.frame()["kind"] == "delivery").sum() > 0
+    assert kernel.failure_time == python.failure_time
+    assert (kernel.failure_time is not None) == ("sources.energy" in overrides)
+    for ours, theirs in zip(tables(kernel), tables(python), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
