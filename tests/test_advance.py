@@ -140,7 +140,7 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
-def test_the_kernel_s_own_drafts_and_pick_ups_are_no_return_to_python(paper, monkeypatch):
+def test_the_kernel_s_own_drafts_pick_ups_and_deliveries_are_no_return_to_python(paper, monkeypatch):
     model = ColonyModel(paper, seed=0)
     calls = []
     real = advance.run
@@ -153,9 +153,9 @@ def test_the_kernel_s_own_drafts_and_pick_ups_are_no_return_to_python(paper, mon
     model.run()
     kinds = model.log.frame()["kind"]
     drafts, pickups, deliveries = ((kinds == kind).sum() for kind in ("draft", "pickup", "delivery"))
-    assert drafts > 20 and pickups > 20
-    # the instants Python sees: arrivals, the two snapshots, the recruitment and the horizon
-    assert len(calls) <= deliveries + len(model.snapshots) + 2
+    assert drafts > 20 and pickups > 20 and deliveries > 20
+    # the instants Python sees: the two snapshots, the recruitment and the horizon
+    assert len(calls) <= len(model.snapshots) + 2
 
 
 @pytest.mark.parametrize("name", ["negative_feedback", "no_feedback", "positive_feedback",
@@ -208,3 +208,23 @@ def test_the_kernel_takes_where_to_start_and_one_structure(paper):
     assert list(inspect.signature(advance.bind.py_func).parameters) == list(advance.FIELDS)
     kernel = advance.Kernel(ColonyModel(paper, seed=0))
     assert isinstance(kernel.state, advance.KernelState)
+
+
+@pytest.mark.parametrize("overrides", [
+    {"robots.after_delivery": "idle"},
+    {"timing.redecision": "after_delivery", "timing.delivery": "on_entry"},
+    {"slips.double_count": True, "recording.every": 7},
+    {"sources.energy": 1.0, "energy.initial": 15.0},  # deliveries bring little: the colony fails between them
+], ids=lambda o: ",".join(o))
+def test_the_kernel_s_deliveries_are_the_ones_python_makes(short, overrides, monkeypatch):
+    scenario = short.replace(overrides)
+    kernel = ColonyModel(scenario, seed=3)
+    kernel.run()
+    monkeypatch.setattr(compiled, "rule_of", lambda mechanism: (compiled.NONE, np.zeros(0)))
+    python = ColonyModel(scenario, seed=3)  # Python decides, so Python delivers
+    python.run()
+    assert (kernel.log.frame()["kind"] == "delivery").sum() > 0
+    assert kernel.failure_time == python.failure_time
+    assert (kernel.failure_time is not None) == ("sources.energy" in overrides)
+    for ours, theirs in zip(tables(kernel), tables(python), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
