@@ -22,6 +22,10 @@ if TYPE_CHECKING:
     from colony_abm.runs.check import check_mechanism
     from colony_abm.runs.simulation import RunResult, run
 
+from colony_abm.runtime import compiled_cache
+
+compiled_cache.configure()  # before anything imports Numba: a folder per version of the compiled code
+
 __version__ = metadata.version("colony_abm")
 
 __all__ = ["RunResult", "Scenario", "__version__", "check_mechanism", "load", "run"]

@@ -1,0 +1,69 @@
+"""Where Numba keeps the compiled kernels: one folder per fingerprint of the code that is compiled.
+
+Numba's own check (``cache=True``) looks only at the file of the function it
+loads: a kernel that calls a function of another file would keep that
+function's old machine code after the other file changed (a ``git pull``,
+an edit), and run it. So, unless ``NUMBA_CACHE_DIR`` is set, importing
+``colony_abm`` points Numba at ``$XDG_CACHE_HOME/colony_abm/numba/<fingerprint>``
+(``~/.cache`` without XDG_CACHE_HOME), the fingerprint of every source file
+under ``core/`` and ``mechanisms/`` and of any other file of the package
+that mentions Numba: any change to them compiles afresh, into a new folder.
+The newest :data:`KEEP` folders are kept, older ones removed. Rules:
+
+- a ``NUMBA_CACHE_DIR`` the user set is left alone;
+- if Numba was imported before ``colony_abm``, its configuration is already
+  read: nothing changes (Numba's own check applies);
+- this is an accelerator's address only: nothing fails if the folder cannot be made.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import sys
+from pathlib import Path
+
+ENV_VAR = "NUMBA_CACHE_DIR"
+KEEP = 4
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def fingerprint(root: Path = ROOT) -> str:
+    """SHA-256 (16 hex digits) of the paths and contents of the package's compiled code."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        data = path.read_bytes()
+        inside = path.relative_to(root).parts[0] in {"core", "mechanisms"}
+        if inside or b"numba" in data:
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(data)
+    return digest.hexdigest()[:16]
+
+
+def folder() -> Path:
+    """The parent of the fingerprinted folders."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "colony_abm" / "numba"
+
+
+def configure() -> str | None:
+    """Point Numba at this code's folder (the module docstring's rules); the folder, or None if left alone."""
+    if os.environ.get(ENV_VAR) or "numba" in sys.modules:
+        return None
+    where = folder() / fingerprint()
+    try:
+        where.mkdir(parents=True, exist_ok=True)
+        os.utime(where)
+        _prune(where.parent)
+    except OSError:
+        return None
+    os.environ[ENV_VAR] = str(where)
+    return str(where)
+
+
+def _prune(parent: Path) -> None:
+    """Remove all but the KEEP most recently used folders (best effort)."""
+    folders = sorted((p for p in parent.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime, reverse=True)
+    for old in folders[KEEP:]:
+        shutil.rmtree(old, ignore_errors=True)
