@@ -29,6 +29,10 @@ nobody farther than R - r) and at the end the energy accounting (see
 :func:`energy_errors`). ``--memory`` runs N = 10,000 ``busy`` for 1,800 s with
 ``recording.every = 10`` and reports its time and peak memory.
 
+Each record carries hashes of the run's final positions and of its tables, so that
+``--json`` outputs of two commits (``PYTHONPATH`` at the other tree) show whether their
+runs were identical.
+
 ``--set KEY=VALUE`` overrides every scaled scenario (``--set safety.filter=overlap``
 times the overlap projection instead of the CBF filter). ``--scenario BASE``
 scales another base (``paper_two_tasks``: ``paper_two_tasks@N``, the survey's
@@ -40,6 +44,7 @@ cells growing with N); ``busy`` is defined for ``paper`` only.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import statistics
@@ -133,6 +138,8 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
     result = collect(model)
     seconds = time.perf_counter() - t0
     steps = round(model.t_end / model.dt)
+    from run_hashes import table_hash
+
     record = {
         "n": n, "scenario": sc.name, "workload": workload, "seed": seed, "horizon": horizon, "steps": steps,
         "t_end": model.t_end, "survived": result.survived, "seconds": seconds,
@@ -140,6 +147,9 @@ def worker(n: int, horizon: float, workload: str, every: int, seed: int, checked
         "events": len(result.events), "deliveries": result.summary["deliveries"],
         "unresolved_steps": model.unresolved_steps, "capacity_seconds": capacity_seconds,
         "collect_seconds": seconds - (t1 - t0),
+        # what the run did, to compare commits (two trees' JSON outputs): the final positions' bytes, the tables
+        "positions_sha256": hashlib.sha256(model.swarm.z.tobytes()).hexdigest(),
+        "tables_sha256": table_hash(result.timeseries) + table_hash(result.events),
     }
     if checked:
         limit = sc.arena.radius - sc.robots.radius

@@ -231,3 +231,43 @@ def test_either_filter_gives_the_same_table_on_every_executor(tmp_path):
     pooled = run_experiment(spec, tmp_path / "pool", executor="pool", workers=2)
     pd.testing.assert_frame_equal(pooled, serial)
     assert sorted(serial["safety.filter"].unique()) == ["cbf", "overlap"]
+
+
+def plain_step(z, want, role, speed, dt, limit, sequential):
+    """One step of the filter by the plain-Python rules (core/agents/safety.py: every constraint, no lens)."""
+    from colony_abm.core.agents import safety
+
+    start, now, roles = z.tolist(), z.tolist(), role.tolist()
+    for i in range(z.size):
+        if role[i] != MOVABLE:
+            continue
+        a = complex(want[i]) * (1.0 / dt)
+        u, length, _ = safety.filtered_velocity(i, a, now if sequential else start, roles, GAIN, 4 * RADIUS**2,
+                                                LEAD, limit)
+        if length > speed[i]:
+            u *= speed[i] / length
+        if u != 0.0:
+            now[i] = safety.into_circle(start[i] + u * dt, limit)
+    return np.array(now)
+
+
+@pytest.mark.parametrize("sequential", [True, False])
+def test_in_a_crowd_the_lens_and_the_strips_give_every_constraint_s_answer_bit_for_bit(sequential):
+    # 400 robots packed 1 m apart, all heading out at full speed (the jam of paper@10000 at t = 250 s), a few
+    # pairs nearer than d0 (infeasible problems: the whole problem is solved); three steps
+    rng = np.random.default_rng(7)
+    side = np.arange(20) - 9.5
+    z = (side[:, None] + 1j * side[None, :]).ravel() + 0.05 * (rng.standard_normal(400) + 1j * rng.standard_normal(400))
+    z[rng.choice(400, 6, replace=False)] += 0.45  # some now nearer a neighbour than d0
+    role = np.full(400, MOVABLE, dtype=np.int8)
+    role[rng.choice(400, 10, replace=False)] = OBSTACLE
+    speed = rng.uniform(0.8, 1.0, 400)
+    limit = 100.0
+    ours, flags = z.copy(), np.ones(400, bool)
+    for _ in range(3):
+        heading = ours / np.abs(ours) * np.exp(1j * rng.uniform(-0.5, 0.5, 400))
+        want = speed * DT * heading * (rng.random(400) < 0.95)
+        expected = plain_step(ours, want, role, speed, DT, limit, sequential)
+        apply(ours, ours.copy(), want, role, speed, DT, RADIUS, limit, GAIN, LEAD, 1.0, sequential, True, flags)
+        assert np.array_equal(ours.view(np.uint64), expected.view(np.uint64))
+    assert np.abs(ours - z).max() > 0.5  # the crowd moved

@@ -89,6 +89,7 @@ GUARD = 1e-6  # the lens: every optimum on the solver's way within (1 + GUARD) |
 LENS = 2e-6  # ... then a constraint that holds on the disc of (1 + LENS) |a| around a can be left out
 SLOWEST = 1e-6  # m/s: the lens only for |a| above this (below it, rounding is no longer small beside LENS |a|)
 SOLVED, INFEASIBLE, STRAYED = 0, 1, 2  # how _solve ends
+CROWD = 512  # the fewest robots moving in a step for which the strips pay
 
 
 @njit(cache=True, inline="always")
@@ -118,7 +119,7 @@ def solve(a, normals, rhs, m):
     return u, status == SOLVED
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # its first pass divides by s ~ 0 and then discards the result
 def _solve(a, normals, rhs, m, guard2):
     """:func:`solve`, watching its path: (u, SOLVED), (a, INFEASIBLE), or (a, STRAYED).
 
@@ -143,17 +144,26 @@ def _solve(a, normals, rhs, m, guard2):
         # the optimum of constraints 0..k lies on line k: p0 + t w, t in [lo, hi]
         p0 = a - ((_dot(n, a) - rhs[k]) / nn) * n
         w = complex(-n.imag, n.real) / math.sqrt(nn)
-        lo, hi = -np.inf, np.inf
-        for q in range(k):
-            s = _dot(normals[q], w)
-            r = rhs[q] - _dot(normals[q], p0)
-            if _parallel(s, normals[q]):  # parallel to line k
-                if r < -EPS * (abs(normals[q]) * size + abs(rhs[q])):
-                    return a, INFEASIBLE
-                continue
-            x = r / s  # a bound from above when s > 0, from below otherwise: selects, not a branch
+        lo, hi, maybe = -np.inf, np.inf, False
+        for q in range(k):  # without a branch: the bounds, and whether some constraint may be parallel
+            n = normals[q]
+            s = _dot(n, w)
+            x = (rhs[q] - _dot(n, p0)) / s  # from above when s > 0, from below otherwise
+            maybe |= not abs(s) > EPS * (abs(n.real) + abs(n.imag)) * (1.0 + 1e-7)  # _parallel's first test
             hi = min(hi, x if s > 0.0 else np.inf)
             lo = max(lo, -np.inf if s > 0.0 else x)
+        if maybe:  # the exact pass (the one above is that pass when no constraint is near parallel)
+            lo, hi = -np.inf, np.inf
+            for q in range(k):
+                s = _dot(normals[q], w)
+                r = rhs[q] - _dot(normals[q], p0)
+                if _parallel(s, normals[q]):  # parallel to line k
+                    if r < -EPS * (abs(normals[q]) * size + abs(rhs[q])):
+                        return a, INFEASIBLE
+                    continue
+                x = r / s
+                hi = min(hi, x if s > 0.0 else np.inf)
+                lo = max(lo, -np.inf if s > 0.0 else x)
         if lo > hi:
             if lo - hi > EPS * (size + abs(lo) + abs(hi)):
                 return a, INFEASIBLE
@@ -206,12 +216,14 @@ def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens):
 
 @njit(cache=True)
 def _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks, a,
-            lens, spare_n, spare_r):
+            lens):
     """The constraints on robot i (at ``p``) that can bind for |u| <= ``amag``; return their count.
 
     ``grid`` is the step's grid of the present robots (None: scan them all);
     ``seen`` their positions now, at most ``margin`` from where the grid has them;
-    ``found`` room for the robots of a block, ``marks`` a zeroed bitmap of them (spatial.within).
+    ``found`` room for the robots of a block, ``marks`` a zeroed bitmap of them (spatial.within);
+    ``lens`` > 0 leaves out what the lens around ``a`` may (:func:`_pair`), through the strips
+    ``lay`` (:func:`_strips`) unless None.
     """
     gain2 = gain * gain
     far = reach(amag, gain2, contact2, lead)
@@ -230,10 +242,10 @@ def _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, lim
                 if j != i and role[j] != ABSENT:
                     found[kept] = j
                     kept += 1
-        elif lens > 0.0 and lay[3].size > 0:  # the lens's robots through the strips, filed in the scan
+        elif lens > 0.0 and lay is not None:  # the lens's robots through the strips, filed in the scan
             return _arena(p, amag, gain, limit, normals, rhs,
                           _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, lens,
-                                  normals, rhs, found, marks, spare_n, spare_r))
+                                  normals, rhs, found, marks))
         else:  # the block's robots near enough, then sorted (fewer: sorting all of them costs more)
             kept = spatial.within(grid, grid[2][i], grid[3][i], math.ceil(cells), p, within2, seen, i, found, marks)
         for x in range(kept):
@@ -280,8 +292,7 @@ def _first(keys, lo, hi, value, inclusive):
 
 
 @njit(cache=True)
-def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, lens, normals, rhs, found,
-            marks, spare_n, spare_r):
+def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, lens, normals, rhs, found, marks):
     """File the pair constraints on robot i that the lens keeps, ascending j, as :func:`_pair` would; their count.
 
     ``lay`` is :func:`_strips`'s. Visits, strip by strip, the robots that can be kept: where the
@@ -289,7 +300,7 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
     behind it (an interval of each strip's y order); each kept constraint is written to
     ``spare_n[j]``, ``spare_r[j]`` and ``j`` marked, then filed in order.
     """
-    sz, sj, sy, rows, _, first, inv = lay
+    sz, sj, sy, rows, _, first, inv, spare_n, spare_r = lay
     wanted = abs(a)
     ax, ay = a.real / wanted, a.imag / wanted
     width = 1.0 / inv
@@ -357,8 +368,7 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
 
 
 @njit(cache=True)
-def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks, spare_n,
-              spare_r):
+def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks):
     """Robot i's filtered velocity u and abs(u); False if its problem was infeasible beyond rounding; pressed.
 
     Pressed: some right-hand side is below -ROUNDING (a neighbour nearer than d0, or beyond the edge).
@@ -372,7 +382,7 @@ def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, 
     guard2 = (wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
     while True:
         m = _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks,
-                    a, lens, spare_n, spare_r)
+                    a, lens)
         shallow = _shallow(rhs, m)  # the constraints left out have rhs > 0: the same answer
         if amag == 0.0 and shallow:
             return 0.0j, 0.0, True, False
@@ -432,13 +442,14 @@ def _strips(before, seen, include, width, wanted):
     """The included robots by strip of ``width`` in x, then by y, where the step began (``wanted``: else none).
 
     Returns (positions now, robots, y at the start, each strip's first slot (one more at the end), each
-    robot's slot, the first strip, 1 / width), in slot order; all empty when not ``wanted``.
+    robot's slot, the first strip, 1 / width, then room for :func:`_lensed`'s constraints by robot), in
+    slot order; all empty when not ``wanted``.
     """
     inv = 1.0 / width
-    robots = np.flatnonzero(include)
-    if not wanted or robots.size == 0:
-        none = np.empty(0, dtype=np.int64)
-        return np.empty(0, dtype=np.complex128), none, np.empty(0), none, none, 0, inv
+    robots = np.flatnonzero(include) if wanted else np.empty(0, dtype=np.int64)
+    if robots.size == 0:
+        return np.empty(0, dtype=np.complex128), robots, np.empty(0), robots, robots, 0, inv, \
+            np.empty(0, np.complex128), np.empty(0)
     robots = robots[np.argsort(before[robots].imag, kind="mergesort")]
     strip = np.empty(robots.size, dtype=np.int64)
     for k in range(robots.size):
@@ -458,7 +469,8 @@ def _strips(before, seen, include, width, wanted):
     slot = np.full(seen.size, -1, dtype=np.int64)
     for k in range(sj.size):
         slot[sj[k]] = k
-    return seen[sj], sj, before[sj].imag, rows, slot, first, inv
+    spare_n, spare_r = np.empty(seen.size, np.complex128), np.empty(seen.size)
+    return seen[sj], sj, before[sj].imag, rows, slot, first, inv, spare_n, spare_r
 
 
 @njit(cache=True)
@@ -499,15 +511,13 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
     rhs = np.empty(n + 1)
     found = np.empty(n, dtype=np.int64)
     marks = np.zeros((n + 63) // 64, dtype=np.uint64)  # spatial.within's bitmap
-    spare_n = np.empty(n, dtype=np.complex128)  # _lensed's constraints by robot
-    spare_r = np.empty(n)
     seen = z if sequential else before
     movers = 0
     for i in range(n):
         movers += role[i] == MOVABLE and want[i] != 0.0
     # strips for the lens's searches when many robots move (a crowd): sorting them costs O(n log n) a step
     lay = _strips(before, seen, role != ABSENT, grid[4] ** -1 if grid is not None else 1.0,
-                  grid is not None and 8 * movers >= n)
+                  grid is not None and 8 * movers >= n and movers >= CROWD)
     if grid is not None:  # buckets holding a robot that may have moved since the previous step
         hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
         for j in range(n):
@@ -528,8 +538,12 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
                 continue
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
-        u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, normals,
-                                              rhs, found, marks, spare_n, spare_r)
+        if lay[3].size > 0:  # None otherwise: without the strips' arrays in each call
+            u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit,
+                                                  normals, rhs, found, marks)
+        else:
+            u, length, feasible, deep = _velocity(grid, None, i, a, seen, role, margin, gain, contact2, lead, limit,
+                                                  normals, rhs, found, marks)
         if not feasible:
             infeasible += 1
         if length > speed[i]:
