@@ -47,6 +47,7 @@ from colony_abm.errors import ColonyError
 KINDS = ("serial", "pool", "dask")
 WORKER_MODULE = "colony_abm.batch.worker"
 LIFELINE_MODULE = "colony_abm.batch.lifeline"
+SIMULATION_MODULE = "colony_abm.runs.simulation"  # a run (the worker module imports it at first use)
 PRELOAD_MODULE = "colony_abm.batch.preload"  # the compiled kernels, loaded once by the forkserver
 
 
@@ -90,7 +91,7 @@ def local_context() -> multiprocessing.context.BaseContext:
     os.environ[lifeline.ENV_VAR] = str(os.getpid())  # read by the forkserver when it starts
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload([LIFELINE_MODULE, WORKER_MODULE, PRELOAD_MODULE])
+        context.set_forkserver_preload([LIFELINE_MODULE, WORKER_MODULE, SIMULATION_MODULE, PRELOAD_MODULE])
         return context
     return multiprocessing.get_context("spawn")
 
@@ -117,6 +118,13 @@ def backend(kind: str = "pool", workers: int | None = None, scheduler: str | Non
     else:
         with _dask(scheduler, dask_local, connect_timeout) as found:
             yield found
+
+
+def start_forkserver() -> None:
+    """Start the local pool's forkserver now, before the pool is made: a command calls this first, so
+    that the server's imports and kernels overlap the command's own set-up (a pool made later forks
+    its workers from it; a command that stops on bad input leaves it to die with the process)."""
+    _launch(local_context())
 
 
 def _launch(context: multiprocessing.context.BaseContext) -> None:

@@ -44,8 +44,8 @@ from colony_abm.batch import regimes, sampling
 from colony_abm.batch.experiment import Experiment
 from colony_abm.batch.worker import IDENTITY, ChunkResult
 from colony_abm.errors import ScenarioError
-from colony_abm.runs.simulation import versions
 from colony_abm.runtime import safe_io
+from colony_abm.runtime.versions import versions
 
 FORMAT = 1
 MANIFEST = "manifest.json"

@@ -25,7 +25,6 @@ from colony_abm.batch import design, lifeline
 from colony_abm.batch.experiment import Output, Run
 from colony_abm.batch.regimes import Plan
 from colony_abm.config import Scenario
-from colony_abm.runs.simulation import run as simulate
 
 IDENTITY = ("run", "key", "replicate", "seed")
 
@@ -75,6 +74,9 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
 
 
 def _run_all(chunk: Chunk, result: ChunkResult) -> None:
+    # at first use: the batch's parent never loads the simulation (a pool's forkserver preloads it)
+    from colony_abm.runs.simulation import run as simulate
+
     scenarios: dict[str, Scenario] = {}
     for run in chunk.runs:
         lifeline.check()

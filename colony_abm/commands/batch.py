@@ -50,8 +50,10 @@ def execute(args: argparse.Namespace) -> int:
     from colony_abm.batch import executors, load_experiment
 
     cli_checks.batch_args(args)
-    experiment = load_experiment(args.experiment)
     kind = "dask" if args.scheduler is not None or args.dask_local else ("serial" if args.workers == 1 else "pool")
+    if kind == "pool":
+        executors.start_forkserver()  # its imports and kernels load while this process reads the experiment
+    experiment = load_experiment(args.experiment)
     try:
         with executors.backend(kind, args.workers, args.scheduler, args.dask_local,
                                args.connect_timeout) as found:

@@ -139,6 +139,11 @@ def parse_mechanisms(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) the comparison, then write and announce its report."""
+    from colony_abm.batch import executors
+
+    cli_checks.compare_args(args)
+    if args.scheduler is None and args.dask_local is None:
+        executors.start_forkserver()  # its imports and kernels load while this process checks the job
     from colony_abm.batch import load_experiment
     from colony_abm.batch.runner import execute
     from colony_abm.commands.report import write_report
@@ -146,7 +151,6 @@ def run(args: argparse.Namespace) -> int:
     from colony_abm.report import load_results
     from colony_abm.report.recipe import load_recipe
 
-    cli_checks.compare_args(args)
     recipe = load_recipe(args.recipe)
     experiment = shipped.resolve("experiments", args.experiment, "--experiment")
     load_experiment(experiment)  # the file valid as written, before it is resized

@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import json
 import math
-import platform
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any, cast
 
@@ -21,6 +19,7 @@ from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, Snapshot
 from colony_abm.core.world.switching import ACTIVE
 from colony_abm.fields import check_seed
 from colony_abm.mechanisms.contract import Mechanism
+from colony_abm.runtime.versions import versions
 from colony_abm.theory import attribution
 from colony_abm.theory import regimes as theory
 
@@ -33,8 +32,6 @@ _IS_TRANSITION = np.isin(np.arange(len(EVENT_KINDS)), [EVENT_KINDS.index(kind) f
 _IS_ACTIVE = np.isin(np.arange(len(STATE_NAMES)), [STATE_NAMES.index(name) for name in ACTIVE_NAMES])
 CHECK_ROBOT_STEPS = 200_000  # a run longer than this (steps x robots) returns to Python every stride
 MAX_STRIDE = 500  # steps between two returns at most
-VERSIONED = ("colony_abm", "mesa", "simpy", "numpy", "numba", "networkx", "pandas", "pyarrow",
-             "matplotlib", "seaborn")
 
 
 @dataclass
@@ -276,17 +273,6 @@ def _mean(values: np.ndarray) -> float:
 def _min(values: np.ndarray) -> float:
     values = values[~np.isnan(values)]
     return float(values.min()) if values.size else math.nan
-
-
-def versions() -> dict[str, str]:
-    """Versions of Python and of the packages a run depends on."""
-    out = {"python": platform.python_version()}
-    for name in VERSIONED:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
 
 
 def _plain(value: Any) -> Any:
