@@ -262,14 +262,10 @@ class Store:
                 keys.update(read_part(path, ["key"], self.flag)["key"].tolist())
         return keys
 
-    def table(self, name: str, columns: list[str] | None = None) -> pd.DataFrame:
-        """All committed rows of ``name`` (summary, errors, timeseries), in run order; only ``columns``
-        (those of them the parts have, with ``run``) when given."""
+    def table(self, name: str) -> pd.DataFrame:
+        """All committed rows of ``name`` (summary, errors, timeseries), in run order."""
         sort = ["run", "t"] if name == "timeseries" else ["run"]
-        if columns is not None:
-            present = set(self.columns(name))
-            columns = [c for c in dict.fromkeys([*sort, *columns]) if c in present]
-        frames = [read_part(p, columns, self.flag) for p in self.parts(name)]
+        frames = [read_part(p, None, self.flag) for p in self.parts(name)]
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=list(IDENTITY))
@@ -283,19 +279,6 @@ class Store:
             return pd.DataFrame(columns=list(IDENTITY))
         sort = ["run", "t"] if name == "timeseries" else ["run"]
         return pd.concat(frames, ignore_index=True).sort_values(sort, kind="stable").reset_index(drop=True)
-
-    def columns(self, name: str) -> list[str]:
-        """The columns of table ``name``'s committed parts, in their first appearance's order."""
-        import pyarrow.parquet as pq
-
-        names: dict[str, None] = {}
-        for path in self.parts(name):
-            try:
-                names.update(dict.fromkeys(pq.read_schema(path).names))
-            except Exception as exc:  # pyarrow raises several kinds for a broken file
-                raise ScenarioError(f"{self.flag}: {path} is not a readable Parquet part ({type(exc).__name__}); "
-                                    f"move it away and --resume redoes its runs") from None
-        return list(names)
 
     def summary(self) -> pd.DataFrame:
         """One row per finished run, sorted by its position in the design."""
