@@ -214,3 +214,15 @@ def test_a_stopped_batch_keeps_what_finished_and_says_how_to_resume(tmp_path, ca
     assert "batch interrupted (SIGINT)" in err and "--resume completes it" in err and err.count("\n") == 1
     done = open_store(out).summary()
     assert 0 < len(done) < 6 and (done["mechanism"].str.contains('"at": 2.0')).all()
+
+
+def test_a_batch_parent_never_loads_the_simulation():
+    # the forkserver preloads it for the workers; the parent only reads the experiment and writes the store
+    import subprocess
+    import sys
+
+    probe = ("import sys; import colony_abm.batch.runner, colony_abm.batch.experiment, colony_abm.commands.batch; "
+             "print([m for m in ('mesa', 'simpy', 'colony_abm.core.model', 'colony_abm.runs.simulation') "
+             "if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
