@@ -228,3 +228,19 @@ def test_the_kernel_s_deliveries_are_the_ones_python_makes(short, overrides, mon
     assert (kernel.failure_time is not None) == ("sources.energy" in overrides)
     for ours, theirs in zip(tables(kernel), tables(python), strict=True):
         pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_kernel_passes_the_authoritys_epochs_that_send_nobody_as_python_does(seed, monkeypatch):
+    model = ColonyModel("paper", seed=seed, **{"mechanism.name": "centralised"})
+    model.run()
+    monkeypatch.setattr(advance, "central_params", lambda mechanism: np.zeros(0))  # Python sees every epoch
+    slow = ColonyModel("paper", seed=seed, **{"mechanism.name": "centralised"})
+    slow.run()
+    fast, python = collect(model), collect(slow)
+    pd.testing.assert_frame_equal(fast.timeseries, python.timeseries)
+    pd.testing.assert_frame_equal(fast.events, python.events)
+    # every epoch in order, those the kernel passed (0 s: no program solved) included
+    assert [x == 0.0 for x in model.solve_seconds] == [x == 0.0 for x in slow.solve_seconds]
+    assert len(model.solve_seconds) > 10 and 0 < model.solve_seconds.count(0.0) < len(model.solve_seconds)
+    assert model.next_epoch == slow.next_epoch

@@ -12,7 +12,8 @@ timeseries row. It returns at the first step in which something happens,
 at the point where it happens:
 
 - ``DECIDE``: at step s, its uniforms drawn, Python must decide (a mechanism
-  without a compiled rule, a centralised epoch) or draft before the move;
+  without a compiled rule, a centralised epoch that may send robots: the kernel
+  passes one that surely sends nobody, :func:`central_params`) or draft before the move;
 - ``TICKED``: step s's move is done and Python has work: drafts it decided,
   made after the move, pick-ups or arrivals, the failure, a snapshot, or an
   event that SimPy has scheduled at this very instant;
@@ -64,6 +65,7 @@ from colony_abm.core.tasks import allocation as tasks
 from colony_abm.core.world import draws
 from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import compiled
+from colony_abm.mechanisms.centralised import CentralisedMILP
 
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
@@ -87,7 +89,8 @@ RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
 SWITCHES = 12  # the switches the kernel made itself since the call began (rows of switches), for Python to log
-SLOTS = 13
+PASSED = 13  # the authority's epochs the kernel passed since the call began (each sent nobody)
+SLOTS = 14
 # the run's settings (PICKS, DELIVERS: whether the kernel picks up, delivers itself; NOISE: sources.memory_noise;
 # SOURCE: a source's energy; RESTS: robots.after_delivery = "idle"; DOUBLE: slips.double_count)
 (CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE, RESTS,
@@ -241,6 +244,11 @@ def run(k, phase, hold, t_next, st):
                 state[LAST_P] = chance
             elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (idle == 0 and per_robot):
                 state[LAST_P] = math.nan  # no epoch, or no one to decide
+            elif mode == CENTRAL and params.size and _sends_nobody(params, 1.0 - (level - deficits) / capacity,
+                                                                   idle, active):
+                state[NEXT_EPOCH] = t + params[0]  # the epoch passed as ColonyModel._assign passes it
+                state[PASSED] += 1.0
+                state[LAST_P] = 0.0 if idle else math.nan
             else:
                 return s, DECIDE
         if phase != TRICKLE:
@@ -294,6 +302,26 @@ def run(k, phase, hold, t_next, st):
         s += 1
         if s >= steps:
             return s, DONE
+
+
+@njit(cache=True)
+def _sends_nobody(params, theta, idle, active):
+    """CentralisedMILP.sends_nobody (``params``: epoch, c, kappa, lambda): its target's operations, in its order."""
+    present = float(idle + active)
+    gap = params[1] - params[2] - theta
+    ratio = gap / params[3] if params[3] > 0 else 0.0
+    if gap <= 0 or ratio <= 0:
+        target = present
+    else:
+        target = min(present, max(0.0, float(math.ceil(-math.log(ratio) - 1.0 - 1e-9))))
+    return min(target - active, float(idle)) <= 0.0
+
+
+def central_params(mechanism: object) -> np.ndarray:
+    """The authority's [epoch, c, kappa, lambda] when the kernel may pass its epochs that send nobody, else none."""
+    if type(mechanism) is not CentralisedMILP:  # another program's sends_nobody: Python asks it
+        return np.zeros(0)
+    return np.array([mechanism.epoch, mechanism.cost, mechanism.kappa, mechanism.lam], dtype=np.float64)
 
 
 @njit(cache=True)
@@ -402,7 +430,7 @@ class Kernel:
                 params = model.tasks.field.buf
                 model.tasks.kernel_starts = True
         elif model.centralised:
-            mode = CENTRAL
+            mode, params = CENTRAL, central_params(model.mechanism)
         elif model.uniform:
             mode = RULE if code != compiled.NONE else ASK_ALWAYS
         elif compiled.thresholds_of(model.mechanism) and not model.noisy:
@@ -452,10 +480,13 @@ class Kernel:
         m = self.model
         counts, signal = m.counts, m.signal
         self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, signal[0], signal[1],
-                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0)
+                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0, 0.0)
         s, why = run(k, phase, hold, t_next, self.state)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, idle, forage, back, rows, pending, logged = \
-            self.scalars.tolist()
+        level, m.deficit_total, m.last_p, n, theta, unresolved, epoch, idle, forage, back, rows, pending, logged, \
+            passed = self.scalars.tolist()
+        if passed:  # the authority's epochs it passed: the next one, and 0 s of solving for each
+            m.next_epoch = epoch
+            m.solve_seconds.extend([0.0] * int(passed))
         if logged:  # the kernel switched robots itself: into the log and the counts, as ColonyModel.switch does
             counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
             log, dt = m.log, m.dt
