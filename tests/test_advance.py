@@ -231,10 +231,11 @@ def test_the_kernel_s_deliveries_are_the_ones_python_makes(short, overrides, mon
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_kernel_passes_the_authoritys_epochs_that_send_nobody_as_python_does(seed, monkeypatch):
+def test_the_kernel_passes_the_authoritys_idle_epochs_and_delivers_its_robots_as_python_does(seed, monkeypatch):
     model = ColonyModel("paper", seed=seed, **{"mechanism.name": "centralised"})
     model.run()
     monkeypatch.setattr(advance, "central_params", lambda mechanism: np.zeros(0))  # Python sees every epoch
+    monkeypatch.setattr(advance, "DELIVERING", (advance.RULE,))  # and delivers the authority's robots
     slow = ColonyModel("paper", seed=seed, **{"mechanism.name": "centralised"})
     slow.run()
     fast, python = collect(model), collect(slow)

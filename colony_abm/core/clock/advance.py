@@ -30,7 +30,8 @@ bit, however its steps are taken.
 The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
 "next_step"``, the broadcast signal), the pick-ups of a colony whose sources stay in place
 (``sources.replacement = "same_place"``, no delay; one task, broadcast) and, under a compiled
-rule, the deliveries (a robot's re-decision is that rule's) are no reason to return: it makes
+rule or the authority, the deliveries (a robot's re-decision is that rule's; the authority's robots
+idle) are no reason to return: it makes
 them itself, in the order Python would (the step's drafts, its pick-ups in index order, then
 its deliveries in index order, as SimPy's TICK and DELIVERY order them), drawing from the run's
 generator where Python would (a pick-up's remembered place:
@@ -84,6 +85,9 @@ DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # or several tasks' compiled start of step (the survey's step and the multi-task rule, the robots' thresholds or
 # the authority's epochs, core/tasks/allocation.py: params is then the survey's state array)
 RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2, 3, 4, 5, 6
+# whose deliveries the kernel makes (a picking kernel): a delivering robot re-decides by the compiled rule, or
+# idles (the authority's robots)
+DELIVERING = (RULE, CENTRAL)
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
@@ -92,7 +96,7 @@ SWITCHES = 12  # the switches the kernel made itself since the call began (rows 
 PASSED = 13  # the authority's epochs the kernel passed since the call began (each sent nobody)
 SLOTS = 14
 # the run's settings (PICKS, DELIVERS: whether the kernel picks up, delivers itself; NOISE: sources.memory_noise;
-# SOURCE: a source's energy; RESTS: robots.after_delivery = "idle"; DOUBLE: slips.double_count)
+# SOURCE: a source's energy; RESTS: a robot idles after a delivery; DOUBLE: slips.double_count)
 (CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE, RESTS,
  DOUBLE) = range(15)
 
@@ -444,15 +448,15 @@ class Kernel:
         kept = model.scenario.sources  # a source that stays where it was: nothing of SimPy's to schedule
         picks = (model.tasks is None and held is None and kept.replacement == "same_place"
                  and kept.replacement_delay == 0.0 and draws.has_normal(bits))
-        delivers = picks and mode == RULE  # a delivering robot's decision is the compiled rule's
-        robots = model.scenario.robots
+        delivers = picks and mode in DELIVERING
+        rests = model.scenario.robots.after_delivery == "idle" or model.centralised  # ColonyModel._keeps_foraging
         settings = np.zeros(15)
         settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE,
                   RESTS, DOUBLE]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
             1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
             model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise,
-            1.0 if delivers else 0.0, kept.energy, 1.0 if robots.after_delivery == "idle" else 0.0,
+            1.0 if delivers else 0.0, kept.energy, 1.0 if rests else 0.0,
             1.0 if model.scenario.slips.double_count else 0.0]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
