@@ -245,3 +245,23 @@ def test_the_kernel_passes_the_authoritys_idle_epochs_and_delivers_its_robots_as
     assert [x == 0.0 for x in model.solve_seconds] == [x == 0.0 for x in slow.solve_seconds]
     assert len(model.solve_seconds) > 10 and 0 < model.solve_seconds.count(0.0) < len(model.solve_seconds)
     assert model.next_epoch == slow.next_epoch
+
+
+@pytest.mark.parametrize("overrides", [
+    {},
+    {"timing.redecision": "after_delivery", "timing.delivery": "on_entry"},
+    {"slips.double_count": True, "robots.after_delivery": "idle"},
+], ids=lambda o: ",".join(o) or "paper")
+def test_the_kernel_s_deliveries_under_thresholds_are_the_ones_python_makes(short, overrides, monkeypatch):
+    scenario = short.replace({"mechanism.name": "response_threshold", **overrides})
+    kernel = ColonyModel(scenario, seed=3)
+    kernel.run()
+    monkeypatch.setattr(advance, "DELIVERING", (advance.RULE, advance.CENTRAL))  # Python delivers, by thresholds
+    python = ColonyModel(scenario, seed=3)
+    python.run()
+    frame = kernel.log.frame()
+    assert (frame["kind"] == "delivery").sum() > 0
+    if "robots.after_delivery" not in overrides:  # some robots forage on after a delivery, some idle
+        assert {"deliver_forage", "deliver_idle"} <= set(frame["kind"])
+    for ours, theirs in zip(tables(kernel), tables(python), strict=True):
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)

@@ -207,3 +207,13 @@ def test_each_mechanism_runs_the_paper_scenario_end_to_end_into_its_tables(name,
 def test_switching_mechanism_starts_from_the_new_mechanisms_defaults(paper):
     s = paper.replace({"mechanism.name": "positive_feedback", "mechanism.params.gamma": 0.1})
     assert s.mechanism.params == {"gamma": 0.1}
+
+
+@pytest.mark.parametrize("params", [{}, {"shift": 0.13, "low": 0.1, "high": 0.9}, {"low": 0.5, "high": 0.5}])
+def test_response_thresholds_column_of_equilibria_is_its_equilibrium_value_for_value(params):
+    mech = build("response_threshold", params)
+    rng = np.random.default_rng(7)
+    theta, present = rng.uniform(-0.5, 1.5, 3000), rng.integers(0, 14, 3000)
+    ours = mech.equilibria(theta, present).tolist()
+    assert ours == [mech.equilibrium(t, n) for t, n in zip(theta.tolist(), present.tolist(), strict=True)]
+    assert 0.0 in ours and max(ours) == 13.0 and len(set(ours)) > (2 if params.get("low") != 0.5 else 1)

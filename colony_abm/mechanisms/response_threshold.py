@@ -67,3 +67,10 @@ class ResponseThreshold(Decentralised):
     def equilibrium(self, theta: float, n_present: int) -> float:
         """Expected responders among ``n_present`` robots with uniform thresholds."""
         return n_present * self.probability(0, theta, n_present)
+
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, value for value (its IEEE operations, element by element)."""
+        s = 1.0 - np.asarray(theta, dtype=np.float64) - self.shift
+        span = self.high - self.low
+        p = np.where(s < self.low, 1.0, 0.0) if span <= 0 else np.clip((self.high - s) / span, 0.0, 1.0)
+        return np.asarray(n_present, dtype=np.float64) * p

@@ -30,8 +30,8 @@ bit, however its steps are taken.
 The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
 "next_step"``, the broadcast signal), the pick-ups of a colony whose sources stay in place
 (``sources.replacement = "same_place"``, no delay; one task, broadcast) and, under a compiled
-rule or the authority, the deliveries (a robot's re-decision is that rule's; the authority's robots
-idle) are no reason to return: it makes
+rule, the robots' own thresholds or the authority, the deliveries (a robot's re-decision is that
+rule's or its threshold's; the authority's robots idle) are no reason to return: it makes
 them itself, in the order Python would (the step's drafts, its pick-ups in index order, then
 its deliveries in index order, as SimPy's TICK and DELIVERY order them), drawing from the run's
 generator where Python would (a pick-up's remembered place:
@@ -85,9 +85,9 @@ DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # or several tasks' compiled start of step (the survey's step and the multi-task rule, the robots' thresholds or
 # the authority's epochs, core/tasks/allocation.py: params is then the survey's state array)
 RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2, 3, 4, 5, 6
-# whose deliveries the kernel makes (a picking kernel): a delivering robot re-decides by the compiled rule, or
-# idles (the authority's robots)
-DELIVERING = (RULE, CENTRAL)
+# whose deliveries the kernel makes (a picking kernel): a delivering robot re-decides by the compiled rule or its
+# own threshold, or idles (the authority's robots)
+DELIVERING = (RULE, CENTRAL, THRESHOLDS)
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
@@ -368,8 +368,9 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
     None is made when one would make the colony fail (Python then delivers, and fails, at the right one).
     Each brings a source's energy less its deficit (``timing.delivery = "next_step"``: less the move
     of this step, charged to its next trip), capped at the capacity; the robot then decides alone
-    whether to forage again (the compiled rule on the signal of the step's start, or on n and theta
-    now, not counting itself; one uniform from the run's generator), or idles and forgets its source.
+    whether to forage again (the compiled rule, or its own threshold, on the signal of the step's start,
+    or on n and theta now, not counting itself; one uniform from the run's generator), or idles and
+    forgets its source.
     """
     status, event, has_memory = codes[0], codes[2], flags[0]
     z, before, deficit = points[0], points[3], reals[0]
@@ -398,7 +399,10 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
             else:
                 n, theta = float(forage + back), 1.0 - (level - deficits) / capacity
             others = n - 1.0 + (1.0 if settings[DOUBLE] > 0.0 else 0.0)
-            chance = compiled.probability(int(settings[CODE]), params, others, theta, idle + forage + back)
+            if settings[MODE] == THRESHOLDS:  # ResponseThreshold.probabilities: 1 - theta below its threshold
+                chance = 1.0 if 1.0 - theta < params[i] else 0.0
+            else:
+                chance = compiled.probability(int(settings[CODE]), params, others, theta, idle + forage + back)
             stays = draws.uniform(bits) < chance
         row = logged + made  # one row: Python logs the delivery and the switch from it
         switches[row, 0], switches[row, 1], switches[row, 3] = s, i, brought
