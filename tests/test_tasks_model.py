@@ -22,7 +22,7 @@ from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedb
 from colony_abm.mechanisms.multitask.positive_feedback import DEFAULT_TASKS as POSITIVE_TASKS
 from colony_abm.mechanisms.multitask.positive_feedback import PositiveTask, TasksPositiveFeedback
 from colony_abm.mechanisms.multitask.response_threshold import DEFAULT_TASKS as THRESHOLD_TASKS
-from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold, ThresholdTask
+from colony_abm.mechanisms.multitask.response_threshold import TasksResponseThreshold, ThresholdTask, _sorted_unique
 from colony_abm.runs.simulation import collect
 
 SHORT = {"time.horizon": 300.0, "time.steps": 300}
@@ -362,3 +362,13 @@ def test_a_snapshot_of_a_two_task_colony_keeps_the_survey_coverage(two_task_runs
     assert np.all((snap.coverage >= 0.0) & (snap.coverage <= 1.0))
     one = run(paper, seed=0, overrides=SHORT | {"recording.snapshots": [10.0]}).snapshots[0]
     assert one.cells is None and one.coverage is None
+
+
+def test_the_compiled_cuts_are_np_unique_s():
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        cuts = rng.choice([0.0, -0.0, 0.25, 0.5, 1.0, rng.uniform()], 6)
+        values, count = _sorted_unique(cuts.copy())
+        assert values[:count].tolist() == np.unique(cuts).tolist()
+    values, count = _sorted_unique(np.array([0.5, np.nan, 0.1, 0.1, 0.2, 0.3]))
+    assert count == 5 and np.isnan(values[count - 1])

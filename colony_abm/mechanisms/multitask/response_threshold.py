@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -215,8 +216,8 @@ def _two_winning_chances(lo: np.ndarray, hi: np.ndarray, nodes: np.ndarray, out:
         cuts[0], cuts[1], cuts[2], cuts[3], cuts[4], cuts[5] = start, end, lo[0], lo[1], hi[0], hi[1]
         for m in range(6):
             cuts[m] = min(max(cuts[m], start), end)
-        unique = np.unique(cuts)
-        for m in range(unique.size - 1):
+        unique, count = _sorted_unique(cuts)
+        for m in range(count - 1):
             a, b = unique[m], unique[m + 1]
             total = 0.0
             for node in nodes:
@@ -227,3 +228,24 @@ def _two_winning_chances(lo: np.ndarray, hi: np.ndarray, nodes: np.ndarray, out:
                     value = 1.0 if a >= lo[j] else 0.0
                 total += 1.0 * value
             out[k] += 0.5 * (b - a) * total / (hi[k] - lo[k])
+
+
+@njit(cache=True)
+def _sorted_unique(cuts: np.ndarray) -> tuple[np.ndarray, int]:
+    """``np.unique(cuts)``'s values in place (sorted, each once) and how many: no array made (NaN: np.unique's)."""
+    for m in range(cuts.size):
+        if math.isnan(cuts[m]):
+            unique = np.unique(cuts)
+            return unique, unique.size
+    for m in range(1, cuts.size):  # insertion sort: six values
+        value, i = cuts[m], m
+        while i > 0 and cuts[i - 1] > value:
+            cuts[i] = cuts[i - 1]
+            i -= 1
+        cuts[i] = value
+    count = 1
+    for m in range(1, cuts.size):
+        if cuts[m] != cuts[count - 1]:
+            cuts[count] = cuts[m]
+            count += 1
+    return cuts, count
