@@ -10,13 +10,14 @@ import pytest
 
 from colony_abm import load, run
 from colony_abm.core.model import ColonyModel
+from colony_abm.core.tasks import allocation
 from colony_abm.core.tasks.survey import SurveyField
 from colony_abm.core.world.switching import GRAPH, State, build_graph, check
 from colony_abm.errors import TransitionError
 from colony_abm.mechanisms import registry
 from colony_abm.mechanisms.multitask import compiled, compiled_positive
 from colony_abm.mechanisms.multitask.centralised import TasksCentralised
-from colony_abm.mechanisms.multitask.contract import TaskColonyView
+from colony_abm.mechanisms.multitask.contract import TaskColonyView, TaskDecision
 from colony_abm.mechanisms.multitask.equilibrium import CLOSED, solve
 from colony_abm.mechanisms.multitask.negative_feedback import TasksNegativeFeedback
 from colony_abm.mechanisms.multitask.positive_feedback import DEFAULT_TASKS as POSITIVE_TASKS
@@ -372,3 +373,22 @@ def test_the_compiled_cuts_are_np_unique_s():
         assert values[:count].tolist() == np.unique(cuts).tolist()
     values, count = _sorted_unique(np.array([0.5, np.nan, 0.1, 0.1, 0.2, 0.3]))
     assert count == 5 and np.isnan(values[count - 1])
+
+
+def test_the_compiled_threshold_rows_are_the_mechanism_s_choices():
+    rng = np.random.default_rng(8)
+    for tasks in [THRESHOLD_TASKS, (ThresholdTask("forage", 0.4, 0.4), ThresholdTask("survey", 0.4, 0.4))]:
+        mech = TasksResponseThreshold(tasks=tasks)
+        thresholds = mech.robot_values(12, rng)["threshold"]
+        robots = np.array([0, 3, 4, 7, 11])
+        split = 0
+        for _ in range(300):
+            theta = rng.choice([rng.uniform(-0.5, 1.5), 0.6, 0.7], 2)
+            decision = TaskDecision(robots, np.zeros((5, 2)), np.tile(theta, (5, 1)), 12, np.ones((5, 2)),
+                                    {"threshold": thresholds[robots]})
+            ours = np.empty((5, 3))
+            allocation.threshold_rows(thresholds, robots, theta, ours)
+            theirs = mech.choices(decision)
+            assert ours.tolist() == theirs.tolist()
+            split += int(np.any(ours == 0.5))
+        assert split > 0 or tasks is THRESHOLD_TASKS

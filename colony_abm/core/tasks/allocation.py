@@ -79,6 +79,10 @@ class TaskColony:
         self.survey_theta = self.field.trace  # the survey's theta at each step's start
         self.surveyors = np.zeros(model.n_steps, dtype=np.int64)  # robots in Survey at each step's end
         self._row = np.empty(len(self.names) + 1)
+        # TasksResponseThreshold without observation noise: each robot's thresholds (robots, K), its rows compiled
+        threshold = model.attributes.get("threshold")
+        self.thresholds = (np.asarray(threshold, dtype=np.float64) if type(model.mechanism) is TasksResponseThreshold
+                           and not model.noisy and threshold is not None else None)
         # the authority's epochs as the kernel keeps them (CENTRAL: epoch, next, passed), else None
         central = self.kernel_rule is not None and self.kernel_rule[0] == compiled.CENTRAL
         self._epochs = self.field.buf[int(self.field.buf[cells.RULE]):][:4] if central else None
@@ -166,6 +170,10 @@ class TaskColony:
         if m.uniform:
             row = np.asarray(mech.probabilities(n, theta, m.n_present), dtype=np.float64)[None, :]
             return np.repeat(check_rows(mech, row.reshape(1, -1), robots[:1]), robots.size, axis=0)
+        if self.thresholds is not None:  # TasksResponseThreshold.choices, compiled (tests/test_tasks_model.py)
+            rows = np.empty((robots.size, theta.size + 1))
+            threshold_rows(self.thresholds, robots, theta, rows)
+            return rows
         k = robots.size
         ns, thetas = np.tile(n, (k, 1)), np.tile(theta, (k, 1))
         obs = m.scenario.observation
@@ -358,3 +366,27 @@ def _quiet_epoch(block: np.ndarray, t: float, state: np.ndarray, idle: int, acti
     block[2] = t + block[1]
     block[3] += 1.0
     return 0.0 if idle > 0 else math.nan
+
+
+@njit(cache=True)
+def threshold_rows(thresholds: np.ndarray, robots: np.ndarray, theta: np.ndarray, out: np.ndarray) -> None:
+    """TasksResponseThreshold.choices for ``robots`` at theta (one per task), its operations: into ``out``.
+
+    A task stimulates robot i when T_ik - (1 - theta_k) > 0; the most stimulating tasks share
+    the row (1 / their count each), idle (1, 0, ...) when none stimulates.
+    """
+    for r in range(robots.size):
+        i = robots[r]
+        best, count = -np.inf, 0
+        for k in range(theta.size):
+            excess = thresholds[i, k] - (1.0 - theta[k])
+            if excess > 0.0 and excess > best:
+                best = excess
+        for k in range(theta.size):
+            excess = thresholds[i, k] - (1.0 - theta[k])
+            winner = excess > 0.0 and excess == best
+            out[r, k + 1] = 1.0 if winner else 0.0
+            count += 1 if winner else 0
+        for k in range(theta.size):
+            out[r, k + 1] = out[r, k + 1] / count if count > 0 else 0.0
+        out[r, 0] = 1.0 if count == 0 else 0.0
