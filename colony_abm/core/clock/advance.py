@@ -12,7 +12,8 @@ timeseries row. It returns at the first step in which something happens,
 at the point where it happens:
 
 - ``DECIDE``: at step s, its uniforms drawn, Python must decide (a mechanism
-  without a compiled rule, a centralised epoch) or draft before the move;
+  without a compiled rule, a centralised epoch that may send robots: the kernel
+  passes one that surely sends nobody, :func:`central_params`) or draft before the move;
 - ``TICKED``: step s's move is done and Python has work: drafts it decided,
   made after the move, pick-ups or arrivals, the failure, a snapshot, or an
   event that SimPy has scheduled at this very instant;
@@ -29,7 +30,8 @@ bit, however its steps are taken.
 The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
 "next_step"``, the broadcast signal), the pick-ups of a colony whose sources stay in place
 (``sources.replacement = "same_place"``, no delay; one task, broadcast) and, under a compiled
-rule, the deliveries (a robot's re-decision is that rule's) are no reason to return: it makes
+rule, the robots' own thresholds or the authority, the deliveries (a robot's re-decision is that
+rule's or its threshold's; the authority's robots idle) are no reason to return: it makes
 them itself, in the order Python would (the step's drafts, its pick-ups in index order, then
 its deliveries in index order, as SimPy's TICK and DELIVERY order them), drawing from the run's
 generator where Python would (a pick-up's remembered place:
@@ -64,6 +66,7 @@ from colony_abm.core.tasks import allocation as tasks
 from colony_abm.core.world import draws
 from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import compiled
+from colony_abm.mechanisms.centralised import CentralisedMILP
 
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
@@ -82,14 +85,18 @@ DONE, DECIDE, TICKED, TRICKLED = 0, 1, 2, 3
 # or several tasks' compiled start of step (the survey's step and the multi-task rule, the robots' thresholds or
 # the authority's epochs, core/tasks/allocation.py: params is then the survey's state array)
 RULE, ASK_ALWAYS, ASK_IF_IDLE, CENTRAL, THRESHOLDS, BELIEF_RULE, TASKS = 0, 1, 2, 3, 4, 5, 6
+# whose deliveries the kernel makes (a picking kernel): a delivering robot re-decides by the compiled rule or its
+# own threshold, or idles (the authority's robots)
+DELIVERING = (RULE, CENTRAL, THRESHOLDS)
 
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
 SWITCHES = 12  # the switches the kernel made itself since the call began (rows of switches), for Python to log
-SLOTS = 13
+PASSED = 13  # the authority's epochs the kernel passed since the call began (each sent nobody)
+SLOTS = 14
 # the run's settings (PICKS, DELIVERS: whether the kernel picks up, delivers itself; NOISE: sources.memory_noise;
-# SOURCE: a source's energy; RESTS: robots.after_delivery = "idle"; DOUBLE: slips.double_count)
+# SOURCE: a source's energy; RESTS: a robot idles after a delivery; DOUBLE: slips.double_count)
 (CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE, RESTS,
  DOUBLE) = range(15)
 
@@ -241,6 +248,11 @@ def run(k, phase, hold, t_next, st):
                 state[LAST_P] = chance
             elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (idle == 0 and per_robot):
                 state[LAST_P] = math.nan  # no epoch, or no one to decide
+            elif mode == CENTRAL and params.size and _sends_nobody(params, 1.0 - (level - deficits) / capacity,
+                                                                   idle, active):
+                state[NEXT_EPOCH] = t + params[0]  # the epoch passed as ColonyModel._assign passes it
+                state[PASSED] += 1.0
+                state[LAST_P] = 0.0 if idle else math.nan
             else:
                 return s, DECIDE
         if phase != TRICKLE:
@@ -297,6 +309,26 @@ def run(k, phase, hold, t_next, st):
 
 
 @njit(cache=True)
+def _sends_nobody(params, theta, idle, active):
+    """CentralisedMILP.sends_nobody (``params``: epoch, c, kappa, lambda): its target's operations, in its order."""
+    present = float(idle + active)
+    gap = params[1] - params[2] - theta
+    ratio = gap / params[3] if params[3] > 0 else 0.0
+    if gap <= 0 or ratio <= 0:
+        target = present
+    else:
+        target = min(present, max(0.0, float(math.ceil(-math.log(ratio) - 1.0 - 1e-9))))
+    return min(target - active, float(idle)) <= 0.0
+
+
+def central_params(mechanism: object) -> np.ndarray:
+    """The authority's [epoch, c, kappa, lambda] when the kernel may pass its epochs that send nobody, else none."""
+    if type(mechanism) is not CentralisedMILP:  # another program's sends_nobody: Python asks it
+        return np.zeros(0)
+    return np.array([mechanism.epoch, mechanism.cost, mechanism.kappa, mechanism.lam], dtype=np.float64)
+
+
+@njit(cache=True)
 def _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, noise, switches, logged):
     """Every pick-up of step s, in index order, as ColonyModel's pick-up makes it; return how many.
 
@@ -336,8 +368,9 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
     None is made when one would make the colony fail (Python then delivers, and fails, at the right one).
     Each brings a source's energy less its deficit (``timing.delivery = "next_step"``: less the move
     of this step, charged to its next trip), capped at the capacity; the robot then decides alone
-    whether to forage again (the compiled rule on the signal of the step's start, or on n and theta
-    now, not counting itself; one uniform from the run's generator), or idles and forgets its source.
+    whether to forage again (the compiled rule, or its own threshold, on the signal of the step's start,
+    or on n and theta now, not counting itself; one uniform from the run's generator), or idles and
+    forgets its source.
     """
     status, event, has_memory = codes[0], codes[2], flags[0]
     z, before, deficit = points[0], points[3], reals[0]
@@ -366,7 +399,10 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
             else:
                 n, theta = float(forage + back), 1.0 - (level - deficits) / capacity
             others = n - 1.0 + (1.0 if settings[DOUBLE] > 0.0 else 0.0)
-            chance = compiled.probability(int(settings[CODE]), params, others, theta, idle + forage + back)
+            if settings[MODE] == THRESHOLDS:  # ResponseThreshold.probabilities: 1 - theta below its threshold
+                chance = 1.0 if 1.0 - theta < params[i] else 0.0
+            else:
+                chance = compiled.probability(int(settings[CODE]), params, others, theta, idle + forage + back)
             stays = draws.uniform(bits) < chance
         row = logged + made  # one row: Python logs the delivery and the switch from it
         switches[row, 0], switches[row, 1], switches[row, 3] = s, i, brought
@@ -402,7 +438,7 @@ class Kernel:
                 params = model.tasks.field.buf
                 model.tasks.kernel_starts = True
         elif model.centralised:
-            mode = CENTRAL
+            mode, params = CENTRAL, central_params(model.mechanism)
         elif model.uniform:
             mode = RULE if code != compiled.NONE else ASK_ALWAYS
         elif compiled.thresholds_of(model.mechanism) and not model.noisy:
@@ -416,15 +452,15 @@ class Kernel:
         kept = model.scenario.sources  # a source that stays where it was: nothing of SimPy's to schedule
         picks = (model.tasks is None and held is None and kept.replacement == "same_place"
                  and kept.replacement_delay == 0.0 and draws.has_normal(bits))
-        delivers = picks and mode == RULE  # a delivering robot's decision is the compiled rule's
-        robots = model.scenario.robots
+        delivers = picks and mode in DELIVERING
+        rests = model.scenario.robots.after_delivery == "idle" or model.centralised  # ColonyModel._keeps_foraging
         settings = np.zeros(15)
         settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE,
                   RESTS, DOUBLE]] = [
             model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
             1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
             model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise,
-            1.0 if delivers else 0.0, kept.energy, 1.0 if robots.after_delivery == "idle" else 0.0,
+            1.0 if delivers else 0.0, kept.energy, 1.0 if rests else 0.0,
             1.0 if model.scenario.slips.double_count else 0.0]
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
@@ -452,10 +488,13 @@ class Kernel:
         m = self.model
         counts, signal = m.counts, m.signal
         self._put(self._buffer, 0, m.colony.level, m.deficit_total, m.last_p, signal[0], signal[1],
-                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0)
+                  m.unresolved_steps, m.next_epoch, counts[0], counts[1], counts[2], m.recorder.rows, 0.0, 0.0, 0.0)
         s, why = run(k, phase, hold, t_next, self.state)
-        level, m.deficit_total, m.last_p, n, theta, unresolved, _, idle, forage, back, rows, pending, logged = \
-            self.scalars.tolist()
+        level, m.deficit_total, m.last_p, n, theta, unresolved, epoch, idle, forage, back, rows, pending, logged, \
+            passed = self.scalars.tolist()
+        if passed:  # the authority's epochs it passed: the next one, and 0 s of solving for each
+            m.next_epoch = epoch
+            m.solve_seconds.extend([0.0] * int(passed))
         if logged:  # the kernel switched robots itself: into the log and the counts, as ColonyModel.switch does
             counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
             log, dt = m.log, m.dt
