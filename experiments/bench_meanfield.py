@@ -26,13 +26,14 @@ HERE = Path(__file__).resolve().parents[1]
 
 
 def once(source: Path, scenario: str, extra: list[str]) -> tuple[float, float]:
-    """(wall, CPU) seconds of one command run from ``source``'s package."""
+    """(wall, CPU) seconds of one command run from ``source``'s package (run from an empty folder: ``-m``
+    puts the working folder first on the path)."""
     env = {**os.environ, "PYTHONPATH": str(source)}
     with tempfile.TemporaryDirectory() as folder:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "colony_abm.commands.main", "meanfield", scenario,
-                        "--out", str(Path(folder) / "out"), *extra], env=env, check=True,
+                        "--out", str(Path(folder) / "out"), *extra], env=env, check=True, cwd=folder,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         wall = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -213,3 +213,12 @@ def test_where_the_map_settles_from_its_start_is_a_stable_fixed_point_found(pres
     assert np.max(np.abs(model.step(np.array(x), present) - np.array(x))) < 1e-9
     stable = [p for p in mf.fixed_points(model, present) if p.stable]
     assert any(np.max(np.abs(p.state - np.array(x))) < 1e-6 for p in stable)
+
+
+@pytest.mark.parametrize(("f", "lo", "hi", "root"), [(lambda x: x * x - 2.0, 0.0, 3.0, math.sqrt(2.0)),
+                                                     (lambda x: math.exp(x) - 10.0, 0.0, 5.0, math.log(10.0)),
+                                                     (lambda x: (x - 1.0) ** 3, -4.0, 2.5, 1.0),
+                                                     (lambda x: x - 0.25, 0.25, 1.0, 0.25)])
+def test_the_balance_root_is_found_to_its_tolerance_from_both_sides(f, lo, hi, root) -> None:
+    assert mf._illinois(f, lo, hi) == pytest.approx(root, abs=1e-8)
+    assert mf._illinois(lambda x: -f(x), lo, hi) == pytest.approx(root, abs=1e-8)

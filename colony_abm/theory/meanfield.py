@@ -33,7 +33,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import brentq
 
 from colony_abm.config import Scenario, build_mechanism
 from colony_abm.errors import ScenarioError
@@ -531,13 +530,36 @@ def _brackets(mf: MeanField, ns: np.ndarray, theta: float, present: float) -> li
 
 
 def _root(mf: MeanField, lo: float, hi: float, theta: float, present: float) -> tuple[float, float, np.ndarray]:
-    """(n, energy gained a step, state) where the robots balance in [lo, hi] (Brent's method)."""
+    """(n, energy gained a step, state) where the robots balance in [lo, hi] (the Illinois method)."""
     s = mf.scenario
-    n = float(brentq(lambda v: _idle_balance(mf, v, theta, present), lo, hi, xtol=1e-9))
+    n = _illinois(lambda v: _idle_balance(mf, v, theta, present), lo, hi)
     y, deliveries = _stationary(mf, n, theta, present)
     _, _, _, c, cf = mf.legs(n)
     gain = deliveries * s.sources.energy - mf.dt * s.energy.trickle_loss - cf * y[0] - c * (y[1] + y[2])
     return n, gain, y
+
+
+def _illinois(f: Any, lo: float, hi: float, xtol: float = 1e-9, maxiter: int = 100) -> float:
+    """A zero of f in [lo, hi], where f(lo) and f(hi) differ in sign or one is 0: the false position
+    with the Illinois rule (an end kept twice has its value halved), so the bracket shrinks from both
+    sides, superlinearly. Stops when a step moves less than ``xtol`` (the point only seeds Newton's
+    method, which polishes the fixed point; SciPy's brentq would cost this command its 0.3 s import)."""
+    flo, fhi = f(lo), f(hi)
+    if flo == 0.0 or fhi == 0.0:
+        return float(lo if flo == 0.0 else hi)
+    x, kept = lo, 0
+    for _ in range(maxiter):
+        previous, x = x, (lo * fhi - hi * flo) / (fhi - flo)
+        fx = f(x)
+        if fx == 0.0 or abs(x - previous) < xtol:
+            break
+        if (fx > 0.0) == (fhi > 0.0):
+            hi, fhi = x, fx
+            flo, kept = (flo / 2.0 if kept == -1 else flo), -1
+        else:
+            lo, flo = x, fx
+            fhi, kept = (fhi / 2.0 if kept == 1 else fhi), 1
+    return float(x)
 
 
 def _newton(mf: MeanField, x: np.ndarray, present: float) -> tuple[np.ndarray, float]:
