@@ -124,8 +124,9 @@ def test_a_failing_colony_fails_at_the_same_step_and_phase_in_stretches(short):
         pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
 
 
-def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
-    model = ColonyModel(paper, seed=0)
+def _kernel_calls(scenario, monkeypatch) -> tuple[ColonyModel, list]:
+    """A run of ``scenario`` (seed 0) and the step index of each call of the kernel from Python."""
+    model = ColonyModel(scenario, seed=0)
     calls = []
     real = advance.run
 
@@ -135,22 +136,18 @@ def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
 
     monkeypatch.setattr(advance, "run", counted)
     model.run()
+    return model, calls
+
+
+def test_simpy_sees_the_instants_that_matter_not_every_step(paper, monkeypatch):
+    model, calls = _kernel_calls(paper, monkeypatch)
     events = len(model.log.frame())
     assert model.n_steps == 1800
     assert len(calls) < 2 * events < model.n_steps / 3  # a few calls per event, not one per step
 
 
 def test_the_kernel_s_own_drafts_pick_ups_and_deliveries_are_no_return_to_python(paper, monkeypatch):
-    model = ColonyModel(paper, seed=0)
-    calls = []
-    real = advance.run
-
-    def counted(*args):
-        calls.append(args[0])
-        return real(*args)
-
-    monkeypatch.setattr(advance, "run", counted)
-    model.run()
+    model, calls = _kernel_calls(paper, monkeypatch)
     kinds = model.log.frame()["kind"]
     drafts, pickups, deliveries = ((kinds == kind).sum() for kind in ("draft", "pickup", "delivery"))
     assert drafts > 20 and pickups > 20 and deliveries > 20

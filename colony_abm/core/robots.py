@@ -29,7 +29,7 @@ import mesa
 import numpy as np
 
 from colony_abm.core.agents import safety as agents_safety
-from colony_abm.core.motion.foraging import ARRIVE, NOTHING, PICKUP
+from colony_abm.core.motion.foraging import ARRIVE, NOTHING, PICKUP, clamp_radius
 from colony_abm.core.motion.separation import MOVABLE
 from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import Decision, checked_probabilities
@@ -324,13 +324,4 @@ def _nearest(p: complex, sources: list[complex]) -> tuple[int, float]:
     return index, best
 
 
-def _clamp_radius(p: complex, inner: float, outer: float) -> complex:
-    """``p`` moved along its ray from the origin into the annulus inner..outer."""
-    r = abs(p)
-    if r < 1e-12:
-        return complex(inner, 0.0)
-    if r < inner:
-        return p * (inner / r)
-    if r > outer:
-        return p * (outer / r)
-    return p
+_clamp_radius = clamp_radius.py_func  # the kernel's own rule, in plain Python (no compiled call per robot)
