@@ -60,3 +60,10 @@ def test_only_the_newest_folders_are_kept(tmp_path) -> None:
         os.utime(parent / f"f{k}", (k, k))
     compiled_cache._prune(parent)
     assert sorted(p.name for p in parent.iterdir()) == [f"f{k}" for k in range(2, compiled_cache.KEEP + 2)]
+
+
+def test_without_a_writable_cache_folder_numba_keeps_its_own_rule(tmp_path) -> None:
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(blocked)}
+    assert _numba_cache_dir(env) == ""  # the import works; Numba caches beside the sources, as it does by itself

@@ -51,12 +51,12 @@ def configure() -> str | None:
     """Point Numba at this code's folder (the module docstring's rules); the folder, or None if left alone."""
     if os.environ.get(ENV_VAR) or "numba" in sys.modules:
         return None
-    where = folder() / fingerprint()
     try:
+        where = folder() / fingerprint()
         where.mkdir(parents=True, exist_ok=True)
         os.utime(where)
         _prune(where.parent)
-    except OSError:
+    except (OSError, RuntimeError):  # no writable cache folder, or no home to put it in
         return None
     os.environ[ENV_VAR] = str(where)
     return str(where)
