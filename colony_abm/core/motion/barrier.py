@@ -78,7 +78,6 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.cpython.unsafe.numbers import trailing_zeros  # LLVM's cttz, for a bitmap's set bits
 
 from colony_abm.core.motion import spatial
 from colony_abm.core.motion.separation import ABSENT, MOVABLE
@@ -346,25 +345,11 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
             marks[word] |= np.uint64(keep) << np.uint64(j & 63)
             low = min(low, word if keep else low)
             high = max(high, word if keep else high)
-    if count <= spatial.SMALL:
-        for x in range(count):
-            marks[found[x] >> 6] = 0
-        spatial.insertion_sort(found, count)
-        for x in range(count):
-            normals[x] = spare_n[found[x]]
-            rhs[x] = spare_r[found[x]]
-        return count
-    m = 0
-    for word in range(low, high + 1):
-        bits = marks[word]
-        marks[word] = 0
-        while bits:
-            j = (word << 6) + np.int64(trailing_zeros(bits))
-            normals[m] = spare_n[j]
-            rhs[m] = spare_r[j]
-            m += 1
-            bits &= bits - np.uint64(1)
-    return m
+    spatial.drain_sorted(found, count, marks, low, high)
+    for x in range(count):
+        normals[x] = spare_n[found[x]]
+        rhs[x] = spare_r[found[x]]
+    return count
 
 
 @njit(cache=True)

@@ -147,11 +147,19 @@ def within(grid, px, py, k, p, reach2, seen, skip, out, marks):
                         word = j >> 6
                         marks[word] |= np.uint64(1) << np.uint64(j & 63)
                         low, high = min(low, word), max(high, word)
+    drain_sorted(out, count, marks, low, high)
+    return count
+
+
+@njit(cache=True)
+def drain_sorted(out, count, marks, low, high):
+    """Put ``out[:count]``, the points whose bits are set in ``marks`` (words ``low`` to ``high``), in
+    ascending order and clear ``marks``: by insertion up to SMALL points, else read back from the bits."""
     if count <= SMALL:
         for x in range(count):
             marks[out[x] >> 6] = 0
         insertion_sort(out, count)
-        return count
+        return
     written = 0
     for word in range(low, high + 1):
         bits = marks[word]
@@ -160,7 +168,6 @@ def within(grid, px, py, k, p, reach2, seen, skip, out, marks):
             out[written] = (word << 6) + np.int64(trailing_zeros(bits))
             written += 1
             bits &= bits - np.uint64(1)
-    return count
 
 
 @njit(cache=True)
