@@ -164,6 +164,19 @@ def test_command_writes_the_tables_and_figures(tmp_path, capsys) -> None:
         assert (out / name).stat().st_size > 0
 
 
+def test_command_writes_the_same_files_with_or_without_its_helper_processes(tmp_path, monkeypatch) -> None:
+    from colony_abm.runtime import sidecar
+
+    argv = ["meanfield", "paper", "--phase-size", "3", "--set", "energy.trickle_loss=0.12"]
+    assert main([*argv, "--out", str(tmp_path / "forked")]) == 0
+    monkeypatch.setattr(sidecar, "spare_core", lambda: False)
+    assert main([*argv, "--out", str(tmp_path / "alone")]) == 0
+    names = sorted(p.name for p in (tmp_path / "forked").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "alone").iterdir()) and len(names) == 7
+    for name in names:
+        assert (tmp_path / "forked" / name).read_bytes() == (tmp_path / "alone" / name).read_bytes(), name
+
+
 @pytest.mark.parametrize("argv", [["--mechanism", "centralised"], ["--phase", "kappa=1:0", "--phase", "lambda=1:2"],
                                   ["--phase", "kappa=0:1"], ["--set", "arena.radius=-1"]])
 def test_command_bad_input_is_one_line_and_status_2(tmp_path, capsys, argv: list[str]) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +43,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _meanfield(args: argparse.Namespace) -> int:
-    from colony_abm.config import load, parse_override
+    from colony_abm.config import build_mechanism, load, parse_override
+    from colony_abm.runtime import sidecar
     from colony_abm.theory import meanfield
 
     if not 1 <= args.phase_size <= 50:
@@ -57,21 +59,31 @@ def _meanfield(args: argparse.Namespace) -> int:
     safe_io.check_out_folder(out, "--out", force=args.force)
     for note in _notes(scenario):
         print(f"note: {note}", file=sys.stderr)
-    mf = meanfield.model(scenario)
-    intact = meanfield.simulate(meanfield.model(meanfield.intact(scenario), measured=mf.rates), removals=[])
-    trajectory = meanfield.simulate(mf)
-    table = meanfield.bifurcation(mf)
-    survival = meanfield.survival_by_count(mf)
-    tolerance, sustained = meanfield.tolerance(mf, table=survival), meanfield.tolerance(mf, True, survival)
     (x, xs), (y, ys) = axes
-    phase = meanfield.phase_map(mf, x, xs, y, ys)
-    with safe_io.staged_folder(out, force=args.force) as staging:
-        trajectory.frame[["t", "theta", "idle", "searching", "returning", "energy"]].to_csv(
-            staging / "trajectory.csv", index=False)
-        table.to_csv(staging / "fixed_points.csv", index=False)
-        phase.to_csv(staging / "phase_map.csv", index=False)
-        survival.to_csv(staging / "tolerance.csv", index=False)
-        _figures(staging, trajectory, table, phase, (x, y), scenario)
+    meanfield.phase_fields(build_mechanism(scenario), x, y)
+    # the figures are drawn, and the phase map computed, in forked helpers on the spare core (when
+    # there is one) while this process computes the rest: the same files, in about half the time
+    with sidecar.Sidecar(warm=_warm_figures) as painter:
+        mf = meanfield.model(scenario)
+        with sidecar.Sidecar() as helper:
+            helper.submit(meanfield.phase_map, mf, x, xs, y, ys)
+            with safe_io.staged_folder(out, force=args.force) as staging:
+                intact = meanfield.simulate(meanfield.model(meanfield.intact(scenario), measured=mf.rates),
+                                            removals=[])
+                trajectory = meanfield.simulate(mf)
+                painter.submit(_draw, "trajectory", staging, trajectory.frame, meanfield.removal_event(scenario)[0])
+                table = meanfield.bifurcation(mf)
+                painter.submit(_draw, "bifurcation", staging, table, scenario.robots.count)
+                survival = meanfield.survival_by_count(mf)
+                tolerance, sustained = meanfield.tolerance(mf, table=survival), meanfield.tolerance(mf, True, survival)
+                (phase,) = helper.results()
+                painter.submit(_draw, "phase_map", staging, phase, x, y)
+                trajectory.frame[["t", "theta", "idle", "searching", "returning", "energy"]].to_csv(
+                    staging / "trajectory.csv", index=False)
+                table.to_csv(staging / "fixed_points.csv", index=False)
+                phase.to_csv(staging / "phase_map.csv", index=False)
+                survival.to_csv(staging / "tolerance.csv", index=False)
+                painter.results()
     time, _ = meanfield.removal_event(scenario)
     print(f"{scenario.name}, {scenario.mechanism.name} (mean field): predicted time-mean active robots "
           f"{intact.mean_active():.2f} (intact, {meanfield.MEAN_WINDOW[0]:g}-{meanfield.MEAN_WINDOW[1]:g} s); "
@@ -116,21 +128,33 @@ def _notes(scenario: Any) -> list[str]:
     return out
 
 
-def _figures(folder: Path, trajectory: Any, table: Any, phase: Any, names: tuple[str, str], scenario: Any) -> None:
+def _warm_figures() -> None:
+    """What drawing needs, imported ahead (in the painter, while the command computes)."""
+    import matplotlib.backends.backend_agg
+    import matplotlib.figure  # noqa: F401
+
+    from colony_abm.theory import meanfield_plots  # noqa: F401
+
+
+def _draw(kind: str, folder: Path, table: Any, *extra: Any) -> None:
+    """Draw one figure, ``kind``.png in ``folder``: the trajectory (extra: the removal time), the
+    bifurcation diagram (extra: the robots) or the phase map (extra: its two parameters)."""
     from matplotlib.figure import Figure
 
-    from colony_abm.theory import meanfield, meanfield_plots
+    from colony_abm.theory import meanfield_plots
 
-    fig = Figure(figsize=(7.0, 6.0))
-    top, bottom = fig.subplots(2, 1, sharex=True)
-    meanfield_plots.draw_trajectory(top, bottom, trajectory.frame, meanfield.removal_event(scenario)[0])
-    _save(fig, folder / "trajectory.png", left=0.1, bottom=0.08, top=0.95, hspace=0.12)
+    if kind == "trajectory":
+        fig = Figure(figsize=(7.0, 6.0))
+        top, bottom = fig.subplots(2, 1, sharex=True)
+        meanfield_plots.draw_trajectory(top, bottom, table, *extra)
+        _save(fig, folder / "trajectory.png", left=0.1, bottom=0.08, top=0.95, hspace=0.12)
+        return
     fig = Figure(figsize=(6.4, 4.6))
-    meanfield_plots.draw_bifurcation(fig.subplots(), table, scenario.robots.count)
-    _save(fig, folder / "bifurcation.png")
-    fig = Figure(figsize=(6.4, 4.6))
-    meanfield_plots.draw_phase(fig.subplots(), phase, *names)
-    _save(fig, folder / "phase_map.png")
+    draws: dict[str, Callable[..., None]] = {"bifurcation": meanfield_plots.draw_bifurcation,
+                                             "phase_map": meanfield_plots.draw_phase}
+    draw = draws[kind]
+    draw(fig.subplots(), table, *extra)
+    _save(fig, folder / f"{kind}.png")
 
 
 def _save(fig: Any, path: Path, **margins: float) -> None:

@@ -94,6 +94,34 @@ class NegativeFeedback(Decentralised):
         p = (self.expected_foragers(theta, c) - n) / idle
         return min(1.0, max(0.0, p))
 
+    def probability_columns(self, n: np.ndarray, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`probability` for whole columns, equal value for value (the mechanism's cost).
+
+        The fields may be arrays too, broadcasting with the columns: a stack of
+        mechanisms, one per lane (a phase map's cells). The same IEEE operations
+        in the same order, with the C library's exp and log (:mod:`colony_abm.mechanisms.libm`).
+        """
+        from colony_abm.mechanisms import libm
+
+        c, kappa, lam = self.cost, self.kappa, self.lam
+        n, theta = np.asarray(n, dtype=np.float64), np.asarray(theta, dtype=np.float64)
+        gain = -c + kappa + lam * libm.exp(-(n + 1.0)) + theta
+        gap = c - kappa - theta
+        if self.log_of_negative:
+            gap = np.abs(gap)
+        lam_b = np.broadcast_to(lam, gap.shape)
+        ratio = np.where(lam_b > 0.0, gap / np.where(lam_b > 0.0, lam_b, 1.0), 0.0)
+        finite = (gap > 0.0) & (ratio > 0.0)
+        expected = np.full(gap.shape, np.inf)
+        expected[finite] = -libm.log(ratio[finite]) - 1.0
+        idle = n_present - n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.minimum(1.0, np.maximum(0.0, (expected - n) / idle))
+        p = np.where(idle <= 0, 1.0, p)
+        if not self.log_of_negative:
+            p = np.where(theta >= c - kappa, 1.0, p)
+        return np.where(gain <= 0.0, 0.0, p)
+
     def equilibrium(self, theta: float, n_present: int) -> float:
         """n*(theta) clipped to [0, n_present]."""
         return min(float(n_present), max(0.0, self.expected_foragers(theta)))

@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from colony_abm.mechanisms.contract import Decentralised
 
 
@@ -41,6 +43,12 @@ class NoFeedback(Decentralised):
     def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         """1 above the threshold theta*, 0 at or below it."""
         return 1.0 if self.marginal_utility(n, theta, cost) > 0.0 else 0.0
+
+    def probability_columns(self, n: np.ndarray, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`probability` for whole columns; the fields may be arrays broadcasting with them."""
+        gain = -self.cost + self.kappa + np.asarray(theta, dtype=np.float64)
+        shape = np.broadcast_shapes(gain.shape, np.shape(n), np.shape(n_present))
+        return np.broadcast_to(np.where(gain > 0.0, 1.0, 0.0), shape).copy()
 
     def equilibrium(self, theta: float, n_present: int) -> float:
         """All robots above the threshold, none below."""

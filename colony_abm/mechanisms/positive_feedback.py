@@ -36,6 +36,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from colony_abm.mechanisms.contract import Decentralised
 
 
@@ -48,6 +50,18 @@ def _step_or_cdf(margin: float, sigma: float) -> float:
     if sigma <= 0.0:
         return 1.0 if margin > 0.0 else 0.0
     return normal_cdf(margin / sigma)
+
+
+def _steps_or_cdfs(margin: np.ndarray, sigma: float | np.ndarray) -> np.ndarray:
+    """:func:`_step_or_cdf` for a column (sigma a number or a column), equal value for value."""
+    from colony_abm.mechanisms import libm
+
+    margin = np.asarray(margin, dtype=np.float64)
+    sigma_b = np.broadcast_to(np.asarray(sigma, dtype=np.float64), margin.shape)
+    noisy = sigma_b > 0.0
+    out = np.where(margin > 0.0, 1.0, 0.0)
+    out[noisy] = 0.5 * libm.erfc(-(margin[noisy] / sigma_b[noisy]) / math.sqrt(2.0))
+    return out
 
 
 @dataclass(frozen=True)
@@ -97,6 +111,13 @@ class PositiveFeedback(_PositiveGame):
         """P(private signal >= x*); the broadcast n is not used."""
         return _step_or_cdf(theta - self.threshold(n_present, cost), self.sigma)
 
+    def probability_columns(self, n: np.ndarray, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`probability` for whole columns, equal value for value; the fields may be arrays
+        broadcasting with them (a stack of mechanisms, one per lane)."""
+        threshold = self.cost - self.kappa - self.gamma * (np.asarray(n_present, dtype=np.float64) - 1) / 2.0
+        shape = np.broadcast_shapes(np.shape(n), np.shape(theta), np.shape(threshold))
+        return _steps_or_cdfs(np.broadcast_to(np.asarray(theta, dtype=np.float64) - threshold, shape), self.sigma)
+
     def equilibrium(self, theta: float, n_present: int) -> float:
         """Expected foragers when every robot plays the threshold strategy."""
         return n_present * self.probability(0, theta, n_present)
@@ -111,6 +132,14 @@ class PositiveFeedbackBestResponse(_PositiveGame):
     def probability(self, n: float, theta: float, n_present: int, cost: float | None = None) -> float:
         """P(pi+(n, x_i) > 0) = Phi((theta + gamma n - (c_a - kappa)) / sigma)."""
         return _step_or_cdf(self.marginal_utility(n, theta, cost), self.sigma)
+
+    def probability_columns(self, n: np.ndarray, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`probability` for whole columns, equal value for value; the fields may be arrays
+        broadcasting with them (a stack of mechanisms, one per lane)."""
+        theta, n = np.asarray(theta, dtype=np.float64), np.asarray(n, dtype=np.float64)
+        gain = -self.cost + self.kappa + theta + self.gamma * n
+        shape = np.broadcast_shapes(gain.shape, np.shape(n_present))
+        return _steps_or_cdfs(np.broadcast_to(gain, shape), self.sigma)
 
     def equilibrium(self, theta: float, n_present: int) -> float:
         """The largest self-consistent count k = N P(pi+(k, theta) > 0), found by iteration from N."""

@@ -62,7 +62,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import special
 
 from colony_abm.config import Scenario
 from colony_abm.runtime import cache
@@ -245,6 +244,8 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
     spread = float(values.std(ddof=1)) / math.sqrt(len(values)) if len(values) > 1 else 0.0
     if spread == 0.0:
         return mean, mean
+    from scipy import special  # imported when an interval is computed, not when a cached limit is read
+
     half = float(special.stdtrit(len(values) - 1, 0.5 + LEVEL / 2)) * spread  # Student's t quantile
     return mean - half, mean + half
 

@@ -25,6 +25,7 @@ quenched population: the robots whose threshold is crossed, N x its
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import functools
 import math
 from collections.abc import Sequence
@@ -37,6 +38,7 @@ import pandas as pd
 from colony_abm.config import Scenario, build_mechanism
 from colony_abm.errors import ScenarioError
 
+FRAME_COLUMNS = ("t", "theta", "idle", "searching", "returning", "energy", "system_energy", "present")
 STATE = ("searching_fresh", "searching_memory", "returning", "energy", "deficit_fresh",
          "deficit_memory", "deficit_returning")
 MEAN_WINDOW = (600.0, 1800.0)   # s: the time-mean of active robots is taken over it
@@ -402,8 +404,7 @@ def simulate(mf: MeanField, removals: Sequence[tuple[float, float, str]] | None 
             break
         if k < last:
             x = mf.advance(x, present)
-    frame = pd.DataFrame(rows, columns=["t", "theta", "idle", "searching", "returning", "energy",
-                                        "system_energy", "present"])
+    frame = pd.DataFrame(rows, columns=list(FRAME_COLUMNS))
     return Trajectory(frame, failed, (x, present))
 
 
@@ -687,20 +688,41 @@ def phase_map(mf: MeanField, x_name: str, x_values: Sequence[float] | np.ndarray
     A name is a field of the mechanism (``lambda`` for ``lam``, as in a
     scenario); the trip times do not depend on them, so they are measured once.
     """
-    import dataclasses
+    aliases = phase_fields(mf.rule.mechanism, x_name, y_name)
+    cells = [(float(xv), float(yv)) for xv in x_values for yv in y_values]
+    survived = _cells_survive(mf, [{aliases.get(x_name, x_name): xv, aliases.get(y_name, y_name): yv}
+                                   for xv, yv in cells])
+    return pd.DataFrame([(xv, yv, alive) for (xv, yv), alive in zip(cells, survived, strict=True)],
+                        columns=[x_name, y_name, "survived"])
 
-    mechanism = mf.rule.mechanism
+
+def phase_fields(mechanism: Any, x_name: str, y_name: str) -> dict[str, str]:
+    """The mechanism's aliases, once both names are checked to be its parameters (one line if not)."""
     aliases = getattr(type(mechanism), "aliases", {})
     fields = {f.name for f in dataclasses.fields(mechanism)}
     for name in (x_name, y_name):
         if aliases.get(name, name) not in fields:
             raise ScenarioError(f"--phase: {name!r} is not a parameter of {mechanism.name} "
                                 f"(known: {', '.join(sorted(fields))})")
-    rows = []
-    for xv in x_values:
-        for yv in y_values:
-            changed = dataclasses.replace(mechanism, **{aliases.get(x_name, x_name): float(xv),
-                                                        aliases.get(y_name, y_name): float(yv)})
-            run = simulate(dataclasses.replace(mf, rule=Rule.of(changed)), record=False)
-            rows.append((float(xv), float(yv), run.survived))
-    return pd.DataFrame(rows, columns=[x_name, y_name, "survived"])
+    return aliases
+
+
+def _cells_survive(mf: MeanField, cells: Sequence[dict[str, float]]) -> list[bool]:
+    """Whether the scenario survives with each cell's mechanism parameters: all cells in columns (one
+    mechanism whose fields are columns) where the rule allows, else one run a cell."""
+    from colony_abm.theory import meanfield_batch
+
+    mechanism = mf.rule.mechanism
+    if not cells:
+        return []
+    if not meanfield_batch.supports(mf.rule):
+        return [simulate(dataclasses.replace(mf, rule=Rule.of(dataclasses.replace(mechanism, **cell))),
+                         record=False).survived for cell in cells]
+    columns = {name: np.array([cell[name] for cell in cells]) for name in cells[0]}
+    stack = dataclasses.replace(mf, rule=dataclasses.replace(mf.rule, mechanism=meanfield_batch.stacked(mechanism,
+                                                                                                      columns)))
+    lanes = len(cells)
+    start = np.repeat(mf.initial()[:, None], lanes, axis=1)
+    present = np.full(lanes, float(mf.scenario.robots.count))
+    steps = _removal_steps(mf, scheduled(mf.scenario))
+    return [bool(v) for v in meanfield_batch.simulate(stack, start, present, 0, steps).survived]
