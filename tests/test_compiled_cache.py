@@ -62,6 +62,34 @@ def test_only_the_newest_folders_are_kept(tmp_path) -> None:
     assert sorted(p.name for p in parent.iterdir()) == [f"f{k}" for k in range(2, compiled_cache.KEEP + 2)]
 
 
+def test_a_folder_a_live_process_uses_is_kept_however_old(tmp_path) -> None:
+    import socket
+
+    parent = tmp_path / "numba"
+    for k in range(compiled_cache.KEEP + 2):
+        (parent / f"f{k}").mkdir(parents=True)
+    host = socket.gethostname()
+    (parent / "f0" / f"{compiled_cache.MARK}{host}-{os.getpid()}").touch()        # this test: alive
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    (parent / "f1" / f"{compiled_cache.MARK}{host}-{ended.stdout.strip()}").touch()  # a process that ended
+    for k in range(compiled_cache.KEEP + 2):
+        os.utime(parent / f"f{k}", (k, k))
+    compiled_cache._prune(parent)
+    assert sorted(p.name for p in parent.iterdir()) == ["f0", *[f"f{k}" for k in range(2, compiled_cache.KEEP + 2)]]
+
+
+def test_a_process_marks_its_folder_and_forgets_the_marks_of_ended_ones(tmp_path) -> None:
+    import socket
+
+    where = tmp_path / "f"
+    where.mkdir()
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = where / f"{compiled_cache.MARK}{socket.gethostname()}-{ended.stdout.strip()}"
+    stale.touch()
+    compiled_cache._mark(where)
+    assert [p.name for p in where.iterdir()] == [f"{compiled_cache.MARK}{socket.gethostname()}-{os.getpid()}"]
+
+
 def test_without_a_writable_cache_folder_numba_keeps_its_own_rule(tmp_path) -> None:
     blocked = tmp_path / "file"
     blocked.write_text("not a folder")

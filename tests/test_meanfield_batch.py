@@ -82,3 +82,27 @@ def test_quenched_and_root_finding_rules_keep_the_scalar_loop() -> None:
     assert not batch.supports(_model("response_threshold").rule)      # per-robot thresholds
     assert not batch.supports(_model("monotone_utility").rule)        # no column method
     assert batch.supports(_model("negative_feedback").rule)
+
+
+def test_the_column_illinois_method_takes_the_scalar_methods_iterates_bracket_for_bracket() -> None:
+    rng = np.random.default_rng(5)
+    shift = rng.uniform(-3.0, 3.0, 200)
+    power = rng.integers(1, 4, 200)
+    lo, hi = shift - rng.uniform(0.0, 4.0, 200), shift + rng.uniform(0.0, 4.0, 200)
+    lo[:5] = shift[:5]  # a root at an end
+
+    def f(x: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        return (x - shift[lanes]) ** power[lanes] + 0.1 * (x - shift[lanes])
+
+    found = batch.illinois(f, lo, hi)
+    for k in range(200):
+        one = mf._illinois(lambda v, k=k: float(f(np.array([v]), np.array([k]))[0]), float(lo[k]), float(hi[k]))
+        assert float(found[k]) == one
+
+
+@pytest.mark.parametrize("mechanism", ["negative_feedback", "positive_feedback", "positive_feedback_best_response"])
+def test_the_fixed_points_found_in_columns_are_the_scalar_scans(mechanism: str, monkeypatch) -> None:
+    model = _model(mechanism)
+    columns = mf.bifurcation(model)
+    monkeypatch.setattr(batch, "supports", lambda rule: False)
+    assert columns.equals(mf.bifurcation(model)) and len(columns) > 0

@@ -8,7 +8,10 @@ an edit), and run it. So, unless ``NUMBA_CACHE_DIR`` is set, importing
 (``~/.cache`` without XDG_CACHE_HOME), the fingerprint of every source file
 under ``core/`` and ``mechanisms/`` and of any other file of the package
 that mentions Numba: any change to them compiles afresh, into a new folder.
-The newest :data:`KEEP` folders are kept, older ones removed. Rules:
+The newest :data:`KEEP` folders are kept; an older one is removed unless a
+live process uses it (each process marks its folder, ``.in-use-HOST-PID``:
+a long run of one version is never robbed of its kernels by the start of
+another's, mid-compilation). Rules:
 
 - a ``NUMBA_CACHE_DIR`` the user set is left alone;
 - if Numba was imported before ``colony_abm``, its configuration is already
@@ -21,11 +24,15 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import socket
 import sys
+import time
 from pathlib import Path
 
 ENV_VAR = "NUMBA_CACHE_DIR"
 KEEP = 4
+MARK = ".in-use-"
+FOREIGN_MARK_LIFE = 86400.0   # s: a mark of another host's process counts as live this long
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -54,6 +61,7 @@ def configure() -> str | None:
     try:
         where = folder() / fingerprint()
         where.mkdir(parents=True, exist_ok=True)
+        _mark(where)
         os.utime(where)
         _prune(where.parent)
     except (OSError, RuntimeError):  # no writable cache folder, or no home to put it in
@@ -62,8 +70,34 @@ def configure() -> str | None:
     return str(where)
 
 
+def _mark(where: Path) -> None:
+    """Mark ``where`` as used by this process; forget the marks of this host's processes that ended."""
+    for mark in where.glob(f"{MARK}*"):
+        if not _live(mark):
+            mark.unlink(missing_ok=True)
+    (where / f"{MARK}{socket.gethostname()}-{os.getpid()}").touch()
+
+
+def _live(mark: Path) -> bool:
+    """Whether the process that made ``mark`` may still run (this host: by its pid; another: by its age)."""
+    host, _, pid = mark.name[len(MARK):].rpartition("-")
+    if host != socket.gethostname():
+        try:
+            return time.time() - mark.stat().st_mtime < FOREIGN_MARK_LIFE
+        except OSError:
+            return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, ValueError):
+        return True
+    return True
+
+
 def _prune(parent: Path) -> None:
-    """Remove all but the KEEP most recently used folders (best effort)."""
+    """Remove all but the KEEP most recently used folders that no live process uses (best effort)."""
     folders = sorted((p for p in parent.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime, reverse=True)
     for old in folders[KEEP:]:
-        shutil.rmtree(old, ignore_errors=True)
+        if not any(_live(mark) for mark in old.glob(f"{MARK}*")):
+            shutil.rmtree(old, ignore_errors=True)

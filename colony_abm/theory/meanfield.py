@@ -511,17 +511,38 @@ def _scan(mf: MeanField, present: float) -> list[list[tuple[float, float, np.nda
     def broken(a: list, b: list) -> bool:
         return len(a) != len(b) or any(abs(x[0] - y[0]) > cell for x, y in zip(a, b, strict=True))
 
-    def roots_at(theta: float) -> list[tuple[float, float, np.ndarray]]:
-        return [_root(mf, float(lo), float(hi), theta, present) for lo, hi in _brackets(mf, ns, theta, present)]
-
+    grid = [float(v) for v in np.linspace(0.0, 1.0 - 1e-6, THETA_GRID)]
+    at_grid = _roots_at(mf, ns, grid, present)
     out: list[list[tuple[float, float, np.ndarray]]] = []
-    before = None
-    for theta in np.linspace(0.0, 1.0 - 1e-6, THETA_GRID):
-        roots = roots_at(float(theta))
-        if before is not None and broken(out[-1], roots):
-            out.extend(roots_at(float(v)) for v in np.linspace(before, theta, FOLD_STEPS + 2)[1:-1])
+    for k, (theta, roots) in enumerate(zip(grid, at_grid, strict=True)):
+        if k > 0 and broken(out[-1], roots):
+            out.extend(_roots_at(mf, ns, [float(v) for v in np.linspace(grid[k - 1], theta, FOLD_STEPS + 2)[1:-1]],
+                                 present))
         out.append(roots)
-        before = float(theta)
+    return out
+
+
+def _roots_at(mf: MeanField, ns: np.ndarray, thetas: Sequence[float],
+              present: float) -> list[list[tuple[float, float, np.ndarray]]]:
+    """For each theta, (n, energy gained a step, state) at every root of the robots' balance in n: the
+    balance on the grid ``ns`` brackets them, the Illinois method finds them (all thetas in columns
+    where the rule allows, :mod:`meanfield_batch`, root for root the scalar method's)."""
+    from colony_abm.theory import meanfield_batch
+
+    if not meanfield_batch.supports(mf.rule):
+        return [[_root(mf, float(lo), float(hi), theta, present) for lo, hi in _brackets(mf, ns, theta, present)]
+                for theta in thetas]
+    grid_n = np.tile(ns, len(thetas))
+    grid_theta = np.repeat(np.asarray(thetas, dtype=np.float64), ns.size)
+    res = meanfield_batch.idle_balance(mf, grid_n, grid_theta, present).reshape(len(thetas), ns.size)
+    where = [(t, a) for t in range(len(thetas)) for a in range(ns.size - 1)
+             if res[t, a] == 0 or res[t, a] * res[t, a + 1] < 0]
+    at = np.array([thetas[t] for t, _ in where])
+    n = meanfield_batch.illinois(lambda x, lanes: meanfield_batch.idle_balance(mf, x, at[lanes], present),
+                                 np.array([ns[a] for _, a in where]), np.array([ns[a + 1] for _, a in where]))
+    out: list[list[tuple[float, float, np.ndarray]]] = [[] for _ in thetas]
+    for (t, _), root in zip(where, n.tolist(), strict=True):
+        out[t].append(_settled(mf, root, thetas[t], present))
     return out
 
 
@@ -532,8 +553,12 @@ def _brackets(mf: MeanField, ns: np.ndarray, theta: float, present: float) -> li
 
 def _root(mf: MeanField, lo: float, hi: float, theta: float, present: float) -> tuple[float, float, np.ndarray]:
     """(n, energy gained a step, state) where the robots balance in [lo, hi] (the Illinois method)."""
+    return _settled(mf, _illinois(lambda v: _idle_balance(mf, v, theta, present), lo, hi), theta, present)
+
+
+def _settled(mf: MeanField, n: float, theta: float, present: float) -> tuple[float, float, np.ndarray]:
+    """(n, energy gained a step, state) of the stationary flows with n active at theta."""
     s = mf.scenario
-    n = _illinois(lambda v: _idle_balance(mf, v, theta, present), lo, hi)
     y, deliveries = _stationary(mf, n, theta, present)
     _, _, _, c, cf = mf.legs(n)
     gain = deliveries * s.sources.energy - mf.dt * s.energy.trickle_loss - cf * y[0] - c * (y[1] + y[2])

@@ -14,7 +14,7 @@ instead of 49 scalar ones.
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -106,6 +106,51 @@ def advance(mf: MeanField, x: Columns, present: np.ndarray) -> Columns:
     energy = np.minimum(jmax, j - loss + home * source - qr * dr_)
     return (sf - qf * sf + drafts, sm - qm * sm + home * stay, r + qf * sf + qm * sm - home,
             energy, df_ * (1 - qf), dm_ * (1 - qm), dr_ * (1 - qr) + qf * df_ + qm * dm_)
+
+
+def idle_balance(mf: MeanField, n: np.ndarray, theta: np.ndarray, present: float) -> np.ndarray:
+    """:func:`meanfield._idle_balance` at each (n, theta) of the columns: drafts less the robots going idle."""
+    qf, qm, qr, _, _ = legs(mf.rates, n, mf.dt)
+    draft, stay = decisions(mf.rule, n, theta, np.full(n.shape, present), mf.redecide)
+    pr = stay if mf.redecide else np.zeros(n.shape)
+    deliveries = n / ((1 - pr) / qf + pr / qm + 1 / qr)
+    return (present - n) * draft - deliveries * (1 - pr)
+
+
+def illinois(f: Callable[[np.ndarray, np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray,
+             xtol: float = 1e-9, maxiter: int = 100) -> np.ndarray:
+    """:func:`meanfield._illinois` on every bracket [lo, hi] at once, lane for lane the same iterates:
+    ``f(x, lanes)`` is the function of the lanes named (indices) at x. A lane stops as the scalar
+    method stops; the others go on."""
+    lo, hi = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
+    every = np.arange(lo.size)
+    flo, fhi = f(lo, every), f(hi, every)
+    x = np.where(flo == 0.0, lo, hi)
+    going = (flo != 0.0) & (fhi != 0.0)
+    x[going] = lo[going]
+    kept = np.zeros(lo.size, dtype=np.int8)
+    for _ in range(maxiter):
+        lanes = np.flatnonzero(going)
+        if lanes.size == 0:
+            break
+        a, b, fa, fb = lo[lanes], hi[lanes], flo[lanes], fhi[lanes]
+        previous, new = x[lanes], (a * fb - b * fa) / (fb - fa)
+        x[lanes] = new
+        fx = f(new, lanes)
+        done = (fx == 0.0) | (np.abs(new - previous) < xtol)
+        going[lanes[done]] = False
+        on = ~done
+        upper = on & ((fx > 0.0) == (fb > 0.0))
+        lower = on & ~upper
+        k = kept[lanes]
+        up, low = lanes[upper], lanes[lower]
+        hi[up], fhi[up] = new[upper], fx[upper]
+        flo[up] = np.where(k[upper] == -1, fa[upper] / 2.0, fa[upper])
+        kept[up] = -1
+        lo[low], flo[low] = new[lower], fx[lower]
+        fhi[low] = np.where(k[lower] == 1, fb[lower] / 2.0, fb[lower])
+        kept[low] = 1
+    return x
 
 
 def remove(x: Columns, present: np.ndarray, count: float, choice: str) -> tuple[Columns, np.ndarray]:
