@@ -228,6 +228,21 @@ def test_where_the_map_settles_from_its_start_is_a_stable_fixed_point_found(pres
     assert any(np.max(np.abs(p.state - np.array(x))) < 1e-6 for p in stable)
 
 
+def test_a_stable_point_with_every_robot_active_is_found() -> None:
+    # the best response with 24 robots: gamma n above c - kappa, so no robot ever goes idle and the
+    # balance is 0 exactly at n = N, the scan's last grid point (a scan that looked only for sign
+    # changes between grid points missed it, and the map's settled state with it)
+    model = mf.model(load("paper", {"robots.count": 24, "mechanism.name": "positive_feedback_best_response"}),
+                     measured=RATES)
+    x = (0.0, 0.0, 0.0, 35.0, 0.0, 0.0, 0.0)
+    for _ in range(15_000):
+        x = model.advance(x, 24.0)
+    assert np.max(np.abs(model.step(np.array(x), 24.0) - np.array(x))) < 1e-9
+    assert sum(x[:3]) == pytest.approx(24.0)
+    stable = [p for p in mf.fixed_points(model, 24.0) if p.stable]
+    assert any(np.max(np.abs(p.state - np.array(x))) < 1e-6 for p in stable)
+
+
 @pytest.mark.parametrize(("f", "lo", "hi", "root"), [(lambda x: x * x - 2.0, 0.0, 3.0, math.sqrt(2.0)),
                                                      (lambda x: math.exp(x) - 10.0, 0.0, 5.0, math.log(10.0)),
                                                      (lambda x: (x - 1.0) ** 3, -4.0, 2.5, 1.0),

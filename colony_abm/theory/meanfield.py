@@ -535,20 +535,25 @@ def _roots_at(mf: MeanField, ns: np.ndarray, thetas: Sequence[float],
     grid_n = np.tile(ns, len(thetas))
     grid_theta = np.repeat(np.asarray(thetas, dtype=np.float64), ns.size)
     res = meanfield_batch.idle_balance(mf, grid_n, grid_theta, present).reshape(len(thetas), ns.size)
-    where = [(t, a) for t in range(len(thetas)) for a in range(ns.size - 1)
-             if res[t, a] == 0 or res[t, a] * res[t, a + 1] < 0]
-    at = np.array([thetas[t] for t, _ in where])
+    where = [(t, lo, hi) for t in range(len(thetas)) for lo, hi in _bracketed(ns, res[t].tolist())]
+    at = np.array([thetas[t] for t, _, _ in where])
     n = meanfield_batch.illinois(lambda x, lanes: meanfield_batch.idle_balance(mf, x, at[lanes], present),
-                                 np.array([ns[a] for _, a in where]), np.array([ns[a + 1] for _, a in where]))
+                                 np.array([lo for _, lo, _ in where]), np.array([hi for _, _, hi in where]))
     out: list[list[tuple[float, float, np.ndarray]]] = [[] for _ in thetas]
-    for (t, _), root in zip(where, n.tolist(), strict=True):
+    for (t, _, _), root in zip(where, n.tolist(), strict=True):
         out[t].append(_settled(mf, root, thetas[t], present))
     return out
 
 
 def _brackets(mf: MeanField, ns: np.ndarray, theta: float, present: float) -> list[tuple[float, float]]:
-    res = [_idle_balance(mf, float(n), theta, present) for n in ns]
-    return [(ns[a], ns[a + 1]) for a in range(len(ns) - 1) if res[a] == 0 or res[a] * res[a + 1] < 0]
+    return _bracketed(ns, [_idle_balance(mf, float(n), theta, present) for n in ns])
+
+
+def _bracketed(ns: np.ndarray, res: Sequence[float]) -> list[tuple[float, float]]:
+    """The grid cells [n_a, n_a+1] where the balance changes sign or is 0 at n_a, and [N, N] if it is 0
+    at the grid's end (every robot active: the rule's dominance region, where no robot goes idle)."""
+    out = [(ns[a], ns[a + 1]) for a in range(len(ns) - 1) if res[a] == 0 or res[a] * res[a + 1] < 0]
+    return [*out, (ns[-1], ns[-1])] if res[-1] == 0 else out
 
 
 def _root(mf: MeanField, lo: float, hi: float, theta: float, present: float) -> tuple[float, float, np.ndarray]:
