@@ -83,3 +83,14 @@ def test_the_child_ignores_ctrl_c() -> None:
         os.kill(side._process.pid, signal.SIGINT)
         side.submit(_square, 7)
         assert side.results() == [49]
+
+
+def _spare_core_in_a_daemon(_: int) -> bool:
+    return sidecar.spare_core()
+
+
+def test_a_pools_worker_runs_its_jobs_itself() -> None:
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        assert pool.map(_spare_core_in_a_daemon, [0]) == [False]

@@ -9,9 +9,10 @@ first exception a job raised, as the command would have.
 
 Rules:
 
-- With no spare core (one CPU usable) or no ``fork`` (not Linux), nothing is
-  forked: the jobs run in the command's own process when their results are
-  collected, in the same order, with the same results.
+- With no spare core (one CPU usable), no ``fork`` (not Linux) or in a
+  daemonic process (a pool's worker), nothing is forked: the jobs run in
+  the command's own process when their results are collected, in the same
+  order, with the same results.
 - The parent holds no thread, so forking is safe; the child ignores SIGINT
   (Ctrl-C is the command's to handle) and ends when the parent closes it or
   dies (its end of the pipe closes).
@@ -34,9 +35,11 @@ Job = tuple[Callable[..., Any], tuple[Any, ...]]
 
 
 def spare_core() -> bool:
-    """Whether a second process can run beside this one: two usable CPUs and ``fork``."""
+    """Whether a second process can run beside this one: two usable CPUs, ``fork``, and this process
+    not a daemon (a pool's worker may not have children)."""
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return usable >= 2 and "fork" in multiprocessing.get_all_start_methods()
+    return (usable >= 2 and "fork" in multiprocessing.get_all_start_methods()
+            and not multiprocessing.current_process().daemon)
 
 
 class JobFailedError(RuntimeError):
