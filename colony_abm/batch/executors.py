@@ -13,15 +13,17 @@ forking a parent that runs threads (Dask's, tqdm's) is unsafe. The pool
 therefore takes its own context, never the global one: ``forkserver`` where
 the platform has it (a clean single-threaded server process that has already
 imported colony_abm forks each worker: cheap starts, nothing inherited from
-the parent's threads), else ``spawn``. The server preloads only colony_abm's
-worker module and the compiled kernels (:mod:`colony_abm.batch.preload`: no
-worker compiles or loads one), never the caller's ``__main__``.
+the parent's threads), else ``spawn``. The server preloads only Mesa (first:
+see :data:`MESA_MODULE`), colony_abm's worker module, the simulation and the
+compiled kernels (:mod:`colony_abm.batch.preload`: no worker compiles or loads
+one), never the caller's ``__main__`` (:data:`FORKSERVER_PRELOAD`).
 
 Compiled kernels: the forkserver loads every kernel once for all its workers
 (:func:`colony_abm.core.warm.kernels`, compiling once what the on-disk cache
 lacks, before it forks), so no worker compiles. The forkserver starts as
-soon as the pool is made (:func:`_launch`), while the parent does its own
-set-up. Where workers are spawned (no forkserver), and
+soon as the pool is made (:func:`_launch`), or earlier
+(:func:`start_forkserver`), while the parent does its own set-up; a batch then
+starts all its workers together (:func:`start_workers`). Where workers are spawned (no forkserver), and
 before a Dask cluster starts, the parent compiles every kernel first, so the
 cache is complete and no worker compiles.
 
@@ -37,7 +39,7 @@ import multiprocessing
 import os
 import signal
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from typing import Any
@@ -49,6 +51,10 @@ WORKER_MODULE = "colony_abm.batch.worker"
 LIFELINE_MODULE = "colony_abm.batch.lifeline"
 SIMULATION_MODULE = "colony_abm.runs.simulation"  # a run (the worker module imports it at first use)
 PRELOAD_MODULE = "colony_abm.batch.preload"  # the compiled kernels, loaded once by the forkserver
+# Mesa first: its import names its loggers through inspect.stack(), whose cost grows with the stack's
+# depth times the modules loaded (0.3 s of the server's start when the simulation's imports reach it).
+MESA_MODULE = "mesa"
+FORKSERVER_PRELOAD = (LIFELINE_MODULE, MESA_MODULE, WORKER_MODULE, SIMULATION_MODULE, PRELOAD_MODULE)
 
 
 class SchedulerError(ColonyError, ConnectionError):
@@ -91,7 +97,7 @@ def local_context() -> multiprocessing.context.BaseContext:
     os.environ[lifeline.ENV_VAR] = str(os.getpid())  # read by the forkserver when it starts
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload([LIFELINE_MODULE, WORKER_MODULE, SIMULATION_MODULE, PRELOAD_MODULE])
+        context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
         return context
     return multiprocessing.get_context("spawn")
 
@@ -118,6 +124,21 @@ def backend(kind: str = "pool", workers: int | None = None, scheduler: str | Non
     else:
         with _dask(scheduler, dask_local, connect_timeout) as found:
             yield found
+
+
+def start_workers(executor: Executor, workers: int) -> None:
+    """Have every worker of a local pool started now, together.
+
+    A ``ProcessPoolExecutor`` starts its processes on demand, one for each call that finds none idle:
+    calls one at a time (a round trip timed) start one, and the others only once chunks pile up.
+    ``workers`` calls at once start them all. Other executors: nothing to do.
+    """
+    if isinstance(executor, ProcessPoolExecutor):
+        wait([executor.submit(_nothing) for _ in range(workers)])
+
+
+def _nothing() -> None:
+    return None
 
 
 def start_forkserver() -> None:

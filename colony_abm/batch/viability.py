@@ -51,7 +51,6 @@ import numpy as np
 from colony_abm.batch import calibration, progress, regimes, seeds
 from colony_abm.config import Scenario
 from colony_abm.mechanisms import registry
-from colony_abm.stats.proportions import wilson
 
 TUNING = "viable"  # the tuning level whose runs use the viability values
 FALLBACK: dict[str, tuple[str, tuple[float, float], bool]] = {
@@ -87,6 +86,8 @@ def resized(opts: Settings, replicates: int, default_replicates: int) -> Setting
 
 def fewest_to_pass(viable_low: float) -> int:
     """The fewest confirmation runs whose Wilson lower bound reaches ``viable_low`` when all survive."""
+    from colony_abm.stats.proportions import wilson  # scipy.stats: at first use, not on every batch's path
+
     n = 2
     while wilson(n, n)[0] < viable_low:
         n += 1
@@ -285,6 +286,8 @@ def _search(current: Mapping[Any, Search], run: _Evaluator, tuning_seeds: Sequen
 
 def record(search: Search, check: Outcome, opts: Settings) -> dict[str, Any]:
     """The manifest's record of one (regime, mechanism): the value kept, its tuning and confirmation."""
+    from colony_abm.stats.proportions import wilson
+
     value = search.result()
     low, high = wilson(check.survived, check.runs)
     tuned = search.seen[value]

@@ -47,12 +47,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def execute(args: argparse.Namespace) -> int:
     """Run the batch the arguments describe; return the exit status."""
-    from colony_abm.batch import executors, load_experiment
+    from colony_abm.batch import executors  # light: nothing of the experiment or the simulation
 
     cli_checks.batch_args(args)
     kind = "dask" if args.scheduler is not None or args.dask_local else ("serial" if args.workers == 1 else "pool")
     if kind == "pool":
         executors.start_forkserver()  # its imports and kernels load while this process reads the experiment
+    from colony_abm.batch import load_experiment  # only now: importing it takes a while
+
     experiment = load_experiment(args.experiment)
     try:
         with executors.backend(kind, args.workers, args.scheduler, args.dask_local,

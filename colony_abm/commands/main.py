@@ -9,6 +9,7 @@ line and status 130 or 143, never a traceback. See docs/reliability.md.
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import os
 import signal
@@ -45,7 +46,36 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status.
+
+    The command itself (``argv`` None) ends without the interpreter's teardown of its modules
+    (:func:`_end_without_teardown`).
+    """
+    if argv is None:
+        atexit.register(_end_without_teardown)  # the first handler, so the last to run
+    status = _run(argv)
+    if argv is None:
+        _Ending.status = status
+    return status
+
+
+class _Ending:
+    status: int | None = None  # the command's exit status, once main has returned it
+
+
+def _end_without_teardown() -> None:
+    """End the process with the command's status once every other atexit handler has run.
+
+    Python's exit has by then joined the threads and run the handlers (the pool's, the temporary
+    folders'); what is skipped is the teardown of every module and object, which took 0.4 to 1 s
+    after a batch (pandas, pyarrow, SciPy loaded) and writes nothing. A command that ended in an
+    uncaught error (no status) exits as Python would.
+    """
+    if _Ending.status is not None:
+        _exit_now(_Ending.status)
+
+
+def _run(argv: Sequence[str] | None) -> int:
     try:
         with interrupts.trapped():
             try:

@@ -31,7 +31,6 @@ from typing import ClassVar
 
 import numpy as np
 from numba import njit
-from scipy.optimize import brentq
 
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms.contract import Decentralised
@@ -108,6 +107,8 @@ class MonotoneUtility(Decentralised):
         idle = n_present - n
         if idle <= 0 or self.marginal_utility(n_present, theta, c) >= 0.0:
             return 1.0
+        from scipy.optimize import brentq  # at first use: a compiled rule never needs it
+
         return brentq(lambda p: self.marginal_utility(n + idle * p, theta, c), 0.0, 1.0,
                       xtol=1e-14, rtol=1e-15)
 
@@ -123,6 +124,8 @@ class MonotoneUtility(Decentralised):
             return 0.0
         if theta >= c - self.kappa - self.lam * self._f_inf:
             return math.inf
+        from scipy.optimize import brentq
+
         hi = 1.0
         while self.marginal_utility(hi, theta, c) > 0.0:
             hi *= 2.0

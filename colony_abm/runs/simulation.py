@@ -12,7 +12,6 @@ from typing import Any, cast
 
 import numpy as np
 import pandas as pd
-from scipy.stats import spearmanr
 
 from colony_abm.config import Scenario, load
 from colony_abm.core.model import ColonyModel
@@ -277,6 +276,8 @@ def cost_start_correlation(cost: np.ndarray, events: EventColumns) -> float:
     """
     if np.ptp(cost) == 0:
         return math.nan
+    from scipy.stats import spearmanr  # at first use: a colony of equal costs never loads scipy.stats
+
     drafts = events.kind == EVENT_KINDS.index("draft")
     start = np.full(cost.size, np.inf)
     np.minimum.at(start, events.robot[drafts], events.t[drafts])  # each robot's first draft

@@ -42,7 +42,6 @@ from typing import ClassVar
 
 import numpy as np
 from numba import njit
-from scipy.optimize import linear_sum_assignment
 
 from colony_abm.errors import ScenarioError
 from colony_abm.fields import spec
@@ -186,6 +185,8 @@ def solve_task_assignment(robots: np.ndarray, sites: tuple[np.ndarray, ...], cos
     for r, k in enumerate(fillers):
         matrix[n + r, :] = np.inf
         matrix[n + r, :slots][owners == k] = 0.0
+    from scipy.optimize import linear_sum_assignment  # at first use: not on every run's import path
+
     rows, cols = linear_sum_assignment(matrix)
     sent = (rows < n) & (cols < slots)
     chosen = cols[sent]

@@ -49,7 +49,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from colony_abm.mechanisms.negative_feedback import NegativeFeedback
 
@@ -137,6 +136,8 @@ def _root(excess: Callable[[float], float], lo: float, hi: float) -> float:
 
     Bisection while the lower end is infinite, then Brent's method.
     """
+    from scipy.optimize import brentq  # at first use: a run that never solves here never loads scipy.optimize
+
     a, b = lo, hi  # excess(a) > 0 (perhaps inf), excess(b) <= 0
     for _ in range(2200):
         ea = excess(a)

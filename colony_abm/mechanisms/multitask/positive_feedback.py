@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.integrate import quad
 
 from colony_abm.fields import spec
 from colony_abm.mechanisms.multitask.contract import MultiTaskDecentralised, distinct_names
@@ -141,6 +140,8 @@ def _noisy(k: int, a: np.ndarray, sigma: np.ndarray) -> float:
         if point - edges[-1] > 1e-9:
             edges.append(point)
     edges[-1] = end
+    from scipy.integrate import quad  # at first use: a run that never integrates never loads scipy.integrate
+
     total = sum(quad(integrand, lo, hi, epsabs=1e-13, epsrel=1e-11, limit=200)[0]
                 for lo, hi in itertools.pairwise(edges))
     return min(1.0, max(0.0, total))
