@@ -44,13 +44,15 @@ Rules:
   gather the same constraints in the same order (ascending j, then the arena):
   identical runs;
 - the lens (a shorter search, the same answer): every optimum the solver meets on
-  its way is the projection of a onto a prefix of the constraints, which lies in
-  the disc |u - a| <= |a| when u = 0 satisfies that prefix. A constraint that holds
-  on the slightly larger disc of radius (1 + LENS) |a| (n . a + |n| (1 + LENS) |a|
-  below its right-hand side by more than rounding: most robots behind a moving
-  one) is then never violated when the solver tests it, and on every line the
-  solver searches its bound lies beyond the chord of the smaller disc
-  (1 + GUARD) |a|, so it never decides t: leaving it out gives the same
+  its way is the projection u of a onto a prefix of the constraints, which lies in
+  the disc with diameter 0 to a (centre a / 2, radius |a| / 2) when u = 0 satisfies
+  that prefix (a projection onto a convex set holding 0 has u . (u - a) <= 0). A
+  constraint that holds on the slightly larger disc of radius (1 + LENS) |a| / 2
+  around a / 2 (n . a / 2 + |n| (1 + LENS) |a| / 2 below its right-hand side by
+  more than rounding: robots behind or beside a moving one, and those ahead but
+  far) is then never violated when the solver tests it, and on every line the
+  solver searches its bound lies beyond the chord of the smaller disc of radius
+  (1 + GUARD) |a| / 2, so it never decides t: leaving it out gives the same
   floating-point path. The first try of a moving robot (|a| > SLOWEST) files
   only the other constraints and checks on the way that every optimum lies in the
   smaller disc; if one does not, or that problem is infeasible, the whole problem
@@ -122,7 +124,7 @@ def solve(a, normals, rhs, m):
 def _solve(a, normals, rhs, m, guard2):
     """:func:`solve`, watching its path: (u, SOLVED), (a, INFEASIBLE), or (a, STRAYED).
 
-    STRAYED: some optimum on the way lay farther than sqrt(``guard2``) from ``a``
+    STRAYED: some optimum on the way lay farther than sqrt(``guard2``) from ``a`` / 2
     (the lens of :func:`_gather` then does not hold: see the module's rules).
     """
     u = a
@@ -170,7 +172,7 @@ def _solve(a, normals, rhs, m, guard2):
         else:
             t = min(max(0.0, lo), hi)
         u = p0 + t * w
-        off = u - a
+        off = u - 0.5 * a
         if off.real * off.real + off.imag * off.imag > guard2:
             return a, STRAYED
     return u, SOLVED
@@ -193,8 +195,8 @@ def reach(amag, gain2, contact2, lead):
 def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens):
     """File robot q's constraint on the robot at p if it can bind; return the new count.
 
-    ``lens`` > 0: leave it out too when it holds on the disc of radius ``lens``
-    around ``a`` (its largest n . u there, n . a + |n| lens, below its
+    ``lens`` > 0: leave it out too when it holds on the disc of radius ``lens`` / 2
+    around ``a`` / 2 (its largest n . u there, (n . a + |n| lens) / 2, below its
     right-hand side by more than rounding).
     """
     dp = q - p
@@ -205,7 +207,7 @@ def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens):
     b = gain2 * (d2 - contact2 - lead * d)
     if b >= 2.0 * d * amag:
         return m
-    if lens > 0.0 and b - 2.0 * (dp.real * a.real + dp.imag * a.imag) > 2.0 * d * lens + 1e-12 * (
+    if lens > 0.0 and b - (dp.real * a.real + dp.imag * a.imag) > d * lens + 1e-12 * (
             abs(b) + 2.0 * d * amag):
         return m
     normals[m] = 2.0 * dp
@@ -270,12 +272,12 @@ def _arena(p, amag, gain, limit, normals, rhs, m):
 def _behind(amag, wanted, far, gain2, contact2, lead, lens):
     """How far behind robot i (against ``a``) a constraint the lens keeps can lie: a bound.
 
-    Kept means b - 2 dp . a <= 2 d lens + 1e-12 (|b| + 2 d amag), b = gain2 (d^2 - contact2 - lead d):
-    with x = -dp . a / |a| >= 0, 2 x |a| <= 2 d lens - b + tiny, at most the parabola's top over d.
+    Kept means b - dp . a <= d lens + 1e-12 (|b| + 2 d amag), b = gain2 (d^2 - contact2 - lead d):
+    with x = -dp . a / |a| >= 0, x |a| <= d lens - b + tiny, at most the parabola's top over d.
     """
-    top = gain2 * contact2 + (2.0 * lens + gain2 * lead) ** 2 / (4.0 * gain2)
+    top = gain2 * contact2 + (lens + gain2 * lead) ** 2 / (4.0 * gain2)
     tiny = 1e-12 * (gain2 * (far * far + contact2 + lead * far) + 2.0 * far * amag)
-    return (top + tiny) / (2.0 * wanted) * (1.0 + 1e-9) + 1e-9
+    return (top + tiny) / wanted * (1.0 + 1e-9) + 1e-9
 
 
 @njit(cache=True, inline="always")
@@ -335,8 +337,8 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
             d = math.sqrt(d2)
             rhs_j = gain2 * (d2 - contact2 - lead * d)
             keep = ((j != i) & (d2 <= within2) & (rhs_j < 2.0 * d * amag)
-                    & (rhs_j - 2.0 * (dp.real * a.real + dp.imag * a.imag)
-                       <= 2.0 * d * lens + 1e-12 * (abs(rhs_j) + 2.0 * d * amag)))
+                    & (rhs_j - (dp.real * a.real + dp.imag * a.imag)
+                       <= d * lens + 1e-12 * (abs(rhs_j) + 2.0 * d * amag)))
             spare_n[j] = 2.0 * dp
             spare_r[j] = rhs_j
             found[count] = j
@@ -364,7 +366,7 @@ def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, 
     wanted = abs(a)
     amag = wanted
     lens = wanted * (1.0 + LENS) if wanted > SLOWEST else -1.0
-    guard2 = (wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
+    guard2 = (0.5 * wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
     while True:
         m = _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks,
                     a, lens)
