@@ -425,18 +425,15 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
 
 
 @njit(cache=True)
-def _strips(before, seen, include, width, wanted):
-    """The included robots by strip of ``width`` in x, then by y, where the step began (``wanted``: else none).
+def _strips(before, seen, include, width):
+    """The included robots (at least one) by strip of ``width`` in x, then by y, where the step began.
 
     Returns (positions now, robots, y at the start, each strip's first slot (one more at the end), each
     robot's slot, the first strip, 1 / width, then room for :func:`_lensed`'s constraints by robot), in
-    slot order; all empty when not ``wanted``.
+    slot order.
     """
     inv = 1.0 / width
-    robots = np.flatnonzero(include) if wanted else np.empty(0, dtype=np.int64)
-    if robots.size == 0:
-        return np.empty(0, dtype=np.complex128), robots, np.empty(0), robots, robots, 0, inv, \
-            np.empty(0, np.complex128), np.empty(0)
+    robots = np.flatnonzero(include)
     robots = robots[np.argsort(before[robots].imag, kind="mergesort")]
     strip = np.empty(robots.size, dtype=np.int64)
     for k in range(robots.size):
@@ -492,24 +489,39 @@ def _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
 @njit(cache=True)
 def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
            restless):
-    """:func:`apply`'s loop; ``grid`` is None to scan every robot (compiled once for each)."""
+    """:func:`apply`'s step: its scratch arrays, then :func:`_sweep`; ``grid`` is None to scan every robot.
+
+    Only what the step's search uses is made: the scan of every robot needs no bitmap, no buckets and
+    no strips (compiled once for each of the three searches: Numba resolves the ``is None`` tests).
+    """
     n = z.size
     normals = np.empty(n + 1, dtype=np.complex128)
     rhs = np.empty(n + 1)
+    seen = z if sequential else before
+    if grid is None:
+        return _sweep(None, None, None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential,
+                      margin, contact2, restless, seen, normals, rhs, None, None)
     found = np.empty(n, dtype=np.int64)
     marks = np.zeros((n + 63) // 64, dtype=np.uint64)  # spatial.within's bitmap
-    seen = z if sequential else before
+    hot = np.zeros(grid[0].size - 1, dtype=np.bool_)  # buckets holding a robot that may have moved
     movers = 0
-    for i in range(n):
-        movers += role[i] == MOVABLE and want[i] != 0.0
-    # strips for the lens's searches when many robots move (a crowd): sorting them costs O(n log n) a step
-    lay = _strips(before, seen, role != ABSENT, grid[4] ** -1 if grid is not None else 1.0,
-                  grid is not None and 8 * movers >= n and movers >= CROWD)
-    if grid is not None:  # buckets holding a robot that may have moved since the previous step
-        hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
-        for j in range(n):
-            if restless[j] and role[j] != ABSENT:
-                hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
+    for j in range(n):
+        movers += role[j] == MOVABLE and want[j] != 0.0
+        if restless[j] and role[j] != ABSENT:
+            hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
+    if 8 * movers >= n and movers >= CROWD:  # strips for the lens's searches in a crowd: O(n log n) a step
+        return _sweep(grid, _strips(before, seen, role != ABSENT, grid[4] ** -1), hot, z, before, want, role,
+                      speed, dt, limit, gain, lead, aim, sequential, margin, contact2, restless, seen, normals,
+                      rhs, found, marks)
+    return _sweep(grid, None, hot, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
+                  contact2, restless, seen, normals, rhs, found, marks)
+
+
+@njit(cache=True)
+def _sweep(grid, lay, hot, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
+           restless, seen, normals, rhs, found, marks):
+    """:func:`apply`'s loop over the robots, in index order; ``lay`` the strips, or None."""
+    n = z.size
     gain2 = gain * gain
     still = reach(0.0, gain2, contact2, lead)
     still2 = still * still * (1.0 + 1e-9) + 1e-12  # _gather's bound for a standing robot
@@ -525,12 +537,8 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
                 continue
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
-        if lay[3].size > 0:  # None otherwise: without the strips' arrays in each call
-            u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit,
-                                                  normals, rhs, found, marks)
-        else:
-            u, length, feasible, deep = _velocity(grid, None, i, a, seen, role, margin, gain, contact2, lead, limit,
-                                                  normals, rhs, found, marks)
+        u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit,
+                                              normals, rhs, found, marks)
         if not feasible:
             infeasible += 1
         if length > speed[i]:
@@ -545,7 +553,7 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
         else:
             r = abs(q)
             z[i] = q * (limit / r) if r > limit else q
-        if sequential and lay[4].size > 0:
+        if sequential and lay is not None:
             lay[0][lay[4][i]] = z[i]
         if grid is not None:
             hot[spatial.bucket(grid[2][i], grid[3][i], hot.size - 1)] = True
