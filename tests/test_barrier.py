@@ -271,3 +271,28 @@ def test_in_a_crowd_the_lens_and_the_strips_give_every_constraint_s_answer_bit_f
         apply(ours, ours.copy(), want, role, speed, DT, RADIUS, limit, GAIN, LEAD, 1.0, sequential, True, flags)
         assert np.array_equal(ours.view(np.uint64), expected.view(np.uint64))
     assert np.abs(ours - z).max() > 0.5  # the crowd moved
+
+
+def test_the_strips_search_a_region_holding_every_constraint_the_lens_keeps():
+    # _behind and _ahead bound where a kept constraint's robot can lie (the strips search no farther):
+    # every robot _pair files for a moving robot at the origin is inside both bounds, and the disc
+    # leaves out much of the reach circle (the search's saving)
+    from colony_abm.core.motion.barrier import LENS, _ahead, _behind, _pair
+
+    rng = np.random.default_rng(3)
+    gain2, contact2 = GAIN**2, 4 * RADIUS**2
+    normals, rhs = np.empty(1, np.complex128), np.empty(1)
+    kept_total = 0
+    for speed in (1e-3, 0.1, 0.5, 1.0):
+        a = speed * np.exp(1j * rng.uniform(0, 2 * np.pi))
+        lens, far = speed * (1 + LENS), reach(speed, gain2, contact2, LEAD)
+        offset, radius = _ahead(speed, speed, far, gain2, contact2, LEAD, lens)
+        back = _behind(speed, speed, far, gain2, contact2, LEAD, lens)
+        assert radius < far
+        q = (rng.uniform(-1, 1, 20000) + 1j * rng.uniform(-1, 1, 20000)) * (far + 1)
+        for dp in q:
+            if _pair(0j, dp, speed, far * far, gain2, contact2, LEAD, normals, rhs, 0, a, lens):
+                kept_total += 1
+                ahead = (dp * np.conj(a)).real / speed
+                assert abs(dp - a / speed * offset) <= radius and -ahead <= back and abs(dp) <= far
+    assert kept_total > 1000

@@ -280,6 +280,22 @@ def _behind(amag, wanted, far, gain2, contact2, lead, lens):
     return (top + tiny) / wanted * (1.0 + 1e-9) + 1e-9
 
 
+@njit(cache=True)
+def _ahead(amag, wanted, far, gain2, contact2, lead, lens):
+    """Where a constraint the lens keeps can lie: (how far ahead of robot i, along ``a``, the centre of a disc
+    holding them all, its radius).
+
+    Kept means gain2 d^2 - dp . a <= d K + gain2 contact2 + tiny (K = lens + gain2 lead, tiny as in
+    :func:`_behind`); with d K <= K (d^2 / 2R + R / 2), R = 1.5 K / gain2: alpha |dp - a / 2 alpha|^2
+    <= beta, alpha = 2 gain2 / 3, beta = 0.75 K^2 / gain2 + gain2 contact2 + tiny + |a|^2 / 4 alpha.
+    """
+    k = lens + gain2 * lead
+    alpha = 2.0 * gain2 / 3.0
+    tiny = 1e-12 * (gain2 * (far * far + contact2 + lead * far) + 2.0 * far * amag)
+    beta = 0.75 * k * k / gain2 + gain2 * contact2 + tiny + wanted * wanted / (4.0 * alpha)
+    return wanted / (2.0 * alpha), math.sqrt(beta / alpha) * (1.0 + 1e-9) + 1e-9
+
+
 @njit(cache=True, inline="always")
 def _first(keys, lo, hi, value, inclusive):
     """The first k in [lo, hi) with keys[k] >= value (> value if not ``inclusive``); keys ascending there."""
@@ -297,9 +313,10 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
     """File the pair constraints on robot i that the lens keeps, ascending j, as :func:`_pair` would; their count.
 
     ``lay`` is :func:`_strips`'s. Visits, strip by strip, the robots that can be kept: where the
-    step began, within ``far`` + ``margin`` of ``p`` and not more than :func:`_behind` + ``margin``
-    behind it (an interval of each strip's y order); each kept constraint is written to
-    ``spare_n[j]``, ``spare_r[j]`` and ``j`` marked, then filed in order.
+    step began, within ``far`` + ``margin`` of ``p``, not more than :func:`_behind` + ``margin``
+    behind it and within ``margin`` of :func:`_ahead`'s disc (an interval of each strip's y order);
+    each kept constraint is written to ``spare_n[j]``, ``spare_r[j]`` and ``j`` marked, then filed
+    in order.
     """
     sz, sj, sy, rows, _, first, inv, spare_n, spare_r = lay
     wanted = abs(a)
@@ -307,17 +324,22 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
     width = 1.0 / inv
     reach_m = (far + margin) * (1.0 + 1e-9) + 1e-9
     back = (_behind(amag, wanted, far, gain2, contact2, lead, lens) + margin) * (1.0 + 1e-9) + 1e-9
-    slack = 1e-9 * (1.0 + reach_m)
-    px = p.real * inv
+    offset, radius = _ahead(amag, wanted, far, gain2, contact2, lead, lens)
+    disc_m = (radius + margin) * (1.0 + 1e-9) + 1e-9
+    centre = p + complex(ax, ay) * offset
+    slack = 1e-9 * (1.0 + reach_m + offset)
+    px, cx = p.real * inv, centre.real * inv
     count, low, high = 0, marks.size, -1
-    lo_strip = max(first, math.floor(px - reach_m * inv))
-    hi_strip = min(first + rows.size - 2, math.floor(px + reach_m * inv))
+    lo_strip = max(first, math.floor(px - reach_m * inv), math.floor(cx - disc_m * inv))
+    hi_strip = min(first + rows.size - 2, math.floor(px + reach_m * inv), math.floor(cx + disc_m * inv))
     for strip in range(lo_strip, hi_strip + 1):
         dx = max(0.0, strip - px, px - (strip + 1.0)) * width
-        if dx > reach_m:
+        dc = max(0.0, strip - cx, cx - (strip + 1.0)) * width
+        if dx > reach_m or dc > disc_m:
             continue
         h = math.sqrt(reach_m * reach_m - dx * dx)
-        ylo, yhi = p.imag - h, p.imag + h
+        hc = math.sqrt(disc_m * disc_m - dc * dc)
+        ylo, yhi = max(p.imag - h, centre.imag - hc - slack), min(p.imag + h, centre.imag + hc + slack)
         need = -back - max((strip * width - p.real) * ax, ((strip + 1.0) * width - p.real) * ax)
         if ay > 0.0:
             ylo = max(ylo, p.imag + need / ay - slack)
