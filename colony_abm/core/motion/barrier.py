@@ -44,13 +44,15 @@ Rules:
   gather the same constraints in the same order (ascending j, then the arena):
   identical runs;
 - the lens (a shorter search, the same answer): every optimum the solver meets on
-  its way is the projection of a onto a prefix of the constraints, which lies in
-  the disc |u - a| <= |a| when u = 0 satisfies that prefix. A constraint that holds
-  on the slightly larger disc of radius (1 + LENS) |a| (n . a + |n| (1 + LENS) |a|
-  below its right-hand side by more than rounding: most robots behind a moving
-  one) is then never violated when the solver tests it, and on every line the
-  solver searches its bound lies beyond the chord of the smaller disc
-  (1 + GUARD) |a|, so it never decides t: leaving it out gives the same
+  its way is the projection u of a onto a prefix of the constraints, which lies in
+  the disc with diameter 0 to a (centre a / 2, radius |a| / 2) when u = 0 satisfies
+  that prefix (a projection onto a convex set holding 0 has u . (u - a) <= 0). A
+  constraint that holds on the slightly larger disc of radius (1 + LENS) |a| / 2
+  around a / 2 (n . a / 2 + |n| (1 + LENS) |a| / 2 below its right-hand side by
+  more than rounding: robots behind or beside a moving one, and those ahead but
+  far) is then never violated when the solver tests it, and on every line the
+  solver searches its bound lies beyond the chord of the smaller disc of radius
+  (1 + GUARD) |a| / 2, so it never decides t: leaving it out gives the same
   floating-point path. The first try of a moving robot (|a| > SLOWEST) files
   only the other constraints and checks on the way that every optimum lies in the
   smaller disc; if one does not, or that problem is infeasible, the whole problem
@@ -122,7 +124,7 @@ def solve(a, normals, rhs, m):
 def _solve(a, normals, rhs, m, guard2):
     """:func:`solve`, watching its path: (u, SOLVED), (a, INFEASIBLE), or (a, STRAYED).
 
-    STRAYED: some optimum on the way lay farther than sqrt(``guard2``) from ``a``
+    STRAYED: some optimum on the way lay farther than sqrt(``guard2``) from ``a`` / 2
     (the lens of :func:`_gather` then does not hold: see the module's rules).
     """
     u = a
@@ -170,7 +172,7 @@ def _solve(a, normals, rhs, m, guard2):
         else:
             t = min(max(0.0, lo), hi)
         u = p0 + t * w
-        off = u - a
+        off = u - 0.5 * a
         if off.real * off.real + off.imag * off.imag > guard2:
             return a, STRAYED
     return u, SOLVED
@@ -193,8 +195,8 @@ def reach(amag, gain2, contact2, lead):
 def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens):
     """File robot q's constraint on the robot at p if it can bind; return the new count.
 
-    ``lens`` > 0: leave it out too when it holds on the disc of radius ``lens``
-    around ``a`` (its largest n . u there, n . a + |n| lens, below its
+    ``lens`` > 0: leave it out too when it holds on the disc of radius ``lens`` / 2
+    around ``a`` / 2 (its largest n . u there, (n . a + |n| lens) / 2, below its
     right-hand side by more than rounding).
     """
     dp = q - p
@@ -205,7 +207,7 @@ def _pair(p, q, amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens):
     b = gain2 * (d2 - contact2 - lead * d)
     if b >= 2.0 * d * amag:
         return m
-    if lens > 0.0 and b - 2.0 * (dp.real * a.real + dp.imag * a.imag) > 2.0 * d * lens + 1e-12 * (
+    if lens > 0.0 and b - (dp.real * a.real + dp.imag * a.imag) > d * lens + 1e-12 * (
             abs(b) + 2.0 * d * amag):
         return m
     normals[m] = 2.0 * dp
@@ -270,12 +272,28 @@ def _arena(p, amag, gain, limit, normals, rhs, m):
 def _behind(amag, wanted, far, gain2, contact2, lead, lens):
     """How far behind robot i (against ``a``) a constraint the lens keeps can lie: a bound.
 
-    Kept means b - 2 dp . a <= 2 d lens + 1e-12 (|b| + 2 d amag), b = gain2 (d^2 - contact2 - lead d):
-    with x = -dp . a / |a| >= 0, 2 x |a| <= 2 d lens - b + tiny, at most the parabola's top over d.
+    Kept means b - dp . a <= d lens + 1e-12 (|b| + 2 d amag), b = gain2 (d^2 - contact2 - lead d):
+    with x = -dp . a / |a| >= 0, x |a| <= d lens - b + tiny, at most the parabola's top over d.
     """
-    top = gain2 * contact2 + (2.0 * lens + gain2 * lead) ** 2 / (4.0 * gain2)
+    top = gain2 * contact2 + (lens + gain2 * lead) ** 2 / (4.0 * gain2)
     tiny = 1e-12 * (gain2 * (far * far + contact2 + lead * far) + 2.0 * far * amag)
-    return (top + tiny) / (2.0 * wanted) * (1.0 + 1e-9) + 1e-9
+    return (top + tiny) / wanted * (1.0 + 1e-9) + 1e-9
+
+
+@njit(cache=True)
+def _ahead(amag, wanted, far, gain2, contact2, lead, lens):
+    """Where a constraint the lens keeps can lie: (how far ahead of robot i, along ``a``, the centre of a disc
+    holding them all, its radius).
+
+    Kept means gain2 d^2 - dp . a <= d K + gain2 contact2 + tiny (K = lens + gain2 lead, tiny as in
+    :func:`_behind`); with d K <= K (d^2 / 2R + R / 2), R = 1.5 K / gain2: alpha |dp - a / 2 alpha|^2
+    <= beta, alpha = 2 gain2 / 3, beta = 0.75 K^2 / gain2 + gain2 contact2 + tiny + |a|^2 / 4 alpha.
+    """
+    k = lens + gain2 * lead
+    alpha = 2.0 * gain2 / 3.0
+    tiny = 1e-12 * (gain2 * (far * far + contact2 + lead * far) + 2.0 * far * amag)
+    beta = 0.75 * k * k / gain2 + gain2 * contact2 + tiny + wanted * wanted / (4.0 * alpha)
+    return wanted / (2.0 * alpha), math.sqrt(beta / alpha) * (1.0 + 1e-9) + 1e-9
 
 
 @njit(cache=True, inline="always")
@@ -295,9 +313,10 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
     """File the pair constraints on robot i that the lens keeps, ascending j, as :func:`_pair` would; their count.
 
     ``lay`` is :func:`_strips`'s. Visits, strip by strip, the robots that can be kept: where the
-    step began, within ``far`` + ``margin`` of ``p`` and not more than :func:`_behind` + ``margin``
-    behind it (an interval of each strip's y order); each kept constraint is written to
-    ``spare_n[j]``, ``spare_r[j]`` and ``j`` marked, then filed in order.
+    step began, within ``far`` + ``margin`` of ``p``, not more than :func:`_behind` + ``margin``
+    behind it and within ``margin`` of :func:`_ahead`'s disc (an interval of each strip's y order);
+    each kept constraint is written to ``spare_n[j]``, ``spare_r[j]`` and ``j`` marked, then filed
+    in order.
     """
     sz, sj, sy, rows, _, first, inv, spare_n, spare_r = lay
     wanted = abs(a)
@@ -305,17 +324,22 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
     width = 1.0 / inv
     reach_m = (far + margin) * (1.0 + 1e-9) + 1e-9
     back = (_behind(amag, wanted, far, gain2, contact2, lead, lens) + margin) * (1.0 + 1e-9) + 1e-9
-    slack = 1e-9 * (1.0 + reach_m)
-    px = p.real * inv
+    offset, radius = _ahead(amag, wanted, far, gain2, contact2, lead, lens)
+    disc_m = (radius + margin) * (1.0 + 1e-9) + 1e-9
+    centre = p + complex(ax, ay) * offset
+    slack = 1e-9 * (1.0 + reach_m + offset)
+    px, cx = p.real * inv, centre.real * inv
     count, low, high = 0, marks.size, -1
-    lo_strip = max(first, math.floor(px - reach_m * inv))
-    hi_strip = min(first + rows.size - 2, math.floor(px + reach_m * inv))
+    lo_strip = max(first, math.floor(px - reach_m * inv), math.floor(cx - disc_m * inv))
+    hi_strip = min(first + rows.size - 2, math.floor(px + reach_m * inv), math.floor(cx + disc_m * inv))
     for strip in range(lo_strip, hi_strip + 1):
         dx = max(0.0, strip - px, px - (strip + 1.0)) * width
-        if dx > reach_m:
+        dc = max(0.0, strip - cx, cx - (strip + 1.0)) * width
+        if dx > reach_m or dc > disc_m:
             continue
         h = math.sqrt(reach_m * reach_m - dx * dx)
-        ylo, yhi = p.imag - h, p.imag + h
+        hc = math.sqrt(disc_m * disc_m - dc * dc)
+        ylo, yhi = max(p.imag - h, centre.imag - hc - slack), min(p.imag + h, centre.imag + hc + slack)
         need = -back - max((strip * width - p.real) * ax, ((strip + 1.0) * width - p.real) * ax)
         if ay > 0.0:
             ylo = max(ylo, p.imag + need / ay - slack)
@@ -335,8 +359,8 @@ def _lensed(lay, i, p, a, amag, far, margin, within2, gain2, contact2, lead, len
             d = math.sqrt(d2)
             rhs_j = gain2 * (d2 - contact2 - lead * d)
             keep = ((j != i) & (d2 <= within2) & (rhs_j < 2.0 * d * amag)
-                    & (rhs_j - 2.0 * (dp.real * a.real + dp.imag * a.imag)
-                       <= 2.0 * d * lens + 1e-12 * (abs(rhs_j) + 2.0 * d * amag)))
+                    & (rhs_j - (dp.real * a.real + dp.imag * a.imag)
+                       <= d * lens + 1e-12 * (abs(rhs_j) + 2.0 * d * amag)))
             spare_n[j] = 2.0 * dp
             spare_r[j] = rhs_j
             found[count] = j
@@ -364,7 +388,7 @@ def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, 
     wanted = abs(a)
     amag = wanted
     lens = wanted * (1.0 + LENS) if wanted > SLOWEST else -1.0
-    guard2 = (wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
+    guard2 = (0.5 * wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
     while True:
         m = _gather(grid, lay, i, p, amag, seen, role, margin, gain, contact2, lead, limit, normals, rhs, found, marks,
                     a, lens)
@@ -423,18 +447,15 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
 
 
 @njit(cache=True)
-def _strips(before, seen, include, width, wanted):
-    """The included robots by strip of ``width`` in x, then by y, where the step began (``wanted``: else none).
+def _strips(before, seen, include, width):
+    """The included robots (at least one) by strip of ``width`` in x, then by y, where the step began.
 
     Returns (positions now, robots, y at the start, each strip's first slot (one more at the end), each
     robot's slot, the first strip, 1 / width, then room for :func:`_lensed`'s constraints by robot), in
-    slot order; all empty when not ``wanted``.
+    slot order.
     """
     inv = 1.0 / width
-    robots = np.flatnonzero(include) if wanted else np.empty(0, dtype=np.int64)
-    if robots.size == 0:
-        return np.empty(0, dtype=np.complex128), robots, np.empty(0), robots, robots, 0, inv, \
-            np.empty(0, np.complex128), np.empty(0)
+    robots = np.flatnonzero(include)
     robots = robots[np.argsort(before[robots].imag, kind="mergesort")]
     strip = np.empty(robots.size, dtype=np.int64)
     for k in range(robots.size):
@@ -490,24 +511,39 @@ def _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
 @njit(cache=True)
 def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
            restless):
-    """:func:`apply`'s loop; ``grid`` is None to scan every robot (compiled once for each)."""
+    """:func:`apply`'s step: its scratch arrays, then :func:`_sweep`; ``grid`` is None to scan every robot.
+
+    Only what the step's search uses is made: the scan of every robot needs no bitmap, no buckets and
+    no strips (compiled once for each of the three searches: Numba resolves the ``is None`` tests).
+    """
     n = z.size
     normals = np.empty(n + 1, dtype=np.complex128)
     rhs = np.empty(n + 1)
+    seen = z if sequential else before
+    if grid is None:
+        return _sweep(None, None, None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential,
+                      margin, contact2, restless, seen, normals, rhs, None, None)
     found = np.empty(n, dtype=np.int64)
     marks = np.zeros((n + 63) // 64, dtype=np.uint64)  # spatial.within's bitmap
-    seen = z if sequential else before
+    hot = np.zeros(grid[0].size - 1, dtype=np.bool_)  # buckets holding a robot that may have moved
     movers = 0
-    for i in range(n):
-        movers += role[i] == MOVABLE and want[i] != 0.0
-    # strips for the lens's searches when many robots move (a crowd): sorting them costs O(n log n) a step
-    lay = _strips(before, seen, role != ABSENT, grid[4] ** -1 if grid is not None else 1.0,
-                  grid is not None and 8 * movers >= n and movers >= CROWD)
-    if grid is not None:  # buckets holding a robot that may have moved since the previous step
-        hot = np.zeros(grid[0].size - 1, dtype=np.bool_)
-        for j in range(n):
-            if restless[j] and role[j] != ABSENT:
-                hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
+    for j in range(n):
+        movers += role[j] == MOVABLE and want[j] != 0.0
+        if restless[j] and role[j] != ABSENT:
+            hot[spatial.bucket(grid[2][j], grid[3][j], hot.size - 1)] = True
+    if 8 * movers >= n and movers >= CROWD:  # strips for the lens's searches in a crowd: O(n log n) a step
+        return _sweep(grid, _strips(before, seen, role != ABSENT, grid[4] ** -1), hot, z, before, want, role,
+                      speed, dt, limit, gain, lead, aim, sequential, margin, contact2, restless, seen, normals,
+                      rhs, found, marks)
+    return _sweep(grid, None, hot, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
+                  contact2, restless, seen, normals, rhs, found, marks)
+
+
+@njit(cache=True)
+def _sweep(grid, lay, hot, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
+           restless, seen, normals, rhs, found, marks):
+    """:func:`apply`'s loop over the robots, in index order; ``lay`` the strips, or None."""
+    n = z.size
     gain2 = gain * gain
     still = reach(0.0, gain2, contact2, lead)
     still2 = still * still * (1.0 + 1e-9) + 1e-12  # _gather's bound for a standing robot
@@ -523,12 +559,8 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
                 continue
             if grid is None and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
                 continue  # what _velocity finds: no constraint can bind, u = 0
-        if lay[3].size > 0:  # None otherwise: without the strips' arrays in each call
-            u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit,
-                                                  normals, rhs, found, marks)
-        else:
-            u, length, feasible, deep = _velocity(grid, None, i, a, seen, role, margin, gain, contact2, lead, limit,
-                                                  normals, rhs, found, marks)
+        u, length, feasible, deep = _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit,
+                                              normals, rhs, found, marks)
         if not feasible:
             infeasible += 1
         if length > speed[i]:
@@ -543,7 +575,7 @@ def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, seque
         else:
             r = abs(q)
             z[i] = q * (limit / r) if r > limit else q
-        if sequential and lay[4].size > 0:
+        if sequential and lay is not None:
             lay[0][lay[4][i]] = z[i]
         if grid is not None:
             hot[spatial.bucket(grid[2][i], grid[3][i], hot.size - 1)] = True
