@@ -27,7 +27,8 @@ orders everything that happens at an instant. Each value is computed with
 the same operations as the Python phases, so a run is the same, bit for
 bit, however its steps are taken.
 
-The kernel's own drafts (its compiled rule's, made after the move: ``timing.draft_moves =
+The kernel's own drafts (its compiled rule's, or with several tasks the authority's plan of an
+epoch, :func:`colony_abm.core.tasks.allocation.send`; made after the move: ``timing.draft_moves =
 "next_step"``, the broadcast signal), the pick-ups of a colony whose sources stay in place
 (``sources.replacement = "same_place"``, no delay; one task, broadcast) and, under a compiled
 rule, the robots' own thresholds or the authority, the deliveries (a robot's re-decision is that
@@ -71,10 +72,10 @@ from colony_abm.mechanisms.centralised import CentralisedMILP
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
-IDLE, FORAGE, RETURN = int(State.IDLE), int(State.FORAGE), int(State.RETURN)
+IDLE, FORAGE, RETURN, SURVEY = int(State.IDLE), int(State.FORAGE), int(State.RETURN), int(State.SURVEY)
 # the switches the kernel makes itself (rows of switches: step, robot, which, energy brought): a draft, a
-# pick-up, a delivery after which the robot forages again, or idles
-DRAFTED, PICKED, KEPT, RESTED = 0, 1, 2, 3
+# pick-up, a delivery after which the robot forages again, or idles, a robot the authority sent to survey
+DRAFTED, PICKED, KEPT, RESTED, SURVEYED = 0, 1, 2, 3, 4
 
 # where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
 START, MOVE, TRICKLE = 0, 1, 2
@@ -241,11 +242,16 @@ def run(k, phase, hold, t_next, st):
                 if pending and not later:
                     return s, DECIDE
             elif mode == TASKS:
+                # the authority's epoch planned here when its drafts can be made after the move, logged in full
+                plans = later and not informed and switches.shape[0] - int(state[SWITCHES]) >= 3 * n
                 chance = tasks.quiet_start(params, s, dt, points[0], status, points[1], flags[0], decision_u, idle,
-                                           active, 1.0 - (level - deficits) / capacity, choice)
+                                           active, 1.0 - (level - deficits) / capacity, choice, sources, drafted,
+                                           plans)
                 if chance == -1.0:
                     return s, DECIDE
                 state[LAST_P] = chance
+                if chance > 0.0 and plans and tasks.is_central(params):
+                    pending = True  # the robots it sends, marked in drafted
             elif (mode == CENTRAL and t + 1e-9 < state[NEXT_EPOCH]) or (idle == 0 and per_robot):
                 state[LAST_P] = math.nan  # no epoch, or no one to decide
             elif mode == CENTRAL and params.size and _sends_nobody(params, 1.0 - (level - deficits) / capacity,
@@ -267,12 +273,16 @@ def run(k, phase, hold, t_next, st):
                 for i in range(n):
                     if drafted[i]:
                         drafted[i] = False
-                        status[i] = FORAGE
-                        switches[logged, 0], switches[logged, 1], switches[logged, 2] = s, i, DRAFTED
+                        which = DRAFTED
+                        if mode == TASKS and tasks.send(params, i, status, points[1], flags[0]):
+                            which = SURVEYED  # the authority sent it to survey
+                        else:
+                            status[i] = FORAGE
+                            forage += 1
+                        switches[logged, 0], switches[logged, 1], switches[logged, 2] = s, i, which
                         switches[logged, 3] = math.nan
                         logged += 1
                         idle -= 1
-                        forage += 1
                 pending = False
             if raised and settings[PICKS] > 0.0 and not pending and room:
                 # (drafts Python holds for after the move come first: then Python picks up and delivers too)
@@ -504,6 +514,11 @@ class Kernel:
                     log.event(t, i, "draft", IDLE, FORAGE)
                 elif which == PICKED:
                     log.event(t, i, "pickup", FORAGE, RETURN)
+                elif which == SURVEYED:  # as TaskColony.start's switch: the count, and the surveyors' trace
+                    log.event(t, i, "survey_start", IDLE, SURVEY)
+                    counts[SURVEY] += 1
+                    if m.tasks is not None:
+                        m.tasks.counted(int(step))
                 else:  # a delivery, then the robot's switch
                     log.event(t, i, "delivery", amount=brought)
                     if which == KEPT:

@@ -34,7 +34,8 @@ from colony_abm.core.tasks import survey as cells
 from colony_abm.core.tasks.survey import SurveyField
 from colony_abm.core.world import switching
 from colony_abm.core.world.switching import State
-from colony_abm.mechanisms.multitask import compiled, compiled_positive
+from colony_abm.mechanisms import cabs
+from colony_abm.mechanisms.multitask import compiled, compiled_central, compiled_positive
 from colony_abm.mechanisms.multitask.centralised import TasksCentralised
 from colony_abm.mechanisms.multitask.contract import (
     TaskColonyView,
@@ -49,6 +50,10 @@ if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
 IDLE, FORAGE, RETURN, SURVEY = int(State.IDLE), int(State.FORAGE), int(State.RETURN), int(State.SURVEY)
+# the authority's block of the kernel's rule (kernel_rule, CENTRAL): its epoch, the next epoch, the epochs the kernel
+# has logged since Python last read them, NumPy's form of |z| (-1: the kernel never plans), where the log and the
+# plan (each robot's task, -1 for none, and its target's real and imaginary parts) start, then c_k, kappa_k, lambda_k
+EPOCH, NEXT, LOGGED, FORM, LOG, PLAN, PARAMS = range(1, 8)
 
 
 class TaskColony:
@@ -66,7 +71,7 @@ class TaskColony:
         self.positive = compiled_positive.rule_of(model.mechanism)  # the same for positive feedback
         # what the kernel's start of step decides by (None: Python decides every step)
         self.kernel_rule = kernel_rule(model.mechanism, model.attributes.get("threshold"), model.uniform,
-                                       model.noisy)
+                                       model.noisy, model.n_steps, n)
         self.field = SurveyField(survey.cell, s.arena.radius - s.robots.radius, s.arena.nest_radius,
                                  survey.decay, survey.initial, survey.floor, survey.search_radius,
                                  survey.patrol, survey.release, n, model.n_steps, self.kernel_rule)
@@ -83,9 +88,9 @@ class TaskColony:
         threshold = model.attributes.get("threshold")
         self.thresholds = (np.asarray(threshold, dtype=np.float64) if type(model.mechanism) is TasksResponseThreshold
                            and not model.noisy and threshold is not None else None)
-        # the authority's epochs as the kernel keeps them (CENTRAL: epoch, next, passed), else None
+        # the authority's epochs as the kernel keeps them (CENTRAL: epoch, next, the log, ...), else None
         central = self.kernel_rule is not None and self.kernel_rule[0] == compiled.CENTRAL
-        self._epochs = self.field.buf[int(self.field.buf[cells.RULE]):][:4] if central else None
+        self._epochs = self.field.buf[int(self.field.buf[cells.RULE]):] if central else None
 
     # ------------------------------------------------------------ the survey's step
 
@@ -119,10 +124,10 @@ class TaskColony:
             cell = self.field.target_of(z, leave_out=self.field.cell_of(z))
         cells.head_for(self.field.buf, i, cell, m.swarm.memory, m.swarm.has_memory)
 
-    def counted(self) -> None:
-        """The robots in Survey changed at the current step: the trace follows from this step on."""
+    def counted(self, step: int | None = None) -> None:
+        """The robots in Survey changed at the current step (or ``step``): the trace follows from that step on."""
         m = self.model
-        self.surveyors[m.step_at(m.env.now):] = m.counts[SURVEY]
+        self.surveyors[m.step_at(m.env.now) if step is None else step:] = m.counts[SURVEY]
 
     # ------------------------------------------------------------ decisions
 
@@ -203,7 +208,7 @@ class TaskColony:
         mech: Any = m.mechanism
         m.next_epoch = m.env.now + mech.epoch
         if self._epochs is not None:
-            self._epochs[2] = m.next_epoch
+            self._epochs[NEXT] = m.next_epoch
         idle = np.flatnonzero(m.swarm.state == IDLE)
         n, theta = self.signals()
         nobody = getattr(mech, "sends_nobody", None)  # most epochs: nothing to send, no view to build
@@ -228,14 +233,19 @@ class TaskColony:
         return drafts
 
     def passed_epochs(self) -> None:
-        """The epochs the kernel passed (each sent nobody): the next epoch, and 0 s of solving for each."""
+        """The epochs the kernel took: the next epoch, and each one's seconds of solving, in order.
+
+        0 for an epoch that sent nobody (no program solved), NaN for one whose program
+        the kernel solved (not timed apart from the kernel's step).
+        """
         block = self._epochs
-        if block is None or block[3] == 0.0:
+        if block is None or block[LOGGED] == 0.0:
             return
         m = self.model
-        m.next_epoch = float(block[2])
-        m.solve_seconds.extend([0.0] * int(block[3]))
-        block[3] = 0.0
+        m.next_epoch = float(block[NEXT])
+        at = int(block[LOG])
+        m.solve_seconds.extend(block[at:at + int(block[LOGGED])].tolist())
+        block[LOGGED] = 0.0
 
     # ------------------------------------------------------------ the tables
 
@@ -271,16 +281,19 @@ class TaskColony:
         return out
 
 
-def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, noisy: bool) -> np.ndarray | None:
+def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, noisy: bool, steps: int = 1,
+                robots: int = 0) -> np.ndarray | None:
     """[kind, parameters...] for the kernel's start of step (:func:`quiet_start`), None where Python decides.
 
     NEGATIVE or POSITIVE: the compiled row's parameters (a uniform colony); THRESHOLDS:
     each robot's thresholds (robots, K) row by row (noise-free observation:
     the choices are comparisons the kernel makes as NumPy does); CENTRAL:
-    the authority's epoch, its next epoch and the epochs the kernel found to
-    send nobody (then the tasks' c_k, kappa_k, lambda_k): the kernel passes
-    such an epoch as :meth:`TaskColony._assign` would (TasksCentralised.sends_nobody,
-    the same comparisons on the same counts) and Python takes the rest.
+    the authority's block (EPOCH ... PARAMS, room for ``steps`` epochs and
+    ``robots`` plans): the kernel passes an epoch that surely sends nobody as
+    :meth:`TaskColony._assign` would (TasksCentralised.sends_nobody, the same
+    comparisons on the same counts), and plans one that sends robots as
+    TasksCentralised.assign would (:mod:`colony_abm.mechanisms.multitask.compiled_central`,
+    bit for bit) when NumPy's |z| has a compiled form here; Python takes the rest.
     """
     params = compiled.rule_of(mechanism)
     if params is not None and uniform:
@@ -290,25 +303,33 @@ def kernel_rule(mechanism: Any, thresholds: np.ndarray | None, uniform: bool, no
         return np.concatenate([[compiled.POSITIVE], params])
     if type(mechanism) is TasksResponseThreshold and not noisy and thresholds is not None:
         return np.concatenate([[compiled.THRESHOLDS], np.asarray(thresholds, dtype=np.float64).ravel()])
-    if type(mechanism) is TasksCentralised:  # its epoch, the next epoch, the epochs that sent nobody
-        return np.concatenate([[compiled.CENTRAL, mechanism.epoch, 0.0, 0.0],
-                               [v for t in mechanism.tasks for v in (t.cost, t.kappa, t.lam)]])
+    if type(mechanism) is TasksCentralised:
+        tasks = [v for t in mechanism.tasks for v in (t.cost, t.kappa, t.lam)]
+        log = PARAMS + len(tasks)
+        block = np.zeros(log + steps + 3 * robots)
+        block[[0, EPOCH, FORM, LOG, PLAN]] = [compiled.CENTRAL, mechanism.epoch, cabs.numpy_form(), log,
+                                              log + steps]
+        block[PARAMS:log] = tasks
+        return block
     return None
 
 
 @njit(cache=True)
 def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.ndarray, memory: np.ndarray,
                 has_memory: np.ndarray, u: np.ndarray, idle: int, active: int, theta_energy: float,
-                out: np.ndarray) -> float:
+                out: np.ndarray, sources: np.ndarray, drafted: np.ndarray, plans: bool) -> float:
     """The kernel's start of step s (advance.TASKS): the survey's step, then the compiled decision.
 
     Returns the chance of working of an idle robot (the row's 1 - p_idle, its
     mean over the idle robots for thresholds; NaN with no idle robot; for the
-    authority NaN between epochs, and at an epoch that sends nobody 0, or NaN
-    with no idle robot) when nothing happens that Python must see, else -1:
-    the survey failed, a surveyor stops, some idle robot draws a task or is
-    stimulated by one, or the authority's epoch may send robots. Python then
-    makes the same decision with the same row and draws.
+    authority NaN between epochs, and at an epoch the robots sent over the
+    idle robots, or NaN with no idle robot) when nothing happens that Python
+    must see, else -1: the survey failed, a surveyor stops, some idle robot
+    draws a task or is stimulated by one, or the authority's epoch may send
+    robots and the kernel does not plan it (``plans`` False, or no compiled
+    form of NumPy's |z|). Python then makes the same decision with the same
+    row and draws. The authority's robots planned here are marked in
+    ``drafted``, their tasks and targets in its block, for :func:`send` after the move.
     """
     if cells.start_of_step(buf, s, dt, z, state, memory, has_memory) != cells.QUIET:
         return -1.0
@@ -316,7 +337,7 @@ def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.nda
     kind = buf[rule]
     theta = np.array([theta_energy, 1.0 - buf[cells.MEAN]])  # the tasks forage and survey, in that order
     if kind == compiled.CENTRAL:
-        return _quiet_epoch(buf[rule:], s * dt, state, idle, active, theta)
+        return _epoch(buf, rule, s * dt, z, state, idle, active, theta, sources, drafted, plans)
     if idle == 0:
         return math.nan
     if kind == compiled.THRESHOLDS:  # stimulated when T_ik - (1 - theta_k) > 0: then it surely starts a task
@@ -342,30 +363,122 @@ def quiet_start(buf: np.ndarray, s: int, dt: float, z: np.ndarray, state: np.nda
 
 
 @njit(cache=True)
-def _quiet_epoch(block: np.ndarray, t: float, state: np.ndarray, idle: int, active: int, theta: np.ndarray) -> float:
-    """The authority at time t (``block``: CENTRAL, epoch, next epoch, epochs passed, tasks' parameters).
+def _epoch(buf: np.ndarray, rule: int, t: float, z: np.ndarray, state: np.ndarray, idle: int, active: int,
+           theta: np.ndarray, sources: np.ndarray, drafted: np.ndarray, plans: bool) -> float:
+    """The authority at time t (its block at ``buf[rule:]``): :meth:`TaskColony._assign`, or -1 for Python.
 
-    NaN between epochs; at an epoch that surely sends nobody (no idle robot,
-    or every task at its target ceil(m_k - 1e-9)) the epoch is passed here:
-    the next one set, the count of passed epochs raised, 0 returned (NaN with
-    no idle robot); -1 when it may send robots.
+    NaN between epochs. At an epoch: no idle robot, or every task at its target
+    ceil(m_k - 1e-9), and it sends nobody (0, NaN with no idle robot; 0 s logged);
+    else, when the kernel ``plans`` and the counts m_k are closed_counts', it
+    plans the epoch (:func:`_plan`; NaN s logged) and returns the robots sent over
+    the idle robots; else -1 (nothing changed).
     """
-    if t + 1e-9 < block[2]:
+    block = buf[rule:]
+    if t + 1e-9 < block[NEXT]:
         return math.nan
+    sent = 0
     if idle > 0:
         surveyors = 0
         for i in range(state.size):
             surveyors += 1 if state[i] == SURVEY else 0
         n = np.array([float(active), float(surveyors)])
         counts = np.empty(n.size)
-        if not compiled.closed_counts(block[4:4 + 3 * n.size], n, theta, float(idle + active + surveyors), counts):
+        params = block[PARAMS:PARAMS + 3 * n.size]
+        if not compiled.closed_counts(params, n, theta, float(idle + active + surveyors), counts):
             return -1.0
+        wanted = False
         for k in range(n.size):
             if math.ceil(counts[k] - 1e-9) - n[k] > 0.0:
+                wanted = True
+        if wanted:
+            if not plans or block[FORM] < 0.0:
                 return -1.0
-    block[2] = t + block[1]
-    block[3] += 1.0
-    return 0.0 if idle > 0 else math.nan
+            sent = _plan(buf, block, counts, n, idle, z, state, params, sources, drafted)
+    block[NEXT] = t + block[EPOCH]
+    block[int(block[LOG] + block[LOGGED])] = math.nan if sent > 0 else 0.0
+    block[LOGGED] += 1.0
+    if idle == 0:
+        return math.nan
+    return sent / idle
+
+
+@njit(cache=True)
+def _plan(buf: np.ndarray, block: np.ndarray, counts: np.ndarray, n: np.ndarray, idle: int, z: np.ndarray,
+          state: np.ndarray, params: np.ndarray, sources: np.ndarray, drafted: np.ndarray) -> int:
+    """TasksCentralised.assign on this epoch's view (idle robots ascending; the sources present, then the cells).
+
+    Each robot sent is marked in ``drafted`` with its task and target in the block's plan; returns how many.
+    """
+    k_count = n.size
+    d = np.empty(k_count, dtype=np.int64)
+    compiled_central.demands(counts, n, idle, d)
+    present = 0
+    for j in range(sources.size):
+        present += 1 if np.isfinite(sources[j]) else 0
+    cell_count = int(buf[cells.CELLS])
+    sites = np.empty(present + cell_count, dtype=np.complex128)
+    at = 0
+    for j in range(sources.size):
+        if np.isfinite(sources[j]):
+            sites[at] = sources[j]
+            at += 1
+    cx, cy = int(buf[cells.CX]), int(buf[cells.CY])
+    for j in range(cell_count):
+        sites[present + j] = complex(buf[cx + j], buf[cy + j])
+    starts = np.array([0, present, present + cell_count], dtype=np.int64)
+    for k in range(k_count):
+        if starts[k + 1] == starts[k]:
+            d[k] = 0  # a task without sites gets nobody
+    robots = np.empty(idle, dtype=np.int64)
+    at = 0
+    for i in range(state.size):
+        if state[i] == IDLE:
+            robots[at] = i
+            at += 1
+    positions = np.empty(idle, dtype=np.complex128)
+    cost = np.empty((idle, k_count))
+    for r in range(idle):
+        positions[r] = z[robots[r]]
+        for k in range(k_count):
+            cost[r, k] = params[3 * k]  # the task's own cost c_k: TasksCentralised.default_costs
+    rows, tasks, chosen = (np.empty(idle, dtype=np.int64), np.empty(idle, dtype=np.int64),
+                           np.empty(idle, dtype=np.int64))
+    sent = compiled_central.plan(positions, sites, starts, cost, d, int(block[FORM]), rows, tasks, chosen)
+    plan, count = int(block[PLAN]), state.size
+    for r in range(sent):
+        i = robots[rows[r]]
+        target = sites[starts[tasks[r]] + chosen[r]]
+        drafted[i] = True
+        block[plan + i], block[plan + count + i], block[plan + 2 * count + i] = tasks[r], target.real, target.imag
+    return sent
+
+
+@njit(cache=True)
+def is_central(buf: np.ndarray) -> bool:
+    """Whether the kernel's rule in the survey's state ``buf`` is the authority's."""
+    return buf[int(buf[cells.RULE])] == compiled.CENTRAL
+
+
+@njit(cache=True)
+def send(buf: np.ndarray, i: int, state: np.ndarray, memory: np.ndarray, has_memory: np.ndarray) -> bool:
+    """Robot i goes where the kernel's plan sends it (after the move, as ColonyModel.draft); True if it surveys.
+
+    To forage: Forage, remembering its source; to survey: Survey, its patrol
+    from 0, heading for its cell (TaskColony.start, the cell holding its target).
+    """
+    rule = int(buf[cells.RULE])
+    block = buf[rule:]
+    plan, count = int(block[PLAN]), state.size
+    target = complex(block[plan + count + i], block[plan + 2 * count + i])
+    if block[plan + i] == 1.0:
+        state[i] = SURVEY
+        buf[int(buf[cells.PATROLLED]) + i] = 0.0
+        cells.head_for(buf, i, cells.cell_at(buf, target), memory, has_memory)
+        return True
+    state[i] = FORAGE
+    memory[i] = target
+    has_memory[i] = True
+    return False
 
 
 @njit(cache=True)
