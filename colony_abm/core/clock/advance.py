@@ -460,9 +460,11 @@ class Kernel:
             mode = BELIEF_RULE
         bits = draws.source(model.rng)
         kept = model.scenario.sources  # a source that stays where it was: nothing of SimPy's to schedule
-        picks = (model.tasks is None and held is None and kept.replacement == "same_place"
+        # several tasks: only under the authority, whose robots idle after a delivery (no task's rule re-decides)
+        central_tasks = mode == TASKS and tasks.is_central(params)
+        picks = ((model.tasks is None or central_tasks) and held is None and kept.replacement == "same_place"
                  and kept.replacement_delay == 0.0 and draws.has_normal(bits))
-        delivers = picks and mode in DELIVERING
+        delivers = picks and (mode in DELIVERING or central_tasks)
         rests = model.scenario.robots.after_delivery == "idle" or model.centralised  # ColonyModel._keeps_foraging
         settings = np.zeros(15)
         settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE,
