@@ -262,3 +262,31 @@ def test_the_kernel_s_deliveries_under_thresholds_are_the_ones_python_makes(shor
         assert {"deliver_forage", "deliver_idle"} <= set(frame["kind"])
     for ours, theirs in zip(tables(kernel), tables(python), strict=True):
         pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+def test_the_kernel_s_event_kinds_are_the_event_log_s_codes():
+    from colony_abm.core.recording import EVENT_KINDS
+
+    kinds = (advance.DRAFT, advance.PICKUP, advance.DELIVER_IDLE, advance.DELIVER_FORAGE, advance.DELIVERY)
+    assert kinds == tuple(EVENT_KINDS.index(k) for k in ("draft", "pickup", "deliver_idle", "deliver_forage",
+                                                         "delivery"))
+
+
+def test_a_block_of_the_kernel_s_rows_is_the_same_log_as_its_events_appended_one_by_one():
+    from colony_abm.core.recording import EVENT_KINDS, EventLog
+
+    events = [(0.0, -1, "recruit", 0, 3, 2.5), (1.0, 4, "draft", 0, 1, np.nan), (2.0, 4, "pickup", 1, 2, np.nan),
+              (3.0, 4, "delivery", -1, -1, 7.25), (3.0, 4, "deliver_idle", 2, 0, np.nan), (4.0, 2, "failure", -1, -1,
+                                                                                           -0.5)]
+    one_by_one, mixed = EventLog(), EventLog()
+    for event in events:
+        one_by_one.event(*event)
+    mixed.event(*events[0])
+    mixed.extend(np.array([(t, i, EVENT_KINDS.index(k), a, b, x) for t, i, k, a, b, x in events[1:4]]))
+    mixed.extend(np.array([(t, i, EVENT_KINDS.index(k), a, b, x) for t, i, k, a, b, x in events[4:5]]))
+    mixed.event(*events[5])
+    assert str(mixed.rows) == str(one_by_one.rows) != "[]"  # the same rows (NaN amounts where they were)
+    assert [type(v) for e in mixed.rows for v in e] == [type(v) for e in one_by_one.rows for v in e]
+    pd.testing.assert_frame_equal(mixed.frame(), one_by_one.frame())
+    assert mixed.frame()["kind"].tolist() == [e[2] for e in events]
+    assert len(EventLog().frame()) == 0 and EventLog().rows == []

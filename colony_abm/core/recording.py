@@ -68,23 +68,47 @@ class EventColumns(NamedTuple):
 
 
 class EventLog:
-    """Events in the order they happened."""
+    """Events in the order they happened: rows appended one by one (:meth:`event`), or as blocks (:meth:`extend`).
+
+    A block is what the compiled kernel made (colony_abm.core.clock.advance): float rows of (t, robot,
+    kind as a code of EVENT_KINDS, from state, to state, amount), -1 for no state, the same values
+    :meth:`event` would have stored.
+    """
 
     def __init__(self) -> None:
-        self.rows: list[Event] = []
+        self._pieces: list[np.ndarray] = []  # the rows before the last block, as blocks, in order
+        self._written: list[Event] = []  # the rows appended one by one since the last block
 
     def event(self, t: float, robot: int, kind: str, src: int = -1, dst: int = -1,
               amount: float = float("nan")) -> None:
         """Append one event; ``src``/``dst`` are states (-1 when not a transition)."""
-        self.rows.append(Event(float(t), int(robot), kind, int(src), int(dst), float(amount)))
+        self._written.append(Event(float(t), int(robot), kind, int(src), int(dst), float(amount)))
+
+    def extend(self, block: np.ndarray) -> None:
+        """Append a block of events (rows of t, robot, kind code, from, to, amount), after those before it.
+
+        The log keeps ``block`` itself: give it one nothing else writes to.
+        """
+        if self._written:
+            self._pieces.append(_as_block(self._written))
+            self._written = []
+        self._pieces.append(block)
+
+    @property
+    def rows(self) -> list[Event]:
+        """Every event so far, as :class:`Event` rows in order (a new list: append through :meth:`event`)."""
+        out: list[Event] = []
+        for block in self._pieces:
+            out += [Event(t, int(robot), EVENT_KINDS[int(kind)], int(src), int(dst), amount)
+                    for t, robot, kind, src, dst, amount in block.tolist()]
+        return out + self._written
 
     def columns(self) -> EventColumns:
         """The events as arrays (what :meth:`frame` is made of, without the DataFrame)."""
-        cols = list(zip(*self.rows, strict=True)) or [()] * len(Event._fields)
-        floats = np.array([cols[0], cols[5]], dtype=np.float64).reshape(2, -1)  # t, amount
-        return EventColumns(floats[0], np.array(cols[1], dtype=np.int32),
-                            np.array([_KIND_CODE[k] for k in cols[2]], dtype=np.int8), _state_codes(cols[3]),
-                            _state_codes(cols[4]), floats[1])
+        blocks = [*self._pieces, _as_block(self._written)] if self._written or not self._pieces else self._pieces
+        rows = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+        return EventColumns(rows[:, 0].copy(), rows[:, 1].astype(np.int32), rows[:, 2].astype(np.int8),
+                            _state_codes(rows[:, 3]), _state_codes(rows[:, 4]), rows[:, 5].copy())
 
     def frame(self, columns: EventColumns | None = None) -> pd.DataFrame:
         """The events as a tidy DataFrame with categorical kinds and state names (built from its blocks).
@@ -102,9 +126,18 @@ class EventLog:
         return create_dataframe_from_blocks(blocks, index=pd.RangeIndex(len(c.t)), columns=_EVENT_INDEX)
 
 
-def _state_codes(codes: tuple[int, ...]) -> np.ndarray:
-    """States as codes of STATE_NAMES; -1 (not a transition) becomes '-'."""
-    values = np.array(codes, dtype=np.int8)
+def _as_block(rows: list[Event]) -> np.ndarray:
+    """Events as a block of :meth:`EventLog.extend` (kinds as codes of EVENT_KINDS)."""
+    if not rows:
+        return np.zeros((0, len(Event._fields)))
+    cols = list(zip(*rows, strict=True))
+    cols[2] = tuple(_KIND_CODE[kind] for kind in cols[2])
+    return np.array(cols, dtype=np.float64).T
+
+
+def _state_codes(codes: np.ndarray) -> np.ndarray:
+    """States (as floats) as codes of STATE_NAMES; -1 (not a transition) becomes '-'."""
+    values = codes.astype(np.int8)
     values[values < 0] = len(STATE_NAMES) - 1
     return values
 

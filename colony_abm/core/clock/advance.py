@@ -35,8 +35,9 @@ rule's or its threshold's; the authority's robots idle) are no reason to return:
 them itself, in the order Python would (the step's drafts, its pick-ups in index order, then
 its deliveries in index order, as SimPy's TICK and DELIVERY order them), drawing from the run's
 generator where Python would (a pick-up's remembered place:
-:func:`colony_abm.core.world.draws.normal`; a re-decision: a uniform), and :meth:`Kernel.run`
-puts the switches into the event log and the counts on the next return, as
+:func:`colony_abm.core.world.draws.normal`; a re-decision: a uniform), writing each event as the
+event log's row (:data:`EVENT_COLUMNS`), and :meth:`Kernel.run` hands those rows to the event log
+as one block and puts the counts on the next return, as
 :meth:`colony_abm.core.model.ColonyModel.switch` and ``deliver`` would have at that step.
 Python keeps a step whose events it must order: drafts it holds for after the move (then that
 step's pick-ups and deliveries are Python's too), a delivery that would make the colony fail,
@@ -72,9 +73,11 @@ if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
 
 IDLE, FORAGE, RETURN = int(State.IDLE), int(State.FORAGE), int(State.RETURN)
-# the switches the kernel makes itself (rows of switches: step, robot, which, energy brought): a draft, a
-# pick-up, a delivery after which the robot forages again, or idles
-DRAFTED, PICKED, KEPT, RESTED = 0, 1, 2, 3
+# the events the kernel makes itself, as the event log's rows (colony_abm.core.recording.EventLog.extend: t,
+# robot, kind, from state, to state, amount; -1 for no state): their kinds, as codes of recording.EVENT_KINDS
+# (tests/test_advance.py checks they agree)
+EVENT_COLUMNS = 6
+DRAFT, PICKUP, DELIVER_IDLE, DELIVER_FORAGE, DELIVERY = 0, 1, 2, 3, 4
 
 # where a call starts: a step's beginning, its move (Python has decided), or its trickle (its tick is done)
 START, MOVE, TRICKLE = 0, 1, 2
@@ -92,7 +95,7 @@ DELIVERING = (RULE, CENTRAL, THRESHOLDS)
 # the state a call reads and writes (Python's attributes, copied in and out)
 LEVEL, DEFICITS, LAST_P, SIGNAL_N, SIGNAL_THETA, UNRESOLVED, NEXT_EPOCH, N_IDLE, N_FORAGE, N_RETURN, ROWS = range(11)
 PENDING = 11  # written by a TICKED return: whether robots were drafted in its step (the kernel's, or held)
-SWITCHES = 12  # the switches the kernel made itself since the call began (rows of switches), for Python to log
+SWITCHES = 12  # the events the kernel made itself since the call began (rows of ``switches``), for Python to log
 PASSED = 13  # the authority's epochs the kernel passed since the call began (each sent nobody)
 SLOTS = 14
 # the run's settings (PICKS, DELIVERS: whether the kernel picks up, delivers itself; NOISE: sources.memory_noise;
@@ -126,8 +129,8 @@ class KernelState(structref.StructRefProxy):
     writes (``marks``), the system ``energy`` after every step, the recorder's ``table``
     and ``extra`` columns, the beliefs' arrays (``belief_settings``, ``beliefs``,
     ``history``, ``given``, ``scratch``, ``lost``: :mod:`colony_abm.core.information.beliefs`),
-    and the switches the kernel made itself (``switches``: step, robot, DRAFTED ... RESTED, the
-    energy a delivery brought; ``scalars[SWITCHES]`` rows).
+    and the events the kernel made itself (``switches``: the event log's rows, :data:`EVENT_COLUMNS`
+    wide; ``scalars[SWITCHES]`` of them).
     """
 
 
@@ -261,29 +264,29 @@ def run(k, phase, hold, t_next, st):
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits
             logged = int(state[SWITCHES])
-            room = switches.shape[0] - logged >= idle + 2 * raised  # every switch of the step fits, or none is made
+            # every event of the step fits (a draft or a pick-up one row, a delivery two), or none is made
+            room = switches.shape[0] - logged >= idle + 2 * raised
             if pending and not hold and not informed and room:
                 # the kernel's own drafts, switched after the move as Python's draft() would; Python logs them
                 for i in range(n):
                     if drafted[i]:
                         drafted[i] = False
                         status[i] = FORAGE
-                        switches[logged, 0], switches[logged, 1], switches[logged, 2] = s, i, DRAFTED
-                        switches[logged, 3] = math.nan
+                        _row(switches, logged, t, i, DRAFT, IDLE, FORAGE, math.nan)
                         logged += 1
                         idle -= 1
                         forage += 1
                 pending = False
             if raised and settings[PICKS] > 0.0 and not pending and room:
                 # (drafts Python holds for after the move come first: then Python picks up and delivers too)
-                picked = _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, settings[NOISE],
+                picked = _pick_ups(t, points, reals, codes, flags, event_source, sources, c, bits, settings[NOISE],
                                    switches, logged)
                 logged, forage, back, raised = logged + picked, forage - picked, back + picked, raised - picked
                 if raised and settings[DELIVERS] > 0.0 and level - deficits > 0.0:
                     level, deficits, delivered, kept = _deliveries(s, points, reals, codes, flags, c, bits, settings,
                                                                    params, state, level, deficits, idle, forage,
                                                                    back, switches, logged)
-                    logged, raised = logged + delivered, raised - delivered
+                    logged, raised = logged + 2 * delivered, raised - delivered
                     idle, forage, back = idle + delivered - kept, forage + kept, back - delivered
                     state[LEVEL], state[DEFICITS] = level, deficits
             state[SWITCHES], state[N_IDLE], state[N_FORAGE], state[N_RETURN] = logged, idle, forage, back
@@ -329,13 +332,20 @@ def central_params(mechanism: object) -> np.ndarray:
 
 
 @njit(cache=True)
-def _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, noise, switches, logged):
-    """Every pick-up of step s, in index order, as ColonyModel's pick-up makes it; return how many.
+def _row(rows, at, t, robot, kind, src, dst, amount):
+    """Write the event log's row ``at`` of ``rows``: (t, robot, kind, from state, to state, amount)."""
+    rows[at, 0], rows[at, 1], rows[at, 2] = t, robot, kind
+    rows[at, 3], rows[at, 4], rows[at, 5] = src, dst, amount
+
+
+@njit(cache=True)
+def _pick_ups(t, points, reals, codes, flags, event_source, sources, c, bits, noise, switches, logged):
+    """Every pick-up of the step at time t, in index order, as ColonyModel's pick-up makes it; return how many.
 
     The robot returns, remembering its source's place with the memory noise (two standard normals from the
     run's generator, as ``rng.standard_normal(2)`` draws them), brought back within the arena's edge; its
-    switch is written into ``switches`` (from row ``logged``) for Python to log. The source stays (same
-    place, no delay: the only case the kernel picks up for).
+    switch is written into ``switches`` (from row ``logged``, as the event log's row) for Python to log. The
+    source stays (same place, no delay: the only case the kernel picks up for).
     """
     status, event, memory, has_memory = codes[0], codes[2], points[1], flags[0]
     edge = c[kinematics.EDGE]
@@ -354,8 +364,7 @@ def _pick_ups(s, points, reals, codes, flags, event_source, sources, c, bits, no
         has_memory[i] = True
         status[i] = RETURN
         event[i] = foraging.NOTHING
-        row = logged + picked
-        switches[row, 0], switches[row, 1], switches[row, 2], switches[row, 3] = s, i, PICKED, math.nan
+        _row(switches, logged + picked, t, i, PICKUP, FORAGE, RETURN, math.nan)
         picked += 1
     return picked
 
@@ -382,7 +391,7 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
             j, d = min(capacity, j + (settings[SOURCE] - spent)), d - spent
             if j - d <= 0.0:
                 return level, deficits, 0, 0
-    made, kept = 0, 0
+    made, kept, t = 0, 0, s * settings[DT]
     for i in range(status.size):
         if event[i] != foraging.ARRIVE:
             continue
@@ -404,14 +413,15 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
             else:
                 chance = compiled.probability(int(settings[CODE]), params, others, theta, idle + forage + back)
             stays = draws.uniform(bits) < chance
-        row = logged + made  # one row: Python logs the delivery and the switch from it
-        switches[row, 0], switches[row, 1], switches[row, 3] = s, i, brought
-        switches[row, 2] = KEPT if stays else RESTED
+        row = logged + 2 * made  # two rows: the delivery, then the switch from it
+        _row(switches, row, t, i, DELIVERY, -1, -1, brought)
         if stays:
+            _row(switches, row + 1, t, i, DELIVER_FORAGE, RETURN, FORAGE, math.nan)
             status[i] = FORAGE
             forage += 1
             kept += 1
         else:
+            _row(switches, row + 1, t, i, DELIVER_IDLE, RETURN, IDLE, math.nan)
             status[i] = IDLE
             has_memory[i] = False
             idle += 1
@@ -470,7 +480,8 @@ class Kernel:
         self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
         self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
-        self.switches = np.zeros((16 * sw.z.size + 64, 4))  # when full, the kernel returns and Python switches
+        # the kernel's events, as the log's rows; when full, the kernel returns and Python switches
+        self.switches = np.zeros((32 * sw.z.size + 64, EVENT_COLUMNS))
         marks = np.zeros(model.n_steps, dtype=np.bool_)
         marks[[k for k in model.snapshot_steps if k < model.n_steps]] = True
         if held is None:  # broadcast: the belief arrays are never read
@@ -495,21 +506,9 @@ class Kernel:
         if passed:  # the authority's epochs it passed: the next one, and 0 s of solving for each
             m.next_epoch = epoch
             m.solve_seconds.extend([0.0] * int(passed))
-        if logged:  # the kernel switched robots itself: into the log and the counts, as ColonyModel.switch does
+        if logged:  # the kernel switched robots itself: its rows into the log, and the counts, as ColonyModel.switch
             counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
-            log, dt = m.log, m.dt
-            for step, i, which, brought in self.switches[: int(logged)].tolist():
-                t = step * dt
-                if which == DRAFTED:
-                    log.event(t, i, "draft", IDLE, FORAGE)
-                elif which == PICKED:
-                    log.event(t, i, "pickup", FORAGE, RETURN)
-                else:  # a delivery, then the robot's switch
-                    log.event(t, i, "delivery", amount=brought)
-                    if which == KEPT:
-                        log.event(t, i, "deliver_forage", RETURN, FORAGE)
-                    else:
-                        log.event(t, i, "deliver_idle", RETURN, IDLE)
+            m.log.extend(self.switches[: int(logged)].copy())
         self.drafted_any = pending > 0.0
         m.colony.level = level
         m.signal = (int(n), theta)
