@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pandas as pd
 
 import colony_abm
@@ -47,3 +50,17 @@ def test_figures_are_written_as_png(short, tmp_path):
 def test_the_timeseries_can_be_switched_off(short):
     result = colony_abm.run(short, seed=2, overrides={"recording.timeseries": False})
     assert result.timeseries.empty and result.summary["mean_n_active"] > 0
+
+
+def test_the_summary_s_mean_and_min_are_those_of_the_values_without_nan_bit_for_bit():
+    from colony_abm.runs.simulation import _mean, _min
+
+    rng = np.random.default_rng(5)
+    cases = [np.zeros(0), np.array([np.nan]), np.array([np.inf, -np.inf]), np.array([np.inf, 1.0, np.nan])]
+    cases += [rng.normal(size=n) * 10.0 ** rng.integers(-3, 4, n) for n in (1, 7, 8, 9, 127, 128, 129, 1800)]
+    cases += [np.where(rng.random(300) < 0.1, np.nan, rng.normal(size=300))]
+    for values in cases:
+        kept = values[~np.isnan(values)]
+        mean = float(kept.mean()) if kept.size else math.nan
+        least = float(kept.min()) if kept.size else math.nan
+        assert str(_mean(values)) == str(mean) and str(_min(values)) == str(least)

@@ -144,8 +144,8 @@ class ColonyModel(mesa.Model):
         self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
         self.counts = [n, 0, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
-        for i in range(n):  # each registers with the model (Mesa's create_agents costs ~20 us more a run)
-            Robot(self, i)
+        # each registers with the model (Mesa's create_agents costs ~20 us more a run); by index, for recruit()
+        self._robot_of = [Robot(self, i) for i in range(n)]
         self.colony = Colony(s.energy.capacity, s.energy.initial, s.energy.trickle_loss)
         self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
         self._setup_robot_attributes()
@@ -485,9 +485,8 @@ class ColonyModel(mesa.Model):
     def recruit(self, event: Recruitment) -> None:
         """The human takes robots away; they leave with what they carry."""
         chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids)
-        taken = {int(i) for i in chosen}
-        for robot in self.robots.select(lambda robot: robot.index in taken):
-            robot.remove()  # Mesa's agents are the robots in the system
+        for i in sorted({int(i) for i in chosen}):  # in index order, as the robots' AgentSet holds them
+            self._robot_of[i].remove()  # Mesa's agents are the robots in the system
         for i in chosen:
             i = int(i)
             carried = float(self.swarm.deficit[i])

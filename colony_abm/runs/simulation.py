@@ -285,12 +285,23 @@ def cost_start_correlation(cost: np.ndarray, events: EventColumns) -> float:
 
 
 def _mean(values: np.ndarray) -> float:
-    """The mean of the non-NaN values (NaN if none), as pandas' mean."""
+    """The mean of the non-NaN values (NaN if none), as pandas' mean.
+
+    A sum that is not NaN has no NaN in it: then the mean is that sum over the count, as NumPy's mean
+    divides its own sum (the same pairwise sum, the same division).
+    """
+    total = float(values.sum())
+    if values.size and not math.isnan(total):
+        return total / values.size
     values = values[~np.isnan(values)]
     return float(values.mean()) if values.size else math.nan
 
 
 def _min(values: np.ndarray) -> float:
+    """The least of the non-NaN values (NaN if none)."""
+    least = float(values.min()) if values.size else math.nan
+    if not math.isnan(least):  # NumPy's min is NaN when any value is
+        return least
     values = values[~np.isnan(values)]
     return float(values.min()) if values.size else math.nan
 

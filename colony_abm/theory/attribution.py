@@ -57,6 +57,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -94,6 +95,8 @@ _ACTIVE_DELTA = np.zeros(len(EVENT_KINDS), dtype=np.int64)   # per event kind: c
 _ACTIVE_DELTA[[_DRAFT, _DELIVER_IDLE]] = (1, -1)
 _IDLE_DELTA = -_ACTIVE_DELTA                                    # a draft leaves Idle, deliver_idle enters it
 _ACTIVE_CODES = [STATE_NAMES.index("Forage"), STATE_NAMES.index("Return")]
+# per from-state code: 1 for an active state (a lookup: np.isin sorts its arguments, ten times slower here)
+_IS_ACTIVE_STATE = np.isin(np.arange(len(STATE_NAMES)), _ACTIVE_CODES).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -104,17 +107,24 @@ class Counts:
     idle: np.ndarray
     active: np.ndarray
 
+    @cached_property
+    def ends(self) -> np.ndarray:
+        """Where each value ends: the next time, and infinity after the last."""
+        out = np.empty(self.times.size)
+        out[:-1], out[-1] = self.times[1:], np.inf
+        return out
+
     def robot_seconds(self, which: str, start: float, end: float) -> float:
         """The integral of ``which`` ("idle" or "active") over [start, end]."""
         values = getattr(self, which)
         left = np.maximum(self.times, start)
-        right = np.minimum(np.r_[self.times[1:], np.inf], end)
+        right = np.minimum(self.ends, end)
         return float(np.sum(values * np.clip(right - left, 0.0, None)))
 
     def share_idle_present(self, start: float, end: float) -> float:
         """The share of [start, end] with an idle robot present (idle >= IDLE_ROBOTS)."""
         left = np.maximum(self.times, start)
-        right = np.minimum(np.r_[self.times[1:], np.inf], end)
+        right = np.minimum(self.ends, end)
         seconds = np.clip(right - left, 0.0, None)
         return float(np.sum(seconds[self.idle >= IDLE_ROBOTS]) / (end - start))
 
@@ -130,11 +140,16 @@ def counts_of(t: np.ndarray, kind_codes: np.ndarray, from_codes: np.ndarray, rob
     d_active, d_idle = _ACTIVE_DELTA[kinds], _IDLE_DELTA[kinds]
     taken = np.flatnonzero(kinds == _RECRUIT)
     if taken.size:  # a recruit leaves the state it was in
-        src = from_codes[taken]
-        d_active[taken] = -np.isin(src, _ACTIVE_CODES).astype(np.int64)
+        src = from_codes[taken].astype(np.intp)
+        d_active[taken] = -_IS_ACTIVE_STATE[src]
         d_idle[taken] = -(src == _IDLE_CODE).astype(np.int64)
-    return Counts(np.r_[0.0, t], np.r_[robots, robots + np.cumsum(d_idle)].astype(np.float64),
-                  np.r_[0, np.cumsum(d_active)].astype(np.float64))
+    times, idle, active = np.empty(t.size + 1), np.empty(t.size + 1), np.empty(t.size + 1)
+    times[0], idle[0], active[0] = 0.0, robots, 0.0
+    times[1:] = t
+    np.cumsum(d_idle, out=idle[1:])  # the integer sums, as floats (exact: counts of robots)
+    idle[1:] += robots
+    np.cumsum(d_active, out=active[1:])
+    return Counts(times, idle, active)
 
 
 @dataclass(frozen=True)
