@@ -519,9 +519,9 @@ class Kernel:
             m.solve_seconds.extend([0.0] * int(passed))
         if logged:  # the kernel switched robots itself: its rows into the log, and the counts, as ColonyModel.switch
             counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
-            rows = self.switches[: int(logged)].copy()
-            m.log.extend(rows)
-            for t in rows[rows[:, 2] == SURVEY_START, 0].tolist():  # as TaskColony.start's switch: the count
+            block = self.switches[: int(logged)].copy()
+            m.log.extend(block)
+            for t in block[block[:, 2] == SURVEY_START, 0].tolist():  # as TaskColony.start's switch: the count
                 counts[SURVEY] += 1                                  # and the surveyors' trace
                 if m.tasks is not None:
                     m.tasks.counted(round(t / m.dt))
