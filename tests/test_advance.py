@@ -291,3 +291,17 @@ def test_a_block_of_the_kernel_s_rows_is_the_same_log_as_its_events_appended_one
     pd.testing.assert_frame_equal(mixed.frame(), one_by_one.frame())
     assert mixed.frame()["kind"].tolist() == [e[2] for e in events]
     assert len(EventLog().frame()) == 0 and EventLog().rows == []
+
+
+def test_the_instants_of_a_kind_are_read_from_blocks_and_rows_alike():
+    from colony_abm.core.recording import EVENT_KINDS, EventLog
+
+    log = EventLog()
+    log.event(5.0, -1, "recruit", 0, 3, 2.0)
+    log.extend(np.array([(1.0, 4, EVENT_KINDS.index("draft"), 0, 1, np.nan),
+                         (2.0, -1, EVENT_KINDS.index("recruit"), 0, 3, 1.0)]))
+    log.event(2.0, -1, "recruit", 1, 3, 1.0)
+    log.event(9.5, -1, "recruit", 0, 3, 1.0)
+    assert log.times("recruit") == [2.0, 5.0, 9.5]
+    assert log.times("recruit") == sorted({e.t for e in log.rows if e.kind == "recruit"})
+    assert log.times("failure") == [] and EventLog().times("recruit") == []

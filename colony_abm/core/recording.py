@@ -103,6 +103,11 @@ class EventLog:
                     for t, robot, kind, src, dst, amount in block.tolist()]
         return out + self._written
 
+    def times(self, kind: str) -> list[float]:
+        """The distinct instants of the events of ``kind``, in order (from the arrays, not the rows)."""
+        c = self.columns()
+        return sorted(set(c.t[c.kind == _KIND_CODE[kind]].tolist()))
+
     def columns(self) -> EventColumns:
         """The events as arrays (what :meth:`frame` is made of, without the DataFrame)."""
         blocks = [*self._pieces, _as_block(self._written)] if self._written or not self._pieces else self._pieces

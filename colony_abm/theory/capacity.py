@@ -306,10 +306,11 @@ def _simulate(world: str, robots: int, k: int, mode: str, seeds: Sequence[int]) 
     for seed in seeds:
         model = ColonyModel(scenario, seed=seed)
         model.run()
-        deliveries.append(sum(1 for e in model.log.rows if e.kind == "delivery"))
+        rows = model.log.rows  # built from the log's blocks: once
+        deliveries.append(sum(1 for e in rows if e.kind == "delivery"))
         distance.append(float(model.swarm.distance.sum()))
         seconds.append(float(model.t_end))
-        trips.extend(_trip_durations(model.log.rows, fresh=mode == "idle"))
+        trips.extend(_trip_durations(rows, fresh=mode == "idle"))
     return _Runs(np.asarray(deliveries, dtype=np.float64), np.asarray(distance), np.asarray(seconds),
                  tuple(trips))
 

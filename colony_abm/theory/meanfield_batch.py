@@ -111,8 +111,7 @@ def advance(mf: MeanField, x: Columns, present: np.ndarray) -> Columns:
 def idle_balance(mf: MeanField, n: np.ndarray, theta: np.ndarray, present: float) -> np.ndarray:
     """:func:`meanfield._idle_balance` at each (n, theta) of the columns: drafts less the robots going idle."""
     qf, qm, qr, _, _ = legs(mf.rates, n, mf.dt)
-    draft, stay = decisions(mf.rule, n, theta, np.full(n.shape, present), mf.redecide)
-    pr = stay if mf.redecide else np.zeros(n.shape)
+    draft, pr = decisions(mf.rule, n, theta, np.full(n.shape, present), mf.redecide)  # pr: 0 without redecide
     deliveries = n / ((1 - pr) / qf + pr / qm + 1 / qr)
     return (present - n) * draft - deliveries * (1 - pr)
 

@@ -74,7 +74,7 @@ def render(scenario: Scenario, out: str | Path, *, seed: int = 0, frames: int = 
     model = ColonyModel(scenario, seed=seed)
     snaps = record(model, frame_steps(scenario.time.steps, frames))
     ts = model.recorder.frame()
-    recruits = sorted({row.t for row in model.log.rows if row.kind == "recruit"})
+    recruits = model.log.times("recruit")
     fig = Figure(figsize=FIGSIZE, dpi=dpi)
     axes = _layout(fig, len(time_panels(scenario.tasks.names)))
     writer = _writer(out, fps)

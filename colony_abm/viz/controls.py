@@ -64,7 +64,7 @@ class ViewedColony(ColonyModel):
     def view(self) -> tuple[Snapshot, pd.DataFrame, list[float]]:
         """What the page draws: the arena now, the timeseries so far, the recruitment instants."""
         with self.lock:
-            recruits = sorted({row.t for row in self.log.rows if row.kind == "recruit"})
+            recruits = self.log.times("recruit")
             return self.snapshot(), self.recorder.frame(), recruits
 
 
