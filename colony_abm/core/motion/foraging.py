@@ -49,25 +49,71 @@ def clamp_radius(p: complex, inner: float, outer: float) -> complex:
     return p
 
 
+@njit(cache=True, inline="always")
+def _within(delta: complex, reach: float) -> bool:
+    """abs(delta) <= reach, the hypotenuse taken only when the squared length cannot tell.
+
+    The squared length is within 3e-16 of |delta|^2 and the C library's ``hypot`` within an
+    ulp of |delta|, so a margin of 1e-12 either side decides for both (when no square under-
+    or overflows: ``reach`` between 1e-100 and 1e100, else the hypotenuse).
+    """
+    if 1e-100 < reach < 1e100:
+        d2 = delta.real * delta.real + delta.imag * delta.imag
+        r2 = reach * reach
+        if d2 < r2 * (1.0 - 1e-12):
+            return True
+        if d2 > r2 * (1.0 + 1e-12):
+            return False
+    return abs(delta) <= reach
+
+
 @njit(cache=True)
 def _toward(delta: complex, reach: float) -> complex:
     """The displacement along ``delta``, capped at length ``reach``."""
-    d = abs(delta)
-    if d <= reach:
+    if _within(delta, reach):
         return delta
-    return delta * (reach / d)
+    return delta * (reach / abs(delta))
 
 
 @njit(cache=True)
 def _nearest(p: complex, sources: np.ndarray) -> tuple[int, float]:
+    """The first source of least distance abs(sources[j] - p) and that distance ((-1, inf) if none is finite)."""
+    j = _nearest_index(p, sources)
+    return j, abs(sources[j] - p) if j >= 0 else np.inf
+
+
+@njit(cache=True)
+def _nearest_index(p: complex, sources: np.ndarray) -> int:
+    """The first source of least distance abs(sources[j] - p) (-1 if none is finite).
+
+    The hypotenuse is taken only when several sources' squared distances lie within 1e-12 of the
+    least (by :func:`_within`'s margins the others are surely farther: never the first nearest).
+    """
+    least = np.inf
+    index = -1
+    tied = False
+    for j in range(sources.size):
+        dp = sources[j] - p
+        d2 = dp.real * dp.real + dp.imag * dp.imag
+        if d2 < least:
+            tied = d2 * (1.0 + 1e-12) >= least  # the one before it is within the band
+            least = d2
+            index = j
+        elif not d2 > least * (1.0 + 1e-12):  # within the band, or NaN
+            tied = True
+    if not tied and 1e-200 < least < 1e200:
+        return index
+    band = least * (1.0 + 1e-12) if 1e-200 < least < 1e200 else np.inf
     best = np.inf
     index = -1
     for j in range(sources.size):
-        d = abs(sources[j] - p)
-        if d < best:
-            best = d
-            index = j
-    return index, best
+        dp = sources[j] - p
+        if not dp.real * dp.real + dp.imag * dp.imag > band:
+            d = abs(dp)
+            if d < best:
+                best = d
+                index = j
+    return index
 
 
 @njit(cache=True)
@@ -121,12 +167,16 @@ def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horiz
             if has_memory[i]:
                 want[i] = _toward(memory[i] - z[i], reach)
         elif s == FORAGE:
-            if grid is None:
-                j, dist = _nearest(z[i], sources)
+            if grid is None:  # the nearest's distance tested through its squared length (_within)
+                j = _nearest_index(z[i], sources)
+                offset = sources[j] - z[i] if j >= 0 else complex(np.inf, np.inf)
+                near = _within(offset, horizon)
+                picks = _within(offset, radius + reach)
             else:
                 j, dist = spatial.nearest(grid, sources, z[i], sensed)
+                near, picks = dist <= horizon, dist <= radius + reach
             fresh = False
-            if dist <= horizon:
+            if near:
                 target = sources[j]
                 has_memory[i] = False
             elif has_memory[i]:
@@ -144,10 +194,10 @@ def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horiz
                 want[i] = complex(reach * math.cos(phase), reach * math.sin(phase))
             else:
                 want[i] = _toward(delta, reach)
-            if dist <= radius + reach:
+            if picks:
                 event[i] = PICKUP
                 event_source[i] = j
-            elif dist > horizon and abs(delta) <= reach:
+            elif not near and _within(delta, reach):
                 has_memory[i] = False
 
 
@@ -155,5 +205,5 @@ def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horiz
 def arrivals(z, state, nest_radius, event):
     """Mark ARRIVE for returning robots whose centre is inside the nest."""
     for i in range(z.size):
-        if state[i] == RETURN and event[i] == NOTHING and abs(z[i]) <= nest_radius:
+        if state[i] == RETURN and event[i] == NOTHING and _within(z[i], nest_radius):
             event[i] = ARRIVE

@@ -81,7 +81,7 @@ def advance(z, before, want, role, deficit, odometer, restless, speed, c):
         unresolved = 1 if _overlap(z, want, role, restless, c, indexed) > int(c[MAX_SWEEPS]) else 0
     for i in range(z.size):
         if role[i] == MOVABLE:
-            moved = abs(z[i] - before[i])
+            moved = 0.0 if z[i] == before[i] else abs(z[i] - before[i])  # abs(0j) without the hypotenuse
             deficit[i] += c[COST] * moved
             odometer[i] += moved
     return unresolved
