@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import ctypes
 import inspect
 import itertools
 from pathlib import Path
@@ -30,6 +31,16 @@ def test_compiled_draws_are_the_generator_s_own_in_its_order():
     # Python's draws and the kernel's share one stream: they interleave as if all were Python's
     assert ours.standard_normal(3).tolist() == numpy.standard_normal(3).tolist()
     assert draws.uniform(draws.source(ours)) == numpy.random()
+
+
+def test_the_draws_addresses_are_the_generator_s_ctypes_interface_s():
+    rng = np.random.default_rng(5)
+    bits = draws.source(rng).tolist()
+    interface = rng.bit_generator.ctypes
+    assert bits[0] == ctypes.cast(interface.next_double, ctypes.c_void_p).value
+    assert bits[1] == interface.state_address
+    assert bits[3] == interface.bit_generator.value
+    assert bits != draws.source(np.random.default_rng(5)).tolist()  # another generator: its own state
 
 
 def test_compiled_normals_are_the_generator_s_standard_normals_between_its_uniforms():

@@ -39,6 +39,7 @@ from colony_abm.core.robots import Robot, Swarm
 from colony_abm.core.tasks.allocation import TaskColony
 from colony_abm.core.world import human, layout, switching
 from colony_abm.core.world.energy import Colony
+from colony_abm.core.world.prepared import prepared
 from colony_abm.core.world.sources import SourceField
 from colony_abm.core.world.switching import State
 from colony_abm.errors import ScenarioError
@@ -94,10 +95,13 @@ class ColonyModel(mesa.Model):
         if isinstance(mechanism, str):
             settings = {"mechanism.name": mechanism, **settings}
         scenario = load(scenario, settings or None)
-        if mechanism is None or isinstance(mechanism, str):
-            self.mechanism: Any = build_mechanism(scenario)
+        if mechanism is None or isinstance(mechanism, str):  # the scenario's: its seed-free parts prepared once
+            ready = prepared(scenario)
+            self.mechanism: Any = build_mechanism(scenario) if ready.mechanism is None else ready.mechanism
+            start = ready.start
         else:
             scenario, self.mechanism = with_mechanism(scenario, mechanism), mechanism
+            start = layout.start_positions(scenario.robots.count, scenario.arena.nest_radius, scenario.robots.radius)
         self.scenario = scenario
         self.seed = sequence.entropy
         self.env = processes.Clock()
@@ -105,7 +109,7 @@ class ColonyModel(mesa.Model):
         self.dt = scenario.time.dt
         self.failure_time: float | None = None
         self.failed_task: str | None = None
-        self._setup_world()
+        self._setup_world(start)
         self.log = EventLog()
         # several tasks: the survey and the multi-task decision (core/tasks/allocation.py); None: the paper's colony
         self.tasks = TaskColony(self) if len(scenario.tasks.names) > 1 else None
@@ -137,11 +141,11 @@ class ColonyModel(mesa.Model):
 
     # ------------------------------------------------------------ set-up
 
-    def _setup_world(self) -> None:
+    def _setup_world(self, start: np.ndarray) -> None:
         s = self.scenario
         n = s.robots.count
         self.swarm = Swarm(n)
-        self.swarm.z[:] = layout.start_positions(n, s.arena.nest_radius, s.robots.radius)
+        self.swarm.z[:] = start
         self.counts = [n, 0, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
         # each registers with the model (Mesa's create_agents costs ~20 us more a run); by index, for recruit()
@@ -172,7 +176,7 @@ class ColonyModel(mesa.Model):
         obs = s.observation
         self.noisy = obs.theta_noise > 0 or obs.n_noise > 0
         self.centralised = mech.kind == "centralised"
-        homogeneous = bool(np.all(self.swarm.cost == base))
+        homogeneous = bool((self.swarm.cost == base).all())
         # One probability per step serves every idle robot when they all know the same.
         self.uniform = mech.uniform and not self.noisy and homogeneous and not self.centralised
         self.next_epoch = 0.0  # a centralised mechanism's next decision epoch
@@ -484,11 +488,10 @@ class ColonyModel(mesa.Model):
 
     def recruit(self, event: Recruitment) -> None:
         """The human takes robots away; they leave with what they carry."""
-        chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids)
-        for i in sorted({int(i) for i in chosen}):  # in index order, as the robots' AgentSet holds them
+        chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids).tolist()
+        for i in sorted(set(chosen)):  # in index order, as the robots' AgentSet holds them
             self._robot_of[i].remove()  # Mesa's agents are the robots in the system
         for i in chosen:
-            i = int(i)
             carried = float(self.swarm.deficit[i])
             pending = self._arrival.pop(i, None)
             if pending is not None and pending.callbacks:  # it leaves before reaching the nest

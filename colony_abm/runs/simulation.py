@@ -169,17 +169,17 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
         "survived": model.failure_time is None,
         "t_end": float(model.t_end),
         "failure_time": model.failure_time,
-        "deliveries": int(is_delivery.sum()),
+        "deliveries": int(np.count_nonzero(is_delivery)),
         "energy_delivered": float(amount[is_delivery].sum()),
         "robot_energy_spent": float(model.scenario.robots.cost_per_metre * model.swarm.distance.sum()),
-        "switches": int(_IS_TRANSITION[kinds].sum()),
+        "switches": int(np.count_nonzero(_IS_TRANSITION[kinds])),
         "min_system_energy": _min(columns["system_energy"]),
         "mean_system_energy": _mean(columns["system_energy"]),
         "mean_n_active": _mean(columns["n_active"]),
         "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
-        "recruited": int(is_recruit.sum()),
-        "recruited_active": int(_IS_ACTIVE[events.from_state[is_recruit]].sum()),
+        "recruited": int(np.count_nonzero(is_recruit)),
+        "recruited_active": int(np.count_nonzero(_IS_ACTIVE[events.from_state[is_recruit]])),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     states = attribution.counts_of(events.t, kinds, events.from_state, model.scenario.robots.count)
@@ -195,7 +195,8 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
         cut = model.time_of(model.step_at(rec.time))
         out[f"recruitment{i}_time"] = float(cut)
         out[f"recruitment{i}_after_forage_robot_seconds"] = states.robot_seconds("active", cut, model.t_end)
-        for label, rows in (("before", t < cut), ("after", t >= cut)):
+        split = int(np.searchsorted(t, cut))  # the rows' times increase: those before cut are the first
+        for label, rows in (("before", slice(0, split)), ("after", slice(split, None))):
             energy = columns["system_energy"][rows]
             out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(energy)
             out[f"recruitment{i}_{label}_min_system_energy"] = _min(energy)
@@ -274,7 +275,7 @@ def cost_start_correlation(cost: np.ndarray, events: EventColumns) -> float:
 
     A robot that never foraged ranks last. NaN when all robots cost the same.
     """
-    if np.ptp(cost) == 0:
+    if cost.max() - cost.min() == 0:  # np.ptp, without its wrapper
         return math.nan
     from scipy.stats import spearmanr  # at first use: a colony of equal costs never loads scipy.stats
 

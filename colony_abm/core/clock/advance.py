@@ -475,14 +475,12 @@ class Kernel:
                  and kept.replacement_delay == 0.0 and draws.has_normal(bits))
         delivers = picks and (mode in DELIVERING or central_tasks)
         rests = model.scenario.robots.after_delivery == "idle" or model.centralised  # ColonyModel._keeps_foraging
-        settings = np.zeros(15)
-        settings[[CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS, PICKS, NOISE, DELIVERS, SOURCE,
-                  RESTS, DOUBLE]] = [
-            model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,
-            1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,
+        settings = np.array([  # in index order: CAPACITY, RATE, DT, MODE, CODE, AT_START, LATER, EVERY, STEPS,
+            model.colony.capacity, model.colony.trickle_rate, model.dt, mode, code,  # PICKS, NOISE, DELIVERS,
+            1.0 if model.signal_at_start else 0.0, 1.0 if model.draft_later else 0.0,  # SOURCE, RESTS, DOUBLE
             model.recorder.every, model.n_steps, 1.0 if picks else 0.0, kept.memory_noise,
             1.0 if delivers else 0.0, kept.energy, 1.0 if rests else 0.0,
-            1.0 if model.scenario.slips.double_count else 0.0]
+            1.0 if model.scenario.slips.double_count else 0.0], dtype=np.float64)
         self.mode = mode
         self.decides = mode in (RULE, THRESHOLDS)  # the kernel's drafts, or Python's
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)

@@ -6,7 +6,7 @@ them, so that a run is the same draw for draw whether its steps are taken
 in Python or in the kernel. NumPy's ``Generator.random`` calls its bit
 generator's ``next_double(state)`` once per float64; :func:`uniform` makes
 the same call through the two addresses :func:`source` reads from the
-generator's ``ctypes`` interface (passing the Generator itself to Numba
+generator's ``bitgen_t`` (passing the Generator itself to Numba
 costs about 10 microseconds a call, more than a whole step).
 
 A standard normal (``Generator.standard_normal``'s draw) is NumPy's own
@@ -42,17 +42,27 @@ def _standard_normal() -> int:
     return ctypes.cast(function, ctypes.c_void_p).value or 0
 
 
+# The bit generator's ``bitgen_t`` (NumPy's public C API, numpy/random/bitgen.h): state, next_uint64,
+# next_uint32, next_double, next_raw, pointers in that order; read through its capsule, not through
+# ``bit_generator.ctypes`` (which builds a ctypes interface per generator: five times the cost)
+_NEXT_DOUBLE = 3 * ctypes.sizeof(ctypes.c_void_p)
+_capsule_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+_capsule_pointer.restype = ctypes.c_void_p
+_capsule_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+_pointer_at = ctypes.c_void_p.from_address
+
+
 def source(rng: np.random.Generator) -> np.ndarray:
     """The addresses :func:`uniform` and :func:`normal` call, as uint64.
 
     (next_double, the bit generator's state, random_standard_normal, the bit generator's
     ``bitgen_t``); the third is 0 when NumPy exports no ``random_standard_normal``
-    (:func:`has_normal`).
+    (:func:`has_normal`). The values of the generator's ``ctypes`` interface
+    (``next_double``, ``state_address``, ``bit_generator``), read from its ``bitgen_t``.
     """
-    interface = rng.bit_generator.ctypes
-    function = ctypes.cast(interface.next_double, ctypes.c_void_p).value
-    return np.array([function, interface.state_address, _standard_normal(), interface.bit_generator.value or 0],
-                    dtype=np.uint64)
+    bitgen = _capsule_pointer(rng.bit_generator.capsule, b"BitGenerator")
+    return np.array([_pointer_at(bitgen + _NEXT_DOUBLE).value, _pointer_at(bitgen).value, _standard_normal(),
+                     bitgen], dtype=np.uint64)
 
 
 def has_normal(bits: np.ndarray) -> bool:

@@ -24,7 +24,7 @@ from colony_abm.core.world.switching import State
 def choose(policy: str, count: int, state: np.ndarray, rng: np.random.Generator,
            ids: list[int] | None = None) -> np.ndarray:
     """Indices of the robots the human takes, at most the robots present."""
-    present = np.flatnonzero(state != State.REMOVED)
+    present = (state != State.REMOVED).nonzero()[0]  # np.flatnonzero of the 1-D states, without its wrapper
     if policy == "ids":
         wanted = np.asarray(ids or [], dtype=np.int64)
         return wanted[state[wanted] != State.REMOVED]

@@ -1,0 +1,62 @@
+"""What a run takes from its scenario alone, prepared once per scenario object in a process.
+
+A batch runs one scenario object for many seeds (one per design point); what
+depends on the scenario and not on the seed is prepared at its first run and
+reused by the next:
+
+- the robots' start positions (:func:`colony_abm.core.world.layout.start_positions`),
+  read only: each run copies them into its own swarm;
+- the scenario's mechanism, when the registry gives every build of it the same
+  instance (a frozen mechanism: ``mechanism.params`` hashable); a mechanism built
+  anew at each call is built anew for each run, as before.
+
+Rules: an entry is found only for the very scenario object it was prepared
+from (its id, and the object itself held, so the id is not reused while
+remembered); the last :data:`KEPT` scenarios are kept, so a long batch of
+many scenarios does not grow the memo. Each process has its own (a forked or
+forkserver worker prepares its own at its first run): nothing is shared
+between processes, and nothing a run writes is shared between runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from colony_abm.config import Scenario, build_mechanism
+from colony_abm.core.world import layout
+
+KEPT = 16  # scenarios remembered at most
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A scenario's seed-free parts of a run (see the module docstring)."""
+
+    start: np.ndarray  # the robots' start positions, complex, read only
+    mechanism: Any  # the scenario's shared mechanism instance, or None: build one per run
+
+
+_MEMO: dict[int, tuple[Scenario, Prepared]] = {}
+
+
+def prepared(scenario: Scenario) -> Prepared:
+    """The :class:`Prepared` parts of ``scenario``: remembered for this very object, else made now."""
+    hit = _MEMO.get(id(scenario))
+    if hit is not None and hit[0] is scenario:
+        return hit[1]
+    made = _prepare(scenario)
+    if len(_MEMO) >= KEPT:
+        _MEMO.pop(next(iter(_MEMO)))
+    _MEMO[id(scenario)] = (scenario, made)
+    return made
+
+
+def _prepare(scenario: Scenario) -> Prepared:
+    s = scenario
+    first = build_mechanism(s)  # first, as a run builds it before its robots
+    start = layout.start_positions(s.robots.count, s.arena.nest_radius, s.robots.radius)
+    start.flags.writeable = False
+    return Prepared(start, first if build_mechanism(s) is first else None)
