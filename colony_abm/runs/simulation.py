@@ -24,7 +24,7 @@ from colony_abm.theory import attribution
 from colony_abm.theory import regimes as theory
 
 ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
-_DELIVERY = EVENT_KINDS.index("delivery")
+_DELIVERY, _RECRUIT = EVENT_KINDS.index("delivery"), EVENT_KINDS.index("recruit")
 
 TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
 # lookup tables on the categorical codes (np.isin sorts its arguments: ten times slower here)
@@ -161,8 +161,8 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
     """
     kinds = events.kind
     amount = events.amount
-    is_delivery = kinds == EVENT_KINDS.index("delivery")
-    is_recruit = kinds == EVENT_KINDS.index("recruit")
+    is_delivery = kinds == _DELIVERY
+    is_recruit = kinds == _RECRUIT
     t = ts["t"]
     columns = {name: np.asarray(ts[name], dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
     out: dict[str, Any] = {
@@ -184,7 +184,7 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
     }
     states = attribution.counts_of(events.t, kinds, events.from_state, model.scenario.robots.count)
     if model.tasks is None:
-        out.update(_theory_columns(model, events, is_recruit, states))
+        out.update(_theory_columns(model, events, is_recruit, is_delivery, states))
     else:
         out.update(_task_columns(model, ts))
     if model.beliefs is not None:  # an information model: its columns' time-means (a broadcast run has none)
@@ -208,7 +208,7 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
 THEORY_ROBOTS = 100  # the largest colony whose summary measures the capacity limit (see _theory_columns)
 
 
-def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.ndarray,
+def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.ndarray, is_delivery: np.ndarray,
                     states: attribution.Counts) -> dict[str, Any]:
     """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism.
 
@@ -233,7 +233,7 @@ def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.nda
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
         floor=attribution.WINDOW_SHARE * scenario.energy.capacity,
         trip_time=cap.fresh_trip_time if cap else math.nan, states=states,
-        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[events.kind == _DELIVERY],
+        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[is_delivery],
         source_energy=scenario.sources.energy, loss=scenario.energy.trickle_loss, held=float(model.colony.level),
         capacity=scenario.energy.capacity)
     params = scenario.mechanism.params

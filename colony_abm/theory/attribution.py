@@ -138,7 +138,7 @@ def counts_of(t: np.ndarray, kind_codes: np.ndarray, from_codes: np.ndarray, rob
     """:func:`counts` from the events' columns: times, kinds' and from-states' categorical codes."""
     kinds = kind_codes.astype(np.intp)
     d_active, d_idle = _ACTIVE_DELTA[kinds], _IDLE_DELTA[kinds]
-    taken = np.flatnonzero(kinds == _RECRUIT)
+    taken = (kinds == _RECRUIT).nonzero()[0]  # np.flatnonzero of a 1-D array, without its wrapper
     if taken.size:  # a recruit leaves the state it was in
         src = from_codes[taken].astype(np.intp)
         d_active[taken] = -_IS_ACTIVE_STATE[src]

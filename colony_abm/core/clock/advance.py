@@ -440,6 +440,9 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
     return level, deficits, made, kept
 
 
+_PUT = struct.Struct(f"{SLOTS}d").pack_into  # the scalars, packed into a buffer
+
+
 class Kernel:
     """A model's arrays bound once for :func:`run` (one :class:`KernelState`); copies the model's scalars in and out.
 
@@ -486,7 +489,7 @@ class Kernel:
         self.drafted_any = False  # after a TICKED return: whether its step drafted (else drafts() is empty)
         scalars = np.zeros(SLOTS)
         self.scalars = scalars
-        self._put = struct.Struct(f"{SLOTS}d").pack_into  # the scalars in: a third of NumPy's slice assignment
+        self._put = _PUT  # the scalars in: a third of NumPy's slice assignment
         self._buffer = scalars.data
         self.drafted = np.zeros(sw.z.size, dtype=np.bool_)
         # the kernel's events, as the log's rows; when full, the kernel returns and Python switches
