@@ -13,16 +13,31 @@ from colony_abm.core.world import prepared as memo
 
 
 def test_a_scenario_gets_its_own_start_and_mechanism_never_another_s():
-    small, large = load("paper", {"arena.nest_radius": 4.0}), load("paper", {"mechanism.name": "no_feedback"})
-    for scenario in (small, large, small):
+    small, other = load("paper", {"arena.nest_radius": 4.0}), load("paper", {"mechanism.name": "no_feedback"})
+    for scenario in (small, other, small, other, small):
         ready = memo.prepared(scenario)
         s = scenario
         assert np.array_equal(ready.start, layout.start_positions(s.robots.count, s.arena.nest_radius, s.robots.radius))
-        assert ready.mechanism is build_mechanism(s)
+        assert ready.mechanism(s) is build_mechanism(s)
     assert memo.prepared(small) is memo.prepared(small)
-    assert memo.prepared(small).mechanism is not memo.prepared(large).mechanism
+    assert memo.prepared(small).shared is build_mechanism(small)
+    assert memo.prepared(small).shared is not memo.prepared(other).shared
     twin = load("paper", {"arena.nest_radius": 4.0})  # equal in value, another object: its own entry
     assert memo.prepared(twin) is not memo.prepared(small)
+
+
+def test_a_scenario_run_once_builds_its_mechanism_once_and_a_fresh_build_is_never_shared(monkeypatch):
+    built: list[object] = []
+
+    def fresh(scenario):  # a mechanism built anew at each call (a mutable one)
+        built.append(object())
+        return built[-1]
+
+    monkeypatch.setattr(memo, "build_mechanism", fresh)
+    ready = memo.prepared(load("paper"))
+    first = ready.mechanism(None)
+    assert len(built) == 1
+    assert ready.mechanism(None) is not first and ready.shared is None and len(built) == 2
 
 
 def test_the_memo_keeps_the_last_scenarios_only():

@@ -22,7 +22,6 @@ from colony_abm.config import (
     RECRUIT_CHOICES,
     Recruitment,
     Scenario,
-    build_mechanism,
     load,
     recruitments,
     with_mechanism,
@@ -97,7 +96,7 @@ class ColonyModel(mesa.Model):
         scenario = load(scenario, settings or None)
         if mechanism is None or isinstance(mechanism, str):  # the scenario's: its seed-free parts prepared once
             ready = prepared(scenario)
-            self.mechanism: Any = build_mechanism(scenario) if ready.mechanism is None else ready.mechanism
+            self.mechanism: Any = ready.mechanism(scenario)
             start = ready.start
         else:
             scenario, self.mechanism = with_mechanism(scenario, mechanism), mechanism

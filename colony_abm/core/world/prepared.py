@@ -6,9 +6,10 @@ reused by the next:
 
 - the robots' start positions (:func:`colony_abm.core.world.layout.start_positions`),
   read only: each run copies them into its own swarm;
-- the scenario's mechanism, when the registry gives every build of it the same
-  instance (a frozen mechanism: ``mechanism.params`` hashable); a mechanism built
-  anew at each call is built anew for each run, as before.
+- the scenario's mechanism, once two runs' builds gave the very same instance (the registry
+  shares a frozen mechanism among the builds of equal parameters): the next runs take it without
+  building; a mechanism built anew at each call is built anew for each run, as before, and a
+  scenario run once builds its mechanism once, as before.
 
 Rules: an entry is found only for the very scenario object it was prepared
 from (its id, and the object itself held, so the id is not reused while
@@ -31,12 +32,23 @@ from colony_abm.core.world import layout
 KEPT = 16  # scenarios remembered at most
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class Prepared:
     """A scenario's seed-free parts of a run (see the module docstring)."""
 
     start: np.ndarray  # the robots' start positions, complex, read only
-    mechanism: Any  # the scenario's shared mechanism instance, or None: build one per run
+    shared: Any = None  # the scenario's mechanism, once two builds gave the same instance
+    _last: Any = None  # the instance the last build gave
+
+    def mechanism(self, scenario: Scenario) -> Any:
+        """``build_mechanism(scenario)``: the shared instance once known, else a build."""
+        if self.shared is not None:
+            return self.shared
+        built = build_mechanism(scenario)
+        if built is self._last:
+            self.shared = built
+        self._last = built
+        return built
 
 
 _MEMO: dict[int, tuple[Scenario, Prepared]] = {}
@@ -47,16 +59,11 @@ def prepared(scenario: Scenario) -> Prepared:
     hit = _MEMO.get(id(scenario))
     if hit is not None and hit[0] is scenario:
         return hit[1]
-    made = _prepare(scenario)
+    s = scenario
+    start = layout.start_positions(s.robots.count, s.arena.nest_radius, s.robots.radius)
+    start.flags.writeable = False
+    made = Prepared(start)
     if len(_MEMO) >= KEPT:
         _MEMO.pop(next(iter(_MEMO)))
     _MEMO[id(scenario)] = (scenario, made)
     return made
-
-
-def _prepare(scenario: Scenario) -> Prepared:
-    s = scenario
-    first = build_mechanism(s)  # first, as a run builds it before its robots
-    start = layout.start_positions(s.robots.count, s.arena.nest_radius, s.robots.radius)
-    start.flags.writeable = False
-    return Prepared(start, first if build_mechanism(s) is first else None)
