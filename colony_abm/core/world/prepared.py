@@ -64,6 +64,6 @@ def prepared(scenario: Scenario) -> Prepared:
     start.flags.writeable = False
     made = Prepared(start)
     if len(_MEMO) >= KEPT:
-        _MEMO.pop(next(iter(_MEMO)))
+        _MEMO.pop(next(iter(_MEMO)), None)  # the oldest (None: another thread took it first)
     _MEMO[id(scenario)] = (scenario, made)
     return made
