@@ -24,7 +24,7 @@ from colony_abm.theory import attribution
 from colony_abm.theory import regimes as theory
 
 ACTIVE_NAMES = tuple(s.label for s in ACTIVE)
-_DELIVERY = EVENT_KINDS.index("delivery")
+_DELIVERY, _RECRUIT = EVENT_KINDS.index("delivery"), EVENT_KINDS.index("recruit")
 
 TRANSITION_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage")
 # lookup tables on the categorical codes (np.isin sorts its arguments: ten times slower here)
@@ -161,30 +161,30 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
     """
     kinds = events.kind
     amount = events.amount
-    is_delivery = kinds == EVENT_KINDS.index("delivery")
-    is_recruit = kinds == EVENT_KINDS.index("recruit")
+    is_delivery = kinds == _DELIVERY
+    is_recruit = kinds == _RECRUIT
     t = ts["t"]
     columns = {name: np.asarray(ts[name], dtype=np.float64) for name in ("system_energy", "n_active", "n_star")}
     out: dict[str, Any] = {
         "survived": model.failure_time is None,
         "t_end": float(model.t_end),
         "failure_time": model.failure_time,
-        "deliveries": int(is_delivery.sum()),
+        "deliveries": int(np.count_nonzero(is_delivery)),
         "energy_delivered": float(amount[is_delivery].sum()),
         "robot_energy_spent": float(model.scenario.robots.cost_per_metre * model.swarm.distance.sum()),
-        "switches": int(_IS_TRANSITION[kinds].sum()),
+        "switches": int(np.count_nonzero(_IS_TRANSITION[kinds])),
         "min_system_energy": _min(columns["system_energy"]),
         "mean_system_energy": _mean(columns["system_energy"]),
         "mean_n_active": _mean(columns["n_active"]),
         "mean_n_star": _mean(columns["n_star"]),
         "separation_unresolved_steps": int(model.unresolved_steps),
-        "recruited": int(is_recruit.sum()),
-        "recruited_active": int(_IS_ACTIVE[events.from_state[is_recruit]].sum()),
+        "recruited": int(np.count_nonzero(is_recruit)),
+        "recruited_active": int(np.count_nonzero(_IS_ACTIVE[events.from_state[is_recruit]])),
         "cost_start_correlation": cost_start_correlation(model.swarm.cost, events),
     }
     states = attribution.counts_of(events.t, kinds, events.from_state, model.scenario.robots.count)
     if model.tasks is None:
-        out.update(_theory_columns(model, events, is_recruit, states))
+        out.update(_theory_columns(model, events, is_recruit, is_delivery, states))
     else:
         out.update(_task_columns(model, ts))
     if model.beliefs is not None:  # an information model: its columns' time-means (a broadcast run has none)
@@ -195,7 +195,8 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
         cut = model.time_of(model.step_at(rec.time))
         out[f"recruitment{i}_time"] = float(cut)
         out[f"recruitment{i}_after_forage_robot_seconds"] = states.robot_seconds("active", cut, model.t_end)
-        for label, rows in (("before", t < cut), ("after", t >= cut)):
+        split = int(np.searchsorted(t, cut))  # the rows' times increase: those before cut are the first
+        for label, rows in (("before", slice(0, split)), ("after", slice(split, None))):
             energy = columns["system_energy"][rows]
             out[f"recruitment{i}_{label}_mean_system_energy"] = _mean(energy)
             out[f"recruitment{i}_{label}_min_system_energy"] = _min(energy)
@@ -207,7 +208,7 @@ def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventCol
 THEORY_ROBOTS = 100  # the largest colony whose summary measures the capacity limit (see _theory_columns)
 
 
-def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.ndarray,
+def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.ndarray, is_delivery: np.ndarray,
                     states: attribution.Counts) -> dict[str, Any]:
     """``failure_kind`` (colony_abm.theory.attribution) and the theory's regime for the run's mechanism.
 
@@ -232,7 +233,7 @@ def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.nda
         energy=np.asarray(model.energy_trace[: last + 1]), dt=model.dt,
         floor=attribution.WINDOW_SHARE * scenario.energy.capacity,
         trip_time=cap.fresh_trip_time if cap else math.nan, states=states,
-        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[events.kind == _DELIVERY],
+        enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[is_delivery],
         source_energy=scenario.sources.energy, loss=scenario.energy.trickle_loss, held=float(model.colony.level),
         capacity=scenario.energy.capacity)
     params = scenario.mechanism.params
@@ -274,7 +275,7 @@ def cost_start_correlation(cost: np.ndarray, events: EventColumns) -> float:
 
     A robot that never foraged ranks last. NaN when all robots cost the same.
     """
-    if np.ptp(cost) == 0:
+    if cost.max() - cost.min() == 0:  # np.ptp, without its wrapper
         return math.nan
     from scipy.stats import spearmanr  # at first use: a colony of equal costs never loads scipy.stats
 
