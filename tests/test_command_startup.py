@@ -35,7 +35,8 @@ def test_the_batch_command_starts_the_forkserver_before_it_imports_the_experimen
             pass
 
         def start_forkserver():  # what the parent has imported when it starts the server
-            print(sorted(m for m in ("colony_abm.batch.experiment", "pandas", "scipy", "mesa") if m in sys.modules))
+            print(sorted(m for m in ("colony_abm.batch.experiment", "numpy", "pandas", "scipy", "mesa")
+                         if m in sys.modules))
             raise Started
 
         executors.start_forkserver = start_forkserver
@@ -62,6 +63,35 @@ def test_a_worker_running_paper_never_imports_scipy_stats_optimize_or_integrate(
         """)
     assert found.returncode == 0, found.stderr
     assert found.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_the_forkserver_preloads_leave_mesa_spaces_unloaded_the_collector_on_and_their_objects_frozen():
+    found = _probe(f"""
+        import gc, sys
+        for name in {list(executors.FORKSERVER_PRELOAD)!r}:
+            __import__(name)
+        print(gc.isenabled(), gc.get_freeze_count() > 100_000, "scipy.spatial" in sys.modules)
+        import mesa
+        from colony_abm.runs.simulation import run
+        run("paper", seed=3, overrides={{"time.horizon": 60.0, "time.steps": 61}})
+        print("scipy.spatial" in sys.modules)
+        space = mesa.experimental.continuous_space.ContinuousSpace  # at first use: SciPy's spatial module
+        print(space.__name__, "scipy.spatial" in sys.modules)
+        """)
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.strip().splitlines()[-3:] == ["True True False", "False", "ContinuousSpace True"]
+
+
+def _environment(names: tuple[str, ...]) -> dict[str, str | None]:
+    return {name: os.environ.get(name) for name in names}
+
+
+def test_a_local_pool_runs_one_thread_libraries_and_leaves_the_parent_environment_alone():
+    before = _environment(executors.THREAD_VARIABLES)
+    with executors.backend("pool", 1) as found:
+        seen = found.executor.submit(_environment, executors.THREAD_VARIABLES).result()
+    assert seen == {name: value or "1" for name, value in before.items()}  # the user's setting kept
+    assert _environment(executors.THREAD_VARIABLES) == before
 
 
 def test_start_workers_starts_every_worker_of_a_local_pool_at_once():

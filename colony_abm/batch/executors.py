@@ -13,10 +13,11 @@ forking a parent that runs threads (Dask's, tqdm's) is unsafe. The pool
 therefore takes its own context, never the global one: ``forkserver`` where
 the platform has it (a clean single-threaded server process that has already
 imported colony_abm forks each worker: cheap starts, nothing inherited from
-the parent's threads), else ``spawn``. The server preloads only Mesa (first:
-see :data:`MESA_MODULE`), colony_abm's worker module, the simulation and the
-compiled kernels (:mod:`colony_abm.batch.preload`: no worker compiles or loads
-one), never the caller's ``__main__`` (:data:`FORKSERVER_PRELOAD`).
+the parent's threads), else ``spawn``. The server preloads only the lifeline,
+then Mesa, colony_abm's worker module, the simulation and the compiled kernels
+(:mod:`colony_abm.batch.preload`: no worker compiles or loads one), never the
+caller's ``__main__`` (:data:`FORKSERVER_PRELOAD`). The server and its workers start with
+one-thread numerical libraries (:func:`one_thread_libraries`): one worker per core.
 
 Compiled kernels: the forkserver loads every kernel once for all its workers
 (:func:`colony_abm.core.warm.kernels`, compiling once what the on-disk cache
@@ -47,14 +48,11 @@ from typing import Any
 from colony_abm.errors import ColonyError
 
 KINDS = ("serial", "pool", "dask")
-WORKER_MODULE = "colony_abm.batch.worker"
 LIFELINE_MODULE = "colony_abm.batch.lifeline"
-SIMULATION_MODULE = "colony_abm.runs.simulation"  # a run (the worker module imports it at first use)
-PRELOAD_MODULE = "colony_abm.batch.preload"  # the compiled kernels, loaded once by the forkserver
-# Mesa first: its import names its loggers through inspect.stack(), whose cost grows with the stack's
-# depth times the modules loaded (0.3 s of the server's start when the simulation's imports reach it).
-MESA_MODULE = "mesa"
-FORKSERVER_PRELOAD = (LIFELINE_MODULE, MESA_MODULE, WORKER_MODULE, SIMULATION_MODULE, PRELOAD_MODULE)
+PRELOAD_MODULE = "colony_abm.batch.preload"  # Mesa, the worker, the simulation and its kernels, in order
+FORKSERVER_PRELOAD = (LIFELINE_MODULE, PRELOAD_MODULE)
+# the thread counts of OpenBLAS, OpenMP and MKL, read when each library loads
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class SchedulerError(ColonyError, ConnectionError):
@@ -160,7 +158,30 @@ def _launch(context: multiprocessing.context.BaseContext) -> None:
     if context.get_start_method() == "forkserver":
         from multiprocessing import forkserver
 
-        forkserver.ensure_running()
+        with one_thread_libraries():
+            forkserver.ensure_running()
+
+
+@contextmanager
+def one_thread_libraries() -> Iterator[None]:
+    """While a process is started: its numerical libraries' thread pools of one thread (unless set).
+
+    A pool has one worker per core, so a library's own threads (OpenBLAS, twice: NumPy's and
+    SciPy's) could only take cores from the other workers; not starting them also cuts the
+    forkserver's start (measured: 0.08 s of its CPU) and leaves it no thread when it forks. This
+    process's own environment is restored on leaving.
+    """
+    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _warm() -> None:

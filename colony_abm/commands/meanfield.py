@@ -6,12 +6,13 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from colony_abm.errors import ScenarioError
 from colony_abm.runtime import safe_io
+
+if TYPE_CHECKING:
+    import numpy as np
 
 # the two mechanism parameters of the default phase map, with their ranges
 PHASE_AXES: dict[str, tuple[tuple[str, float, float], tuple[str, float, float]]] = {
@@ -95,6 +96,8 @@ def _meanfield(args: argparse.Namespace) -> int:
 
 def _phase_axes(given: list[str], mechanism: str, size: int) -> list[tuple[str, np.ndarray]]:
     """The phase map's two (parameter, values): from --phase, else the mechanism's defaults."""
+    import numpy as np  # here: every command imports this module, and a batch starts its pool before NumPy
+
     if given and len(given) != 2:
         raise ScenarioError(f"--phase: give two axes (PARAM=LO:HI twice), got {len(given)}")
     if not given:
