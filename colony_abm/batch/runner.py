@@ -92,6 +92,8 @@ def execute(experiment: str | Path | Mapping[str, Any] | Experiment, out: str | 
         store.part_size = part_size
         ran = 0
         try:
+            import pyarrow.parquet  # noqa: F401  (the store's writer: loaded while the workers start, not mid-batch)
+
             executors.start_workers(found.executor, found.workers)  # all at once, not as chunks pile up
             exp = _viable(exp, store, found.executor, show_progress)
             exp = _calibrated(exp, store, found.executor, show_progress)
