@@ -65,12 +65,13 @@ def test_a_worker_running_paper_never_imports_scipy_stats_optimize_or_integrate(
     assert found.stdout.strip().splitlines()[-1] == "[]"
 
 
-def test_the_forkserver_preloads_leave_mesa_spaces_unloaded_the_collector_on_and_their_objects_frozen():
+def test_the_forkserver_preloads_leave_mesa_spaces_and_scipy_linalg_unloaded_the_collector_on_and_objects_frozen():
     found = _probe(f"""
         import gc, sys
         for name in {list(executors.FORKSERVER_PRELOAD)!r}:
             __import__(name)
-        print(gc.isenabled(), gc.get_freeze_count() > 100_000, "scipy.spatial" in sys.modules)
+        print(gc.isenabled(), gc.get_freeze_count() > 100_000, "scipy.spatial" in sys.modules,
+              "scipy.linalg.cython_blas" in sys.modules, "scipy.linalg._decomp" in sys.modules)
         import mesa
         from colony_abm.runs.simulation import run
         run("paper", seed=3, overrides={{"time.horizon": 60.0, "time.steps": 61}})
@@ -79,7 +80,7 @@ def test_the_forkserver_preloads_leave_mesa_spaces_unloaded_the_collector_on_and
         print(space.__name__, "scipy.spatial" in sys.modules)
         """)
     assert found.returncode == 0, found.stderr
-    assert found.stdout.strip().splitlines()[-3:] == ["True True False", "False", "ContinuousSpace True"]
+    assert found.stdout.strip().splitlines()[-3:] == ["True True False True False", "False", "ContinuousSpace True"]
 
 
 def _environment(names: tuple[str, ...]) -> dict[str, str | None]:

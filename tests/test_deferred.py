@@ -65,3 +65,12 @@ def test_a_module_already_imported_or_missing_is_left_alone(package):
     assert deferred.defer("pkg", ["heavy", "absent"]) == []
     assert sys.modules["pkg.heavy"] is pkg.heavy
     assert deferred.defer("no_such_package_here", ["x"]) == []
+
+
+def test_alone_a_deferred_package_s_submodule_imports_without_it(package):
+    assert deferred.defer("pkg", ["heavy"], alone=True) == ["pkg.heavy"]
+    import pkg.heavy.part
+    from pkg import log
+
+    assert log.RAN == ["part"]
+    assert pkg.heavy.ANSWER == 42 and log.RAN == ["part", "heavy"]

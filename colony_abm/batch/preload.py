@@ -6,8 +6,10 @@ import, compilation or kernel load of its own. Nothing else should import it. Th
 
 1. The garbage collector off: nearly every object an import makes lives as long as the process,
    and each collection during the imports walks all of them (a tenth of the server's start).
-2. Mesa's subpackages that no run uses (its grids and continuous spaces, and through them SciPy's
-   spatial module) deferred to their first use (:mod:`colony_abm.runtime.deferred`).
+2. Deferred to their first use (:mod:`colony_abm.runtime.deferred`): Mesa's subpackages that no
+   run uses (its grids and continuous spaces, and through them SciPy's spatial module), and
+   ``scipy.linalg``'s ``__init__``, which Numba's check that BLAS exists loads whole for the one
+   extension module it reads (``cython_blas``, still imported).
 3. Mesa itself, before the simulation: its import names its loggers through ``inspect.stack()``,
    whose cost grows with the stack's depth times the modules loaded.
 4. The worker module and the simulation.
@@ -31,6 +33,7 @@ def _load() -> float:
     gc.disable()
     try:
         deferred.defer("mesa", MESA_UNUSED)
+        deferred.defer("scipy", ["linalg"], alone=True)
         import mesa  # noqa: F401
 
         from colony_abm.batch import worker  # noqa: F401

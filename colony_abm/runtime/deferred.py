@@ -10,7 +10,11 @@ The rules:
 - reading any other attribute (``a.b.X``, ``from a.b import X``, importing a submodule
   ``a.b.c``, which reads ``__path__``) executes the module's code once, in the stand-in itself,
   which becomes an ordinary module: what it holds is what a plain import gives;
-- a module already imported, or one that cannot be found, is left alone.
+- a module already imported, or one that cannot be found, is left alone;
+- with ``alone=True``, a deferred package's submodules import on their own, without running the
+  package's ``__init__`` (its ``__path__`` is set at once): for a package whose one extension
+  module is wanted early (Numba's check that BLAS exists imports ``scipy.linalg.cython_blas``,
+  and with it all of ``scipy.linalg``).
 """
 
 from __future__ import annotations
@@ -39,10 +43,11 @@ class _Deferred(types.ModuleType):
         return getattr(self, attr)
 
 
-def defer(package: str, names: Iterable[str]) -> list[str]:
+def defer(package: str, names: Iterable[str], alone: bool = False) -> list[str]:
     """Put a stand-in for each submodule ``package.name`` into ``sys.modules``; the names deferred.
 
-    ``package`` itself is found but not imported (its ``__init__`` runs later, at its own import).
+    ``package`` itself is found but not imported (its ``__init__`` runs later, at its own import);
+    ``alone``: the submodules of a deferred package import without it (the module's rules).
     """
     parent = importlib.util.find_spec(package)
     if parent is None or parent.submodule_search_locations is None:
@@ -56,7 +61,8 @@ def defer(package: str, names: Iterable[str]) -> list[str]:
         if spec is None or spec.loader is None:
             continue
         module = importlib.util.module_from_spec(spec)
-        module.__dict__.pop("__path__", None)  # a submodule's import reads it: that executes the package
+        if not alone:
+            module.__dict__.pop("__path__", None)  # a submodule's import reads it: that executes the package
         module.__class__ = _Deferred
         sys.modules[full] = module
         done.append(full)
