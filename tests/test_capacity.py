@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 
 import pytest
 
@@ -104,3 +106,21 @@ def test_a_second_process_reads_the_measurement_from_the_disk_cache_unchanged(tm
     capacity._runs.cache_clear()  # as a new process would start
     monkeypatch.setattr(capacity, "_simulate", lambda *a: pytest.fail("simulated again"))
     assert measure(scenario) == first
+
+
+def test_the_t_quantiles_of_the_seeds_counts_are_scipys_bit_for_bit():
+    from scipy import special
+
+    q = 0.5 + capacity.LEVEL / 2
+    assert {(len(capacity.SEEDS) - 1, q), (len(capacity.LARGE_SEEDS) - 1, q)} <= set(capacity.T_QUANTILES)
+    for (df, level), value in capacity.T_QUANTILES.items():
+        assert value == float(special.stdtrit(df, level))
+    assert capacity.t_quantile(5, q) == float(special.stdtrit(5, q))  # not in the table: SciPy's
+
+
+def test_a_limit_from_cached_runs_needs_no_scipy():
+    measure(load("paper"))  # the teams' runs now in the test run's cache, which the process below shares
+    code = ("import sys, colony_abm; from colony_abm.theory import capacity; "
+            "capacity.measure(colony_abm.load('paper')); print('scipy.special' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert out.stdout.strip() == "False"

@@ -74,6 +74,7 @@ LINEAR = 24        # every team size up to this one is measured; above it a grid
 GROWTH = 1.25      # the grid's ratio
 LARGE = 48         # above this many robots: a doubling grid from 1 and LARGE_SEEDS seeds (time)
 LARGE_SEEDS = SEEDS[:3]
+T_QUANTILES = {(11, 0.975): 2.200985160091639, (2, 0.975): 4.302652729749462}  # stdtrit(df, q), SciPy 1.17
 CODE = ("fields.py", "config/*.py", "mechanisms/*.py", "core/*.py", "theory/capacity.py")  # what the runs depend on
 NO_TEAM = "no team of at most {n} robots out-forages the loss"
 
@@ -244,10 +245,21 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
     spread = float(values.std(ddof=1)) / math.sqrt(len(values)) if len(values) > 1 else 0.0
     if spread == 0.0:
         return mean, mean
-    from scipy import special  # imported when an interval is computed, not when a cached limit is read
-
-    half = float(special.stdtrit(len(values) - 1, 0.5 + LEVEL / 2)) * spread  # Student's t quantile
+    half = t_quantile(len(values) - 1, 0.5 + LEVEL / 2) * spread
     return mean - half, mean + half
+
+
+def t_quantile(df: int, q: float) -> float:
+    """Student's t quantile: SciPy's ``stdtrit(df, q)``, from :data:`T_QUANTILES` for the seeds' counts.
+
+    The table spares a batch's workers SciPy's special functions (0.15 s of a worker's first run).
+    """
+    known = T_QUANTILES.get((df, q))
+    if known is not None:
+        return known
+    from scipy import special
+
+    return float(special.stdtrit(df, q))
 
 
 def _world_key(scenario: Scenario) -> str:
