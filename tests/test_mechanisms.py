@@ -217,3 +217,35 @@ def test_response_thresholds_column_of_equilibria_is_its_equilibrium_value_for_v
     ours = mech.equilibria(theta, present).tolist()
     assert ours == [mech.equilibrium(t, n) for t, n in zip(theta.tolist(), present.tolist(), strict=True)]
     assert 0.0 in ours and max(ours) == 13.0 and len(set(ours)) > (2 if params.get("low") != 0.5 else 1)
+
+
+@pytest.mark.parametrize(("name", "params"), [
+    ("positive_feedback", {}), ("positive_feedback", {"sigma": 0.0}), ("positive_feedback", {"gamma": 0.2}),
+    ("positive_feedback_best_response", {}), ("positive_feedback_best_response", {"sigma": 0.0}),
+    ("positive_feedback_best_response", {"gamma": 0.1, "sigma": 0.3}), ("no_feedback", {}),
+    ("no_feedback", {"kappa": 0.1})])
+def test_the_games_columns_of_equilibria_are_their_equilibrium_value_for_value(name, params):
+    mech = build(name, params)
+    rng = np.random.default_rng(11)
+    theta, present = rng.uniform(-0.5, 1.5, 3000), rng.integers(0, 14, 3000)
+    ours = mech.equilibria(theta, present).tolist()
+    assert ours == [mech.equilibrium(t, n) for t, n in zip(theta.tolist(), present.tolist(), strict=True)]
+    assert len(set(ours)) > 2
+
+
+def test_the_best_responses_column_keeps_each_rows_slow_iteration():
+    mech = build("positive_feedback_best_response", {})
+    theta = np.linspace(0.1, 0.9, 4001)  # through the region where the iteration from N takes long
+    present = np.full(theta.size, 12)
+    steps = []
+    for t in theta.tolist():
+        k, n = 12.0, 0
+        while n < 200:
+            n += 1
+            nxt = 12 * mech.probability(max(k - 1.0, 0.0), t, 12)
+            if abs(nxt - k) < 1e-9:
+                break
+            k = nxt
+        steps.append(n)
+    assert max(steps) > 50 and sum(s > 16 for s in steps) > 16  # the tail is long and wider than TAIL rows
+    assert mech.equilibria(theta, present).tolist() == [mech.equilibrium(t, 12) for t in theta.tolist()]

@@ -53,3 +53,8 @@ class NoFeedback(Decentralised):
     def equilibrium(self, theta: float, n_present: int) -> float:
         """All robots above the threshold, none below."""
         return float(n_present) * self.probability(0, theta, n_present)
+
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, equal value for value."""
+        present = np.asarray(n_present, dtype=np.float64)
+        return present * self.probability_columns(np.zeros(present.shape), theta, present)

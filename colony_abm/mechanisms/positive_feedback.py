@@ -40,6 +40,9 @@ import numpy as np
 
 from colony_abm.mechanisms.contract import Decentralised
 
+ITERATIONS = 200  # the best response's fixed-point iteration, at most
+TAIL = 16  # rows left iterating, fewer than which a column goes on row by row (cheaper than NumPy's calls)
+
 
 def normal_cdf(x: float) -> float:
     """Phi(x), the standard normal distribution function."""
@@ -122,6 +125,11 @@ class PositiveFeedback(_PositiveGame):
         """Expected foragers when every robot plays the threshold strategy."""
         return n_present * self.probability(0, theta, n_present)
 
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, equal value for value."""
+        present = np.asarray(n_present, dtype=np.float64)
+        return present * self.probability_columns(np.zeros(present.shape), theta, present)
+
 
 @dataclass(frozen=True)
 class PositiveFeedbackBestResponse(_PositiveGame):
@@ -143,10 +151,31 @@ class PositiveFeedbackBestResponse(_PositiveGame):
 
     def equilibrium(self, theta: float, n_present: int) -> float:
         """The largest self-consistent count k = N P(pi+(k, theta) > 0), found by iteration from N."""
-        k = float(n_present)
-        for _ in range(200):
-            nxt = n_present * self.probability(max(k - 1.0, 0.0), theta, n_present)
+        return self._iterate(float(n_present), theta, n_present, ITERATIONS)
+
+    def _iterate(self, k: float, theta: float, n_present: float, budget: int) -> float:
+        """At most ``budget`` steps k <- N P(pi+(max(k - 1, 0), theta) > 0), from k, until a step moves < 1e-9."""
+        for _ in range(budget):
+            nxt = n_present * self.probability(max(k - 1.0, 0.0), theta, int(n_present))
             if abs(nxt - k) < 1e-9:
                 break
             k = nxt
+        return k
+
+    def equilibria(self, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+        """:meth:`equilibrium` for a whole column, equal value for value: every row's iteration at once, a
+        row leaving when its own would stop; the last few rows (a slow tail) go on one by one."""
+        theta = np.asarray(theta, dtype=np.float64)
+        present = np.asarray(n_present, dtype=np.float64)
+        k = present.copy()
+        rows = np.arange(k.size)
+        for step in range(ITERATIONS):
+            if rows.size <= TAIL:
+                for i in rows.tolist():
+                    k[i] = self._iterate(float(k[i]), float(theta[i]), float(present[i]), ITERATIONS - step)
+                break
+            nxt = present[rows] * self.probability_columns(np.maximum(k[rows] - 1.0, 0.0), theta[rows], present[rows])
+            moving = ~(np.abs(nxt - k[rows]) < 1e-9)
+            k[rows[moving]] = nxt[moving]
+            rows = rows[moving]
         return k
