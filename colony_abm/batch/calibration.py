@@ -38,8 +38,8 @@ import dataclasses
 import itertools
 import json
 import math
-from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor, as_completed
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -52,6 +52,7 @@ from colony_abm.mechanisms import registry
 
 T = TypeVar("T")
 MEASURE = "mean_n_active"
+PIECE = 25  # the most seeds one task runs (about 0.15 s): a stage's rounds end with both cores busy
 
 
 @dataclass(frozen=True)
@@ -271,9 +272,11 @@ def _sign(x: float) -> bool:
 
 
 class _Evaluator:
-    """Means of ``mean_n_active`` over the common seeds, one task per scenario, on an executor.
+    """Means of ``mean_n_active`` over the common seeds, one job per scenario, on an executor.
 
-    Each finished task advances ``bar`` by its runs (``done`` counts them).
+    Each job goes out as tasks of at most :data:`PIECE` seeds (:func:`pieces`),
+    joined in seed order, so the mean is the one a single task gives; each
+    finished task advances ``bar`` by its runs (``done`` counts them).
     """
 
     def __init__(self, executor: Executor | None, seed_values: Sequence[int], bar: Any) -> None:
@@ -284,10 +287,11 @@ class _Evaluator:
         jobs = [(s, self.seeds) for s in scenarios]
         if self.executor is None:
             return [self._counted(mean_measure(job)) for job in jobs]
-        futures = [self.executor.submit(mean_measure, job) for job in jobs]
-        for _ in as_completed(futures):
-            self._counted(0.0)
-        return [f.result() for f in futures]
+        tasks = [pieces(self.executor, measures, job) for job in jobs]
+        for future in as_completed([f for fs in tasks for f in fs]):
+            self.done += len(future.result())
+            self.bar.update(len(future.result()))
+        return [_mean([v for f in fs for v in f.result()]) for fs in tasks]
 
     def _counted(self, mean: float) -> float:
         self.done += len(self.seeds)
@@ -295,10 +299,28 @@ class _Evaluator:
         return mean
 
 
-def mean_measure(job: tuple[Scenario, Sequence[int]]) -> float:
-    """The mean of ``mean_n_active`` over the seeds (a run that fails early counts as it ran)."""
+def pieces(executor: Executor, fn: Callable[[tuple[Scenario, Sequence[int]]], list[Any]],
+           job: tuple[Scenario, Sequence[int]]) -> list[Future]:
+    """``fn`` over a (scenario, seeds) job as tasks of at most :data:`PIECE` consecutive seeds, in seed order."""
+    scenario, seed_values = job
+    seed_values = list(seed_values)
+    count = max(1, math.ceil(len(seed_values) / PIECE))
+    size = math.ceil(len(seed_values) / count)
+    return [executor.submit(fn, (scenario, seed_values[i:i + size])) for i in range(0, len(seed_values), size)]
+
+
+def measures(job: tuple[Scenario, Sequence[int]]) -> list[float]:
+    """``mean_n_active`` of each seed's run (a run that fails early counts as it ran)."""
     from colony_abm.runs.simulation import run
 
     scenario, seed_values = job
-    values = [run(scenario, seed=s).summary[MEASURE] for s in seed_values]
+    return [run(scenario, seed=s).summary[MEASURE] for s in seed_values]
+
+
+def mean_measure(job: tuple[Scenario, Sequence[int]]) -> float:
+    """The mean of ``mean_n_active`` over the seeds (a run that fails early counts as it ran)."""
+    return _mean(measures(job))
+
+
+def _mean(values: Sequence[float]) -> float:
     return float(np.mean(values)) if values else math.nan

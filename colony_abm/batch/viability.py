@@ -41,8 +41,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor
+from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
@@ -128,16 +128,26 @@ class Outcome:
 
 def evaluate(job: tuple[Scenario, Sequence[int]]) -> Outcome:
     """Run a scenario on each seed: how many survived, and the mean effort (robot-seconds)."""
+    return outcome(per_seed(job))
+
+
+def per_seed(job: tuple[Scenario, Sequence[int]]) -> list[tuple[bool, float]]:
+    """Run a scenario on each seed: whether it survived and its effort, seed by seed (a task's share)."""
     from colony_abm.runs.simulation import run
 
     scenario, seed_values = job
-    survived, effort = 0, []
+    out = []
     for s in seed_values:
         summary = run(scenario, seed=s).summary
-        survived += bool(summary["survived"])
         lived = scenario.time.horizon if summary["failure_time"] is None else float(summary["failure_time"])
-        effort.append(float(summary["mean_n_active"]) * lived)
-    return Outcome(survived, len(seed_values), float(np.mean(effort)) if effort else math.nan)
+        out.append((bool(summary["survived"]), float(summary["mean_n_active"]) * lived))
+    return out
+
+
+def outcome(runs: Sequence[tuple[bool, float]]) -> Outcome:
+    """The outcome of runs given seed by seed, in seed order (the mean taken over all at once)."""
+    effort = [e for _, e in runs]
+    return Outcome(sum(ok for ok, _ in runs), len(runs), float(np.mean(effort)) if effort else math.nan)
 
 
 def verdict_range(scenario: Scenario, name: str, bounds: tuple[float, float]) -> tuple[float, float]:
@@ -305,7 +315,12 @@ class _Evaluator:
     """Runs (scenario, seeds) jobs on an executor (or here), counting the runs on ``bar``.
 
     A job identical to one already run (the same scenario on the same seeds: a
-    mechanism a regime's overrides do not reach) is not run again.
+    mechanism a regime's overrides do not reach) is not run again. On an
+    executor, each job goes out as tasks of at most :data:`calibration.PIECE`
+    seeds, so that both cores stay busy until a round's last runs (a round of
+    few jobs, or of jobs of unequal cost, no longer waits on one worker); the
+    bar moves as each task comes back. The pieces' runs are joined in seed
+    order: the outcome is the one a single task gives.
     """
 
     def __init__(self, executor: Executor | None, bar: Any) -> None:
@@ -313,17 +328,20 @@ class _Evaluator:
         self.memo: dict[str, Outcome] = {}
 
     def many(self, jobs: Sequence[tuple[Scenario, Sequence[int]]]) -> list[Outcome]:
-        work: Callable[[tuple[Scenario, Sequence[int]]], Outcome] = evaluate
         keys = [json.dumps([s.to_dict(), list(seed_values)], sort_keys=True, default=repr)
                 for s, seed_values in jobs]
         fresh = {k: job for k, job in zip(keys, jobs, strict=True) if k not in self.memo}
         if self.executor is None:
-            found = {k: work(job) for k, job in fresh.items()}
+            found = {k: self._counted(evaluate(job), len(job[1])) for k, job in fresh.items()}
         else:
-            futures = {k: self.executor.submit(work, job) for k, job in fresh.items()}
-            found = {k: f.result() for k, f in futures.items()}
+            pieces = {k: calibration.pieces(self.executor, per_seed, job) for k, job in fresh.items()}
+            for future in as_completed([f for fs in pieces.values() for f in fs]):
+                self._counted(None, len(future.result()))
+            found = {k: outcome([r for f in fs for r in f.result()]) for k, fs in pieces.items()}
         self.memo.update(found)
-        for job in fresh.values():
-            self.done += len(job[1])
-            self.bar.update(len(job[1]))
         return [self.memo[k] for k in keys]
+
+    def _counted(self, value: Any, runs: int) -> Any:
+        self.done += runs
+        self.bar.update(runs)
+        return value
