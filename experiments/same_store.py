@@ -4,7 +4,8 @@
     .venv/bin/python experiments/same_store.py OLD NEW
 
 Prints what differs and exits 1, or prints "identical". Timings (the manifest's ``*_seconds``,
-``wall_seconds``) and the report's figures (PNG) are not compared, nor the report's line of run time; each folder's own name is replaced.
+``wall_seconds``), the report's figures (PNG) and its line of run time are not compared; in the
+report's files each folder's own name is replaced.
 """
 
 from __future__ import annotations

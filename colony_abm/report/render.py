@@ -39,7 +39,8 @@ def first_appendix(sections: list[Section]) -> Section | None:
     return next((s for s in sections if s.appendix), None)
 
 
-def _png(fig: Figure) -> bytes:
+def png(fig: Figure) -> bytes:
+    """The figure as the report's PNG."""
     buffer = io.BytesIO()
     fig.figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
     return buffer.getvalue()
@@ -130,10 +131,12 @@ def _html_table(table: pd.DataFrame) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
 
 
-def render_all(title: str, sections: list[Section], folder: Path) -> tuple[Path, Path]:
-    """Write ``report.html`` and ``report.md`` (with PNGs) into ``folder``."""
+def render_all(title: str, sections: list[Section], folder: Path,
+               drawn: dict[str, bytes] | None = None) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.md`` (with PNGs) into ``folder``; ``drawn``: figures' PNGs already made."""
     folder.mkdir(parents=True, exist_ok=True)
-    images = {fig.name: _png(fig) for s in sections for fig in s.figures}
+    drawn = drawn or {}
+    images = {fig.name: drawn[fig.name] if fig.name in drawn else png(fig) for s in sections for fig in s.figures}
     for s in sections:
         for name, table in s.files.items():
             table.to_csv(folder / f"{name}.csv", index=False)

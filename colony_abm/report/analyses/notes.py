@@ -36,6 +36,7 @@ class Notes:
 
     name: ClassVar[str] = "notes"
     title: ClassVar[str] = "Notes: the rules of the claims"
+    reads_earlier: ClassVar[bool] = True  # the claims' section: a report with notes runs its analyses in turn
 
     def applies(self, data: ResultSet) -> bool:
         return True
