@@ -5,7 +5,8 @@ seconds, the state and CPU time of the command and all its descendants from /pro
 process in state R (running or runnable) counts as busy whatever the machine's load, so the
 workers' busy share measures the job's structure, not the contention. Stages are told apart by
 the labels of the progress lines on stderr (``NAME: viability``, ``NAME: calibration``, ``NAME``;
-the report after the last). For each stage: wall seconds, the mean number of busy workers, the
+the report from the runs' last line, all done). Busy workers counts every process under the
+command but itself (the pool's workers, and during the report its forked copy). For each stage: wall seconds, the mean number of busy workers, the
 workers' and the parent's CPU seconds.
 
     nice -n 5 .venv/bin/python experiments/trace_compare.py -- compare --replicates 8 --out /tmp/c8
@@ -94,7 +95,7 @@ def main() -> None:
         assert proc.stderr is not None
         for line in proc.stderr:
             sys.stderr.write(line)
-            label = line.split(":")[0] if ": " in line else None
+            label: str | None
             if ": viability" in line:
                 label = "viability"
             elif ": calibration" in line:
