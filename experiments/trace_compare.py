@@ -6,8 +6,8 @@ process in state R (running or runnable) counts as busy whatever the machine's l
 workers' busy share measures the job's structure, not the contention. Stages are told apart by
 the labels of the progress lines on stderr (``NAME: viability``, ``NAME: calibration``, ``NAME``;
 the report from the runs' last line, all done). Busy workers counts every process under the
-command but itself (the pool's workers, and during the report its forked copy). For each stage: wall seconds, the mean number of busy workers, the
-workers' and the parent's CPU seconds.
+command but itself (the pool's workers, and during the report its forked copy). For each stage:
+wall seconds, the mean number of busy workers, the workers' and the parent's CPU seconds.
 
     nice -n 5 .venv/bin/python experiments/trace_compare.py -- compare --replicates 8 --out /tmp/c8
 
