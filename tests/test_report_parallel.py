@@ -12,8 +12,9 @@ from colony_abm.report import parallel
 from colony_abm.report.build import build_report, sections
 from colony_abm.report.recipe import Recipe
 from colony_abm.report.render import render_all
+from colony_abm.runtime import sidecar
 
-pytestmark = pytest.mark.skipif(not parallel.available(), reason="needs os.fork")
+pytestmark = pytest.mark.skipif(not sidecar.spare_core(), reason="needs os.fork and a second CPU")
 
 
 def _square(x: int) -> int:

@@ -287,11 +287,11 @@ class _Evaluator:
         jobs = [(s, self.seeds) for s in scenarios]
         if self.executor is None:
             return [self._counted(mean_measure(job)) for job in jobs]
-        tasks = [pieces(self.executor, measures, job) for job in jobs]
-        for future in as_completed([f for fs in tasks for f in fs]):
-            self.done += len(future.result())
-            self.bar.update(len(future.result()))
-        return [_mean([v for f in fs for v in f.result()]) for fs in tasks]
+        return [_mean(values) for values in in_pieces(self.executor, measures, jobs, self._advance)]
+
+    def _advance(self, runs: int) -> None:
+        self.done += runs
+        self.bar.update(runs)
 
     def _counted(self, mean: float) -> float:
         self.done += len(self.seeds)
@@ -307,6 +307,16 @@ def pieces(executor: Executor, fn: Callable[[tuple[Scenario, Sequence[int]]], li
     count = max(1, math.ceil(len(seed_values) / PIECE))
     size = math.ceil(len(seed_values) / count)
     return [executor.submit(fn, (scenario, seed_values[i:i + size])) for i in range(0, len(seed_values), size)]
+
+
+def in_pieces(executor: Executor, fn: Callable[[tuple[Scenario, Sequence[int]]], list[T]],
+              jobs: Sequence[tuple[Scenario, Sequence[int]]], advance: Callable[[int], None]) -> list[list[T]]:
+    """``fn``'s per-seed results for each job, its :func:`pieces` joined in seed order; ``advance(runs)``
+    as each task comes back, in the order they finish."""
+    tasks = [pieces(executor, fn, job) for job in jobs]
+    for future in as_completed([f for fs in tasks for f in fs]):
+        advance(len(future.result()))
+    return [[value for f in fs for value in f.result()] for fs in tasks]
 
 
 def measures(job: tuple[Scenario, Sequence[int]]) -> list[float]:

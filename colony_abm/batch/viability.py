@@ -42,7 +42,7 @@ import dataclasses
 import json
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
@@ -332,16 +332,16 @@ class _Evaluator:
                 for s, seed_values in jobs]
         fresh = {k: job for k, job in zip(keys, jobs, strict=True) if k not in self.memo}
         if self.executor is None:
-            found = {k: self._counted(evaluate(job), len(job[1])) for k, job in fresh.items()}
+            found = {}
+            for k, job in fresh.items():
+                found[k] = evaluate(job)
+                self._advance(len(job[1]))
         else:
-            pieces = {k: calibration.pieces(self.executor, per_seed, job) for k, job in fresh.items()}
-            for future in as_completed([f for fs in pieces.values() for f in fs]):
-                self._counted(None, len(future.result()))
-            found = {k: outcome([r for f in fs for r in f.result()]) for k, fs in pieces.items()}
+            runs = calibration.in_pieces(self.executor, per_seed, list(fresh.values()), self._advance)
+            found = {k: outcome(r) for k, r in zip(fresh, runs, strict=True)}
         self.memo.update(found)
         return [self.memo[k] for k in keys]
 
-    def _counted(self, value: Any, runs: int) -> Any:
+    def _advance(self, runs: int) -> None:
         self.done += runs
         self.bar.update(runs)
-        return value

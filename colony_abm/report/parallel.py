@@ -10,7 +10,9 @@ the order, sets the end. The rules:
   rcParams and caches included); the results come back in the tasks' order;
 - the child's results come back pickled through a pipe; if the child fails (a task raised, or it
   died), the tasks it took are done here, so that an error is raised here, with its own traceback;
-- where ``os.fork`` is missing, or there are fewer than two tasks, everything runs here.
+- where no second process can run beside this one (:func:`colony_abm.runtime.sidecar.spare_core`:
+  one usable CPU, no ``fork``, or a daemonic process), or there are fewer than two tasks, everything
+  runs here.
 """
 
 from __future__ import annotations
@@ -22,18 +24,15 @@ import signal
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
+from colony_abm.runtime import sidecar
+
 T = TypeVar("T")
 R = TypeVar("R")
 
 
-def available() -> bool:
-    """Whether this platform can fork."""
-    return hasattr(os, "fork") and "fork" in multiprocessing.get_all_start_methods()
-
-
 def share(tasks: Sequence[T], work: Callable[[T], R]) -> list[R]:
     """``work`` of every task, in order, computed here and in one forked child (see the module's rules)."""
-    if len(tasks) < 2 or not available():
+    if len(tasks) < 2 or not sidecar.spare_core():
         return [work(task) for task in tasks]
     counter = multiprocessing.get_context("fork").Value("i", 0)
     read, write = os.pipe()

@@ -47,6 +47,7 @@ from colony_abm.mechanisms.no_feedback import NoFeedback
 from colony_abm.mechanisms.positive_feedback import PositiveFeedback, PositiveFeedbackBestResponse
 from colony_abm.mechanisms.response_threshold import ResponseThreshold
 from colony_abm.mechanisms.utilities import MonotoneUtility
+from colony_abm.runtime import memo
 from colony_abm.theory.capacity import NO_TEAM, Capacity, measure
 
 EPSILON_P = 1e-6         # "probability 1" for the noisy games: at least 1 - EPSILON_P per step
@@ -210,26 +211,11 @@ def present_after_recruitments(scenario: Scenario) -> int:
 
 def capacity(scenario: Scenario) -> Capacity:
     """:func:`colony_abm.theory.capacity.measure` of ``scenario``, remembered for this scenario object."""
-    return _by_identity(_SEEN_CAPACITY, scenario, lambda: measure(scenario))
+    return memo.by_identity(_SEEN_CAPACITY, scenario, lambda: measure(scenario))
 
 
 _SEEN_CAPACITY: dict[int, tuple[Scenario, Any]] = {}
 _SEEN_REGIME: dict[int, tuple[Scenario, Any]] = {}
-
-
-def _by_identity(memo: dict[int, tuple[Scenario, Any]], scenario: Scenario, compute: Any) -> Any:
-    """``compute()``, remembered for this very scenario object (a batch reuses one per design point).
-
-    The memo holds the scenario, so its id is not reused while remembered; it keeps the last 16.
-    """
-    hit = memo.get(id(scenario))
-    if hit is not None and hit[0] is scenario:
-        return hit[1]
-    value = compute()
-    if len(memo) >= 16:
-        memo.pop(next(iter(memo)))
-    memo[id(scenario)] = (scenario, value)
-    return value
 
 
 # ---------------------------------------------------------------- the regime
@@ -308,7 +294,7 @@ def _counts(counts: list[int]) -> str:
 def regime_for(scenario: Scenario, mechanism: Any = None) -> CascadeRegime:
     """:func:`cascade_regime` of the scenario's own mechanism (or the instance given, which a run used),
     cached per (mechanism, scenario)."""
-    own, regime = _by_identity(_SEEN_REGIME, scenario, lambda: _own_regime(scenario))
+    own, regime = memo.by_identity(_SEEN_REGIME, scenario, lambda: _own_regime(scenario))
     return regime if mechanism is None or mechanism is own else _regime_for(scenario, mechanism)
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from colony_abm.config import Scenario, build_mechanism
 from colony_abm.core.world import layout
+from colony_abm.runtime import memo
 
 KEPT = 16  # scenarios remembered at most
 
@@ -56,14 +57,10 @@ _MEMO: dict[int, tuple[Scenario, Prepared]] = {}
 
 def prepared(scenario: Scenario) -> Prepared:
     """The :class:`Prepared` parts of ``scenario``: remembered for this very object, else made now."""
-    hit = _MEMO.get(id(scenario))
-    if hit is not None and hit[0] is scenario:
-        return hit[1]
-    s = scenario
+    return memo.by_identity(_MEMO, scenario, lambda: _prepare(scenario), KEPT)
+
+
+def _prepare(s: Scenario) -> Prepared:
     start = layout.start_positions(s.robots.count, s.arena.nest_radius, s.robots.radius)
     start.flags.writeable = False
-    made = Prepared(start)
-    if len(_MEMO) >= KEPT:
-        _MEMO.pop(next(iter(_MEMO)), None)  # the oldest (None: another thread took it first)
-    _MEMO[id(scenario)] = (scenario, made)
-    return made
+    return Prepared(start)
