@@ -67,7 +67,7 @@ from colony_abm.core.motion import foraging, kinematics
 from colony_abm.core.tasks import allocation as tasks
 from colony_abm.core.world import draws
 from colony_abm.core.world.switching import State
-from colony_abm.mechanisms import compiled
+from colony_abm.mechanisms import compiled, hypot
 from colony_abm.mechanisms.centralised import CentralisedMILP
 
 if TYPE_CHECKING:
@@ -363,12 +363,12 @@ def _pick_ups(t, points, reals, codes, flags, event_source, sources, c, bits, no
         if event[i] != foraging.PICKUP:
             continue
         src = sources[event_source[i]]
-        scale = noise * abs(src)
+        scale = noise * hypot.absolute(src)
         a = draws.normal(bits)
         b = draws.normal(bits)
         remembered = src + complex(a * scale, b * scale)
-        if abs(remembered) > edge:
-            remembered *= edge / abs(remembered)
+        if hypot.absolute(remembered) > edge:
+            remembered *= edge / hypot.absolute(remembered)
         memory[i] = remembered
         has_memory[i] = True
         status[i] = RETURN
@@ -396,7 +396,7 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
     j, d = level, deficits
     for i in range(status.size):  # the energy alone first: does any delivery leave the colony at or below 0?
         if event[i] == foraging.ARRIVE:
-            spent = deficit[i] - (per_metre * abs(z[i] - before[i]) if late else 0.0)
+            spent = deficit[i] - (per_metre * hypot.absolute(z[i] - before[i]) if late else 0.0)
             j, d = min(capacity, j + (settings[SOURCE] - spent)), d - spent
             if j - d <= 0.0:
                 return level, deficits, 0, 0
@@ -404,7 +404,7 @@ def _deliveries(s, points, reals, codes, flags, c, bits, settings, params, state
     for i in range(status.size):
         if event[i] != foraging.ARRIVE:
             continue
-        fresh = per_metre * abs(z[i] - before[i]) if late else 0.0
+        fresh = per_metre * hypot.absolute(z[i] - before[i]) if late else 0.0
         spent = deficit[i] - fresh
         brought = settings[SOURCE] - spent
         level = min(capacity, level + brought)

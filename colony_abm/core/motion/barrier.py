@@ -83,6 +83,7 @@ from numba import njit
 
 from colony_abm.core.motion import spatial
 from colony_abm.core.motion.separation import ABSENT, MOVABLE
+from colony_abm.mechanisms import hypot
 
 EPS = 1e-12  # relative tolerance of the solver's feasibility tests
 ROUNDING = 1e-9  # a right-hand side above -ROUNDING is negative by rounding alone (a pair ~2 nm inside d0)
@@ -135,8 +136,8 @@ def _solve(a, normals, rhs, m, guard2):
         if slack <= rhs[k]:  # then within rhs[k] + scale too (scale >= 0): the tolerance is not needed
             continue
         if size < 0.0:
-            size = abs(a) + 1.0
-        scale = EPS * (abs(n) * size + abs(rhs[k]))
+            size = hypot.absolute(a) + 1.0
+        scale = EPS * (hypot.absolute(n) * size + abs(rhs[k]))
         if slack <= rhs[k] + scale:
             continue
         nn = _dot(n, n)
@@ -159,7 +160,7 @@ def _solve(a, normals, rhs, m, guard2):
                 s = _dot(normals[q], w)
                 r = rhs[q] - _dot(normals[q], p0)
                 if _parallel(s, normals[q]):  # parallel to line k
-                    if r < -EPS * (abs(normals[q]) * size + abs(rhs[q])):
+                    if r < -EPS * (hypot.absolute(normals[q]) * size + abs(rhs[q])):
                         return a, INFEASIBLE
                     continue
                 x = r / s
@@ -261,7 +262,7 @@ def _arena(p, amag, gain, limit, normals, rhs, m):
     b = gain * (limit * limit - p2)
     if b > 0.0 and b * b >= 4.0 * amag * amag * p2 * (1.0 + 1e-12):
         return m  # surely b >= 2 |p| amag (the test below), without the square root
-    if b < 2.0 * abs(p) * amag:
+    if b < 2.0 * hypot.absolute(p) * amag:
         normals[m] = 2.0 * p
         rhs[m] = b
         m += 1
@@ -385,7 +386,7 @@ def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, 
     path leaves the lens, or that problem is infeasible, the robot's whole problem is solved instead.
     """
     p = seen[i]
-    wanted = abs(a)
+    wanted = hypot.absolute(a)
     amag = wanted
     lens = wanted * (1.0 + LENS) if wanted > SLOWEST else -1.0
     guard2 = (0.5 * wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
@@ -403,8 +404,8 @@ def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, 
             for k in range(m):
                 rhs[k] = max(rhs[k], 0.0)
             u, _ = solve(a, normals, rhs, m)
-            return u, abs(u), shallow, not shallow
-        length = wanted if u == a else abs(u)  # most robots: no constraint binds, u is a itself
+            return u, hypot.absolute(u), shallow, not shallow
+        length = wanted if u == a else hypot.absolute(u)  # most robots: no constraint binds, u is a itself
         if length <= amag * (1.0 + 1e-12) + 1e-15:
             return u, length, True, not shallow
         amag = length  # u = 0 was infeasible: constraints farther out may bind
@@ -573,7 +574,7 @@ def _sweep(grid, lay, hot, z, before, want, role, speed, dt, limit, gain, lead, 
         if q.real * q.real + q.imag * q.imag <= limit * limit * (1.0 - 1e-9):
             z[i] = q  # surely abs(q) <= limit (the test below), without the square root
         else:
-            r = abs(q)
+            r = hypot.absolute(q)
             z[i] = q * (limit / r) if r > limit else q
         if sequential and lay is not None:
             lay[0][lay[4][i]] = z[i]

@@ -26,6 +26,7 @@ from numba import njit
 
 from colony_abm.core.motion import spatial
 from colony_abm.core.world.switching import State
+from colony_abm.mechanisms import hypot
 
 FORAGE = int(State.FORAGE)
 RETURN = int(State.RETURN)
@@ -64,7 +65,7 @@ def _within(delta: complex, reach: float) -> bool:
             return True
         if d2 > r2 * (1.0 + 1e-12):
             return False
-    return abs(delta) <= reach
+    return hypot.absolute(delta) <= reach
 
 
 @njit(cache=True)
@@ -72,7 +73,7 @@ def _toward(delta: complex, reach: float) -> complex:
     """The displacement along ``delta``, capped at length ``reach``."""
     if _within(delta, reach):
         return delta
-    return delta * (reach / abs(delta))
+    return delta * (reach / hypot.absolute(delta))
 
 
 @njit(cache=True)

@@ -27,6 +27,7 @@ from numba import njit
 
 from colony_abm.core.motion import barrier, foraging
 from colony_abm.core.motion.separation import MOVABLE, project, project_restless
+from colony_abm.mechanisms import hypot
 
 # indices into the constants array
 (HORIZON, DT, NEST, EDGE, COST, RADIUS, TOLERANCE, MAX_SWEEPS, POLAR, INDEXED, CBF, GAIN, LEAD, AIM,
@@ -36,6 +37,7 @@ from colony_abm.core.motion.separation import MOVABLE, project, project_restless
 def constants(scenario, dt: float) -> np.ndarray:
     """The step's constants, in the order of the index names above."""
     r, safety = scenario.robots, scenario.safety
+    hypot.settle()  # the kernel's abs(z) takes the compiled hypot where it is this C library's
     return np.array([
         r.sensing_horizon, dt, scenario.arena.nest_radius,
         scenario.arena.radius - r.radius, r.cost_per_metre, r.radius,
@@ -81,7 +83,7 @@ def advance(z, before, want, role, deficit, odometer, restless, speed, c):
         unresolved = 1 if _overlap(z, want, role, restless, c, indexed) > int(c[MAX_SWEEPS]) else 0
     for i in range(z.size):
         if role[i] == MOVABLE:
-            moved = 0.0 if z[i] == before[i] else abs(z[i] - before[i])  # abs(0j) without the hypotenuse
+            moved = 0.0 if z[i] == before[i] else hypot.absolute(z[i] - before[i])  # abs(0j) without the hypotenuse
             deficit[i] += c[COST] * moved
             odometer[i] += moved
     return unresolved
