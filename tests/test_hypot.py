@@ -55,7 +55,8 @@ def _spread(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
     signs = rng.choice([-1.0, 1.0], (2, q))
     wide = signs * np.ldexp(rng.uniform(0.5, 1.0, (2, q)), rng.integers(-1075, 1025, (2, q)))
     base = signs[0] * np.ldexp(rng.uniform(0.5, 1.0, q), rng.integers(-1070, 1020, q))
-    ratio = np.ldexp(base, rng.integers(-70, 71, q)) * signs[1]
+    with np.errstate(over="ignore"):  # a few overflow to infinity: inputs too
+        ratio = np.ldexp(base, rng.integers(-70, 71, q)) * signs[1]
     near = signs * rng.uniform(0.0, 10.0, (2, q))
     return (np.concatenate([raw[0], wide[0], base, near[0]]), np.concatenate([raw[1], wide[1], ratio, near[1]]))
 
