@@ -12,8 +12,11 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import math
+import os
 import platform
 import struct
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -157,3 +160,30 @@ def test_hypot_is_the_c_library_s_on_forty_million_inputs():
     for seed in range(10):
         x, y = _spread(np.random.default_rng(100 + seed), 4_000_000)
         assert np.array_equal(_bits(hypot.hypot_all(x, y)), _bits(_library(x, y)))
+
+
+CHOSEN = '''
+import sys
+from numba import njit
+from colony_abm.mechanisms import hypot
+
+@njit(cache=True)
+def chosen():
+    return hypot._exact()
+
+hypot.use(sys.argv[1] == "on")
+print(chosen(), chosen.stats.cache_hits and 1 or 0)
+'''
+
+
+def test_a_kernel_loaded_from_the_cache_reads_the_flag_of_the_process_it_runs_in(tmp_path):
+    (tmp_path / "chosen.py").write_text(CHOSEN)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def ask(flag: str) -> str:
+        return subprocess.run([sys.executable, str(tmp_path / "chosen.py"), flag], env=env, cwd=tmp_path,
+                              capture_output=True, text=True, check=True).stdout.split()
+
+    assert ask("on") == ["True", "0"]  # compiled here, and cached
+    assert ask("off") == ["False", "1"]  # loaded from the cache: this process's flag
+    assert ask("on") == ["True", "1"]
