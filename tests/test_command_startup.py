@@ -83,6 +83,23 @@ def test_the_forkserver_preloads_leave_mesa_spaces_and_scipy_linalg_unloaded_the
     assert found.stdout.strip().splitlines()[-3:] == ["True True False True False", "False", "ContinuousSpace True"]
 
 
+def test_after_the_forkserver_preloads_a_run_and_its_summary_leave_pandas_unloaded_until_a_table_is_read():
+    found = _probe(f"""
+        import sys, types
+        for name in {list(executors.FORKSERVER_PRELOAD)!r}:
+            __import__(name)
+        from colony_abm.batch.worker import flat
+        from colony_abm.runs.simulation import run
+        result = run("paper", seed=3, overrides={{"time.horizon": 60.0, "time.steps": 61}})
+        flat(result.summary)
+        print(type(sys.modules["pandas"]) is types.ModuleType, "pyarrow" in sys.modules)
+        tables = type(result.timeseries).__name__, type(result.events).__name__
+        print(*tables, type(sys.modules["pandas"]) is types.ModuleType)
+        """)
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.strip().splitlines()[-2:] == ["False False", "DataFrame DataFrame True"]
+
+
 def _environment(names: tuple[str, ...]) -> dict[str, str | None]:
     return {name: os.environ.get(name) for name in names}
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import textwrap
 
@@ -74,3 +75,36 @@ def test_alone_a_deferred_package_s_submodule_imports_without_it(package):
 
     assert log.RAN == ["part"]
     assert pkg.heavy.ANSWER == 42 and log.RAN == ["part", "heavy"]
+
+
+def test_a_top_level_package_is_deferred_until_an_attribute_or_a_submodule_is_read(package):
+    assert deferred.defer_package("pkg")
+    import pkg
+
+    assert type(pkg) is not type(sys)  # bound, not run: pkg/__init__ would have imported pkg.light
+    assert "pkg.light" not in sys.modules
+    import pkg.heavy.part  # reads pkg.__path__: the package runs first, then its submodules
+    from pkg import log
+
+    assert pkg.VALUE == 1 and log.RAN == ["heavy", "part"] and type(pkg) is type(sys)
+
+
+def test_a_top_level_package_already_imported_missing_or_dotted_is_left_alone(package):
+    import pkg
+
+    assert not deferred.defer_package("pkg") and sys.modules["pkg"] is pkg
+    assert not deferred.defer_package("no_such_package_here")
+    assert not deferred.defer_package("pkg.heavy")
+
+
+def test_a_deferred_package_s_submodule_that_its_own_code_imports_runs_once():
+    # pandas' __init__ imports pandas.core.frame: importing that first must not make a second DataFrame
+    found = subprocess.run([sys.executable, "-c", textwrap.dedent("""
+        from colony_abm.runtime import deferred
+        assert deferred.defer_package("pandas")
+        import pandas.core.frame as frame
+        import pandas
+        print(pandas.DataFrame is frame.DataFrame, pandas.core.frame is frame, frame.__spec__.name)
+        """)], capture_output=True, text=True, timeout=60)
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.split() == ["True", "True", "pandas.core.frame"]

@@ -7,9 +7,12 @@ import, compilation or kernel load of its own. Nothing else should import it. Th
 1. The garbage collector off: nearly every object an import makes lives as long as the process,
    and each collection during the imports walks all of them (a tenth of the server's start).
 2. Deferred to their first use (:mod:`colony_abm.runtime.deferred`): Mesa's subpackages that no
-   run uses (its grids and continuous spaces, and through them SciPy's spatial module), and
+   run uses (its grids and continuous spaces, and through them SciPy's spatial module),
    ``scipy.linalg``'s ``__init__``, which Numba's check that BLAS exists loads whole for the one
-   extension module it reads (``cython_blas``, still imported).
+   extension module it reads (``cython_blas``, still imported), and pandas: a run and its summary
+   never read it (:mod:`colony_abm.core.recording` builds its tables' pandas parts at the first
+   table), so a batch that keeps only summaries never loads it in any worker; one that keeps time
+   series or events loads it in each worker, at its first table.
 3. Mesa itself, before the simulation: its import names its loggers through ``inspect.stack()``,
    whose cost grows with the stack's depth times the modules loaded.
 4. The worker module and the simulation.
@@ -34,6 +37,7 @@ def _load() -> float:
     try:
         deferred.defer("mesa", MESA_UNUSED)
         deferred.defer("scipy", ["linalg"], alone=True)
+        deferred.defer_package("pandas")
         import mesa  # noqa: F401
 
         from colony_abm.batch import worker  # noqa: F401

@@ -7,13 +7,13 @@ shape and become a tidy DataFrame at the end.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
-from pandas.api.internals import create_dataframe_from_blocks
 
 from colony_abm.core.world.energy import urgency
 from colony_abm.core.world.switching import State
@@ -28,21 +28,37 @@ _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
 # the timeseries' two blocks: where its float columns and its int32 columns go
 _INT_PLACES = np.array([j for j, name in enumerate(TIMESERIES_COLUMNS) if name in _INT_COLUMNS])
 _FLOAT_PLACES = np.array([j for j, name in enumerate(TIMESERIES_COLUMNS) if name not in _INT_COLUMNS])
-_COLUMN_INDEX = pd.Index(TIMESERIES_COLUMNS)
 
 EVENT_KINDS = ("draft", "pickup", "deliver_idle", "deliver_forage", "delivery",
                "recruit", "failure", "message_lost", "survey_start", "survey_end")
 STATE_NAMES = [s.label for s in State] + ["-"]
 _KIND_CODE = {kind: code for code, kind in enumerate(EVENT_KINDS)}
-# Built once: a categorical made with a ready dtype skips validating its categories.
-KIND_DTYPE = pd.CategoricalDtype(EVENT_KINDS)
-STATE_DTYPE = pd.CategoricalDtype(STATE_NAMES)
 
 
 # the events table's blocks: t and amount, robot, then one categorical each (kind, from_state, to_state)
 _EVENT_FLOATS, _EVENT_ROBOT, _EVENT_KIND, _EVENT_FROM, _EVENT_TO = (
     np.array(places) for places in ([0, 5], [1], [2], [3], [4]))
-_EVENT_INDEX = pd.Index(["t", "robot", "kind", "from_state", "to_state", "amount"])
+_EVENT_NAMES = ["t", "robot", "kind", "from_state", "to_state", "amount"]
+
+
+class _Frames(NamedTuple):
+    """What the tables are built with: pandas' block constructor, the categoricals' dtypes, the column indexes."""
+
+    from_blocks: Callable[..., Any]
+    kind: Any  # a categorical made with a ready dtype skips validating its categories
+    state: Any
+    columns: Any  # the timeseries' (TIMESERIES_COLUMNS)
+    events: Any  # the events' (_EVENT_NAMES)
+
+
+@functools.cache
+def _frames() -> _Frames:
+    """The pandas parts of the tables, built at the first table: a run that builds none never loads pandas
+    (a batch's forkserver defers it, colony_abm.batch.preload)."""
+    from pandas.api.internals import create_dataframe_from_blocks
+
+    return _Frames(create_dataframe_from_blocks, pd.CategoricalDtype(EVENT_KINDS), pd.CategoricalDtype(STATE_NAMES),
+                   pd.Index(TIMESERIES_COLUMNS), pd.Index(_EVENT_NAMES))
 
 
 class Event(NamedTuple):
@@ -120,15 +136,15 @@ class EventLog:
 
         ``columns``: this log's :meth:`columns`, when they are at hand.
         """
-        c = self.columns() if columns is None else columns
+        c, f = self.columns() if columns is None else columns, _frames()
         blocks = [
             (np.stack([c.t, c.amount]), _EVENT_FLOATS),
             (c.robot.reshape(1, -1), _EVENT_ROBOT),
-            (pd.Categorical.from_codes(c.kind, dtype=KIND_DTYPE), _EVENT_KIND),
-            (pd.Categorical.from_codes(c.from_state, dtype=STATE_DTYPE), _EVENT_FROM),
-            (pd.Categorical.from_codes(c.to_state, dtype=STATE_DTYPE), _EVENT_TO),
+            (pd.Categorical.from_codes(c.kind, dtype=f.kind), _EVENT_KIND),
+            (pd.Categorical.from_codes(c.from_state, dtype=f.state), _EVENT_FROM),
+            (pd.Categorical.from_codes(c.to_state, dtype=f.state), _EVENT_TO),
         ]
-        return create_dataframe_from_blocks(blocks, index=pd.RangeIndex(len(c.t)), columns=_EVENT_INDEX)
+        return f.from_blocks(blocks, index=pd.RangeIndex(len(c.t)), columns=f.events)
 
 
 def _as_block(rows: list[Event]) -> np.ndarray:
@@ -233,20 +249,20 @@ class Recorder:
         col = self.columns() if columns is None else columns
         if self.extend is not None:  # a colony of several tasks: its own columns after the others
             return self._extended(col)
-        extra, width = len(self.extra_columns), len(TIMESERIES_COLUMNS)
+        extra, width, f = len(self.extra_columns), len(TIMESERIES_COLUMNS), _frames()
         floats = np.empty((len(_FLOAT_PLACES) + extra, self.rows))
         ints = np.empty((len(_INT_PLACES), self.rows), dtype=np.int32)
         for block, places in ((floats, _FLOAT_PLACES), (ints, _INT_PLACES)):
             for k, j in enumerate(places):
                 block[k] = col[TIMESERIES_COLUMNS[j]]
         if not extra:
-            return create_dataframe_from_blocks([(floats, _FLOAT_PLACES), (ints, _INT_PLACES)],
-                                                index=pd.RangeIndex(self.rows), columns=_COLUMN_INDEX)
+            return f.from_blocks([(floats, _FLOAT_PLACES), (ints, _INT_PLACES)],
+                                 index=pd.RangeIndex(self.rows), columns=f.columns)
         for k, name in enumerate(self.extra_columns):  # the extra columns, after the others
             floats[len(_FLOAT_PLACES) + k] = col[name]
         places = np.concatenate([_FLOAT_PLACES, np.arange(width, width + extra)])
-        return create_dataframe_from_blocks([(floats, places), (ints, _INT_PLACES)], index=pd.RangeIndex(self.rows),
-                                            columns=pd.Index(TIMESERIES_COLUMNS + self.extra_columns))
+        return f.from_blocks([(floats, places), (ints, _INT_PLACES)], index=pd.RangeIndex(self.rows),
+                             columns=pd.Index(TIMESERIES_COLUMNS + self.extra_columns))
 
 
     def _extended(self, col: dict[str, np.ndarray]) -> pd.DataFrame:
