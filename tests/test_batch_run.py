@@ -19,6 +19,8 @@ from colony_abm.batch import (
     open_store,
     run_experiment,
 )
+from colony_abm.batch.experiment import Output, Run
+from colony_abm.batch.worker import joined_timeseries, kept_rows, kept_timeseries
 from colony_abm.commands.main import main
 from colony_abm.errors import ScenarioError
 from colony_abm.mechanisms import Decentralised, registry
@@ -226,3 +228,27 @@ def test_a_batch_parent_never_loads_the_simulation():
              "if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("output", [Output(timeseries="all"), Output(timeseries="decimated", every=7),
+                                    Output(timeseries="decimated", every=60)])
+def test_a_chunk_s_timeseries_joined_are_each_run_s_cut_and_keyed_then_concatenated(output):
+    # runs with three column sets in turn (a belief model's columns, two tasks'), each cut and keyed alone,
+    # then concatenated as the store does: the joined frames hold the same rows, values and types
+    short = {"time.horizon": 60.0, "time.steps": 61}
+    cases = [("paper", {}), ("paper", {"information.model": "local"}), ("paper", {"information.model": "local"}),
+             ("paper_two_tasks", {}), ("paper", {})]
+    series = [(Run(k, f"key-{k}", {}, 0, k), run(name, seed=k, overrides=short | over).timeseries)
+              for k, (name, over) in enumerate(cases)]
+    one_by_one = []
+    for item, ts in series:
+        rows = kept_rows(len(ts), output)
+        ts = (ts if rows is None else ts.iloc[rows]).reset_index(drop=True)
+        ts.insert(0, "key", item.key)
+        ts.insert(0, "run", item.index)
+        one_by_one.append(ts)
+    joined = joined_timeseries(series, output)
+    assert len(joined) == 4  # the two consecutive runs of the same columns joined
+    pd.testing.assert_frame_equal(pd.concat(joined, ignore_index=True), pd.concat(one_by_one, ignore_index=True),
+                                  check_exact=True)
+    assert [len(kept_timeseries(item, ts, output)) for item, ts in series] == [len(ts) for ts in one_by_one]

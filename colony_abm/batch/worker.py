@@ -45,7 +45,8 @@ class ChunkResult:
 
     rows: list[dict[str, Any]] = field(default_factory=list)
     errors: list[dict[str, Any]] = field(default_factory=list)
-    timeseries: list[pd.DataFrame] = field(default_factory=list)
+    timeseries: list[pd.DataFrame] = field(default_factory=list)  # their rows, in run order (a frame per run or more)
+    kept: int = 0  # the runs whose timeseries rows are in ``timeseries``
     seconds: float = 0.0  # the worker's wall time over the chunk's runs (for chunk sizing)
     stopped: int = 0  # the signal that stopped the chunk before its end (0: it ran whole)
 
@@ -67,7 +68,7 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
             _run_all(chunk, result)
     except KeyboardInterrupt as exc:
         result.stopped = getattr(exc, "signum", 2)  # 2: SIGINT
-        if chunk.output.keeps_timeseries() and len(result.timeseries) < len(result.rows):
+        if chunk.output.keeps_timeseries() and result.kept < len(result.rows):
             result.rows.pop()  # stopped between a row and its timeseries: the run is redone on resume
     result.seconds = time.perf_counter() - start
     return result
@@ -78,21 +79,26 @@ def _run_all(chunk: Chunk, result: ChunkResult) -> None:
     from colony_abm.runs.simulation import run as simulate
 
     scenarios: dict[str, Scenario] = {}
-    for run in chunk.runs:
-        lifeline.check()
-        identity = _identity(run)
-        try:
-            scenario = _scenario(chunk, run, scenarios)
-            outcome = simulate(scenario, seed=run.seed)
-        except Exception as exc:  # every failure is recorded with its traceback, never lost
-            result.errors.append({**identity, "error": f"{type(exc).__name__}: {exc}",
-                                  "traceback": traceback.format_exc()})
-            continue
-        row = {**identity, **flat(outcome.summary)}
-        series = kept_timeseries(run, outcome.timeseries, chunk.output) if chunk.output.keeps_timeseries() else None
-        result.rows.append(row)
-        if series is not None:
-            result.timeseries.append(series)
+    kept: list[tuple[Run, pd.DataFrame]] = []  # each run's timeseries, joined into the result at the end
+    try:
+        for run in chunk.runs:
+            lifeline.check()
+            identity = _identity(run)
+            try:
+                scenario = _scenario(chunk, run, scenarios)
+                outcome = simulate(scenario, seed=run.seed)
+            except Exception as exc:  # every failure is recorded with its traceback, never lost
+                result.errors.append({**identity, "error": f"{type(exc).__name__}: {exc}",
+                                      "traceback": traceback.format_exc()})
+                continue
+            row = {**identity, **flat(outcome.summary)}
+            series = outcome.timeseries if chunk.output.keeps_timeseries() else None
+            result.rows.append(row)
+            if series is not None:
+                kept.append((run, series))
+    finally:
+        result.kept = len(kept)
+        result.timeseries += joined_timeseries(kept, chunk.output)
 
 
 def _identity(run: Run) -> dict[str, Any]:
@@ -121,14 +127,55 @@ def flat(summary: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def kept_rows(count: int, output: Output) -> np.ndarray | None:
+    """The rows of a ``count``-row timeseries the store keeps (every ``output.every``-th and the last); None: all."""
+    if output.timeseries == "decimated" and output.every > 1 and count:
+        rows = np.arange(0, count, output.every)
+        return rows if rows[-1] == count - 1 else np.append(rows, count - 1)
+    return None
+
+
 def kept_timeseries(run: Run, ts: pd.DataFrame, output: Output) -> pd.DataFrame:
     """The run's timeseries as the store keeps it (every ``output.every``-th step, and the last one), keyed."""
-    if output.timeseries == "decimated" and output.every > 1:
-        keep = np.zeros(len(ts), dtype=bool)
-        keep[:: output.every] = True
-        keep[-1:] = True
-        ts = ts[keep]
-    ts = ts.reset_index(drop=True)
+    return joined_timeseries([(run, ts)], output)[0]
+
+
+def joined_timeseries(series: list[tuple[Run, pd.DataFrame]], output: Output) -> list[pd.DataFrame]:
+    """The runs' timeseries as the store keeps them (:func:`kept_rows`), keyed by ``run`` and ``key``, joined.
+
+    Runs whose tables have the same columns, one after another, make one frame, column by column: the
+    rows and types are those of the runs' frames cut, keyed and concatenated one by one, at a fraction
+    of pandas' cost for a frame each (the store concatenates what it is given).
+    """
+    frames: list[pd.DataFrame] = []
+    start = 0
+    for end in range(1, len(series) + 1):
+        if end == len(series) or not series[end][1].columns.equals(series[start][1].columns):
+            frames.append(_joined(series[start:end], output))
+            start = end
+    return frames
+
+
+def _joined(series: list[tuple[Run, pd.DataFrame]], output: Output) -> pd.DataFrame:
+    """Runs whose frames have the same columns, cut, keyed and joined into one frame."""
+    if not all(isinstance(kind, np.dtype) for kind in series[0][1].dtypes):  # a pandas type: pandas joins them
+        return pd.concat([_keyed(run, ts, kept_rows(len(ts), output)) for run, ts in series], ignore_index=True)
+    cuts = [kept_rows(len(ts), output) for _, ts in series]
+    counts = [len(ts) if rows is None else rows.size for (_, ts), rows in zip(series, cuts, strict=True)]
+    columns: dict[str, Any] = {
+        "run": np.repeat(np.array([run.index for run, _ in series], dtype=np.int64), counts),
+        "key": pd.array(np.repeat(np.array([run.key for run, _ in series], dtype=object), counts), dtype="str"),
+    }
+    for name in series[0][1].columns:
+        parts = [ts[name].to_numpy() for _, ts in series]
+        columns[name] = np.concatenate([part if rows is None else part[rows]
+                                        for part, rows in zip(parts, cuts, strict=True)])
+    return pd.DataFrame(columns)
+
+
+def _keyed(run: Run, ts: pd.DataFrame, rows: np.ndarray | None) -> pd.DataFrame:
+    """One run's frame cut to ``rows`` (None: all) and keyed, through pandas."""
+    ts = (ts if rows is None else ts.iloc[rows]).reset_index(drop=True)
     ts.insert(0, "key", run.key)
     ts.insert(0, "run", np.int64(run.index))
     return ts
