@@ -32,7 +32,7 @@ from colony_abm.core.datacollection import Records, collecting
 from colony_abm.core.information import beliefs
 from colony_abm.core.information.state import Beliefs, beliefs_of
 from colony_abm.core.motion import foraging, kinematics
-from colony_abm.core.motion.separation import roles
+from colony_abm.core.motion.separation import MOVABLE, roles
 from colony_abm.core.recording import EventLog, Recorder, Snapshot
 from colony_abm.core.robots import Robot, Swarm
 from colony_abm.core.tasks.allocation import TaskColony
@@ -153,7 +153,7 @@ class ColonyModel(mesa.Model):
         self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
         self._setup_robot_attributes()
         self.edge = s.arena.radius - s.robots.radius
-        self.swarm.role[:] = roles(self.swarm.state, REMOVED, s.slips.removed_as_obstacles)
+        self.swarm.role[:] = MOVABLE  # every robot starts idle: separation.roles of the start
         self.kinematic_constants = kinematics.constants(s, self.dt)  # the compiled step's, in its order
         timing = s.timing
         self._draft_later = timing.draft_moves == "next_step"
@@ -169,13 +169,14 @@ class ColonyModel(mesa.Model):
         """
         s, mech, n = self.scenario, self.mechanism, self.scenario.robots.count
         base = forage_cost(mech)
-        self.swarm.cost[:] = self._per_robot(s.robots.costs, base, s.robots.cost_spread)
+        costs = self._per_robot(s.robots.costs, base, s.robots.cost_spread)
+        self.swarm.cost[:] = costs
         self.swarm.max_speed[:] = self._per_robot(s.robots.speeds, s.robots.max_speed, s.robots.speed_spread)
         self.attributes = mech.robot_values(n, self.rng)
         obs = s.observation
         self.noisy = obs.theta_noise > 0 or obs.n_noise > 0
         self.centralised = mech.kind == "centralised"
-        homogeneous = bool((self.swarm.cost == base).all())
+        homogeneous = costs is base or bool((self.swarm.cost == base).all())  # base: the same for all
         # One probability per step serves every idle robot when they all know the same.
         self.uniform = mech.uniform and not self.noisy and homogeneous and not self.centralised
         self.next_epoch = 0.0  # a centralised mechanism's next decision epoch
@@ -539,7 +540,7 @@ class ColonyModel(mesa.Model):
             switching.check(src, to, cause)
         else:
             switching.check(src, to, cause, self.tasks.graph, self.tasks.edges)
-        self.swarm.state[i] = to
+        self.swarm.state[i] = int(to)  # a plain int: NumPy converts an IntEnum member slowly
         self.log.event(self.env.now, i, cause, src, to, amount)
         self.counts[src] -= 1
         self.counts[to] += 1

@@ -19,6 +19,7 @@ from colony_abm.core.recording import EVENT_KINDS, STATE_NAMES, EventColumns, Ev
 from colony_abm.core.world.switching import ACTIVE
 from colony_abm.fields import check_seed
 from colony_abm.mechanisms.contract import Mechanism
+from colony_abm.runtime import memo
 from colony_abm.runtime.versions import versions
 from colony_abm.theory import attribution
 from colony_abm.theory import regimes as theory
@@ -216,12 +217,13 @@ def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.nda
     (colony_abm.theory.capacity): for a colony of more than ``THEORY_ROBOTS`` robots that would take
     minutes to hours, so its summary leaves the regime's columns out and attributes a failure without
     the capacity limit (no ``capacity`` or ``congestion`` kind; ``game --cascade`` still measures it
-    when asked).
+    when asked). What does not depend on the seed (the regime, the capacity, the columns of a colony
+    that survived) is :func:`_seed_free_theory`'s, once per scenario and mechanism.
     """
-    scenario = model.scenario
-    measured = scenario.robots.count <= THEORY_ROBOTS
-    regime = theory.regime_for(scenario, model.mechanism) if measured else None
-    cap = theory.capacity(scenario) if measured else None
+    fixed = _seed_free_theory(model.scenario, model.mechanism)
+    if model.failure_time is None:  # attribution.attribute's first rule: nothing of the run is read
+        return fixed.survived
+    scenario, regime, cap = model.scenario, fixed.regime, fixed.cap
     times = events.t
     takes = times[is_recruit]
     last = model.step_at(model.t_end)
@@ -236,10 +238,50 @@ def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.nda
         enough=cap.needed(fresh=True) if cap else math.inf, deliveries=times[is_delivery],
         source_energy=scenario.sources.energy, loss=scenario.energy.trickle_loss, held=float(model.colony.level),
         capacity=scenario.energy.capacity)
+    return _verdict_columns(fixed, verdict)
+
+
+@dataclass(frozen=True)
+class SeedFreeTheory:
+    """A scenario's theory for its summary, the same for every seed: the regime, the capacity, the parameters'
+    label, and the whole theory columns of a run that survived (``survived``: read only)."""
+
+    params: str
+    regime: theory.CascadeRegime | None
+    cap: Any
+    survived: dict[str, Any]
+
+
+_SEED_FREE: dict[int, tuple[Scenario, tuple[Any, SeedFreeTheory]]] = {}
+
+
+def _seed_free_theory(scenario: Scenario, mechanism: Any) -> SeedFreeTheory:
+    """:class:`SeedFreeTheory` of ``scenario`` run by ``mechanism``, remembered for this very scenario object and
+    mechanism instance (another instance is computed anew, as before)."""
+    known, fixed = memo.by_identity(_SEED_FREE, scenario, lambda: (mechanism, _seed_free_of(scenario, mechanism)))
+    return fixed if known is mechanism else _seed_free_of(scenario, mechanism)
+
+
+def _seed_free_of(scenario: Scenario, mechanism: Any) -> SeedFreeTheory:
+    measured = scenario.robots.count <= THEORY_ROBOTS
+    regime = theory.regime_for(scenario, mechanism) if measured else None
+    cap = theory.capacity(scenario) if measured else None
     params = scenario.mechanism.params
-    out = {"mechanism_params": ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults",
-           "failure_kind": verdict.kind, "descent_mean_idle": verdict.descent_mean_idle,
-           "descent_mean_active": verdict.descent_mean_active, **verdict.columns()}
+    label = ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults"
+    fixed = SeedFreeTheory(label, regime, cap, {})
+    fixed.survived.update(_verdict_columns(fixed, attribution.attribute(
+        failure_time=None, scheduled_removal=False, first_take=None, present_at_failure=0, capacity_limit=0,
+        energy=np.zeros(0), dt=1.0, floor=0.0, trip_time=math.nan,
+        states=attribution.Counts(np.zeros(1), np.zeros(1), np.zeros(1)))))
+    return fixed
+
+
+def _verdict_columns(fixed: SeedFreeTheory, verdict: attribution.Attribution) -> dict[str, Any]:
+    """The theory columns of a run judged ``verdict``, in the summary's order."""
+    out = {"mechanism_params": fixed.params, "failure_kind": verdict.kind,
+           "descent_mean_idle": verdict.descent_mean_idle, "descent_mean_active": verdict.descent_mean_active,
+           **verdict.columns()}
+    regime = fixed.regime
     if regime is not None:
         out.update(cascade_possible=bool(regime.possible), dominance_theta=float(regime.dominance_theta),
                    capacity_limit=int(regime.capacity_limit))

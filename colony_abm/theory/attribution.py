@@ -97,6 +97,7 @@ _IDLE_DELTA = -_ACTIVE_DELTA                                    # a draft leaves
 _ACTIVE_CODES = [STATE_NAMES.index("Forage"), STATE_NAMES.index("Return")]
 # per from-state code: 1 for an active state (a lookup: np.isin sorts its arguments, ten times slower here)
 _IS_ACTIVE_STATE = np.isin(np.arange(len(STATE_NAMES)), _ACTIVE_CODES).astype(np.int64)
+_DELTAS = np.stack([_IDLE_DELTA, _ACTIVE_DELTA])  # per event kind: the change of the idle, then the active count
 
 
 @dataclass(frozen=True)
@@ -119,14 +120,15 @@ class Counts:
         values = getattr(self, which)
         left = np.maximum(self.times, start)
         right = np.minimum(self.ends, end)
-        return float(np.sum(values * np.clip(right - left, 0.0, None)))
+        # np.maximum(x, 0.0): np.clip(x, 0.0, None)'s values (NaN and -0.0 alike) without its wrappers
+        return float((values * np.maximum(right - left, 0.0)).sum())
 
     def share_idle_present(self, start: float, end: float) -> float:
         """The share of [start, end] with an idle robot present (idle >= IDLE_ROBOTS)."""
         left = np.maximum(self.times, start)
         right = np.minimum(self.ends, end)
-        seconds = np.clip(right - left, 0.0, None)
-        return float(np.sum(seconds[self.idle >= IDLE_ROBOTS]) / (end - start))
+        seconds = np.maximum(right - left, 0.0)
+        return float(seconds[self.idle >= IDLE_ROBOTS].sum() / (end - start))
 
 
 def counts(events: pd.DataFrame, robots: int) -> Counts:
@@ -135,21 +137,23 @@ def counts(events: pd.DataFrame, robots: int) -> Counts:
 
 
 def counts_of(t: np.ndarray, kind_codes: np.ndarray, from_codes: np.ndarray, robots: int) -> Counts:
-    """:func:`counts` from the events' columns: times, kinds' and from-states' categorical codes."""
+    """:func:`counts` from the events' columns: times, kinds' and from-states' categorical codes.
+
+    The counts are integer sums, exact as floats; times, idle and active are the rows of one block.
+    """
     kinds = kind_codes.astype(np.intp)
-    d_active, d_idle = _ACTIVE_DELTA[kinds], _IDLE_DELTA[kinds]
+    deltas = _DELTAS[:, kinds]  # the idle row, then the active row
     taken = (kinds == _RECRUIT).nonzero()[0]  # np.flatnonzero of a 1-D array, without its wrapper
     if taken.size:  # a recruit leaves the state it was in
         src = from_codes[taken].astype(np.intp)
-        d_active[taken] = -_IS_ACTIVE_STATE[src]
-        d_idle[taken] = -(src == _IDLE_CODE).astype(np.int64)
-    times, idle, active = np.empty(t.size + 1), np.empty(t.size + 1), np.empty(t.size + 1)
-    times[0], idle[0], active[0] = 0.0, robots, 0.0
-    times[1:] = t
-    np.cumsum(d_idle, out=idle[1:])  # the integer sums, as floats (exact: counts of robots)
-    idle[1:] += robots
-    np.cumsum(d_active, out=active[1:])
-    return Counts(times, idle, active)
+        deltas[0, taken] = -(src == _IDLE_CODE).astype(np.int64)
+        deltas[1, taken] = -_IS_ACTIVE_STATE[src]
+    block = np.empty((3, t.size + 1))
+    block[:, 0] = 0.0, robots, 0.0
+    block[0, 1:] = t
+    np.cumsum(deltas, axis=1, out=block[1:, 1:])
+    block[1, 1:] += robots
+    return Counts(block[0], block[1], block[2])
 
 
 @dataclass(frozen=True)

@@ -522,9 +522,9 @@ class Kernel:
             counts[IDLE], counts[FORAGE], counts[RETURN] = int(idle), int(forage), int(back)
             block = self.switches[: int(logged)].copy()
             m.log.extend(block)
-            for t in block[block[:, 2] == SURVEY_START, 0].tolist():  # as TaskColony.start's switch: the count
-                counts[SURVEY] += 1                                  # and the surveyors' trace
-                if m.tasks is not None:
+            if m.tasks is not None:  # only the authority of several tasks sends robots to survey
+                for t in block[block[:, 2] == SURVEY_START, 0].tolist():  # as TaskColony.start's switch: the count
+                    counts[SURVEY] += 1                                  # and the surveyors' trace
                     m.tasks.counted(round(t / m.dt))
         self.drafted_any = pending > 0.0
         m.colony.level = level

@@ -20,22 +20,25 @@ import numpy as np
 
 from colony_abm.core.world.switching import State
 
+# the states as plain ints: NumPy compares an array with an IntEnum member after probing it (four times slower)
+IDLE, FORAGE, RETURN, REMOVED = int(State.IDLE), int(State.FORAGE), int(State.RETURN), int(State.REMOVED)
+
 
 def choose(policy: str, count: int, state: np.ndarray, rng: np.random.Generator,
            ids: list[int] | None = None) -> np.ndarray:
     """Indices of the robots the human takes, at most the robots present."""
-    present = (state != State.REMOVED).nonzero()[0]  # np.flatnonzero of the 1-D states, without its wrapper
+    present = (state != REMOVED).nonzero()[0]  # np.flatnonzero of the 1-D states, without its wrapper
     if policy == "ids":
         wanted = np.asarray(ids or [], dtype=np.int64)
-        return wanted[state[wanted] != State.REMOVED]
+        return wanted[state[wanted] != REMOVED]
     count = min(count, present.size)
     if count <= 0:  # nobody taken: no draw either, so that every policy leaves the run as it was
         return np.zeros(0, dtype=np.int64)
     if policy == "random":
         return np.sort(rng.choice(present, size=count, replace=False))
     here = state[present]
-    foraging = (here == State.FORAGE) | (here == State.RETURN)
-    idle = here == State.IDLE
+    foraging = (here == FORAGE) | (here == RETURN)
+    idle = here == IDLE
     if policy == "idle_first":
         groups = [present[idle], present[~idle]]
     else:
