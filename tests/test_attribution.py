@@ -189,6 +189,30 @@ def test_the_theory_columns_are_the_regime_of_the_runs_mechanism():
         regime.possible, regime.dominance_theta, regime.capacity_limit)
 
 
+def test_a_scenarios_seed_free_theory_columns_are_those_of_a_fresh_summary():
+    """Remembered per scenario object and mechanism: a second run (surviving or failing) gets the summary an
+    empty memo gives, and a run of another mechanism instance gets that mechanism's regime."""
+    from colony_abm.mechanisms import NegativeFeedback
+    from colony_abm.runs import simulation
+
+    for overrides in ({"time.horizon": 300.0, "time.steps": 300}, {"energy.initial": 8.0, "energy.trickle_loss": 0.3}):
+        scenario = colony_abm.load("paper", overrides)
+        first, second = (colony_abm.run(scenario, seed=seed).summary for seed in (0, 1))
+        simulation._SEED_FREE.clear()
+        assert _same(second, colony_abm.run(scenario, seed=1).summary)
+        assert _same(first, colony_abm.run(colony_abm.load("paper", overrides), seed=0).summary)
+    other = colony_abm.run(scenario, seed=1, mechanism=NegativeFeedback(kappa=0.0)).summary
+    regime = theory.regime_for(colony_abm.load("paper", overrides), NegativeFeedback(kappa=0.0))
+    assert (other["dominance_theta"], other["capacity_limit"]) == (regime.dominance_theta, regime.capacity_limit)
+    assert other["failure_kind"] in attribution.KINDS and first["failure_kind"] != "survived"
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Equal keys in the same order and equal values, NaN equal to NaN."""
+    return list(a) == list(b) and all(x == y or (isinstance(x, float) and math.isnan(x) and math.isnan(y))
+                                      for x, y in zip(a.values(), b.values(), strict=True))
+
+
 def test_the_new_columns_survive_a_batch_store(tmp_path):
     from colony_abm.batch import open_store, run_experiment
 
