@@ -61,7 +61,6 @@ from numba import njit
 from numba.core import types
 from numba.experimental import structref
 
-from colony_abm.core.clock.lending import lent
 from colony_abm.core.information import beliefs
 from colony_abm.core.motion import foraging, kinematics
 from colony_abm.core.tasks import allocation as tasks
@@ -69,6 +68,7 @@ from colony_abm.core.world import draws
 from colony_abm.core.world.switching import State
 from colony_abm.mechanisms import compiled
 from colony_abm.mechanisms.centralised import CentralisedMILP
+from colony_abm.runtime.lending import held, lent
 
 if TYPE_CHECKING:
     from colony_abm.core.model import ColonyModel
@@ -150,6 +150,16 @@ def bind(points, reals, codes, flags, event_source, sources, constants, bits, sc
 
 @njit(cache=True)
 def run(k, phase, hold, t_next, st):
+    """:func:`_run` with the safety filter's scratch made once per call (room for n + 1 constraints), lent."""
+    n = st.drafted.size
+    normals, rhs = np.empty(n + 1, dtype=np.complex128), np.empty(n + 1)
+    out = _run(k, phase, hold, t_next, st, lent(normals), lent(rhs))
+    held(normals, rhs)  # their owners alive until _run has returned
+    return out
+
+
+@njit(cache=True)
+def _run(k, phase, hold, t_next, st, normals, rhs):
     """Run from step ``k`` (at ``phase``) on the kernel's state ``st`` until something happens; return (step, why).
 
     ``phase`` START begins step k, MOVE begins at its move (Python decided:
@@ -162,9 +172,10 @@ def run(k, phase, hold, t_next, st):
     (:func:`colony_abm.core.information.beliefs.update`: ``belief_settings`` its settings and
     statistics, ``beliefs`` the beliefs, ``history`` the messages in flight,
     ``given`` a given graph, ``scratch`` room for the step's graph, ``lost`` the lost messages) and writes its
-    statistics into ``extra``, the recorder's belief columns.
+    statistics into ``extra``, the recorder's belief columns. ``normals``, ``rhs``: the safety filter's
+    scratch (:func:`colony_abm.core.motion.barrier.apply_with`).
     """
-    # every array lent (colony_abm.core.clock.lending): st owns them for the whole call
+    # every array lent (colony_abm.runtime.lending): st owns them for the whole call
     points, reals, codes, flags = lent(st.points), lent(st.reals), lent(st.codes), lent(st.flags)
     event_source, sources, c, bits = lent(st.event_source), lent(st.sources), lent(st.constants), lent(st.bits)
     state, settings, params, drafted = lent(st.scalars), lent(st.settings), lent(st.params), lent(st.drafted)
@@ -265,7 +276,8 @@ def run(k, phase, hold, t_next, st):
             else:
                 return s, DECIDE
         if phase != TRICKLE:
-            unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c)
+            unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c,
+                                                          normals, rhs)
             if unresolved:
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits

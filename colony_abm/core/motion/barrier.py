@@ -431,6 +431,19 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
     on return those of this step.
     """
     n = z.size
+    return apply_with(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed,
+                      restless, np.empty(n + 1, dtype=np.complex128), np.empty(n + 1))
+
+
+@njit(cache=True)
+def apply_with(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, indexed, restless,
+               normals, rhs):
+    """:func:`apply`, its robots' constraints written into ``normals``, ``rhs`` (room for n + 1 each).
+
+    The scratch's contents on entry do not matter (each robot's constraints are written before they
+    are read): the kernel makes it once per call and lends it to every step.
+    """
+    n = z.size
     margin = 0.0
     if sequential:
         for i in range(n):
@@ -441,9 +454,9 @@ def apply(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequ
         cell = max(reach(0.0, gain * gain, contact2, lead) + margin, radius) * (1.0 + 1e-9)  # k = 1 standing
         grid = spatial.build(z, role != ABSENT, cell)
         return _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin,
-                      contact2, restless)
+                      contact2, restless, normals, rhs)
     return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
-                  restless)
+                  restless, normals, rhs)
 
 
 @njit(cache=True)
@@ -510,15 +523,13 @@ def _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
 
 @njit(cache=True)
 def _apply(grid, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
-           restless):
-    """:func:`apply`'s step: its scratch arrays, then :func:`_sweep`; ``grid`` is None to scan every robot.
+           restless, normals, rhs):
+    """:func:`apply`'s step: the search's scratch arrays, then :func:`_sweep`; ``grid`` is None to scan every robot.
 
     Only what the step's search uses is made: the scan of every robot needs no bitmap, no buckets and
     no strips (compiled once for each of the three searches: Numba resolves the ``is None`` tests).
     """
     n = z.size
-    normals = np.empty(n + 1, dtype=np.complex128)
-    rhs = np.empty(n + 1)
     seen = z if sequential else before
     if grid is None:
         return _sweep(None, None, None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential,

@@ -63,20 +63,21 @@ def indexed(scenario) -> bool:
 
 
 @njit(cache=True)
-def advance(z, before, want, role, deficit, odometer, restless, speed, c):
+def advance(z, before, want, role, deficit, odometer, restless, speed, c, normals, rhs):
     """Move every robot through the safety step and charge the distance.
 
     Returns how many robots the safety step left unresolved (overlap: 1 if
     the projection ran out of sweeps; cbf: the robots whose problem was
     infeasible). ``restless`` carries the safety step's knowledge of who
-    moved from one step to the next (either filter's: a run uses one).
+    moved from one step to the next (either filter's: a run uses one);
+    ``normals``, ``rhs`` are the CBF's scratch (:func:`barrier.apply_with`).
     """
     indexed = c[INDEXED] > 0.0
     for i in range(z.size):
         before[i] = z[i]
     if c[CBF] > 0.0:
-        unresolved = barrier.apply(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD],
-                                   c[AIM], c[SEQUENTIAL] > 0.0, indexed, restless)
+        unresolved = barrier.apply_with(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD],
+                                        c[AIM], c[SEQUENTIAL] > 0.0, indexed, restless, normals, rhs)
     else:
         unresolved = 1 if _overlap(z, want, role, restless, c, indexed) > int(c[MAX_SWEEPS]) else 0
     for i in range(z.size):
@@ -100,7 +101,7 @@ def _overlap(z, want, role, restless, c, indexed):
 
 
 @njit(cache=True)
-def step(points, reals, codes, flags, event_source, sources, c):
+def step(points, reals, codes, flags, event_source, sources, c, normals, rhs):
     """One whole kinematic step on the swarm's blocks; return (robots unresolved, total deficit, events raised).
 
     The blocks are :class:`colony_abm.core.robots.Swarm`'s, row by row:
@@ -109,7 +110,8 @@ def step(points, reals, codes, flags, event_source, sources, c):
     ``codes`` = (state, role, event), ``flags`` = (has memory, restless). The
     step fills ``event`` with foraging.PICKUP / foraging.ARRIVE codes
     (``event_source`` for pick-ups); ``restless`` is the separation's memory
-    of who moved (all True before the first step).
+    of who moved (all True before the first step). ``normals``, ``rhs``: the
+    CBF's scratch, room for n + 1 constraints (:func:`barrier.apply_with`).
     """
     z, memory, want, before = points[0], points[1], points[2], points[3]
     deficit, odometer, speed, walk_u = reals[0], reals[1], reals[2], reals[4]
@@ -118,7 +120,7 @@ def step(points, reals, codes, flags, event_source, sources, c):
     indexed = c[INDEXED] > 0.0
     foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
                   c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, indexed, want, event, event_source)
-    unresolved = advance(z, before, want, role, deficit, odometer, restless, speed, c)
+    unresolved = advance(z, before, want, role, deficit, odometer, restless, speed, c, normals, rhs)
     foraging.arrivals(before if c[LATE] > 0.0 else z, state, c[NEST], event)
     total = 0.0
     raised = 0

@@ -6,14 +6,17 @@ robot and per step by the kernel's many small calls. :func:`lent` gives the same
 array (data, shape, strides: the same type, so the same compiled callees) with no
 owner to count, so that those counts are a null test instead. The rule: a lent
 array is used only while its owner (the kernel's state, which holds the NumPy
-array) is alive, and never stored or returned beyond the call.
+array, or a compiled function's own variable) is alive, and never stored or
+returned beyond the call. Numba frees an array after its variable's last use:
+an owner that is a compiled function's variable is passed to :func:`held` after
+the last call that uses what was lent from it.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from numba import types
+from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array
@@ -37,3 +40,9 @@ def _typed_lent(typingctx, ary):
 
 
 lent: Any = intrinsic(_typed_lent)  # called in compiled code: lent(array) -> the same array, uncounted
+
+
+@njit(cache=True)
+def held(*owners):
+    """Nothing but a use of ``owners``: a compiled caller's arrays stay alive until this call."""
+    return None
