@@ -16,7 +16,7 @@ from scipy.optimize import linprog, minimize, nnls
 from colony_abm import load
 from colony_abm.batch import run_experiment
 from colony_abm.config import parse_override
-from colony_abm.core.motion.barrier import apply, reach, solve
+from colony_abm.core.motion.barrier import apply, apply_with, reach, solve
 from colony_abm.core.motion.separation import ABSENT, MOVABLE, OBSTACLE
 from colony_abm.core.world import layout
 from colony_abm.errors import ScenarioError
@@ -249,6 +249,27 @@ def plain_step(z, want, role, speed, dt, limit, sequential):
         if u != 0.0:
             now[i] = safety.into_circle(start[i] + u * dt, limit)
     return np.array(now)
+
+
+@pytest.mark.parametrize("sequential", [True, False])
+def test_a_scratch_lent_to_every_step_whatever_it_held_gives_the_plain_rules_steps(sequential):
+    # the kernel makes the filter's scratch once per call and lends it to every step (apply_with): what
+    # it holds on entry never matters; 12 robots scanned (the paper's path), some standing, a few pressed
+    rng = np.random.default_rng(11)
+    z = 2.0 * (rng.standard_normal(12) + 1j * rng.standard_normal(12))
+    z[:3] = z[3] + np.array([0.5, -0.6j, 0.4 + 0.3j])  # nearer a neighbour than d0
+    role = np.full(12, MOVABLE, dtype=np.int8)
+    role[[4, 9]] = ABSENT, OBSTACLE
+    speed = rng.uniform(0.8, 1.0, 12)
+    normals, rhs = np.full(13, np.nan + 1j * np.nan), np.full(13, np.nan)  # the same scratch for every step
+    ours, flags = z.copy(), np.ones(12, bool)
+    for _ in range(20):
+        want = speed * DT * np.exp(1j * rng.uniform(0, 2 * np.pi, 12)) * (rng.random(12) < 0.6)
+        expected = plain_step(ours, want, role, speed, DT, LIMIT, sequential)
+        apply_with(ours, ours.copy(), want, role, speed, DT, RADIUS, LIMIT, GAIN, LEAD, 1.0, sequential, False, flags,
+                   normals, rhs)
+        assert np.array_equal(ours.view(np.uint64), expected.view(np.uint64))
+    assert not np.isnan(rhs[:3]).any() and np.abs(ours - z).max() > 1.0  # the scratch was used, the robots moved
 
 
 @pytest.mark.parametrize("sequential", [True, False])
