@@ -164,7 +164,7 @@ def _joined(series: list[tuple[Run, pd.DataFrame]], output: Output) -> pd.DataFr
     counts = [len(ts) if rows is None else rows.size for (_, ts), rows in zip(series, cuts, strict=True)]
     columns: dict[str, Any] = {
         "run": np.repeat(np.array([run.index for run, _ in series], dtype=np.int64), counts),
-        "key": pd.array(np.repeat(np.array([run.key for run, _ in series], dtype=object), counts), dtype="str"),
+        "key": np.repeat(np.array([run.key for run, _ in series], dtype=object), counts),  # typed as insert types it
     }
     for name in series[0][1].columns:
         parts = [ts[name].to_numpy() for _, ts in series]

@@ -221,7 +221,7 @@ def _theory_columns(model: ColonyModel, events: EventColumns, is_recruit: np.nda
     that survived) is :func:`_seed_free_theory`'s, once per scenario and mechanism.
     """
     fixed = _seed_free_theory(model.scenario, model.mechanism)
-    if model.failure_time is None:  # attribution.attribute's first rule: nothing of the run is read
+    if model.failure_time is None:  # attribution.SURVIVED, rule 1's verdict: nothing of the run is read
         return fixed.survived
     scenario, regime, cap = model.scenario, fixed.regime, fixed.cap
     times = events.t
@@ -269,10 +269,7 @@ def _seed_free_of(scenario: Scenario, mechanism: Any) -> SeedFreeTheory:
     params = scenario.mechanism.params
     label = ", ".join(f"{k}={v}" for k, v in sorted(params.items())) or "defaults"
     fixed = SeedFreeTheory(label, regime, cap, {})
-    fixed.survived.update(_verdict_columns(fixed, attribution.attribute(
-        failure_time=None, scheduled_removal=False, first_take=None, present_at_failure=0, capacity_limit=0,
-        energy=np.zeros(0), dt=1.0, floor=0.0, trip_time=math.nan,
-        states=attribution.Counts(np.zeros(1), np.zeros(1), np.zeros(1)))))
+    fixed.survived.update(_verdict_columns(fixed, attribution.SURVIVED))
     return fixed
 
 

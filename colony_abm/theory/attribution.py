@@ -191,6 +191,9 @@ class Attribution:
         return {f"descent_{name}": float(getattr(self.evidence, name)) for name in EVIDENCE}
 
 
+SURVIVED = Attribution("survived", math.nan)  # rule 1's verdict: it reads nothing of the run
+
+
 def attribute(*, failure_time: float | None, scheduled_removal: bool, first_take: float | None,
               present_at_failure: int, capacity_limit: int, energy: np.ndarray, dt: float,
               floor: float, trip_time: float, states: Counts, enough: float = math.inf,
@@ -210,7 +213,7 @@ def attribute(*, failure_time: float | None, scheduled_removal: bool, first_take
     J_max (without them the own-cost rule cannot apply).
     """
     if failure_time is None:
-        return Attribution("survived", math.nan)
+        return SURVIVED
     if scheduled_removal and (first_take is None or failure_time < first_take):
         return Attribution("pre_removal", math.nan)
     if present_at_failure < capacity_limit:

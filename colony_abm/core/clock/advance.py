@@ -379,8 +379,9 @@ def _pick_ups(t, points, reals, codes, flags, event_source, sources, c, bits, no
         a = draws.normal(bits)
         b = draws.normal(bits)
         remembered = src + complex(a * scale, b * scale)
-        if hypot.absolute(remembered) > edge:
-            remembered *= edge / hypot.absolute(remembered)
+        far = hypot.absolute(remembered)
+        if far > edge:
+            remembered *= edge / far
         memory[i] = remembered
         has_memory[i] = True
         status[i] = RETURN
