@@ -317,3 +317,46 @@ def test_the_strips_search_a_region_holding_every_constraint_the_lens_keeps():
                 ahead = (dp * np.conj(a)).real / speed
                 assert abs(dp - a / speed * offset) <= radius and -ahead <= back and abs(dp) <= far
     assert kept_total > 1000
+
+
+@pytest.mark.parametrize("sequential, late", [(True, False), (False, True)])
+def test_the_fused_scan_step_gives_the_general_step_bit_for_bit(sequential, late):
+    # kinematics.scanned_step (the kernel's step for the CBF over every robot, the filter fused) against
+    # kinematics.step on random swarms of the paper's size: foragers, returners, idle robots, some pressed
+    # nearer than d0, absent and obstacle robots; 30 steps of two copies, every block compared bit for bit
+    from colony_abm.core.motion import kinematics
+    from colony_abm.core.world.switching import State
+
+    c = kinematics.constants(load("paper"), DT)
+    c[kinematics.SEQUENTIAL], c[kinematics.LATE] = float(sequential), float(late)
+    assert kinematics.scanned(c)
+    seen = np.zeros(3)  # over all swarms: the problems left unresolved, the events raised, the distance moved
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        n = 12
+        points = np.zeros((4, n), dtype=np.complex128)
+        points[0] = 6.0 * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+        points[0, :4] = points[0, 4] + np.array([0.4, -0.4, 0.4j, -0.4j])  # robot 4 boxed in nearer than d0
+        points[1] = 10.0 * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+        reals = np.zeros((5, n))
+        reals[2] = rng.uniform(0.8, 1.0, n)
+        codes = np.zeros((3, n), dtype=np.int8)
+        codes[0] = rng.choice(np.array([State.IDLE, State.FORAGE, State.FORAGE, State.RETURN], dtype=np.int8), n)
+        codes[1] = rng.choice(np.array([MOVABLE] * 6 + [ABSENT, OBSTACLE], dtype=np.int8), n)
+        codes[0, :5], codes[1, :5] = State.FORAGE, MOVABLE  # infeasible problems: raised right-hand sides
+        flags = np.ones((2, n), dtype=bool)
+        flags[0] = rng.random(n) < 0.5
+        sources = 12.0 * np.exp(2j * np.pi * rng.random(6))
+        blocks = [(points, reals, codes, flags, np.zeros(n, dtype=np.int64))]
+        blocks.append(tuple(b.copy() for b in blocks[0]))
+        scratch = np.full(n + 1, np.nan + 1j * np.nan), np.full(n + 1, np.nan)
+        for _ in range(30):
+            reals[4] = blocks[1][1][4] = rng.random(n)
+            general = kinematics.step(*blocks[0], sources, c, *scratch)
+            fused = kinematics.scanned_step(*blocks[1], sources, c, *scratch)
+            assert general == fused
+            seen[:2] += general[0], general[2]
+            for one, other in zip(blocks[0], blocks[1], strict=True):
+                assert np.array_equal(one.view(np.uint8), other.view(np.uint8))
+        seen[2] += reals[1].sum()
+    assert seen.min() > 0.0, seen

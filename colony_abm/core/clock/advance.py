@@ -191,6 +191,7 @@ def _run(k, phase, hold, t_next, st, normals, rhs):
     idle, forage, back = int(state[N_IDLE]), int(state[N_FORAGE]), int(state[N_RETURN])
     status, decision_u = codes[0], reals[3]
     informed = bset[beliefs.MODEL] != beliefs.BROADCAST
+    scanned = kinematics.scanned(c)
     choice = np.empty(3)  # TASKS: a row of probabilities (idle, forage, survey)
     s = k
     while True:
@@ -276,8 +277,12 @@ def _run(k, phase, hold, t_next, st, normals, rhs):
             else:
                 return s, DECIDE
         if phase != TRICKLE:
-            unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c,
-                                                          normals, rhs)
+            if scanned:  # the CBF over every robot: the step with its filter fused (the paper's path)
+                unresolved, deficits, raised = kinematics.scanned_step(points, reals, codes, flags, event_source,
+                                                                       sources, c, normals, rhs)
+            else:
+                unresolved, deficits, raised = kinematics.step(points, reals, codes, flags, event_source, sources, c,
+                                                              normals, rhs)
             if unresolved:
                 state[UNRESOLVED] += 1
             state[DEFICITS] = deficits

@@ -179,7 +179,7 @@ def _solve(a, normals, rhs, m, guard2):
     return u, SOLVED
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reach(amag, gain2, contact2, lead):
     """The distance beyond which a pair constraint holds for every |u| <= ``amag``.
 
@@ -412,7 +412,7 @@ def _velocity(grid, lay, i, a, seen, role, margin, gain, contact2, lead, limit, 
         lens, guard2 = -1.0, np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _shallow(rhs, m):
     """Whether every right-hand side is above -ROUNDING (a standing robot then stands)."""
     lowest = 0.0
@@ -458,6 +458,92 @@ def apply_with(z, before, want, role, speed, dt, radius, limit, gain, lead, aim,
                       contact2, restless, normals, rhs)
     return _apply(None, z, before, want, role, speed, dt, limit, gain, lead, aim, sequential, margin, contact2,
                   restless, normals, rhs)
+
+
+@njit(cache=True)
+def scan(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, restless, normals, rhs):
+    """:func:`apply_with` when every robot is scanned (``indexed`` False: the paper's 12 robots), in one function.
+
+    The same operations in the same order as :func:`_sweep` with no grid, so the same steps bit for
+    bit (tests/test_barrier.py). Fused because at this size a step's filter is a few hundred
+    floating-point operations, about what the general path's calls cost (apply_with, _apply, _sweep,
+    then _velocity, _gather and reach per moving robot: each passes its arrays as several scalars and
+    tests each one's owner on entry and on exit): here the per-robot helpers are compiled into it
+    (``inline="always"``) and the solver is called only when some constraint was filed (with none,
+    :func:`_solve` returns ``a``, SOLVED).
+    """
+    n = z.size
+    seen = z if sequential else before
+    contact2 = 4.0 * radius * radius
+    gain2 = gain * gain
+    still = reach(0.0, gain2, contact2, lead)
+    still2 = still * still * (1.0 + 1e-9) + 1e-12  # _gather's bound for a standing robot
+    infeasible = 0
+    for i in range(n):
+        restless[i] = False
+        if role[i] != MOVABLE:
+            continue
+        a = want[i] * (aim / dt)
+        if a == 0.0 and _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
+            continue  # what _velocity finds: no constraint can bind, u = 0
+        u, length, feasible, deep = _scanned_velocity(i, a, seen, role, gain, contact2, lead, limit, normals, rhs)
+        if not feasible:
+            infeasible += 1
+        if length > speed[i]:
+            u *= speed[i] / length
+        restless[i] = deep  # pressed: solve it next step whatever moves
+        if u == 0.0:
+            continue
+        restless[i] = True
+        q = before[i] + u * dt
+        if q.real * q.real + q.imag * q.imag <= limit * limit * (1.0 - 1e-9):
+            z[i] = q  # surely abs(q) <= limit (the test below), without the square root
+        else:
+            r = hypot.absolute(q)
+            z[i] = q * (limit / r) if r > limit else q
+    return infeasible
+
+
+@njit(cache=True, inline="always")
+def _scanned_velocity(i, a, seen, role, gain, contact2, lead, limit, normals, rhs):
+    """:func:`_velocity` with no grid, for :func:`scan`: the same answer by the same operations."""
+    p = seen[i]
+    wanted = hypot.absolute(a)
+    amag = wanted
+    lens = wanted * (1.0 + LENS) if wanted > SLOWEST else -1.0
+    guard2 = (0.5 * wanted * (1.0 + GUARD)) ** 2 if lens > 0.0 else np.inf
+    while True:
+        m = _scanned(i, p, amag, seen, role, gain, contact2, lead, limit, normals, rhs, a, lens)
+        shallow = _shallow(rhs, m)
+        if amag == 0.0 and shallow:
+            return 0.0j, 0.0, True, False
+        u, status = _solve(a, normals, rhs, m, guard2) if m else (a, SOLVED)
+        if status != SOLVED and lens > 0.0:
+            lens, guard2 = -1.0, np.inf  # the whole problem
+            continue
+        if status != SOLVED:
+            for k in range(m):
+                rhs[k] = max(rhs[k], 0.0)
+            u, _ = solve(a, normals, rhs, m)
+            return u, hypot.absolute(u), shallow, not shallow
+        length = wanted if u == a else hypot.absolute(u)
+        if length <= amag * (1.0 + 1e-12) + 1e-15:
+            return u, length, True, not shallow
+        amag = length  # u = 0 was infeasible: constraints farther out may bind
+        lens, guard2 = -1.0, np.inf
+
+
+@njit(cache=True, inline="always")
+def _scanned(i, p, amag, seen, role, gain, contact2, lead, limit, normals, rhs, a, lens):
+    """:func:`_gather` with no grid, for :func:`scan`: every present robot but i, ascending, then the arena."""
+    gain2 = gain * gain
+    far = reach(amag, gain2, contact2, lead)
+    within2 = far * far * (1.0 + 1e-9) + 1e-12
+    m = 0
+    for j in range(seen.size):
+        if j != i and role[j] != ABSENT:
+            m = _pair(p, seen[j], amag, within2, gain2, contact2, lead, normals, rhs, m, a, lens)
+    return _arena(p, amag, gain, limit, normals, rhs, m)
 
 
 @njit(cache=True)

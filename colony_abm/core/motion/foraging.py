@@ -68,7 +68,7 @@ def _within(delta: complex, reach: float) -> bool:
     return hypot.absolute(delta) <= reach
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _toward(delta: complex, reach: float) -> complex:
     """The displacement along ``delta``, capped at length ``reach``."""
     if _within(delta, reach):
@@ -83,7 +83,7 @@ def _nearest(p: complex, sources: np.ndarray) -> tuple[int, float]:
     return j, abs(sources[j] - p) if j >= 0 else np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _nearest_index(p: complex, sources: np.ndarray) -> int:
     """The first source of least distance abs(sources[j] - p) (-1 if none is finite).
 
@@ -126,7 +126,7 @@ def _source_grid(sources, cell):
     return spatial.build(sources, present, cell)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def plan(z, state, memory, has_memory, sources, walk_u, horizon, speed, dt, radius,
          nest_radius, edge_radius, polar_heading, indexed, want, event, event_source):
     """Fill ``want`` (wanted displacements) and ``event`` (PICKUP with its source).
@@ -202,7 +202,7 @@ def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horiz
                 has_memory[i] = False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def arrivals(z, state, nest_radius, event):
     """Mark ARRIVE for returning robots whose centre is inside the nest."""
     for i in range(z.size):

@@ -13,7 +13,9 @@ after the robot enters the nest, the robot making that step's move home first).
 The whole step is one compiled call (:func:`step`): for the paper's 12 robots
 the cost of a call is dominated by dispatch, so the kernel takes few
 arguments: the swarm's blocks (see :class:`colony_abm.core.robots.Swarm`) and its constants,
-packed in one array built by :func:`constants`.
+packed in one array built by :func:`constants`. With the CBF filter and every robot scanned
+(the paper's path) the kernel takes :func:`scanned_step`, the same step with the filter fused
+into it (:func:`colony_abm.core.motion.barrier.scan`); :func:`scanned` says when.
 
 This is the compiled form of the robots' own steps: the same rules for one robot
 in plain Python, the model to read, are :meth:`colony_abm.core.robots.Robot.step`
@@ -100,6 +102,46 @@ def _overlap(z, want, role, restless, c, indexed):
     if indexed:
         return project_restless(z, role, c[RADIUS], c[EDGE], c[TOLERANCE], int(c[MAX_SWEEPS]), restless)
     return project(z, role, c[RADIUS], c[EDGE], c[TOLERANCE], int(c[MAX_SWEEPS]), False)
+
+
+@njit(cache=True)
+def scanned(c):
+    """Whether :func:`scanned_step` is this run's step: the CBF filter, every robot scanned (no grid)."""
+    return c[CBF] > 0.0 and not c[INDEXED] > 0.0
+
+
+@njit(cache=True)
+def scanned_step(points, reals, codes, flags, event_source, sources, c, normals, rhs):
+    """:func:`step` when :func:`scanned`: the same operations in the same order, the filter fused into it.
+
+    For the paper's 12 robots the general step's chain of calls (advance, barrier.apply_with, _apply,
+    _sweep, then per robot _velocity, _gather) costs about as much as its arithmetic; here the plan is
+    one call and the filter another (:func:`colony_abm.core.motion.barrier.scan`). Bit for bit
+    :func:`step`'s (tests/test_barrier.py).
+    """
+    z, memory, want, before = points[0], points[1], points[2], points[3]
+    deficit, odometer, speed, walk_u = reals[0], reals[1], reals[2], reals[4]
+    state, role, event = codes[0], codes[1], codes[2]
+    has_memory, restless = flags[0], flags[1]
+    foraging.plan(z, state, memory, has_memory, sources, walk_u, c[HORIZON], speed, c[DT],
+                  c[RADIUS], c[NEST], c[EDGE], c[POLAR] > 0.0, False, want, event, event_source)
+    for i in range(z.size):
+        before[i] = z[i]
+    unresolved = barrier.scan(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD], c[AIM],
+                              c[SEQUENTIAL] > 0.0, restless, normals, rhs)
+    total = 0.0
+    raised = 0
+    for i in range(z.size):  # advance's charge, then arrivals, then step's totals
+        if role[i] == MOVABLE:
+            moved = 0.0 if z[i] == before[i] else hypot.absolute(z[i] - before[i])
+            deficit[i] += c[COST] * moved
+            odometer[i] += moved
+    foraging.arrivals(before if c[LATE] > 0.0 else z, state, c[NEST], event)
+    for i in range(z.size):
+        total += deficit[i]
+        if event[i] != foraging.NOTHING:
+            raised += 1
+    return unresolved, total, raised
 
 
 @njit(cache=True)
