@@ -86,13 +86,13 @@ def _typed_next_double(typingctx, function, state):
 _next_double: Any = intrinsic(_typed_next_double)  # called with (function, state) in compiled code
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def uniform(bits: np.ndarray) -> float:
     """One float64 in [0, 1) from the generator ``bits`` points at (see :func:`source`)."""
     return _next_double(bits[0], bits[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def normal(bits: np.ndarray) -> float:
     """One standard normal from the generator ``bits`` points at: ``Generator.standard_normal``'s next value."""
     return _next_double(bits[2], bits[3])  # the same C signature: double f(void *)
