@@ -206,5 +206,11 @@ def _plan_all(grid, sensed, z, state, memory, has_memory, sources, walk_u, horiz
 def arrivals(z, state, nest_radius, event):
     """Mark ARRIVE for returning robots whose centre is inside the nest."""
     for i in range(z.size):
-        if state[i] == RETURN and event[i] == NOTHING and _within(z[i], nest_radius):
+        if state[i] == RETURN and event[i] == NOTHING and inside(z[i], nest_radius):
             event[i] = ARRIVE
+
+
+@njit(cache=True, inline="always")
+def inside(p: complex, nest_radius: float) -> bool:
+    """Whether a robot at ``p`` is in the nest (abs(p) <= ``nest_radius``): where a returning robot arrives."""
+    return _within(p, nest_radius)

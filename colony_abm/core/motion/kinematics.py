@@ -129,15 +129,16 @@ def scanned_step(points, reals, codes, flags, event_source, sources, c, normals,
         before[i] = z[i]
     unresolved = barrier.scan(z, before, want, role, speed, c[DT], c[RADIUS], c[EDGE], c[GAIN], c[LEAD], c[AIM],
                               c[SEQUENTIAL] > 0.0, restless, normals, rhs)
+    home = before if c[LATE] > 0.0 else z
     total = 0.0
     raised = 0
-    for i in range(z.size):  # advance's charge, then arrivals, then step's totals
+    for i in range(z.size):  # robot by robot: advance's charge, arrivals' test, then step's totals
         if role[i] == MOVABLE:
             moved = 0.0 if z[i] == before[i] else hypot.absolute(z[i] - before[i])
             deficit[i] += c[COST] * moved
             odometer[i] += moved
-    foraging.arrivals(before if c[LATE] > 0.0 else z, state, c[NEST], event)
-    for i in range(z.size):
+        if state[i] == foraging.RETURN and event[i] == foraging.NOTHING and foraging.inside(home[i], c[NEST]):
+            event[i] = foraging.ARRIVE
         total += deficit[i]
         if event[i] != foraging.NOTHING:
             raised += 1
