@@ -460,7 +460,7 @@ def apply_with(z, before, want, role, speed, dt, radius, limit, gain, lead, aim,
                   restless, normals, rhs)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def scan(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, sequential, restless, normals, rhs):
     """:func:`apply_with` when every robot is scanned (``indexed`` False: the paper's 12 robots), in one function.
 
@@ -470,7 +470,8 @@ def scan(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, seque
     then _velocity, _gather and reach per moving robot: each passes its arrays as several scalars and
     tests each one's owner on entry and on exit): here the per-robot helpers are compiled into it
     (``inline="always"``) and the solver is called only when some constraint was filed (with none,
-    :func:`_solve` returns ``a``, SOLVED).
+    :func:`_solve` returns ``a``, SOLVED); it is itself compiled into its one caller,
+    :func:`colony_abm.core.motion.kinematics.scanned_step`.
     """
     n = z.size
     seen = z if sequential else before

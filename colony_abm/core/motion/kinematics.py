@@ -110,14 +110,15 @@ def scanned(c):
     return c[CBF] > 0.0 and not c[INDEXED] > 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def scanned_step(points, reals, codes, flags, event_source, sources, c, normals, rhs):
     """:func:`step` when :func:`scanned`: the same operations in the same order, the filter fused into it.
 
     For the paper's 12 robots the general step's chain of calls (advance, barrier.apply_with, _apply,
     _sweep, then per robot _velocity, _gather) costs about as much as its arithmetic; here the plan is
-    one call and the filter another (:func:`colony_abm.core.motion.barrier.scan`). Bit for bit
-    :func:`step`'s (tests/test_barrier.py).
+    one call, the filter (:func:`colony_abm.core.motion.barrier.scan`) and this step compiled into the
+    kernel's loop (``inline="always"``: a step then passes no arrays at all but the planner's and the
+    solver's). Bit for bit :func:`step`'s (tests/test_barrier.py).
     """
     z, memory, want, before = points[0], points[1], points[2], points[3]
     deficit, odometer, speed, walk_u = reals[0], reals[1], reals[2], reals[4]
