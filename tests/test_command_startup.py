@@ -83,6 +83,22 @@ def test_the_forkserver_preloads_leave_mesa_spaces_and_scipy_linalg_unloaded_the
     assert found.stdout.strip().splitlines()[-3:] == ["True True False True False", "False", "ContinuousSpace True"]
 
 
+def test_after_the_forkserver_preloads_a_run_never_imports_networkx_until_a_graph_is_read():
+    found = _probe(f"""
+        import sys
+        for name in {list(executors.FORKSERVER_PRELOAD)!r}:
+            __import__(name)
+        from colony_abm.batch.worker import flat
+        from colony_abm.runs.simulation import run
+        flat(run("paper", seed=3, overrides={{"time.horizon": 60.0, "time.steps": 61}}).summary)
+        print("networkx" in sys.modules)
+        from colony_abm.core.world import switching
+        print(switching.GRAPH.number_of_edges(), "networkx" in sys.modules)
+        """)
+    assert found.returncode == 0, found.stderr
+    assert found.stdout.strip().splitlines()[-2:] == ["False", "7 True"]
+
+
 def test_after_the_forkserver_preloads_a_run_and_its_summary_leave_pandas_unloaded_until_a_table_is_read():
     found = _probe(f"""
         import sys, types

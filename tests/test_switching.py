@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from colony_abm import run
-from colony_abm.core.world.switching import GRAPH, State, check
+from colony_abm.core.world.switching import GRAPH, State, allowed, build_graph, check, triples
 from colony_abm.errors import TransitionError
 
 
@@ -20,6 +20,17 @@ def test_the_graph_has_exactly_the_papers_transitions_plus_the_human():
         (State.FORAGE, State.REMOVED, "recruit"),
         (State.RETURN, State.REMOVED, "recruit"),
     }
+
+
+@pytest.mark.parametrize("tasks", [("forage",), ("forage", "survey")])
+def test_the_triples_check_reads_are_the_graphs_edges(tasks):
+    assert triples(tasks) == allowed(build_graph(tasks))
+
+
+def test_a_refused_transition_is_explained_from_the_graph_it_was_checked_against():
+    surveying = build_graph(("forage", "survey"))
+    with pytest.raises(TransitionError, match="only by 'survey_end'"):
+        check(State.SURVEY, State.IDLE, "draft", surveying, allowed(surveying))
 
 
 def test_no_forage_to_idle_edge_is_the_hysteresis():

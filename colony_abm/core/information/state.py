@@ -16,13 +16,14 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from colony_abm.core.information import beliefs as compiled
 from colony_abm.core.world.switching import State
 
 if TYPE_CHECKING:
+    import networkx as nx
+
     from colony_abm.config import Scenario
     from colony_abm.core.recording import EventLog
 
@@ -136,7 +137,10 @@ class Beliefs:
         return np.asarray(self.links(z, status), dtype=np.int64).reshape(-1, 2)
 
     def graph(self, z: np.ndarray, status: np.ndarray) -> nx.Graph:
-        """The communication graph now, as networkx (robots present as nodes, edges undirected)."""
+        """The communication graph now, as networkx (robots present as nodes, edges undirected; networkx is
+        imported here, at the first graph: a run never needs it)."""
+        import networkx as nx
+
         g = nx.Graph()
         g.add_nodes_from(np.flatnonzero(status != State.REMOVED).tolist())
         g.add_edges_from(self.links(z, status))
