@@ -26,8 +26,9 @@ also writes them.
 workers in a process of its own (interpreter start, imports, pool start, warm-up, the runs, the
 store closed: the shell's wall clock), against the ideal rate: the single-worker steady-state
 rate (a warm pool of one worker, timed over a batch of ``--runs // 4`` runs after its warm-up)
-times 2. ``--repeats`` rounds, the two in turn; prints each round's fraction of ideal and their
-median (target >= 0.85).
+times 2, timed just before and just after the command (their mean). ``--repeats`` rounds; prints
+each round's fraction of ideal and their median (target >= 0.85), and the fraction against the rate
+before the command alone.
 """
 
 from __future__ import annotations
@@ -199,17 +200,29 @@ def command_seconds(runs: int, workers: int = WORKERS) -> float:
 
 
 def command_against_ideal(runs: int, repeats: int) -> dict:
-    """The command's rate end to end over the ideal (2 x the single-worker steady rate), round by round."""
-    ideal, whole, fractions = [], [], []
+    """The command's rate end to end over the ideal, round by round.
+
+    Each round times the single worker's steady rate just before the command and again just after it;
+    the round's ideal is 2 x their mean, so that a drift of the host's speed during the round moves
+    the ideal as it moves the command (this host's speed drifts by up to 1.6x within minutes). The
+    fraction against the rate before alone (this benchmark's method before 2026-12-25) is reported too.
+    """
+    ideal, before, after, whole, fractions, before_only = [], [], [], [], [], []
     for _ in range(repeats):
-        single = steady_rate(max(50, runs // 4))
+        first = steady_rate(max(50, runs // 4))
         seconds = command_seconds(runs)
-        ideal.append(round(WORKERS * single, 2))
+        last = steady_rate(max(50, runs // 4))
+        rate = WORKERS * (first + last) / 2
+        before.append(round(WORKERS * first, 2))
+        after.append(round(WORKERS * last, 2))
+        ideal.append(round(rate, 2))
         whole.append(round(seconds, 2))
-        fractions.append(round(runs / seconds / (WORKERS * single), 3))
-    return {"ideal_runs_per_s": ideal, "command_seconds": whole,
+        fractions.append(round(runs / seconds / rate, 3))
+        before_only.append(round(runs / seconds / (WORKERS * first), 3))
+    return {"ideal_runs_per_s": ideal, "ideal_before": before, "ideal_after": after, "command_seconds": whole,
             "command_runs_per_s": [round(runs / s, 2) for s in whole], "fraction_of_ideal": fractions,
-            "median_fraction": round(statistics.median(fractions), 3), "target": COMMAND_TARGET}
+            "median_fraction": round(statistics.median(fractions), 3), "fraction_of_ideal_before": before_only,
+            "median_fraction_before": round(statistics.median(before_only), 3), "target": COMMAND_TARGET}
 
 
 def _spin(n: int) -> float:
