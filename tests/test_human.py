@@ -72,6 +72,17 @@ def test_random_takes_distinct_robots_that_are_present(rng):
     assert len(set(taken)) == 7 and 4 not in taken
 
 
+def test_random_takes_the_robots_numpys_choice_among_those_present_draws_in_index_order():
+    """The rule as it was written: np.sort(rng.choice(present, size=count, replace=False)), draw for draw."""
+    for seed in range(200):
+        for count in (1, 3, 7):
+            old = np.random.default_rng(seed)
+            expected = np.sort(old.choice(np.flatnonzero(STATE != X), size=count, replace=False))
+            new = np.random.default_rng(seed)
+            assert list(choose("random", count, STATE, new)) == list(expected)
+            assert new.random() == old.random()  # the generator left where the old rule left it
+
+
 def test_given_ids_are_taken_and_those_already_gone_are_skipped(rng):
     assert list(choose("ids", 3, STATE, rng, [0, 4, 7])) == [0, 7]
 

@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 
 import colony_abm
-from colony_abm.core.model import ColonyModel
-from colony_abm.core.robots import Robot
+from colony_abm.core.model import ColonyModel, start_mesa
+from colony_abm.core.robots import Robot, enrol, leave
 from colony_abm.errors import ColonyError
 
 SHORT = {"time.horizon": 60.0, "time.steps": 61}
@@ -28,6 +28,50 @@ def test_mesa_batch_run_drives_the_model_from_keyword_arguments():
     by_iteration = pd.DataFrame(rows).drop(columns=["RunId"]).groupby("iteration")
     first, second = (group.drop(columns="iteration").reset_index(drop=True) for _, group in by_iteration)
     pd.testing.assert_frame_equal(first, second)  # a run is its seed: the two iterations are the same runs
+
+
+def _mesa_parts(model: mesa.Model) -> dict:
+    """Everything Mesa's Model.__init__ sets, comparable across two models."""
+    out = {name: value for name, value in vars(model).items()
+           if name not in ("random", "rng", "_all_agents", "_agents", "_agents_by_type", "_user_step", "step")}
+    out.update(random=model.random.getstate(), rng=model.rng.bit_generator.state, step=model.step.__func__,
+               user_step=model._user_step.__func__, agents=list(model._agents), all=list(model._all_agents),
+               by_type={kind: list(agents) for kind, agents in model._agents_by_type.items()})
+    return out
+
+
+def test_start_mesa_sets_what_mesas_model_init_sets_and_draws_the_same():
+    ours, theirs = mesa.Model.__new__(mesa.Model), mesa.Model.__new__(mesa.Model)
+    start_mesa(ours, np.random.default_rng(np.random.SeedSequence(11)))
+    mesa.Model.__init__(theirs, rng=np.random.default_rng(np.random.SeedSequence(11)))
+    assert set(vars(ours)) == set(vars(theirs))
+    assert _mesa_parts(ours) == _mesa_parts(theirs)
+    assert ours.rng.random() == theirs.rng.random()  # the one draw for Python's random made by both
+
+
+def test_enrolled_robots_are_the_agents_that_robot_init_registers_in_the_same_order():
+    ours, theirs = (mesa.Model(rng=np.random.default_rng(5)) for _ in range(2))
+    for model in ours, theirs:
+        mesa.Agent(model)  # an agent of another type first (its own counter): the AgentSets continue after it
+    made = enrol(ours, 5) + enrol(ours, 3)
+    given = [Robot(theirs, i) for i in range(5)] + [Robot(theirs, i) for i in range(3)]
+    assert [(r.index, r.unique_id, r.model) for r in made] == [(r.index, r.unique_id, ours) for r in given]
+    assert [r.unique_id for r in ours.agents] == [r.unique_id for r in theirs.agents] == [1, *range(1, 9)]
+    assert list(ours.agents_by_type) == list(theirs.agents_by_type) == [mesa.Agent, Robot]
+    assert list(ours.agents_by_type[Robot]) == made and len(ours._agents) == 9
+    assert enrol(mesa.Model(rng=np.random.default_rng(5)), 0) == []
+    made[2].remove()
+    assert made[2] not in ours.agents and made[2] not in ours.agents_by_type[Robot] and len(ours.agents) == 8
+
+
+def test_robots_that_leave_are_gone_from_every_set_as_after_their_remove():
+    ours, theirs = (mesa.Model(rng=np.random.default_rng(5)) for _ in range(2))
+    mine, given = enrol(ours, 6), [Robot(theirs, i) for i in range(6)]
+    leave(ours, [mine[1], mine[4], mine[4]])  # one twice: the second is skipped, as a second remove() is
+    for i in (1, 4, 4):
+        given[i].remove()
+    assert [r.unique_id for r in ours.agents] == [r.unique_id for r in theirs.agents] == [1, 3, 4, 6]
+    assert [r.index for r in ours.agents_by_type[Robot]] == [0, 2, 3, 5] and list(ours._agents) == list(ours.agents)
 
 
 def test_the_robots_are_the_models_agentset_and_a_recruited_robot_leaves_it(short):

@@ -117,3 +117,28 @@ def test_the_paper_column_of_n_star_is_equilibrium_row_by_row():
     n_present = np.arange(theta.size) % 13
     expected = [PAPER.equilibrium(t, int(n)) for t, n in zip(theta.tolist(), n_present.tolist(), strict=True)]
     assert PAPER.equilibria(theta, n_present).tolist() == expected
+
+
+def _numpy_column(m: NegativeFeedback, theta: np.ndarray, n_present: np.ndarray) -> np.ndarray:
+    """The column's NumPy formula (what equilibria computed before its compiled loop)."""
+    gap = m.cost - m.kappa - np.asarray(theta, dtype=np.float64)
+    if m.log_of_negative:
+        gap = np.abs(gap)
+    n = np.full(gap.shape, np.inf)
+    ratio = gap / m.lam if m.lam > 0.0 else np.zeros(gap.shape)
+    finite = (gap > 0.0) & (ratio > 0.0)
+    n[finite] = [-math.log(x) - 1.0 for x in ratio[finite].tolist()]
+    return np.minimum(np.asarray(n_present, dtype=np.float64), np.maximum(n, 0.0))
+
+
+@pytest.mark.parametrize("slip", [False, True])
+@pytest.mark.parametrize("lam", [5.5, 0.0, 1e-300])
+def test_the_compiled_column_is_the_numpy_formula_value_for_value(slip, lam):
+    m = NegativeFeedback(lam=lam, log_of_negative=slip)
+    rng = np.random.default_rng(3)
+    theta = np.concatenate([np.linspace(-3.0, 3.0, 4_001), rng.uniform(-1.0, 2.0, 4_000),
+                            [m.cost - m.kappa, math.nan, math.inf, -math.inf, 0.0, -0.0]])
+    n_present = rng.integers(0, 13, theta.size)
+    got, want = m.equilibria(theta, n_present), _numpy_column(m, theta, n_present)
+    assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert m.equilibria(theta.tolist(), 12).tolist() == _numpy_column(m, theta, np.full(theta.size, 12)).tolist()

@@ -7,7 +7,8 @@ import pytest
 
 import colony_abm
 from colony_abm.config import build_mechanism, load
-from colony_abm.core.model import ColonyModel
+from colony_abm.core.model import ColonyModel, step_constants
+from colony_abm.core.motion import kinematics
 from colony_abm.core.world import layout
 from colony_abm.core.world import prepared as memo
 
@@ -65,3 +66,18 @@ def test_a_run_after_other_scenarios_is_the_run_from_an_empty_memo():
     again = colony_abm.run(a, seed=4)
     assert repr(again.summary) == repr(fresh)
     assert repr(colony_abm.run(b, seed=4).summary) != repr(fresh)
+
+
+def test_a_scenarios_step_constants_are_its_own_and_no_run_writes_them():
+    small, wide = load("paper", {"robots.sensing_horizon": 3.0}), load("paper", {"time.steps": 900})
+    for scenario in (small, wide, small):
+        assert np.array_equal(step_constants(scenario), kinematics.constants(scenario, scenario.time.dt))
+    assert step_constants(small) is step_constants(small)
+    assert not np.array_equal(step_constants(small), step_constants(wide))
+    twin = load("paper", {"robots.sensing_horizon": 3.0})  # equal in value, another object: its own entry
+    assert step_constants(twin) is not step_constants(small)
+    before = step_constants(small).copy()
+    model = ColonyModel(small, seed=2)
+    assert model.kinematic_constants is step_constants(small)
+    model.run()
+    assert np.array_equal(step_constants(small), before)

@@ -10,6 +10,7 @@ Time belongs to ``self.env`` (SimPy); Mesa's step counter is never used.
 from __future__ import annotations
 
 import math
+import random
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -33,8 +34,8 @@ from colony_abm.core.information import beliefs
 from colony_abm.core.information.state import Beliefs, beliefs_of
 from colony_abm.core.motion import foraging, kinematics
 from colony_abm.core.motion.separation import MOVABLE, roles
-from colony_abm.core.recording import EventLog, Recorder, Snapshot
-from colony_abm.core.robots import Robot, Swarm
+from colony_abm.core.recording import EventLog, Recorder, Snapshot, nans
+from colony_abm.core.robots import Robot, Swarm, enrol, leave
 from colony_abm.core.tasks.allocation import TaskColony
 from colony_abm.core.world import human, layout, switching
 from colony_abm.core.world.energy import Colony
@@ -51,6 +52,7 @@ from colony_abm.mechanisms import (
     checked_probability,
 )
 from colony_abm.mechanisms.contract import ColonyView
+from colony_abm.runtime import memo
 
 IDLE, FORAGE, RETURN, REMOVED, SURVEY = (int(State.IDLE), int(State.FORAGE), int(State.RETURN),
                                      int(State.REMOVED), int(State.SURVEY))
@@ -66,6 +68,38 @@ def forage_cost(mechanism) -> float:
     if hasattr(mechanism, "default_costs") and hasattr(mechanism.tasks[0], "cost"):
         return float(mechanism.default_costs()[0])
     return float(getattr(mechanism, "cost", 1.0))
+
+
+_INT32_MAX = int(np.iinfo(np.int32).max)
+_CONSTANTS: dict[int, tuple[Scenario, np.ndarray]] = {}  # a scenario's kinematic constants (step_constants)
+
+
+def step_constants(scenario: Scenario) -> np.ndarray:
+    """``kinematics.constants(scenario, scenario.time.dt)``, remembered for this very scenario object (its last
+    16 in a process, as its prepared parts): every run of it reads the same array, which nothing writes."""
+    return memo.by_identity(_CONSTANTS, scenario, lambda: kinematics.constants(scenario, scenario.time.dt))
+
+
+def start_mesa(model: mesa.Model, rng: np.random.Generator) -> None:
+    """``mesa.Model.__init__(model, rng=rng)`` of Mesa 3.3, without its per-call debug line and probes.
+
+    The same attributes with the same values: ``rng`` itself and its state before anything is drawn
+    (``_rng``); ``random``, a ``random.Random`` seeded with ``rng.integers(2**31 - 1)`` (``_seed``: one draw
+    from ``rng``, as Mesa makes it, since a Generator is no seed of ``random.Random``); the step wrapped to
+    count Mesa's steps; no agents (tests/test_mesa_idioms.py checks every attribute against Mesa's).
+    """
+    model.running = True
+    model.steps = 0
+    model.rng = rng
+    model._rng = rng.bit_generator.state
+    seed = int(rng.integers(_INT32_MAX))
+    model.random = random.Random(seed)
+    model._seed = seed
+    model._user_step = model.step
+    model.step = model._wrapped_step
+    model._agents = {}
+    model._agents_by_type = {}
+    model._all_agents = mesa.agent.AgentSet([], random=model.random)
 
 
 class ColonyModel(mesa.Model):
@@ -90,7 +124,7 @@ class ColonyModel(mesa.Model):
                  seed: int | np.random.SeedSequence = 0, *, mechanism: str | Mechanism | None = None,
                  datacollector: mesa.DataCollector | None = None, **settings: Any) -> None:
         sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(check_seed(seed))
-        super().__init__(rng=np.random.default_rng(sequence))
+        start_mesa(self, np.random.default_rng(sequence))
         if isinstance(mechanism, str):
             settings = {"mechanism.name": mechanism, **settings}
         scenario = load(scenario, settings or None)
@@ -119,7 +153,7 @@ class ColonyModel(mesa.Model):
             self.recorder = Recorder(self.n_steps, scenario.recording.every, scenario.energy.capacity,
                                      extend=self.tasks.columns)
         self.snapshots: list[Snapshot] = []
-        self.energy_trace = np.full(self.n_steps, math.nan)  # system energy after each step (all steps kept)
+        self.energy_trace = nans(self.n_steps)  # system energy after each step (all steps kept)
         self._snapshot_steps = {self.step_at(t): t for t in scenario.recording.snapshots}
         self.recruitments = recruitments(scenario)
         self.failed = self.env.event()
@@ -147,14 +181,13 @@ class ColonyModel(mesa.Model):
         self.swarm.z[:] = start
         self.counts = [n, 0, 0, 0, 0]  # robots per State, kept by switch()
         self.deficit_total = 0.0  # sum of deficits of robots present, kept by every phase
-        # each registers with the model (Mesa's create_agents costs ~20 us more a run); by index, for recruit()
-        self._robot_of = [Robot(self, i) for i in range(n)]
+        self._robot_of = enrol(self, n)  # registered with the model at once, as each Robot(self, i) would; by index
         self.colony = Colony(s.energy.capacity, s.energy.initial, s.energy.trickle_loss)
         self.sources = SourceField(s.sources.count, s.source_inner_radius, s.arena.radius, self.rng)
         self._setup_robot_attributes()
         self.edge = s.arena.radius - s.robots.radius
         self.swarm.role[:] = MOVABLE  # every robot starts idle: separation.roles of the start
-        self.kinematic_constants = kinematics.constants(s, self.dt)  # the compiled step's, in its order
+        self.kinematic_constants = step_constants(s)  # the compiled step's, in its order (read only)
         timing = s.timing
         self._draft_later = timing.draft_moves == "next_step"
         self._signal_at_start = timing.redecision == "step_start"
@@ -489,8 +522,8 @@ class ColonyModel(mesa.Model):
     def recruit(self, event: Recruitment) -> None:
         """The human takes robots away; they leave with what they carry."""
         chosen = human.choose(event.choice, event.count, self.swarm.state, self.rng, event.ids).tolist()
-        for i in sorted(set(chosen)):  # in index order, as the robots' AgentSet holds them
-            self._robot_of[i].remove()  # Mesa's agents are the robots in the system
+        # Mesa's agents are the robots in the system: those taken leave them, in index order, as remove() would
+        leave(self, [self._robot_of[i] for i in sorted(set(chosen))])
         for i in chosen:
             carried = float(self.swarm.deficit[i])
             pending = self._arrival.pop(i, None)

@@ -61,6 +61,13 @@ def _frames() -> _Frames:
                    pd.Index(TIMESERIES_COLUMNS), pd.Index(_EVENT_NAMES))
 
 
+def nans(size: int) -> np.ndarray:
+    """``np.full(size, np.nan)``, without its Python wrapper."""
+    out = np.empty(size)
+    out.fill(np.nan)
+    return out
+
+
 class Event(NamedTuple):
     """One row of ``events.parquet``."""
 
@@ -192,7 +199,7 @@ class Recorder:
         self.extend = extend
         self.table = np.zeros((-(-steps // every) + 2, len(RECORDED_COLUMNS)))
         self.rows = 0
-        self._n_star = np.full(self.table.shape[0], np.nan)  # derived once per row: frame() may run often
+        self._n_star = nans(self.table.shape[0])  # derived once per row: frame() may run often
         self._derived = 0
         self.extra_columns: tuple[str, ...] = ()
         self.extra = np.zeros((self.table.shape[0], 0))  # more recorded columns (the beliefs'), row for row

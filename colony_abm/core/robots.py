@@ -306,6 +306,44 @@ class Robot(mesa.Agent):
             sw.event[i] = ARRIVE
 
 
+def enrol(model: ColonyModel, n: int) -> list[Robot]:
+    """Robots 0 .. n-1 of ``model``, registered with it as Mesa 3.3's ``Agent.__init__`` registers each, at once.
+
+    The same agents as ``[Robot(model, i) for i in range(n)]``: each holds its model, its index and the
+    next unique_id of the model's counter (1, 2, ...), and ``model.agents``, ``model.agents_by_type[Robot]``
+    and the model's hard references hold them in index order (Mesa's ``register_agent``, per agent, makes
+    an AgentSet for a type at its first agent: none for n = 0); only Mesa's per-agent calls and their debug
+    lines are not made (tests/test_mesa_idioms.py checks it against ``Robot(model, i)``).
+    """
+    counter = Robot._ids[model]
+    robots = []
+    for i in range(n):
+        robot = Robot.__new__(Robot)
+        robot.index, robot.model, robot.unique_id = i, model, next(counter)
+        robots.append(robot)
+    if not robots:
+        return robots
+    keys = dict.fromkeys(robots)
+    model._agents.update(keys)
+    by_type = model._agents_by_type.get(Robot)
+    if by_type is None:
+        model._agents_by_type[Robot] = mesa.agent.AgentSet(robots, random=model.random)
+    else:
+        by_type._agents.update(keys)
+    model._all_agents._agents.update(keys)
+    return robots
+
+
+def leave(model: ColonyModel, robots: list[Robot]) -> None:
+    """Each of ``robots`` leaves ``model``'s agents, in the order given, as its ``remove()`` would (Mesa 3.3's
+    ``deregister_agent``: the hard reference, ``agents_by_type[Robot]``, ``agents``; one already gone is skipped,
+    as ``remove`` skips it), without Mesa's per-agent calls."""
+    held, by_type, everyone = model._agents, model._agents_by_type[Robot]._agents, model._all_agents._agents
+    for robot in robots:
+        if robot in held:
+            del held[robot], by_type[robot], everyone[robot]
+
+
 def _toward(delta: complex, reach: float) -> complex:
     """The displacement along ``delta``, capped at length ``reach``."""
     d = abs(delta)

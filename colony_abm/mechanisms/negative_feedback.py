@@ -134,8 +134,12 @@ class NegativeFeedback(Decentralised):
         compiled code (:func:`colony_abm.mechanisms.numeric.minus_log_minus_one`), because
         NumPy's may differ from it in the last bit.
         """
-        from colony_abm.mechanisms.numeric import minus_log_minus_one
+        from colony_abm.mechanisms.numeric import minus_log_minus_one, negative_feedback_equilibria
 
+        if isinstance(theta, np.ndarray) and isinstance(n_present, np.ndarray) and theta.ndim == 1 \
+                and theta.dtype == np.float64 and n_present.shape == theta.shape:  # a column: one compiled loop
+            return negative_feedback_equilibria(self.cost - self.kappa, self.lam, self.log_of_negative, theta,
+                                                n_present.astype(np.float64))
         gap = self.cost - self.kappa - np.asarray(theta, dtype=np.float64)
         if self.log_of_negative:
             gap = np.abs(gap)

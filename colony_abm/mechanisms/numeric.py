@@ -19,3 +19,27 @@ def minus_log_minus_one(ratio: np.ndarray) -> np.ndarray:
     for k in range(ratio.size):
         out[k] = -math.log(ratio[k]) - 1.0
     return out
+
+
+@njit(cache=True)
+def negative_feedback_equilibria(bias: float, lam: float, absolute: bool, theta: np.ndarray,
+                                 n_present: np.ndarray) -> np.ndarray:
+    """NegativeFeedback.equilibria's NumPy formula for one column, element by element, value for value.
+
+    ``bias`` is c - kappa (as Python computes it): gap = bias - theta (its absolute value when
+    ``absolute``), ratio = gap / lambda (0 when lambda <= 0), n = -ln(ratio) - 1 where gap and ratio
+    are positive, else infinity; the result min(n_present, max(n, 0)). n is never NaN (a NaN gap is
+    not positive), so NumPy's maximum and minimum are the comparisons.
+    """
+    out = np.empty(theta.size)
+    for k in range(theta.size):
+        gap = bias - theta[k]
+        if absolute:
+            gap = abs(gap)
+        ratio = gap / lam if lam > 0.0 else 0.0
+        n = -math.log(ratio) - 1.0 if gap > 0.0 and ratio > 0.0 else math.inf
+        if n < 0.0:
+            n = 0.0
+        cap = n_present[k]
+        out[k] = cap if cap < n or cap != cap else n
+    return out

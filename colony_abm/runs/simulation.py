@@ -325,13 +325,16 @@ def cost_start_correlation(cost: np.ndarray, events: EventColumns) -> float:
                                           start))[0])
 
 
+_ADD, _LEAST = np.add.reduce, np.minimum.reduce  # what ndarray.sum() and .min() call, for a whole 1-D array
+
+
 def _mean(values: np.ndarray) -> float:
     """The mean of the non-NaN values (NaN if none), as pandas' mean.
 
     A sum that is not NaN has no NaN in it: then the mean is that sum over the count, as NumPy's mean
     divides its own sum (the same pairwise sum, the same division).
     """
-    total = float(values.sum())
+    total = float(_ADD(values))  # values.sum() without its Python wrapper: the same reduction
     if values.size and not math.isnan(total):
         return total / values.size
     values = values[~np.isnan(values)]
@@ -340,7 +343,7 @@ def _mean(values: np.ndarray) -> float:
 
 def _min(values: np.ndarray) -> float:
     """The least of the non-NaN values (NaN if none)."""
-    least = float(values.min()) if values.size else math.nan
+    least = float(_LEAST(values)) if values.size else math.nan  # values.min() without its wrapper
     if not math.isnan(least):  # NumPy's min is NaN when any value is
         return least
     values = values[~np.isnan(values)]

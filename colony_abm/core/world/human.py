@@ -34,8 +34,10 @@ def choose(policy: str, count: int, state: np.ndarray, rng: np.random.Generator,
     count = min(count, present.size)
     if count <= 0:  # nobody taken: no draw either, so that every policy leaves the run as it was
         return np.zeros(0, dtype=np.int64)
-    if policy == "random":
-        return np.sort(rng.choice(present, size=count, replace=False))
+    if policy == "random":  # the draws of rng.choice(present, ...): they depend on the sizes alone
+        picked = rng.choice(present.size, size=count, replace=False)
+        picked.sort()
+        return present[picked]
     here = state[present]
     foraging = (here == FORAGE) | (here == RETURN)
     idle = here == IDLE
