@@ -164,3 +164,15 @@ def test_a_two_task_recruitment_counts_surveyors_as_working(choice):
     else:
         idle = 12 - foragers - surveyors
         assert first == min(8, idle) and int((taken["from_state"] == "Survey").sum()) <= 8 - first
+
+
+def test_recruitments_of_one_instant_act_in_the_scenarios_order_as_under_the_agents_engine(paper):
+    """The kernel's timeline schedules each recruitment as one event; the agents engine runs it as a process."""
+    takes = [{"time": 300.0, "count": 2, "choice": "ids", "ids": [0, 1]},
+             {"time": 300.0, "count": 2, "choice": "ids", "ids": [1, 2]}]
+    settings = {"human.recruitments": takes, "time.horizon": 400.0, "time.steps": 401}
+    fast = run(paper, seed=2, overrides=settings)
+    taken = fast.events[fast.events["kind"] == "recruit"]
+    assert taken["robot"].tolist() == [0, 1, 2] and taken["t"].nunique() == 1
+    slow = run(paper, seed=2, overrides={**settings, "engine.kind": "agents"})
+    assert fast.events.equals(slow.events) and fast.timeseries.equals(slow.timeseries)

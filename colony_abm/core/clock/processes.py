@@ -142,6 +142,17 @@ def recruit(model: ColonyModel, event: Recruitment) -> Generator[Event, None, No
     model.recruit(event)
 
 
+def recruitment(model: ColonyModel, event: Recruitment) -> At:
+    """:func:`recruit` as one event, scheduled now, whose callback recruits (no process, no start event).
+
+    The same instant and priority: SimPy orders the two ways alike (a recruitment's alarm shares its
+    instant and priority only with other recruitments', scheduled in the same order either way).
+    """
+    alarm = At(model.env, model.time_of(model.step_at(event.time)), RECRUIT)
+    alarm.callbacks.append(lambda _: model.recruit(event))
+    return alarm
+
+
 def delivery(model: ColonyModel, i: int) -> Event:
     """The arrival of loaded robot i: fired (at DELIVERY) when it reaches the nest, it makes the robot deliver.
 

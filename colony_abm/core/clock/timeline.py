@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 from colony_abm.core.clock import advance
 from colony_abm.core.clock.advance import Kernel
-from colony_abm.core.clock.processes import SAMPLE, TICK, TRICKLE, Alarm, recruit
+from colony_abm.core.clock.processes import SAMPLE, TICK, TRICKLE, Alarm, recruitment
 
 if TYPE_CHECKING:
     from collections.abc import Generator
@@ -81,7 +81,7 @@ def steps(model: ColonyModel) -> Generator[Event, None, None]:
 
 
 def start(model: ColonyModel) -> None:
-    """Register every process of a run with the model's environment: the steps, and each recruitment."""
+    """Register every process of a run with the model's environment: the steps, and each recruitment's event."""
     model.env.process(steps(model))
-    for recruitment in model.recruitments:
-        model.env.process(recruit(model, recruitment))
+    for event in model.recruitments:
+        recruitment(model, event)
