@@ -72,6 +72,17 @@ def test_random_takes_distinct_robots_that_are_present(rng):
     assert len(set(taken)) == 7 and 4 not in taken
 
 
+def test_random_takes_the_robots_numpys_choice_among_those_present_draws_in_index_order():
+    """The rule as it was written: np.sort(rng.choice(present, size=count, replace=False)), draw for draw."""
+    for seed in range(200):
+        for count in (1, 3, 7):
+            old = np.random.default_rng(seed)
+            expected = np.sort(old.choice(np.flatnonzero(STATE != X), size=count, replace=False))
+            new = np.random.default_rng(seed)
+            assert list(choose("random", count, STATE, new)) == list(expected)
+            assert new.random() == old.random()  # the generator left where the old rule left it
+
+
 def test_given_ids_are_taken_and_those_already_gone_are_skipped(rng):
     assert list(choose("ids", 3, STATE, rng, [0, 4, 7])) == [0, 7]
 
@@ -153,3 +164,15 @@ def test_a_two_task_recruitment_counts_surveyors_as_working(choice):
     else:
         idle = 12 - foragers - surveyors
         assert first == min(8, idle) and int((taken["from_state"] == "Survey").sum()) <= 8 - first
+
+
+def test_recruitments_of_one_instant_act_in_the_scenarios_order_as_under_the_agents_engine(paper):
+    """The kernel's timeline schedules each recruitment as one event; the agents engine runs it as a process."""
+    takes = [{"time": 300.0, "count": 2, "choice": "ids", "ids": [0, 1]},
+             {"time": 300.0, "count": 2, "choice": "ids", "ids": [1, 2]}]
+    settings = {"human.recruitments": takes, "time.horizon": 400.0, "time.steps": 401}
+    fast = run(paper, seed=2, overrides=settings)
+    taken = fast.events[fast.events["kind"] == "recruit"]
+    assert taken["robot"].tolist() == [0, 1, 2] and taken["t"].nunique() == 1
+    slow = run(paper, seed=2, overrides={**settings, "engine.kind": "agents"})
+    assert fast.events.equals(slow.events) and fast.timeseries.equals(slow.timeseries)
