@@ -321,10 +321,10 @@ def in_pieces(executor: Executor, fn: Callable[[tuple[Scenario, Sequence[int]]],
 
 def measures(job: tuple[Scenario, Sequence[int]]) -> list[float]:
     """``mean_n_active`` of each seed's run (a run that fails early counts as it ran)."""
-    from colony_abm.runs.simulation import run
+    from colony_abm.runs.simulation import essentials  # MEASURE alone, not the whole summary
 
     scenario, seed_values = job
-    return [run(scenario, seed=s).summary[MEASURE] for s in seed_values]
+    return [getattr(essentials(scenario, s), MEASURE) for s in seed_values]
 
 
 def mean_measure(job: tuple[Scenario, Sequence[int]]) -> float:

@@ -133,14 +133,14 @@ def evaluate(job: tuple[Scenario, Sequence[int]]) -> Outcome:
 
 def per_seed(job: tuple[Scenario, Sequence[int]]) -> list[tuple[bool, float]]:
     """Run a scenario on each seed: whether it survived and its effort, seed by seed (a task's share)."""
-    from colony_abm.runs.simulation import run
+    from colony_abm.runs.simulation import essentials  # the three figures read, not the whole summary
 
     scenario, seed_values = job
     out = []
     for s in seed_values:
-        summary = run(scenario, seed=s).summary
-        lived = scenario.time.horizon if summary["failure_time"] is None else float(summary["failure_time"])
-        out.append((bool(summary["survived"]), float(summary["mean_n_active"]) * lived))
+        got = essentials(scenario, s)
+        lived = scenario.time.horizon if got.failure_time is None else float(got.failure_time)
+        out.append((bool(got.survived), float(got.mean_n_active) * lived))
     return out
 
 

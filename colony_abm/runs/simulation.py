@@ -109,6 +109,13 @@ def run(scenario: str | Path | Scenario | dict = "paper", seed: int = 0,
     ``mechanism`` an instance to run instead of the scenario's (e.g.
     ``MonotoneUtility(function=my_f)``): the result's scenario describes it.
     """
+    return collect(simulated(scenario, seed, overrides, mechanism, progress))
+
+
+def simulated(scenario: str | Path | Scenario | dict = "paper", seed: int = 0,
+              overrides: Mapping[str, Any] | Iterable[tuple[str, Any]] | None = None,
+              mechanism: Mechanism | None = None, progress: Callable[[int], None] | None = None) -> ColonyModel:
+    """The finished model of :func:`run`'s replicate (its arguments), before anything is collected."""
     seed = check_seed(seed)
     resolved = load(scenario, overrides)
     model = ColonyModel(resolved, seed=seed, mechanism=mechanism)
@@ -116,7 +123,7 @@ def run(scenario: str | Path | Scenario | dict = "paper", seed: int = 0,
     if progress is not None or resolved.time.steps * resolved.robots.count > CHECK_ROBOT_STEPS:
         model.env.process(checkpoints(model, stride, progress))
     model.run()
-    return collect(model)
+    return model
 
 
 def checkpoint_stride(robots: int) -> int:
@@ -146,6 +153,35 @@ def collect(model: ColonyModel) -> RunResult:
     summary = summarise(model, model.recorder.columns(), model.log.columns())
     return RunResult(model.scenario, int(cast(int, model.seed)), summary, model.snapshots,
                      RunRecords(model.recorder, model.log, model.scenario.recording.timeseries))
+
+
+@dataclass(frozen=True)
+class Essentials:
+    """The three summary figures a tuning stage reads (viability, calibration), equal to the summary's."""
+
+    survived: bool
+    failure_time: float | None
+    mean_n_active: float
+
+
+def essentials(scenario: Scenario, seed: int) -> Essentials:
+    """:func:`run`'s ``survived``, ``failure_time`` and ``mean_n_active`` for ``scenario`` and ``seed``, alone.
+
+    The rule: the same values as the whole summary's (the same run, the same time-mean of the same
+    column), without what only the rest of the summary needs (the recorder's derived columns such as
+    n*, the events' columns, the theory's columns and attribution, the tables).
+    """
+    from colony_abm.core.recording import RECORDED_COLUMNS  # the order of the recorder's rows
+
+    model = simulated(scenario, seed)
+    recorder = model.recorder
+    if recorder.extend is None:  # n_active = n_forage + n_return, as Recorder.columns sums it
+        rows = recorder.data[: recorder.rows]
+        active = rows[:, RECORDED_COLUMNS.index("n_forage")] + rows[:, RECORDED_COLUMNS.index("n_return")]
+    else:  # a colony of several tasks: its columns as the summary reads them
+        active = recorder.columns()["n_active"]
+    return Essentials(model.failure_time is None, model.failure_time,
+                      _mean(np.asarray(active, dtype=np.float64)))
 
 
 def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventColumns) -> dict[str, Any]:
