@@ -79,7 +79,8 @@ def _run_all(chunk: Chunk, result: ChunkResult) -> None:
     from colony_abm.runs.simulation import run as simulate
 
     scenarios: dict[str, Scenario] = {}
-    kept: list[tuple[Run, pd.DataFrame]] = []  # each run's timeseries, joined into the result at the end
+    kept: list[tuple[Run, pd.DataFrame | Cut]] = []  # each run's timeseries, joined into the result at the end
+    layouts: dict[tuple[str, ...], Layout] = {}  # the frame's names and types, per recorder's extra columns
     try:
         for run in chunk.runs:
             lifeline.check()
@@ -92,7 +93,7 @@ def _run_all(chunk: Chunk, result: ChunkResult) -> None:
                                       "traceback": traceback.format_exc()})
                 continue
             row = {**identity, **flat(outcome.summary)}
-            series = outcome.timeseries if chunk.output.keeps_timeseries() else None
+            series = kept_series(outcome, chunk.output, layouts) if chunk.output.keeps_timeseries() else None
             result.rows.append(row)
             if series is not None:
                 kept.append((run, series))
@@ -135,42 +136,90 @@ def kept_rows(count: int, output: Output) -> np.ndarray | None:
     return None
 
 
+Layout = tuple[tuple[str, ...], tuple[np.dtype, ...]]  # a timeseries frame's column names and their types
+
+
+@dataclass(frozen=True)
+class Cut:
+    """One run's timeseries as the store keeps it (:func:`kept_rows`), column by column, with the names, order
+    and types of its frame, which is never built."""
+
+    columns: dict[str, np.ndarray]
+
+
+def kept_series(outcome: Any, output: Output, layouts: dict[tuple[str, ...], Layout]) -> pd.DataFrame | Cut:
+    """A run's (:class:`~colony_abm.runs.simulation.RunResult`) kept timeseries: as a :class:`Cut` of its
+    recorder's columns, or its frame where the recorder's columns are not the frame's own (several tasks).
+
+    The rule: the cut's values and types are those of the frame's kept rows. The first run of each set of
+    recorded columns builds its frame, whose names and types (``layouts``) the next ones are cast to; a frame
+    of pandas' own types is given as it is.
+    """
+    records = outcome.records
+    if records is None or not records.timeseries or records.recorder.extend is not None:
+        return outcome.timeseries
+    recorder = records.recorder
+    layout = layouts.get(recorder.extra_columns)
+    if layout is None:
+        frame = outcome.timeseries
+        if not all(isinstance(kind, np.dtype) for kind in frame.dtypes):
+            return frame
+        layout = layouts[recorder.extra_columns] = (tuple(frame.columns), tuple(frame.dtypes))
+    columns, rows = recorder.columns(), kept_rows(recorder.rows, output)
+    return Cut({name: (columns[name] if rows is None else columns[name][rows]).astype(kind)
+                for name, kind in zip(*layout, strict=True)})
+
+
 def kept_timeseries(run: Run, ts: pd.DataFrame, output: Output) -> pd.DataFrame:
     """The run's timeseries as the store keeps it (every ``output.every``-th step, and the last one), keyed."""
     return joined_timeseries([(run, ts)], output)[0]
 
 
-def joined_timeseries(series: list[tuple[Run, pd.DataFrame]], output: Output) -> list[pd.DataFrame]:
+def joined_timeseries(series: list[tuple[Run, pd.DataFrame | Cut]], output: Output) -> list[pd.DataFrame]:
     """The runs' timeseries as the store keeps them (:func:`kept_rows`), keyed by ``run`` and ``key``, joined.
 
     Runs whose tables have the same columns, one after another, make one frame, column by column: the
     rows and types are those of the runs' frames cut, keyed and concatenated one by one, at a fraction
-    of pandas' cost for a frame each (the store concatenates what it is given).
+    of pandas' cost for a frame each (the store concatenates what it is given). A :class:`Cut` is a
+    run's frame already cut.
     """
     frames: list[pd.DataFrame] = []
     start = 0
     for end in range(1, len(series) + 1):
-        if end == len(series) or not series[end][1].columns.equals(series[start][1].columns):
+        if end == len(series) or _layout(series[end][1]) != _layout(series[start][1]):
             frames.append(_joined(series[start:end], output))
             start = end
     return frames
 
 
-def _joined(series: list[tuple[Run, pd.DataFrame]], output: Output) -> pd.DataFrame:
-    """Runs whose frames have the same columns, cut, keyed and joined into one frame."""
-    if not all(isinstance(kind, np.dtype) for kind in series[0][1].dtypes):  # a pandas type: pandas joins them
-        return pd.concat([_keyed(run, ts, kept_rows(len(ts), output)) for run, ts in series], ignore_index=True)
-    cuts = [kept_rows(len(ts), output) for _, ts in series]
-    counts = [len(ts) if rows is None else rows.size for (_, ts), rows in zip(series, cuts, strict=True)]
+def _layout(ts: pd.DataFrame | Cut) -> tuple[Any, ...]:
+    """What runs joined into one frame share: their column names (and whether they are cut already)."""
+    return (True, *ts.columns) if isinstance(ts, Cut) else (False, *ts.columns)
+
+
+def _joined(series: list[tuple[Run, pd.DataFrame | Cut]], output: Output) -> pd.DataFrame:
+    """Runs whose frames (or cuts) have the same columns, cut, keyed and joined into one frame."""
+    first = series[0][1]
+    if isinstance(first, pd.DataFrame) and not all(isinstance(kind, np.dtype) for kind in first.dtypes):
+        return pd.concat([_keyed(run, ts, kept_rows(len(ts), output))  # a pandas type: pandas joins them
+                          for run, ts in series if isinstance(ts, pd.DataFrame)], ignore_index=True)
+    parts = [_columns(ts, output) for _, ts in series]
+    counts = [len(next(iter(part.values()))) if part else 0 for part in parts]
     columns: dict[str, Any] = {
         "run": np.repeat(np.array([run.index for run, _ in series], dtype=np.int64), counts),
         "key": np.repeat(np.array([run.key for run, _ in series], dtype=object), counts),  # typed as insert types it
     }
-    for name in series[0][1].columns:
-        parts = [ts[name].to_numpy() for _, ts in series]
-        columns[name] = np.concatenate([part if rows is None else part[rows]
-                                        for part, rows in zip(parts, cuts, strict=True)])
+    for name in first.columns:
+        columns[name] = np.concatenate([part[name] for part in parts])
     return pd.DataFrame(columns)
+
+
+def _columns(ts: pd.DataFrame | Cut, output: Output) -> dict[str, np.ndarray]:
+    """A run's kept rows, column by column (a cut's own; a frame's cut to :func:`kept_rows`)."""
+    if isinstance(ts, Cut):
+        return ts.columns
+    rows = kept_rows(len(ts), output)
+    return {name: ts[name].to_numpy() if rows is None else ts[name].to_numpy()[rows] for name in ts.columns}
 
 
 def _keyed(run: Run, ts: pd.DataFrame, rows: np.ndarray | None) -> pd.DataFrame:
