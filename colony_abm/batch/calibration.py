@@ -38,6 +38,7 @@ import dataclasses
 import itertools
 import json
 import math
+import pickle
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass
@@ -319,11 +320,30 @@ def in_pieces(executor: Executor, fn: Callable[[tuple[Scenario, Sequence[int]]],
     return [[value for f in fs for value in f.result()] for fs in tasks]
 
 
+_SAME: dict[bytes, Scenario] = {}  # a process's stage scenarios, by their pickled bytes
+KEPT_SCENARIOS = 16  # as many as the simulation's per-scenario memos hold
+
+
+def same_scenario(scenario: Scenario) -> Scenario:
+    """The scenario this process already holds equal to ``scenario`` (equal pickled bytes), else ``scenario``
+    itself, kept: a tuning stage's jobs, each pickled anew, then run one object per scenario (see
+    :func:`colony_abm.batch.worker._built`)."""
+    key = pickle.dumps(scenario, protocol=pickle.HIGHEST_PROTOCOL)
+    held = _SAME.get(key)
+    if held is not None:
+        return held
+    while len(_SAME) >= KEPT_SCENARIOS:
+        _SAME.pop(next(iter(_SAME)))
+    _SAME[key] = scenario
+    return scenario
+
+
 def measures(job: tuple[Scenario, Sequence[int]]) -> list[float]:
     """``mean_n_active`` of each seed's run (a run that fails early counts as it ran)."""
     from colony_abm.runs.simulation import essentials  # MEASURE alone, not the whole summary
 
     scenario, seed_values = job
+    scenario = same_scenario(scenario)  # one object for its pieces: its prepared parts built once
     return [getattr(essentials(scenario, s), MEASURE) for s in seed_values]
 
 

@@ -136,6 +136,7 @@ def per_seed(job: tuple[Scenario, Sequence[int]]) -> list[tuple[bool, float]]:
     from colony_abm.runs.simulation import essentials  # the three figures read, not the whole summary
 
     scenario, seed_values = job
+    scenario = calibration.same_scenario(scenario)  # one object for its pieces: its prepared parts built once
     out = []
     for s in seed_values:
         got = essentials(scenario, s)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -78,7 +79,7 @@ def _run_all(chunk: Chunk, result: ChunkResult) -> None:
     # at first use: the batch's parent never loads the simulation (a pool's forkserver preloads it)
     from colony_abm.runs.simulation import run as simulate
 
-    scenarios: dict[str, Scenario] = {}
+    scenarios = _built(chunk)
     kept: list[tuple[Run, pd.DataFrame | Cut]] = []  # each run's timeseries, joined into the result at the end
     layouts: dict[tuple[str, ...], Layout] = {}  # the frame's names and types, per recorder's extra columns
     try:
@@ -106,6 +107,22 @@ def _identity(run: Run) -> dict[str, Any]:
     row: dict[str, Any] = {"run": run.index, "key": run.key, "replicate": run.replicate, "seed": run.seed}
     row.update({name: design.column_value(value) for name, value in run.factors.items()})
     return row
+
+
+_BUILT: dict[bytes, dict[str, Scenario]] = {}  # a process's scenarios per (base, plan, output), as pickled
+KEPT_EXPERIMENTS = 2  # the experiments whose scenarios a worker remembers (the oldest forgotten first)
+
+
+def _built(chunk: Chunk) -> dict[str, Scenario]:
+    """The scenarios this process built for earlier chunks of the same base, plan and output (by their pickled
+    bytes: equal bytes, equal parts), so that a design point's scenario is one object across chunks and the
+    simulation's per-scenario memos (its seed-free theory, its prepared parts) hold across them."""
+    key = pickle.dumps((chunk.base, chunk.plan, chunk.output), protocol=pickle.HIGHEST_PROTOCOL)
+    if key not in _BUILT:
+        while len(_BUILT) >= KEPT_EXPERIMENTS:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = {}
+    return _BUILT[key]
 
 
 def _scenario(chunk: Chunk, run: Run, cache: dict[str, Scenario]) -> Scenario:
