@@ -332,10 +332,9 @@ def same_scenario(scenario: Scenario) -> Scenario:
     held = _SAME.get(key)
     if held is not None:
         return held
-    while len(_SAME) >= KEPT_SCENARIOS:
-        _SAME.pop(next(iter(_SAME)))
-    _SAME[key] = scenario
-    return scenario
+    if len(_SAME) >= KEPT_SCENARIOS:
+        _SAME.pop(next(iter(_SAME)), None)  # the oldest (None: a thread of a Dask worker took it first)
+    return _SAME.setdefault(key, scenario)
 
 
 def measures(job: tuple[Scenario, Sequence[int]]) -> list[float]:

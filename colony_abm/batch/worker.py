@@ -118,11 +118,12 @@ def _built(chunk: Chunk) -> dict[str, Scenario]:
     bytes: equal bytes, equal parts), so that a design point's scenario is one object across chunks and the
     simulation's per-scenario memos (its seed-free theory, its prepared parts) hold across them."""
     key = pickle.dumps((chunk.base, chunk.plan, chunk.output), protocol=pickle.HIGHEST_PROTOCOL)
-    if key not in _BUILT:
-        while len(_BUILT) >= KEPT_EXPERIMENTS:
-            _BUILT.pop(next(iter(_BUILT)))
-        _BUILT[key] = {}
-    return _BUILT[key]
+    held = _BUILT.get(key)
+    if held is None:
+        if len(_BUILT) >= KEPT_EXPERIMENTS:
+            _BUILT.pop(next(iter(_BUILT)), None)  # the oldest (None: a thread of a Dask worker took it first)
+        held = _BUILT.setdefault(key, {})
+    return held
 
 
 def _scenario(chunk: Chunk, run: Run, cache: dict[str, Scenario]) -> Scenario:
