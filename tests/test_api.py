@@ -61,6 +61,7 @@ def test_the_summary_s_mean_and_min_are_those_of_the_values_without_nan_bit_for_
     cases += [np.where(rng.random(300) < 0.1, np.nan, rng.normal(size=300))]
     for values in cases:
         kept = values[~np.isnan(values)]
-        mean = float(kept.mean()) if kept.size else math.nan
-        least = float(kept.min()) if kept.size else math.nan
-        assert str(_mean(values)) == str(mean) and str(_min(values)) == str(least)
+        with np.errstate(invalid="ignore"):  # inf + -inf: NaN, as both ways give it
+            mean = float(kept.mean()) if kept.size else math.nan
+            least = float(kept.min()) if kept.size else math.nan
+            assert str(_mean(values)) == str(mean) and str(_min(values)) == str(least)
