@@ -52,6 +52,26 @@ def test_compiled_normals_are_the_generator_s_standard_normals_between_its_unifo
     assert ours.standard_normal(2).tolist() == numpy.standard_normal(2).tolist()
 
 
+def test_a_pcg64_generator_s_uniforms_are_computed_in_line_other_bit_generators_call_numpy():
+    assert draws.inline_matches()
+    assert draws.source(np.random.default_rng(2))[4] == 1
+    for kind in (np.random.Philox, np.random.MT19937, np.random.PCG64DXSM):
+        ours, numpy = np.random.Generator(kind(9)), np.random.Generator(kind(9))
+        bits = draws.source(ours)
+        assert bits[4] == 0
+        assert [draws.uniform(bits) for _ in range(50)] == numpy.random(50).tolist()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2**64 - 1, 12345678901234567890])
+def test_the_in_line_pcg64_uniform_is_numpy_s_value_and_leaves_numpy_s_state(seed):
+    ours, numpy = np.random.default_rng(seed), np.random.default_rng(seed)
+    block = np.empty((3, 4001))  # enough draws for every rotation of the output
+    draws.fill(draws.source(ours), block)
+    assert block.tobytes() == numpy.random((3, 4001)).tobytes()
+    assert ours.bit_generator.state == numpy.bit_generator.state
+    assert ours.integers(2**62, size=3).tolist() == numpy.integers(2**62, size=3).tolist()
+
+
 THETAS = [-0.5, 0.0, 0.1, 0.27, 0.5, 0.60, 0.7499, 0.75, 0.76, 1.0, 1.3, *np.linspace(0.2, 0.9, 301).tolist()]
 
 
