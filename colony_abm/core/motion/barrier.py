@@ -496,12 +496,7 @@ def scan(z, before, want, role, speed, dt, radius, limit, gain, lead, aim, seque
         if u == 0.0:
             continue
         restless[i] = True
-        q = before[i] + u * dt
-        if q.real * q.real + q.imag * q.imag <= limit * limit * (1.0 - 1e-9):
-            z[i] = q  # surely abs(q) <= limit (the test below), without the square root
-        else:
-            r = hypot.absolute(q)
-            z[i] = q * (limit / r) if r > limit else q
+        z[i] = _within(before[i] + u * dt, limit)
     return infeasible
 
 
@@ -592,6 +587,15 @@ def _quiet(grid, hot, i):
 
 
 @njit(cache=True, inline="always")
+def _within(q, limit):
+    """``q``, put back on the circle of radius ``limit`` if it lies beyond it (a move's end, in the arena)."""
+    if q.real * q.real + q.imag * q.imag <= limit * limit * (1.0 - 1e-9):
+        return q  # surely abs(q) <= limit (the test below), without the square root
+    r = hypot.absolute(q)
+    return q * (limit / r) if r > limit else q
+
+
+@njit(cache=True, inline="always")
 def _unconstrained(i, seen, role, still2, gain, gain2, contact2, lead, limit):
     """Whether :func:`_gather` files no constraint on standing robot i (then its answer is u = 0, not pressed).
 
@@ -668,12 +672,7 @@ def _sweep(grid, lay, hot, z, before, want, role, speed, dt, limit, gain, lead, 
         if u == 0.0:
             continue
         restless[i] = True
-        q = before[i] + u * dt
-        if q.real * q.real + q.imag * q.imag <= limit * limit * (1.0 - 1e-9):
-            z[i] = q  # surely abs(q) <= limit (the test below), without the square root
-        else:
-            r = hypot.absolute(q)
-            z[i] = q * (limit / r) if r > limit else q
+        z[i] = _within(before[i] + u * dt, limit)
         if sequential and lay is not None:
             lay[0][lay[4][i]] = z[i]
         if grid is not None:
