@@ -25,6 +25,7 @@ TIMESERIES_COLUMNS = (
 # What a step writes; the other columns follow from these (see Recorder.frame).
 RECORDED_COLUMNS = ("t", "colony_energy", "robot_deficit", "n_idle", "n_forage", "n_return", "p")
 _INT_COLUMNS = {"n_present", "n_active", "n_idle", "n_forage", "n_return"}
+_FORAGE, _RETURN = RECORDED_COLUMNS.index("n_forage"), RECORDED_COLUMNS.index("n_return")
 # the timeseries' two blocks: where its float columns and its int32 columns go
 _INT_PLACES = np.array([j for j, name in enumerate(TIMESERIES_COLUMNS) if name in _INT_COLUMNS])
 _FLOAT_PLACES = np.array([j for j, name in enumerate(TIMESERIES_COLUMNS) if name not in _INT_COLUMNS])
@@ -228,6 +229,13 @@ class Recorder:
     def last_time(self) -> float:
         """The time of the last row written (-inf before any)."""
         return float(self.table[self.rows - 1, 0]) if self.rows else -np.inf
+
+    def active(self) -> np.ndarray:
+        """:meth:`columns`' ``n_active`` alone, as it computes it (the others not derived)."""
+        if self.extend is not None:  # a colony of several tasks: its columns as extend makes them
+            return self.columns()["n_active"]
+        rows = self.data[: self.rows]
+        return rows[:, _FORAGE] + rows[:, _RETURN]
 
     def columns(self) -> dict[str, np.ndarray]:
         """The rows written so far, column by column: TIMESERIES_COLUMNS (counts as floats), the extra, extend's."""

@@ -171,17 +171,9 @@ def essentials(scenario: Scenario, seed: int) -> Essentials:
     column), without what only the rest of the summary needs (the recorder's derived columns such as
     n*, the events' columns, the theory's columns and attribution, the tables).
     """
-    from colony_abm.core.recording import RECORDED_COLUMNS  # the order of the recorder's rows
-
     model = simulated(scenario, seed)
-    recorder = model.recorder
-    if recorder.extend is None:  # n_active = n_forage + n_return, as Recorder.columns sums it
-        rows = recorder.data[: recorder.rows]
-        active = rows[:, RECORDED_COLUMNS.index("n_forage")] + rows[:, RECORDED_COLUMNS.index("n_return")]
-    else:  # a colony of several tasks: its columns as the summary reads them
-        active = recorder.columns()["n_active"]
     return Essentials(model.failure_time is None, model.failure_time,
-                      _mean(np.asarray(active, dtype=np.float64)))
+                      _mean(np.asarray(model.recorder.active(), dtype=np.float64)))
 
 
 def summarise(model: ColonyModel, ts: Mapping[str, np.ndarray], events: EventColumns) -> dict[str, Any]:
